@@ -1,0 +1,56 @@
+"""Errors raised by the package. Every one derives from :class:`ScaraError`."""
+
+from __future__ import annotations
+
+
+class ScaraError(Exception):
+    """Root of every error the package raises."""
+
+
+class UrdfError(ScaraError):
+    """The URDF file is missing, malformed or physically inconsistent."""
+
+    def __init__(self, message: str, path: object = None) -> None:
+        self.path = path
+        super().__init__(f"{path}: {message}" if path is not None else message)
+
+
+class MotorDataError(UrdfError):
+    """Motor data (gear ratio, rotor inertia, friction) is missing, negative or contradictory."""
+
+
+class FrameNotFoundError(ScaraError):
+    """A frame name is not in the model; the message lists the valid frames."""
+
+    def __init__(self, name: str, valid: list[str]) -> None:
+        self.name = name
+        self.valid = valid
+        super().__init__(f"frame {name!r} not found; valid frames: {', '.join(valid)}")
+
+
+class NotScaraError(ScaraError):
+    """A SCARA-only function was called on a robot that is not R R P R about vertical axes."""
+
+
+class UnreachablePoseError(ScaraError):
+    """No joint configuration reaches the pose within the workspace and joint limits."""
+
+
+class SingularityError(ScaraError):
+    """A Jacobian became too ill-conditioned to invert."""
+
+
+class GainError(ScaraError):
+    """A gain or parameter is outside its allowed range."""
+
+
+class ScenarioError(ScaraError):
+    """A scenario file is malformed or describes an impossible path."""
+
+
+class SimulationError(ScaraError):
+    """A simulation diverged or produced a non-finite state."""
+
+
+class RunFileError(ScaraError):
+    """A file is not a saved run of this package."""

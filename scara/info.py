@@ -1,0 +1,90 @@
+"""A plain-text description of a loaded robot: joints, limits, masses, motors, DH table."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from scara import kinematics as kin
+from scara.errors import NotScaraError
+from scara.robot import Robot
+
+
+def dh_table(robot: Robot) -> list[dict[str, str]]:
+    """The seed's DH table (rows 0..4: a, alpha, d, theta) derived from the loaded model."""
+    geo = kin.geometry(robot)
+    alpha2 = "pi" if geo.signs[2] < 0 else "0"
+    return [
+        {"link": "0", "a": "0", "alpha": "0", "d": f"{geo.d0:g}", "theta": "0"},
+        {"link": "1", "a": f"{geo.a1:g}", "alpha": "0", "d": "0", "theta": "th1"},
+        {"link": "2", "a": f"{geo.a2:g}", "alpha": alpha2, "d": "0", "theta": "th2"},
+        {"link": "3", "a": "0", "alpha": "0", "d": "d3", "theta": "0"},
+        {"link": "4", "a": "0", "alpha": "0", "d": "0", "theta": "th4"},
+    ]
+
+
+def _table(header: list[str], rows: list[list[str]]) -> str:
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
+    line = "  ".join(h.ljust(w) for h, w in zip(header, widths))
+    out = [line, "  ".join("-" * w for w in widths)]
+    out += ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in rows]
+    return "\n".join(out)
+
+
+def describe(robot: Robot) -> str:
+    """Multi-line report of the robot as Pinocchio sees it (nothing typed in)."""
+    m = robot.model
+    parts = [f"robot: {m.name}  ({robot.urdf_path})", f"end-effector frame: {robot.ee_frame}", ""]
+    rows = []
+    for i, name in enumerate(robot.joint_names):
+        kind = robot.joint_kind(i)
+        unit, conv = ("deg", np.degrees) if kind == "R" else ("m", lambda v: v)
+        rows.append(
+            [
+                name,
+                "revolute" if kind == "R" else "prismatic",
+                f"[{conv(robot.q_lower[i]):.4g}, {conv(robot.q_upper[i]):.4g}] {unit}",
+                f"{robot.velocity_limit[i]:g} {'rad/s' if kind == 'R' else 'm/s'}",
+                f"{robot.effort_limit[i]:g} {'N m' if kind == 'R' else 'N'}",
+            ]
+        )
+    parts += ["Joints", _table(["joint", "type", "limits", "velocity", "effort"], rows), ""]
+    rows = [[n, f"{v:g}"] for n, v in robot.link_masses.items()]
+    parts += ["Link masses (URDF) [kg]", _table(["link", "mass"], rows), ""]
+    rows = [
+        [m.names[j], f"{m.inertias[j].mass:g}", " ".join(f"{c:.4g}" for c in m.inertias[j].lever)]
+        for j in range(1, m.njoints)
+    ]
+    parts += [
+        "Bodies as Pinocchio merges them (fixed links included) ",
+        _table(["moved by", "mass [kg]", "centre of mass in joint frame [m]"], rows),
+        "",
+    ]
+    rows = [
+        [
+            n,
+            f"{robot.gear_ratio[i]:.6g}",
+            f"{robot.rotor_inertia[i]:.3g}",
+            f"{robot.motor_friction[i]:.3g}",
+            f"{robot.armature[i]:.4g}",
+            f"{robot.viscous_friction[i]:.4g}",
+        ]
+        for i, n in enumerate(robot.joint_names)
+    ]
+    parts += [
+        "Motors",
+        _table(["joint", "k_r", "I_m [kg m^2]", "f_m [N m s/rad]", "k_r^2 I_m", "F_v"], rows),
+    ]
+    if robot.payload:
+        parts += ["", f"payload at {robot.ee_frame}: {robot.payload:g} kg"]
+    try:
+        dh = dh_table(robot)
+    except NotScaraError as exc:
+        parts += ["", f"DH table: not a SCARA ({exc})"]
+    else:
+        rows = [[r["link"], r["a"], r["alpha"], r["d"], r["theta"]] for r in dh]
+        parts += [
+            "",
+            "DH table (from the model)",
+            _table(["link", "a [m]", "alpha", "d [m]", "theta"], rows),
+        ]
+    return "\n".join(parts)

@@ -1,0 +1,244 @@
+"""SCARA kinematics on Pinocchio: pose, analytic Jacobian and its derivative, inverse kinematics.
+
+The operational space is ``x = [x, y, z, phi]`` (position of the end-effector frame in the
+base frame [m] and its rotation about the vertical axis [rad]). Because every joint axis is
+vertical, the analytic Jacobian J_A is the geometric one with the rows of the angular
+velocity about x and y removed (Siciliano et al., sec. 3.6).
+
+The SCARA's geometry (a1, a2, d0, axis signs, zero offsets) is read off the Pinocchio model
+once per robot by :func:`geometry`; nothing here hard-codes a link length.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from scara.errors import NotScaraError, ScaraError, UnreachablePoseError
+from scara.robot import Robot
+
+__all__ = [
+    "Ellipsoid",
+    "ScaraGeometry",
+    "analytic_jacobian",
+    "analytic_jacobian_dot",
+    "force_ellipsoid",
+    "geometry",
+    "inverse_kinematics",
+    "is_singular",
+    "jacobian_determinant",
+    "manipulability",
+    "pose",
+    "singularity_distance",
+    "transform",
+    "unwrap_phi",
+    "velocity_ellipsoid",
+    "wrap_angle",
+]
+
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+ROWS = [0, 1, 2, 5]  # vx, vy, vz, wz of a 6-D Jacobian: the analytic Jacobian's rows
+AXIS_TOL = 1e-9  # |1 - |axis . e_z|| allowed for a joint axis to count as vertical
+
+
+@dataclass(frozen=True)
+class ScaraGeometry:
+    """Geometry of an R R P R arm with vertical axes, read off the model at q = 0.
+
+    The pose is ``p_xy = base_xy + a1 u(u1) + a2 u(u1 + u2)``, ``z = d0 + sign3 d3``,
+    ``phi = phi0 + sign1 th1 + sign2 th2 + sign4 th4`` with ``u_i = sign_i th_i + offset_i``
+    and ``u(a) = [cos a, sin a]``.
+    """
+
+    a1: float  # [m] horizontal distance joint 1 axis -> joint 2 axis
+    a2: float  # [m] horizontal distance joint 2 axis -> end-effector frame
+    d0: float  # [m] end-effector height at d3 = 0
+    base_xy: np.ndarray  # [m] joint 1 axis in the base plane
+    signs: np.ndarray  # (4,) +-1: axis direction of each joint along world z
+    offsets: np.ndarray  # (2,) [rad] link directions at th1 = th2 = 0
+    phi0: float  # [rad] end-effector heading at q = 0
+
+
+def geometry(robot: Robot) -> ScaraGeometry:
+    """The SCARA geometry of ``robot`` (computed once, then cached on the robot).
+
+    Raises:
+        NotScaraError: the robot is not R R P R with every axis vertical.
+    """
+    cached = getattr(robot, "_scara_geometry", None)
+    if cached is not None:
+        return cached
+    model = robot.model
+    kinds = "".join(robot.joint_kind(i) for i in range(robot.nq))
+    if kinds != "RRPR":
+        raise NotScaraError(
+            f"expected joints R R P R, {robot.urdf_path.name} has {' '.join(kinds)}"
+        )
+    data = model.createData()
+    q0 = np.zeros(4)
+    pin.computeJointJacobians(model, data, q0)
+    pin.updateFramePlacements(model, data)
+    J = np.asarray(data.J)
+    signs = np.zeros(4)
+    for i, kind in enumerate(kinds):
+        axis = J[3:, i] if kind == "R" else J[:3, i]
+        if abs(abs(axis[2]) - 1.0) > AXIS_TOL:
+            raise NotScaraError(
+                f"joint {robot.joint_names[i]!r} axis {np.round(axis, 6).tolist()} is not vertical"
+            )
+        signs[i] = np.sign(axis[2])
+    p1 = data.oMi[1].translation[:2]
+    p2 = data.oMi[2].translation[:2]
+    ee = data.oMf[robot.ee_frame_id]
+    pe = ee.translation
+    d12, d2e = p2 - p1, pe[:2] - p2
+    o1 = float(np.arctan2(d12[1], d12[0]))
+    o2 = float(np.arctan2(d2e[1], d2e[0])) - o1
+    geo = ScaraGeometry(
+        a1=float(np.linalg.norm(d12)),
+        a2=float(np.linalg.norm(d2e)),
+        d0=float(pe[2]),
+        base_xy=p1.copy(),
+        signs=signs,
+        offsets=np.array([o1, o2]),
+        phi0=float(np.arctan2(ee.rotation[1, 0], ee.rotation[0, 0])),
+    )
+    robot._scara_geometry = geo  # type: ignore[attr-defined]
+    return geo
+
+
+def _check_q(robot: Robot, q: np.ndarray, name: str = "q") -> np.ndarray:
+    q = np.asarray(q, dtype=float)
+    if q.shape != (robot.nq,):
+        raise ScaraError(f"{name} must have shape ({robot.nq},), got {q.shape}")
+    if not np.all(np.isfinite(q)):
+        raise ScaraError(f"{name} has non-finite entries: {q.tolist()}")
+    return q
+
+
+def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
+    """Wrap angles to (-pi, pi]."""
+    return np.pi - np.mod(np.pi - np.asarray(a), 2 * np.pi)
+
+
+def transform(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """(4, 4) homogeneous transform base -> end-effector frame."""
+    q = _check_q(robot, q)
+    pin.framesForwardKinematics(robot.model, robot.data, q)
+    return robot.data.oMf[robot.ee_frame_id].homogeneous.copy()
+
+
+def pose(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """(4,) pose ``[x, y, z, phi]`` [m, m, m, rad], phi = th1 + th2 - th4 for the reference arm.
+
+    phi is the heading of the end-effector frame from Pinocchio, continued by whole turns so
+    that it is the same linear function of the joint angles everywhere (no wrap at pi).
+    """
+    geo = geometry(robot)
+    T = transform(robot, q)
+    phi_lin = geo.phi0 + geo.signs[0] * q[0] + geo.signs[1] * q[1] + geo.signs[3] * q[3]
+    heading = np.arctan2(T[1, 0], T[0, 0])
+    return np.array([T[0, 3], T[1, 3], T[2, 3], phi_lin + wrap_angle(heading - phi_lin)])
+
+
+def unwrap_phi(x: np.ndarray) -> np.ndarray:
+    """Copy of an (N, 4) pose sequence with phi unwrapped along the sequence."""
+    x = np.array(x, dtype=float)
+    x[:, 3] = np.unwrap(x[:, 3])
+    return x
+
+
+def analytic_jacobian(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """(4, 4) analytic Jacobian d[x, y, z, phi]/dq from Pinocchio's frame Jacobian."""
+    geometry(robot)
+    q = _check_q(robot, q)
+    J = pin.computeFrameJacobian(robot.model, robot.data, q, robot.ee_frame_id, LWA)
+    return np.asarray(J)[ROWS].copy()
+
+
+def analytic_jacobian_dot(robot: Robot, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    """(4, 4) time derivative of the analytic Jacobian along the joint velocity ``dq``."""
+    geometry(robot)
+    q, dq = _check_q(robot, q), _check_q(robot, dq, "dq")
+    pin.computeJointJacobiansTimeVariation(robot.model, robot.data, q, dq)
+    pin.updateFramePlacements(robot.model, robot.data)
+    dJ = pin.getFrameJacobianTimeVariation(robot.model, robot.data, robot.ee_frame_id, LWA)
+    return np.asarray(dJ)[ROWS].copy()
+
+
+def jacobian_determinant(robot: Robot, q: np.ndarray) -> float:
+    """det J_A(q); a1 a2 sin(th2) for the reference arm [m^2]."""
+    return float(np.linalg.det(analytic_jacobian(robot, q)))
+
+
+def inverse_kinematics(robot: Robot, x: np.ndarray, elbow: str = "positive") -> np.ndarray:
+    """Closed-form inverse kinematics of the pose ``x = [x, y, z, phi]``.
+
+    Args:
+        elbow: ``"positive"`` for the solution with th2 > 0 (elbow to the right of the
+            arm seen from above, counter-clockwise), ``"negative"`` for th2 < 0.
+
+    th1 is shifted by whole turns into its joint limits where possible; th4 then follows
+    from phi exactly, so that ``pose(inverse_kinematics(x)) == x`` including phi's turns.
+
+    Raises:
+        UnreachablePoseError: the point is outside the annulus the arm reaches, or a joint
+            would leave its limits.
+    """
+    if elbow not in ("positive", "negative"):
+        raise ScaraError(f"elbow must be 'positive' or 'negative', got {elbow!r}")
+    x = np.asarray(x, dtype=float)
+    if x.shape != (4,) or not np.all(np.isfinite(x)):
+        raise ScaraError(f"pose must be 4 finite numbers [x, y, z, phi], got {x!r}")
+    geo = geometry(robot)
+    a1, a2 = geo.a1, geo.a2
+    px, py = x[:2] - geo.base_xy
+    r2 = px * px + py * py
+    c2 = (r2 - a1 * a1 - a2 * a2) / (2 * a1 * a2)
+    if abs(c2) > 1.0:
+        raise UnreachablePoseError(
+            f"pose {np.round(x, 6).tolist()}: planar distance {np.sqrt(r2):.6g} m is outside "
+            f"the annulus [{abs(a1 - a2):.6g}, {a1 + a2:.6g}] m"
+        )
+    s2 = np.sqrt(max(0.0, 1.0 - c2 * c2)) * (1.0 if elbow == "positive" else -1.0)
+    u2 = np.arctan2(s2, c2)
+    u1 = np.arctan2(py, px) - np.arctan2(a2 * s2, a1 + a2 * c2)
+    s = geo.signs
+    th1 = _shift_into((u1 - geo.offsets[0]) * s[0], robot.q_lower[0], robot.q_upper[0])
+    th2 = _shift_into((u2 - geo.offsets[1]) * s[1], robot.q_lower[1], robot.q_upper[1])
+    d3 = (x[2] - geo.d0) * s[2]
+    # th4 from phi as given (no whole-turn shift: phi counts turns)
+    th4 = (x[3] - geo.phi0 - s[0] * th1 - s[1] * th2) * s[3]
+    q = np.array([th1, th2, d3, th4])
+    bad = np.flatnonzero((q < robot.q_lower - 1e-12) | (q > robot.q_upper + 1e-12))
+    if bad.size:
+        i = int(bad[0])
+        raise UnreachablePoseError(
+            f"pose {np.round(x, 6).tolist()} ({elbow} elbow): joint {robot.joint_names[i]!r} "
+            f"would be {q[i]:.6g}, outside its limits [{robot.q_lower[i]:.6g}, "
+            f"{robot.q_upper[i]:.6g}]"
+        )
+    return q
+
+
+def _shift_into(a: float, lo: float, hi: float) -> float:
+    """Shift the angle ``a`` by whole turns into [lo, hi] if one fits (else leave it)."""
+    a = float(wrap_angle(a))
+    for k in (0, 1, -1, 2, -2):
+        b = a + 2 * np.pi * k
+        if lo <= b <= hi:
+            return b
+    return a
+
+
+# Manipulability lives in its own module; it is part of this module's public interface.
+from scara.manipulability import (  # noqa: E402
+    Ellipsoid,
+    force_ellipsoid,
+    is_singular,
+    manipulability,
+    singularity_distance,
+    velocity_ellipsoid,
+)

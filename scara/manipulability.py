@@ -1,0 +1,83 @@
+"""Manipulability, singularities and the velocity and force ellipsoids of the planar arm.
+
+Only joints 1 and 2 move the end effector in the horizontal plane, so the analysis uses the
+planar Jacobian J_p: the rows x, y and the columns th1, th2 of J_A (Siciliano et al.,
+sec. 3.9). Its determinant is a1 a2 sin(th2): the arm is singular at th2 = 0 and pi.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from scara import kinematics as kin
+from scara.robot import Robot
+
+SINGULAR_RTOL = 1e-12  # sigma_i / sigma_max below which a force semi-axis is infinite
+
+
+@dataclass(frozen=True)
+class Ellipsoid:
+    """A planar manipulability ellipse at one configuration.
+
+    Attributes:
+        kind: ``"velocity"`` or ``"force"``.
+        center: (2,) end-effector position in the base plane [m].
+        directions: (2, 2) unit principal directions as columns (left singular vectors of J_p).
+        semi_axes: (2,) semi-axis lengths, in the order of ``directions``: sigma_i for velocity
+            [m/s per rad/s], 1/sigma_i for force [N per N m]; inf for a force axis at a
+            singularity.
+    """
+
+    kind: str
+    center: np.ndarray
+    directions: np.ndarray
+    semi_axes: np.ndarray
+
+    def outline(self, n: int = 200, scale: float = 1.0) -> np.ndarray:
+        """(n, 2) points on the ellipse, centred at ``center`` and scaled by ``scale``."""
+        t = np.linspace(0.0, 2 * np.pi, n)
+        circle = np.stack([np.cos(t), np.sin(t)])
+        return (
+            self.center[:, None] + scale * self.directions @ (self.semi_axes[:, None] * circle)
+        ).T
+
+
+def planar_jacobian(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """(2, 2) planar Jacobian d[x, y]/d[th1, th2] [m/rad]."""
+    kin.geometry(robot)
+    return kin.analytic_jacobian(robot, q)[:2, :2]
+
+
+def manipulability(robot: Robot, q: np.ndarray) -> float:
+    """w = sqrt(det(J_p J_p^T)) of the planar part [m^2]; |a1 a2 sin th2| for the SCARA."""
+    Jp = planar_jacobian(robot, q)
+    return float(np.sqrt(max(0.0, np.linalg.det(Jp @ Jp.T))))
+
+
+def singularity_distance(robot: Robot, q: np.ndarray) -> float:
+    """Smallest singular value of J_p [m/rad]: zero exactly at a singularity."""
+    return float(np.linalg.svd(planar_jacobian(robot, q), compute_uv=False)[-1])
+
+
+def is_singular(robot: Robot, q: np.ndarray, tol: float = 1e-6) -> bool:
+    """True when :func:`singularity_distance` is below ``tol`` [m/rad]."""
+    return singularity_distance(robot, q) < tol
+
+
+def velocity_ellipsoid(robot: Robot, q: np.ndarray) -> Ellipsoid:
+    """Velocity ellipse v^T (J_p J_p^T)^-1 v = 1 for unit-norm joint velocities."""
+    U, sigma, _ = np.linalg.svd(planar_jacobian(robot, q))
+    return Ellipsoid("velocity", kin.pose(robot, q)[:2], U, sigma)
+
+
+def force_ellipsoid(robot: Robot, q: np.ndarray) -> Ellipsoid:
+    """Force ellipse f^T (J_p J_p^T) f = 1 for unit-norm joint torques (kineto-statics duality).
+
+    Same directions as the velocity ellipse, reciprocal semi-axes.
+    """
+    U, sigma, _ = np.linalg.svd(planar_jacobian(robot, q))
+    regular = sigma > SINGULAR_RTOL * sigma[0]
+    axes = np.where(regular, 1.0 / np.where(regular, sigma, 1.0), np.inf)
+    return Ellipsoid("force", kin.pose(robot, q)[:2], U, axes)

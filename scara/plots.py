@@ -1,0 +1,122 @@
+"""Figures (Matplotlib, object-oriented API: no pyplot state, no display needed)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from scara import kinematics as kin
+from scara.io import atomic_path
+from scara.robot import Robot
+
+AXIS_LABELS = ["x [m]", "y [m]", "z [m]", "phi [rad]"]
+COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown"]
+
+
+def save(fig: Figure, path: Path) -> Path:
+    """Write ``fig`` as PNG atomically (a crash leaves no half-written file)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
+    return path
+
+
+def _arm_xy(robot: Robot, q: np.ndarray) -> np.ndarray:
+    geo = kin.geometry(robot)
+    u1 = geo.signs[0] * q[0] + geo.offsets[0]
+    elbow = geo.base_xy + geo.a1 * np.array([np.cos(u1), np.sin(u1)])
+    return np.stack([geo.base_xy, elbow, kin.pose(robot, q)[:2]])
+
+
+def ellipsoid_figure(robot: Robot, q: np.ndarray, title: str = "") -> Figure:
+    """The arm seen from above with its velocity (left) and force (right) ellipses."""
+    fig = Figure(figsize=(10, 4.6), layout="constrained")
+    axes = fig.subplots(1, 2)
+    arm = _arm_xy(robot, q)
+    for ax, ell, color in zip(
+        axes,
+        (kin.velocity_ellipsoid(robot, q), kin.force_ellipsoid(robot, q)),
+        ("tab:blue", "tab:red"),
+    ):
+        finite = np.isfinite(ell.semi_axes)
+        biggest = float(np.max(ell.semi_axes[finite])) if finite.any() else 1.0
+        scale = 0.35 / biggest  # draw the longest semi-axis 0.35 m long
+        ax.plot(arm[:, 0], arm[:, 1], "-o", color="0.3", lw=4, ms=8, label="arm")
+        if finite.all():
+            pts = ell.outline(scale=scale)
+            ax.fill(pts[:, 0], pts[:, 1], color=color, alpha=0.25)
+            ax.plot(
+                pts[:, 0], pts[:, 1], color=color, lw=2, label=f"{ell.kind} ellipse (x{scale:.3g})"
+            )
+        for k in range(2):
+            d = ell.directions[:, k] * min(ell.semi_axes[k], 1e3 * biggest) * scale
+            ax.plot(*np.stack([ell.center - d, ell.center + d]).T, "--", color=color, lw=1)
+        unit = "m/s per rad/s" if ell.kind == "velocity" else "N per N m"
+        ax.set_title(f"{ell.kind}: semi-axes {ell.semi_axes[0]:.3g}, {ell.semi_axes[1]:.3g} {unit}")
+        reach = kin.geometry(robot).a1 + kin.geometry(robot).a2
+        ax.set_xlim(-0.15 * reach, 1.45 * reach)
+        ax.set_ylim(-0.6 * reach, 0.6 * reach)
+        ax.set_aspect("equal")
+        ax.grid(True, alpha=0.3)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.legend(loc="lower left", fontsize=8)
+    fig.suptitle(title or f"Manipulability ellipses, q = {np.round(q, 3).tolist()}")
+    return fig
+
+
+def save_ellipsoid_figures(robot: Robot, th2_deg: Sequence[float], out: Path) -> list[Path]:
+    """One figure per th2 value (th1 = 0, mid stroke, th4 = 0)."""
+    paths = []
+    mid = 0.5 * (robot.q_lower[2] + robot.q_upper[2])
+    for th2 in th2_deg:
+        q = np.array([0.0, np.radians(th2), mid, 0.0])
+        w = kin.manipulability(robot, q)
+        fig = ellipsoid_figure(robot, q, f"th2 = {th2:g} deg: w = {w:.4f} m^2")
+        paths.append(save(fig, Path(out) / f"ellipsoids_th2_{th2:g}deg.png"))
+    return paths
+
+
+def save_manipulability_figure(robot: Robot, out: Path) -> Path:
+    """w = sqrt(det(J_p J_p^T)) against th2 over its joint range."""
+    th2 = np.linspace(robot.q_lower[1], robot.q_upper[1], 721)
+    mid = 0.5 * (robot.q_lower[2] + robot.q_upper[2])
+    w = [kin.manipulability(robot, np.array([0.0, t, mid, 0.0])) for t in th2]
+    fig = Figure(figsize=(7, 3.8), layout="constrained")
+    ax = fig.subplots()
+    ax.plot(np.degrees(th2), w, lw=2)
+    ax.axvline(0.0, color="tab:red", ls="--", label="singularity th2 = 0")
+    ax.set_xlabel("th2 [deg]")
+    ax.set_ylabel("w [m^2]")
+    ax.set_title("Manipulability of the planar arm (th1 has no effect)")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    return save(fig, Path(out) / "manipulability_vs_th2.png")
+
+
+def time_series_figure(
+    t: np.ndarray,
+    series: dict[str, np.ndarray],
+    ylabels: Sequence[str],
+    title: str,
+    logy: bool = False,
+) -> Figure:
+    """Rows of subplots sharing the time axis; each series is (N, k), column j on row j."""
+    n_rows = len(ylabels)
+    fig = Figure(figsize=(9, 1.9 * n_rows + 0.8), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(n_rows, 1, sharex=True))
+    for (name, values), color in zip(series.items(), COLORS * 4):
+        v = np.asarray(values).reshape(len(t), -1)
+        for j, ax in enumerate(axes[: v.shape[1]]):
+            y = np.abs(v[:, j]) if logy else v[:, j]
+            (ax.semilogy if logy else ax.plot)(t, y, color=color, lw=1.2, label=name)
+    for ax, label in zip(axes, ylabels):
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=8, ncol=min(3, len(series)))
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(title)
+    return fig

@@ -1,0 +1,237 @@
+"""Load a robot from its URDF: Pinocchio model, motor data and end-effector frame.
+
+The URDF is read twice, for two different purposes: yourdfpy parses and validates the
+kinematic tree and the inertial blocks, and lxml reads the ``<transmission>`` blocks with
+their extension elements (``<rotorInertia>``, ``<viscousFriction>``), which yourdfpy does
+not keep. Pinocchio then builds the model from the same XML text.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from lxml import etree
+
+from scara.errors import FrameNotFoundError, MotorDataError, ScaraError, UrdfError
+from scara.urdf import check_inertials, parse_urdf
+
+#: The reference SCARA shipped with the project.
+DEFAULT_URDF = Path(__file__).resolve().parent.parent / "robots" / "scara" / "scara.urdf"
+GRAVITY = 9.81  # [m/s^2]
+
+
+@dataclass
+class Robot:
+    """A Pinocchio model with the motor data and the end-effector frame.
+
+    Attributes:
+        model: Pinocchio model; ``armature = k_r^2 I_m`` and ``damping = F_v`` are set.
+        data: Pinocchio data for ``model`` (not thread-safe: use :meth:`copy` per thread).
+        urdf_path: file the robot came from.
+        ee_frame: name of the end-effector frame.
+        ee_frame_id: Pinocchio frame index of ``ee_frame``.
+        joint_names: the movable joints, in configuration order.
+        q_lower, q_upper: position limits [rad or m].
+        velocity_limit: [rad/s or m/s].  effort_limit: [N m or N].
+        gear_ratio: k_r [-] (rad/m for a screw).  rotor_inertia: I_m [kg m^2].
+        motor_friction: f_m [N m s/rad], motor side.
+        viscous_friction: F_v = k_r^2 f_m, joint side [N m s/rad or N s/m].
+        coulomb_friction: from the URDF ``<dynamics friction>`` [N m or N], zero if absent.
+        payload: point mass at the end-effector frame [kg].
+    """
+
+    model: pin.Model
+    data: pin.Data
+    urdf_path: Path
+    ee_frame: str
+    ee_frame_id: int
+    joint_names: list[str]
+    q_lower: np.ndarray
+    q_upper: np.ndarray
+    velocity_limit: np.ndarray
+    effort_limit: np.ndarray
+    gear_ratio: np.ndarray
+    rotor_inertia: np.ndarray
+    motor_friction: np.ndarray
+    viscous_friction: np.ndarray
+    coulomb_friction: np.ndarray
+    payload: float = 0.0
+    link_masses: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def nq(self) -> int:
+        return int(self.model.nq)
+
+    @property
+    def armature(self) -> np.ndarray:
+        """Reflected rotor inertia k_r^2 I_m per joint [kg m^2 or kg]."""
+        return np.asarray(self.model.armature, dtype=float).copy()
+
+    def copy(self) -> Robot:
+        """An independent robot (own model and data), e.g. to perturb parameters."""
+        model = self.model.copy()
+        other = copy.copy(self)
+        other.model = model
+        other.data = model.createData()
+        return other
+
+    def joint_kind(self, i: int) -> str:
+        """``"R"`` for a revolute joint, ``"P"`` for a prismatic one (index into q)."""
+        name = self.model.joints[i + 1].shortname()
+        if "Prismatic" in name or name.startswith("JointModelP"):
+            return "P"
+        return "R"
+
+
+def load_robot(
+    urdf: str | Path | None = None,
+    payload: float = 0.0,
+    ee_frame: str = "flange",
+    strict: bool = True,
+) -> Robot:
+    """Build a :class:`Robot` from a URDF.
+
+    Args:
+        urdf: path of the URDF; ``None`` loads the reference SCARA.
+        payload: point mass added at ``ee_frame`` [kg], >= 0.
+        ee_frame: name of the end-effector frame (a link or joint name).
+        strict: if True (the SCARA's own URDFs), every movable joint needs a
+            ``<transmission>`` with gear ratio, rotor inertia and viscous friction, and every
+            ``<inertial>`` a mass > 0. If False (other robots, e.g. example-robot-data),
+            joints without motor data get zero armature and friction, and massless frame
+            links (mass 0 and a zero tensor) are accepted.
+
+    Raises:
+        UrdfError: missing file, malformed XML, not a URDF, non-physical inertial data.
+        MotorDataError: missing, negative or contradictory motor data.
+        FrameNotFoundError: ``ee_frame`` is not a frame of the model.
+        ScaraError: negative payload.
+    """
+    path = Path(urdf) if urdf is not None else DEFAULT_URDF
+    if not np.isfinite(payload) or payload < 0.0:
+        raise ScaraError(f"payload must be a finite mass >= 0 kg, got {payload!r}")
+    xml, doc = parse_urdf(path)
+    check_inertials(doc, path, allow_massless=not strict)
+    try:
+        model = pin.buildModelFromXML(xml)
+    except (RuntimeError, ValueError) as exc:
+        raise UrdfError(f"Pinocchio cannot build a model: {exc}", path) from exc
+    if model.nq != model.nv or model.nq == 0:
+        raise UrdfError(
+            f"expected a fixed-base arm with 1-DOF joints, got nq={model.nq}, nv={model.nv}", path
+        )
+
+    names = [model.names[i] for i in range(1, model.njoints)]
+    joints = {j.name: j for j in doc.joints}
+    motors = _read_motors(xml, path, names, joints, strict)
+    k_r, I_m, f_m = (np.array([motors[n][k] for n in names]) for k in range(3))
+    F_v = k_r**2 * f_m
+    for i, n in enumerate(names):
+        damping = _attr_float(joints[n].dynamics, "damping")
+        if damping is not None and damping != 0.0 and not np.isclose(damping, F_v[i], rtol=1e-6):
+            raise MotorDataError(
+                f"joint {n!r}: <dynamics damping={damping}> contradicts k_r^2 f_m = "
+                f"{k_r[i]:g}^2 * {f_m[i]:g} = {F_v[i]:g}; remove one or make them agree",
+                path,
+            )
+    coulomb = np.array([_attr_float(joints[n].dynamics, "friction") or 0.0 for n in names])
+    if np.any(coulomb < 0):
+        raise MotorDataError(f"negative Coulomb friction {coulomb.tolist()}", path)
+
+    model.armature = k_r**2 * I_m
+    model.damping = F_v
+    model.friction = coulomb
+    if not model.existFrame(ee_frame):
+        raise FrameNotFoundError(ee_frame, [f.name for f in model.frames])
+    fid = model.getFrameId(ee_frame)
+    if payload > 0.0:
+        frame = model.frames[fid]
+        point_mass = pin.Inertia(payload, np.zeros(3), np.zeros((3, 3)))
+        model.inertias[frame.parentJoint] += frame.placement.act(point_mass)
+
+    return Robot(
+        model=model,
+        data=model.createData(),
+        urdf_path=path,
+        ee_frame=ee_frame,
+        ee_frame_id=fid,
+        joint_names=names,
+        q_lower=np.array(model.lowerPositionLimit, dtype=float),
+        q_upper=np.array(model.upperPositionLimit, dtype=float),
+        velocity_limit=np.array(model.velocityLimit, dtype=float),
+        effort_limit=np.array(model.effortLimit, dtype=float),
+        gear_ratio=k_r,
+        rotor_inertia=I_m,
+        motor_friction=f_m,
+        viscous_friction=F_v,
+        coulomb_friction=coulomb,
+        payload=float(payload),
+        link_masses={ln.name: float(ln.inertial.mass) for ln in doc.links if ln.inertial},
+    )
+
+
+def _attr_float(obj: object, name: str) -> float | None:
+    value = getattr(obj, name, None) if obj is not None else None
+    return None if value is None else float(value)
+
+
+def _read_motors(
+    xml: str, path: Path, names: list[str], joints: dict, required: bool
+) -> dict[str, tuple[float, float, float]]:
+    """Gear ratio, rotor inertia and motor friction per joint from ``<transmission>``."""
+    root = etree.fromstring(xml.encode())
+    found: dict[str, tuple[float, float, float]] = {}
+    for tr in root.findall("transmission"):
+        joint_el = tr.find("joint")
+        actuator = tr.find("actuator")
+        if joint_el is None or actuator is None:
+            raise MotorDataError(
+                f"transmission {tr.get('name')!r} needs a <joint> and an <actuator>", path
+            )
+        jname = joint_el.get("name")
+        if jname not in joints:
+            raise MotorDataError(
+                f"transmission {tr.get('name')!r} names unknown joint {jname!r}", path
+            )
+        if jname in found:
+            raise MotorDataError(f"joint {jname!r} has two transmissions", path)
+        values = []
+        for tag, default in (
+            ("mechanicalReduction", 1.0),
+            ("rotorInertia", 0.0),
+            ("viscousFriction", 0.0),
+        ):
+            el = actuator.find(tag)
+            if (el is None or not (el.text or "").strip()) and not required:
+                values.append(default)
+                continue
+            if el is None or not (el.text or "").strip():
+                raise MotorDataError(
+                    f"transmission {tr.get('name')!r} (joint {jname!r}): <actuator> has no <{tag}>",
+                    path,
+                )
+            try:
+                v = float(el.text)
+            except ValueError:
+                raise MotorDataError(
+                    f"joint {jname!r}: <{tag}> is not a number: {el.text!r}", path
+                ) from None
+            if not np.isfinite(v) or v < 0 or (tag == "mechanicalReduction" and v == 0):
+                allowed = "> 0" if tag == "mechanicalReduction" else ">= 0"
+                raise MotorDataError(f"joint {jname!r}: <{tag}> = {v:g}, must be {allowed}", path)
+            values.append(v)
+        found[jname] = (values[0], values[1], values[2])
+    for n in names:
+        if n not in found:
+            if required:
+                raise MotorDataError(
+                    f"movable joint {n!r} has no <transmission> with motor data "
+                    "(mechanicalReduction, rotorInertia, viscousFriction)",
+                    path,
+                )
+            found[n] = (1.0, 0.0, 0.0)
+    return found

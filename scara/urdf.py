@@ -1,0 +1,186 @@
+"""URDF files: parse and validate with yourdfpy, write variants, find example robots."""
+
+from __future__ import annotations
+
+import importlib.metadata
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+import yourdfpy
+from lxml import etree
+
+from scara.errors import UrdfError
+
+INERTIA_TOL = 1e-12  # [kg m^2] slack on positive definiteness and the triangle inequality
+
+
+def parse_urdf(path: Path) -> tuple[str, yourdfpy.Robot]:
+    """Read ``path`` and return its XML text and the yourdfpy robot description."""
+    if not path.is_file():
+        raise UrdfError("file not found", path)
+    xml = path.read_text(encoding="utf-8", errors="replace")
+    try:
+        root = etree.fromstring(xml.encode())
+    except etree.XMLSyntaxError as exc:
+        raise UrdfError(f"malformed XML: {exc}", path) from None
+    if root.tag != "robot":
+        raise UrdfError(f"not a URDF: the root element is <{root.tag}>, expected <robot>", path)
+    try:
+        urdf = yourdfpy.URDF.load(
+            str(path), build_scene_graph=False, load_meshes=False, build_collision_scene_graph=False
+        )
+    except Exception as exc:  # yourdfpy raises many kinds; report them as ours
+        raise UrdfError(f"invalid URDF: {exc}", path) from None
+    return xml, urdf.robot
+
+
+def check_inertials(doc: yourdfpy.Robot, path: Path, allow_massless: bool = False) -> None:
+    """Every ``<inertial>`` has a positive mass and a physical inertia tensor.
+
+    A physical tensor is symmetric positive definite and its principal moments satisfy the
+    triangle inequality I_a + I_b >= I_c (with :data:`INERTIA_TOL` slack). With
+    ``allow_massless``, a frame link with mass 0 and a zero tensor is accepted.
+    """
+    for link in doc.links:
+        inertial = link.inertial
+        if inertial is None:
+            continue
+        mass = inertial.mass
+        inertia = np.asarray(inertial.inertia, dtype=float)
+        if allow_massless and mass == 0.0 and not np.any(inertia):
+            continue
+        if mass is None or not np.isfinite(mass) or mass <= 0.0:
+            raise UrdfError(f"link {link.name!r}: mass must be > 0 kg, got {mass}", path)
+        if not np.all(np.isfinite(inertia)):
+            raise UrdfError(f"link {link.name!r}: inertia has non-finite entries", path)
+        moments = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+        if moments[0] <= 0.0:
+            raise UrdfError(
+                f"link {link.name!r}: inertia is not positive definite "
+                f"(principal moments {np.round(moments, 9).tolist()} kg m^2)",
+                path,
+            )
+        if moments[0] + moments[1] < moments[2] - INERTIA_TOL:
+            raise UrdfError(
+                f"link {link.name!r}: principal moments {np.round(moments, 9).tolist()} kg m^2 "
+                "violate the triangle inequality I1 + I2 >= I3",
+                path,
+            )
+
+
+def example_robot_urdf(relative: str) -> Path:
+    """Path of a URDF in example-robot-data, e.g. ``"ur_description/urdf/ur5_robot.urdf"``."""
+    try:
+        files = importlib.metadata.files("example-robot-data") or []
+    except importlib.metadata.PackageNotFoundError:
+        raise UrdfError(
+            "example-robot-data is not installed (pip install example-robot-data)"
+        ) from None
+    suffix = "robots/" + relative.strip("/")
+    for f in files:
+        if str(f).endswith(suffix):
+            return Path(str(f.locate())).resolve()
+    raise UrdfError(f"example-robot-data has no {relative!r}")
+
+
+def write_variant(
+    out: str | Path,
+    urdf: str | Path | None = None,
+    *,
+    a1: float | None = None,
+    a2: float | None = None,
+    d0: float | None = None,
+    masses: Mapping[str, float] | None = None,
+    motors: Mapping[str, Mapping[str, float]] | None = None,
+) -> Path:
+    """Write a copy of a SCARA URDF with changed link lengths, masses or motor data.
+
+    Args:
+        out: file to write.
+        urdf: source URDF (default: the reference SCARA).
+        a1, a2: new lengths of links 1 and 2 [m] (the joint origins that carry them and the
+            link's centre of mass, visual box and cuboid inertia follow).
+        d0: new height of the base column [m].
+        masses: link name -> new mass [kg]; the inertia tensor scales with the mass.
+        motors: joint name -> {"mechanicalReduction"|"rotorInertia"|"viscousFriction": value}.
+
+    The geometry is edited through yourdfpy; the transmissions, which yourdfpy does not
+    keep, are copied from the source and edited with lxml.
+    """
+    from scara.robot import DEFAULT_URDF
+
+    src = Path(urdf) if urdf is not None else DEFAULT_URDF
+    xml, _ = parse_urdf(src)
+    u = yourdfpy.URDF.load(str(src), build_scene_graph=False, load_meshes=False)
+    robot = u.robot
+    joints = {j.name: j for j in robot.joints}
+    links = {ln.name: ln for ln in robot.links}
+    by_parent: dict[str, list] = {}
+    for j in robot.joints:
+        by_parent.setdefault(j.parent, []).append(j)
+
+    if d0 is not None:
+        _first_joint(robot).origin[2, 3] = d0
+        base = links[_first_joint(robot).parent]
+        for v in base.visuals:
+            if v.geometry.cylinder is not None:
+                v.geometry.cylinder.length = d0 - 0.1
+                v.origin[2, 3] = (d0 - 0.1) / 2
+    for length, link_name in ((a1, "link1"), (a2, "link2")):
+        if length is None:
+            continue
+        if length <= 0:
+            raise UrdfError(f"link length must be > 0 m, got {length}", src)
+        link = links[link_name]
+        for j in by_parent.get(link_name, []):
+            j.origin[0, 3] = length
+        _resize_link(link, length)
+    for name, mass in (masses or {}).items():
+        if name not in links or links[name].inertial is None:
+            raise UrdfError(f"no link {name!r} with an <inertial> block", src)
+        inertial = links[name].inertial
+        inertial.inertia = np.asarray(inertial.inertia) * (mass / inertial.mass)
+        inertial.mass = mass
+    for name in motors or {}:
+        if name not in joints:
+            raise UrdfError(f"no joint {name!r} for motor data", src)
+
+    tree = u.write_xml()
+    root = tree.getroot() if hasattr(tree, "getroot") else tree
+    for tr in etree.fromstring(xml.encode()).findall("transmission"):
+        jname = tr.find("joint").get("name") if tr.find("joint") is not None else None
+        actuator = tr.find("actuator")
+        for tag, value in (motors or {}).get(jname or "", {}).items():
+            el = actuator.find(tag) if actuator is not None else None
+            if el is None:
+                raise UrdfError(f"transmission of {jname!r} has no <{tag}> to change", src)
+            el.text = repr(float(value))
+        root.append(tr)
+    out = Path(out)
+    out.write_bytes(etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="utf-8"))
+    return out
+
+
+def _first_joint(robot: yourdfpy.Robot):
+    children = {j.child for j in robot.joints}
+    roots = [j for j in robot.joints if j.parent not in children]
+    return roots[0]
+
+
+def _resize_link(link, length: float) -> None:
+    """Move the centre of mass to mid-link and refit a cuboid inertia to the new length."""
+    inertial = link.inertial
+    if inertial is not None:
+        inertial.origin[0, 3] = length / 2
+    for v in link.visuals:
+        box = v.geometry.box
+        if box is None:
+            continue
+        box.size = np.array([length, box.size[1], box.size[2]])
+        v.origin[0, 3] = length / 2
+        if inertial is not None:
+            m, (lx, w, h) = inertial.mass, box.size
+            inertial.inertia = np.diag(
+                [m / 12 * (w**2 + h**2), m / 12 * (lx**2 + h**2), m / 12 * (lx**2 + w**2)]
+            )
