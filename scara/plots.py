@@ -120,3 +120,44 @@ def time_series_figure(
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(title)
     return fig
+
+
+def trajectory_3d_figure(traj, dt: float = 0.01) -> Figure:
+    """The path in 3-D with numbered waypoints (blended ones marked)."""
+    t = np.arange(0.0, traj.duration + dt / 2, dt)
+    x = traj.sample(t).x
+    fig = Figure(figsize=(8, 7), layout="constrained")
+    ax = fig.add_subplot(projection="3d")
+    ax.plot(x[:, 0], x[:, 1], x[:, 2], color="tab:blue", lw=1.8, label="path")
+    wps = traj.waypoints
+    ax.scatter(wps[:, 0], wps[:, 1], wps[:, 2], color="k", s=14)
+    for k, w in enumerate(wps):
+        color = "tab:red" if k in traj.blended else "k"
+        ax.text(w[0], w[1], w[2] + 0.01, str(k + 1), fontsize=8, color=color)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.set_title(f"{traj.name}: {len(wps)} waypoints, {traj.duration:g} s (red: via-point blends)")
+    return fig
+
+
+def trajectory_time_figure(traj, dt: float = 0.01) -> Figure:
+    """Position, velocity and acceleration against time, one column per quantity."""
+    t = np.arange(0.0, traj.duration + dt / 2, dt)
+    s = traj.sample(t)
+    fig = Figure(figsize=(13, 8), layout="constrained")
+    axes = fig.subplots(4, 3, sharex=True)
+    units = [("m", "m/s", "m/s^2")] * 3 + [("rad", "rad/s", "rad/s^2")]
+    for row, name in enumerate(["x", "y", "z", "phi"]):
+        for col, (values, kind) in enumerate(zip((s.x, s.xdot, s.xddot), ("", "dot ", "ddot "))):
+            ax = axes[row, col]
+            ax.plot(t, values[:, row], color=COLORS[row], lw=1.1)
+            for tk in traj.knot_times:
+                ax.axvline(tk, color="0.85", lw=0.6, zorder=0)
+            ax.set_ylabel(f"{name} {kind}[{units[row][col]}]")
+            ax.grid(True, alpha=0.3)
+    for col, title in enumerate(("position", "velocity", "acceleration")):
+        axes[0, col].set_title(title)
+        axes[-1, col].set_xlabel("t [s]")
+    fig.suptitle(f"{traj.name}: operational-space trajectory (grey: knot times)")
+    return fig

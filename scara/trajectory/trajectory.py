@@ -1,0 +1,155 @@
+"""The sampled operational-space trajectory: a superposition of timed primitive motions.
+
+Each primitive i moves the pose by ``p_i(u_i(t)) - p_i(0)`` with its own timing law u_i(t)
+(0 before its window, 1 after). The trajectory is the start pose plus the sum of these
+displacements. Without blends the windows are adjacent, so each waypoint is reached exactly
+at its knot time. A via-point blend at a waypoint starts the next primitive ``dt_blend``
+before the previous one ends; the two motions superpose and the arm passes near the via
+point without stopping (Siciliano et al., sec. 4.3.2). Derivatives are analytic.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import NamedTuple, Protocol
+
+import numpy as np
+
+from scara.errors import ScaraError, ScenarioError, UnreachablePoseError
+from scara.trajectory.primitives import Primitive
+
+
+class TimingLaw(Protocol):
+    t0: float
+    t1: float
+
+    def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+
+class TrajectorySample(NamedTuple):
+    """Desired pose and its derivatives, each ``[x, y, z, phi]``: (4,) or (N, 4)."""
+
+    x: np.ndarray  # [m, m, m, rad]
+    xdot: np.ndarray  # [m/s, m/s, m/s, rad/s]
+    xddot: np.ndarray  # [m/s^2, m/s^2, m/s^2, rad/s^2]
+
+
+@dataclass(frozen=True)
+class Feasibility:
+    """Result of :meth:`Trajectory.check_feasible`.
+
+    Attributes:
+        min_singularity_distance: smallest singular value of the planar Jacobian along the
+            path [m/rad] (0 at a singularity).
+        time_of_min: when it occurs [s].
+        min_abs_sin_th2: the same closeness as |sin th2| [-].
+        n_samples: how many samples were checked.
+    """
+
+    min_singularity_distance: float
+    time_of_min: float
+    min_abs_sin_th2: float
+    n_samples: int
+
+
+class Trajectory:
+    """Operational-space trajectory ``[x, y, z, phi](t)`` on [0, duration]."""
+
+    def __init__(
+        self,
+        primitives: Sequence[Primitive],
+        laws: Sequence[TimingLaw],
+        knot_times: np.ndarray,
+        blended: Sequence[int] = (),
+        name: str = "trajectory",
+        elbow: str = "positive",
+    ) -> None:
+        if len(primitives) != len(laws) or not primitives:
+            raise ScenarioError("a trajectory needs one timing law per primitive, and at least one")
+        self.primitives = list(primitives)
+        self.laws = list(laws)
+        self.knot_times = np.asarray(knot_times, dtype=float)  # [s] waypoint k nominally at t_k
+        self.blended = tuple(blended)  # 0-based indices of blended waypoints
+        self.name = name
+        self.elbow = elbow
+        self.start = np.asarray(primitives[0].start, dtype=float)
+        self._p0 = np.stack([p.evaluate(np.zeros(1))[0][0] for p in self.primitives])
+
+    @property
+    def duration(self) -> float:
+        """Total time [s]."""
+        return float(self.knot_times[-1])
+
+    @property
+    def waypoints(self) -> np.ndarray:
+        """(K, 4) waypoints: the start of each primitive and the end of the last."""
+        return np.stack([p.start for p in self.primitives] + [self.primitives[-1].end])
+
+    def sample(self, t: float | np.ndarray) -> TrajectorySample:
+        """x, xdot, xddot at the time ``t`` (scalar -> (4,), array (N,) -> (N, 4)).
+
+        Times outside [0, duration] are clamped: the arm rests at the start or the end.
+        """
+        scalar = np.ndim(t) == 0
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        if not np.all(np.isfinite(tt)):
+            raise ScaraError("sample times must be finite")
+        x = np.broadcast_to(self.start, (tt.shape[0], 4)).copy()
+        xd = np.zeros_like(x)
+        xdd = np.zeros_like(x)
+        for prim, law, p0 in zip(self.primitives, self.laws, self._p0):
+            u, du, ddu = law.evaluate(tt)
+            moving = (u > 0.0) | (du != 0.0)
+            done = ~moving & (u >= 1.0)
+            if np.any(done):
+                x[done] += prim.end - p0
+            if np.any(moving):
+                p, dp, ddp = prim.evaluate(u[moving])
+                dum, ddum = du[moving, None], ddu[moving, None]
+                x[moving] += p - p0
+                xd[moving] += dp * dum
+                xdd[moving] += ddp * dum**2 + dp * ddum
+        if scalar:
+            return TrajectorySample(x[0], xd[0], xdd[0])
+        return TrajectorySample(x, xd, xdd)
+
+    def segment_at(self, t: float) -> int:
+        """Index of the primitive whose window contains ``t`` (the later one in a blend)."""
+        for i in range(len(self.laws) - 1, -1, -1):
+            if t >= self.laws[i].t0:
+                return i
+        return 0
+
+    def describe_segment(self, i: int) -> str:
+        p = self.primitives[i]
+        return f"segment {i + 1} ({p.name}, waypoints {i + 1} -> {i + 2})"
+
+    def check_feasible(self, robot: object, dt: float = 0.01) -> Feasibility:
+        """Check every sample against the workspace annulus and the joint limits.
+
+        Each sample goes through the closed-form inverse kinematics with this trajectory's
+        elbow choice.
+
+        Raises:
+            ScenarioError: names the first offending time and segment.
+        """
+        from scara import kinematics as kin
+
+        n = int(np.ceil(self.duration / dt)) + 1
+        times = np.linspace(0.0, self.duration, n)
+        xs = self.sample(times).x
+        best, t_best, sin_min = np.inf, 0.0, np.inf
+        for t, x in zip(times, xs):
+            try:
+                q = kin.inverse_kinematics(robot, x, self.elbow)  # type: ignore[arg-type]
+            except UnreachablePoseError as exc:
+                raise ScenarioError(
+                    f"{self.name}: infeasible at t = {t:.3f} s in "
+                    f"{self.describe_segment(self.segment_at(t))}: {exc}"
+                ) from None
+            d = kin.singularity_distance(robot, q)  # type: ignore[arg-type]
+            if d < best:
+                best, t_best = d, float(t)
+            sin_min = min(sin_min, abs(float(np.sin(q[1]))))
+        return Feasibility(float(best), t_best, float(sin_min), n)
