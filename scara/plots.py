@@ -161,3 +161,40 @@ def trajectory_time_figure(traj, dt: float = 0.01) -> Figure:
         axes[-1, col].set_xlabel("t [s]")
     fig.suptitle(f"{traj.name}: operational-space trajectory (grey: knot times)")
     return fig
+
+
+def clik_error_figure(results: dict) -> Figure:
+    """Position error norm (tracked components) and orientation error, per scheme, log scale."""
+    fig = Figure(figsize=(10, 6), layout="constrained")
+    ax_p, ax_o = fig.subplots(2, 1, sharex=True)
+    for (name, res), color in zip(results.items(), COLORS):
+        e = res.error()
+        ax_p.semilogy(
+            res.t, np.maximum(res.position_error(), 1e-12), color=color, lw=1.1, label=name
+        )
+        ax_o.semilogy(res.t, np.maximum(np.abs(e[:, 3]), 1e-12), color=color, lw=1.1, label=name)
+    ax_p.set_ylabel("|position error| [m]")
+    ax_o.set_ylabel("|phi error| [rad]")
+    ax_o.set_xlabel("t [s]")
+    for ax in (ax_p, ax_o):
+        ax.grid(True, which="both", alpha=0.3)
+    ax_p.legend(ncol=4, fontsize=8, loc="upper right")
+    fig.suptitle("CLIK tracking errors (pseudoinverse: y, z only; x is relaxed)")
+    return fig
+
+
+def clik_manipulability_figure(results: dict) -> Figure:
+    """Manipulability along the runs: planar w and the (y, z, phi) w the pseudoinverse climbs."""
+    fig = Figure(figsize=(10, 5.5), layout="constrained")
+    ax_w, ax_r = fig.subplots(2, 1, sharex=True)
+    for (name, res), color in zip(results.items(), COLORS):
+        ax_w.plot(res.t, res.manipulability, color=color, lw=1.2, label=name)
+        ax_r.plot(res.t, res.manipulability_reduced, color=color, lw=1.2, label=name)
+    ax_w.set_ylabel("planar w = |a1 a2 sin th2| [m^2]")
+    ax_r.set_ylabel("w of rows y, z, phi [m]")
+    ax_r.set_xlabel("t [s]")
+    for ax in (ax_w, ax_r):
+        ax.grid(True, alpha=0.3)
+    ax_w.legend(fontsize=8)
+    fig.suptitle("Manipulability along the CLIK runs")
+    return fig

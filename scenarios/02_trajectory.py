@@ -16,7 +16,8 @@ print(
 )
 print(
     f"feasible; closest to a singularity at t = {report.time_of_min:.2f} s "
-    f"(sigma_min = {report.min_singularity_distance:.3f} m/rad, |sin th2| >= {report.min_abs_sin_th2:.3f})"
+    f"(sigma_min = {report.min_singularity_distance:.3f} m/rad, "
+    f"|sin th2| >= {report.min_abs_sin_th2:.3f})"
 )
 print(plots.save(plots.trajectory_3d_figure(traj), out / "trajectory_3d.png"))
 print(plots.save(plots.trajectory_time_figure(traj), out / "trajectory_time.png"))

@@ -1,4 +1,4 @@
-"""Trajectory planner: continuity, exact waypoints, analytic derivatives, arcs, blends, validation."""
+"""Trajectory planner: continuity, exact waypoints, derivatives, arcs, blends, validation."""
 
 from __future__ import annotations
 

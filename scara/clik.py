@@ -1,0 +1,334 @@
+"""Closed-loop inverse kinematics (Siciliano et al., sec. 3.7): four schemes, one result type.
+
+All schemes run in discrete time on the grid t_k = k dt with the error
+``e = x_d - x_e`` (orientation component wrapped to (-pi, pi]):
+
+* ``inverse``: dq = J_A^-1 (xdot_d + K e), default K = 100 I.
+* ``transpose``: dq = J_A^T K e, default K = I.
+* ``pseudoinverse``: x relaxed, J = rows (y, z, phi) of J_A;
+  dq = J^+ (xdot_d + K e) + (I - J^+ J) k0 (dw/dq)^T with w = sqrt(det(J J^T)),
+  default K = I, k0 = 1.
+* ``second_order``: ddq = J_A^-1 (xddot_d + KD edot + KP e - Jdot_A dq), edot = xdot_d - J_A dq,
+  defaults KP = 50 I, KD = 150 I.
+
+Integration rule: first-order schemes use explicit Euler, ``q_{k+1} = q_k + dt dq_k`` (the
+seed's rule); the second-order scheme holds ddq_k over the step and integrates it exactly,
+``q_{k+1} = q_k + dt dq_k + dt^2/2 ddq_k``, ``dq_{k+1} = dq_k + dt ddq_k``.
+
+Singularities: J_A is inverted only while ``|det J_A| / (a1 a2) = |sin th2|`` stays above
+``sin_min`` (default :data:`SIN_MIN`); for the pseudoinverse scheme, whose reduced Jacobian
+loses rank elsewhere (c1 = c12 = 0), the measure is ``w_r / (a1 + a2)``. Below it the
+run stops with a :class:`~scara.errors.SingularityError`, unless ``damping=lambda0`` asks for a damped
+least-squares inverse ``J^T (J J^T + lambda^2 I)^-1`` with the variable damping
+``lambda^2 = lambda0^2 (1 - (s / sin_min)^2)`` for ``s = |sin th2| < sin_min`` and 0 above
+(Siciliano et al., sec. 3.7.1 and Chiaverini's damped least squares).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from scara import kinematics as kin
+from scara.errors import GainError, ScaraError, SingularityError
+from scara.gains import as_gain_matrix, check_first_order_bound, check_second_order_bound
+from scara.io import load_npz, save_npz
+from scara.robot import Robot
+from scara.trajectory import Trajectory
+
+SCHEMES = ("inverse", "transpose", "pseudoinverse", "second_order")
+DEFAULT_GAINS: dict[str, dict[str, float]] = {
+    "inverse": {"K": 100.0},
+    "transpose": {"K": 1.0},
+    "pseudoinverse": {"K": 1.0, "k0": 1.0},
+    "second_order": {"KP": 50.0, "KD": 150.0},
+}
+SIN_MIN = 1e-3  # |sin th2| below which J_A counts as singular (th2 within 0.057 deg of 0, pi)
+RUN_KEYS = ("t", "q", "dq", "ddq", "x", "x_ref", "manipulability")
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@dataclass
+class ClikResult:
+    """Joint references from a CLIK run, with their metrics.
+
+    Attributes:
+        scheme: one of :data:`SCHEMES`.
+        t: (N,) [s].  q, dq, ddq: (N, 4) joint positions, velocities, accelerations.
+        x: (N, 4) pose reached ``[x, y, z, phi]``.  x_ref: (N, 4) desired pose.
+        manipulability: (N,) w of the planar arm, |a1 a2 sin th2| [m^2].
+        manipulability_reduced: (N,) w of the (y, z, phi) rows that the pseudoinverse scheme
+            maximises.
+        tracked: operational components the scheme tracks (0..3 = x, y, z, phi).
+        gains: the gains used (scalars or lists).
+    """
+
+    scheme: str
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    x: np.ndarray
+    x_ref: np.ndarray
+    manipulability: np.ndarray
+    manipulability_reduced: np.ndarray
+    tracked: tuple[int, ...] = (0, 1, 2, 3)
+    gains: dict = field(default_factory=dict)
+
+    def error(self) -> np.ndarray:
+        """(N, 4) pose error x_ref - x, orientation wrapped to (-pi, pi]."""
+        e = self.x_ref - self.x
+        e[:, 3] = kin.wrap_angle(e[:, 3])
+        return e
+
+    def position_error(self) -> np.ndarray:
+        """(N,) norm of the tracked position components of the error [m]."""
+        pos = [i for i in self.tracked if i < 3]
+        return np.linalg.norm(self.error()[:, pos], axis=1)
+
+    def metrics(self) -> dict[str, float]:
+        """Max and RMS position error [m], max orientation error [rad], mean manipulability."""
+        ep = self.position_error()
+        out = {
+            "max_position_error_m": float(ep.max()),
+            "rms_position_error_m": float(np.sqrt(np.mean(ep**2))),
+            "max_orientation_error_rad": float(np.abs(self.error()[:, 3]).max()),
+            "mean_manipulability": float(self.manipulability.mean()),
+            "mean_manipulability_reduced": float(self.manipulability_reduced.mean()),
+        }
+        if 0 not in self.tracked:
+            out["max_relaxed_x_deviation_m"] = float(np.abs(self.error()[:, 0]).max())
+        return out
+
+    def save(self, path) -> None:
+        """Write the run to ``path`` (.npz) with the DESIGN.md keys."""
+        import json
+
+        arrays = {k: getattr(self, k) for k in RUN_KEYS}
+        arrays["manipulability_reduced"] = self.manipulability_reduced
+        arrays["scheme"] = np.array(self.scheme)
+        arrays["tracked"] = np.array(self.tracked)
+        arrays["gains"] = np.array(json.dumps(self.gains))
+        save_npz(path, arrays)
+
+    @classmethod
+    def load(cls, path) -> ClikResult:
+        import json
+
+        a = load_npz(path, RUN_KEYS + ("scheme",))
+        return cls(
+            scheme=str(a["scheme"]),
+            t=a["t"],
+            q=a["q"],
+            dq=a["dq"],
+            ddq=a["ddq"],
+            x=a["x"],
+            x_ref=a["x_ref"],
+            manipulability=a["manipulability"],
+            manipulability_reduced=a.get("manipulability_reduced", np.zeros_like(a["t"])),
+            tracked=tuple(int(i) for i in a.get("tracked", np.arange(4))),
+            gains=json.loads(str(a["gains"])) if "gains" in a else {},
+        )
+
+
+def solve(
+    robot: Robot,
+    trajectory: Trajectory,
+    scheme: str,
+    dt: float = 1e-3,
+    q0: np.ndarray | None = None,
+    damping: float | None = None,
+    sin_min: float = SIN_MIN,
+    progress: bool = False,
+    **gains: float | np.ndarray,
+) -> ClikResult:
+    """Run a CLIK scheme along ``trajectory``.
+
+    Args:
+        scheme: ``"inverse"``, ``"transpose"``, ``"pseudoinverse"`` or ``"second_order"``.
+        dt: step [s].
+        q0: start configuration; default the closed-form inverse kinematics of the first pose
+            with the trajectory's elbow choice (``"positive"``: th2 > 0 for the seed).
+        damping: lambda0 [m] of the damped least-squares inverse near singularities; None
+            stops the run there instead.
+        sin_min: singularity threshold on |sin th2|.
+        gains: ``K`` (and ``k0`` for the pseudoinverse), or ``KP`` and ``KD``; scalars mean a
+            multiple of the identity. Missing gains take :data:`DEFAULT_GAINS`.
+    """
+    if scheme not in SCHEMES:
+        raise ScaraError(f"unknown CLIK scheme {scheme!r}; choose one of {', '.join(SCHEMES)}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise GainError(f"dt must be a finite step > 0 s, got {dt!r}")
+    unknown = set(gains) - set(DEFAULT_GAINS[scheme])
+    if unknown:
+        raise GainError(
+            f"{scheme} takes gains {sorted(DEFAULT_GAINS[scheme])}, not {sorted(unknown)}"
+        )
+    if damping is not None and not (np.isfinite(damping) and damping > 0):
+        raise GainError(f"damping must be > 0 m (or None), got {damping!r}")
+    g = {**DEFAULT_GAINS[scheme], **gains}
+    geo = kin.geometry(robot)
+    m = 3 if scheme == "pseudoinverse" else 4
+    mats = {k: as_gain_matrix(v, m if k != "k0" else 1, k) for k, v in g.items() if k != "k0"}
+    k0 = float(g.get("k0", 0.0))
+    if not np.isfinite(k0) or k0 < 0:
+        raise GainError(f"k0 must be >= 0, got {k0!r}")
+    if scheme in ("inverse", "pseudoinverse"):
+        check_first_order_bound(mats["K"], dt, "K")
+    elif scheme == "transpose":  # error map I - dt J J^T K: bound ||J||^2 by its Frobenius norm
+        jmax2 = (geo.a1 + geo.a2) ** 2 + geo.a2**2 + 1.0 + 3.0
+        check_first_order_bound(mats["K"], dt * jmax2, "K", note=f"with ||J_A||^2 <= {jmax2:.3g}")
+    else:
+        check_second_order_bound(mats["KP"], mats["KD"], dt)
+
+    n = int(round(trajectory.duration / dt)) + 1
+    t = np.arange(n) * dt
+    ref = trajectory.sample(t)
+    q = (
+        kin.inverse_kinematics(robot, ref.x[0], trajectory.elbow)
+        if q0 is None
+        else np.array(q0, float)
+    )
+    q = kin._check_q(robot, q, "q0")
+    stepper = _Stepper(robot, scheme, mats, k0, damping, sin_min)
+    Q, DQ, DDQ, X = (np.zeros((n, 4)) for _ in range(4))
+    W, WR = np.zeros(n), np.zeros(n)
+    dq = np.zeros(4)
+    steps = range(n)
+    if progress:
+        from tqdm import tqdm
+
+        steps = tqdm(steps, desc=f"CLIK {scheme}", unit="step", mininterval=0.5)
+    for k in steps:
+        x, J = stepper.kinematics(q)
+        e = ref.x[k] - x
+        e[3] = kin.wrap_angle(e[3])
+        Jinv = stepper.inverse(J, t[k], q) if scheme != "transpose" else None
+        if scheme == "inverse":
+            dq = Jinv @ (ref.xdot[k] + mats["K"] @ e)
+            ddq = np.zeros(4)
+        elif scheme == "transpose":
+            dq = J.T @ (mats["K"] @ e)
+            ddq = np.zeros(4)
+        elif scheme == "pseudoinverse":
+            dq = stepper.pseudoinverse_step(q, J, Jinv, ref.xdot[k], e)
+            ddq = np.zeros(4)
+        else:
+            Jdot = stepper.jacobian_dot(q, dq)
+            edot = ref.xdot[k] - J @ dq
+            ddq = Jinv @ (ref.xddot[k] + mats["KD"] @ edot + mats["KP"] @ e - Jdot @ dq)
+        Q[k], DQ[k], DDQ[k], X[k] = q, dq, ddq, x
+        W[k] = abs(np.linalg.det(J[:2, :2]))
+        Jr = J[1:]
+        WR[k] = np.sqrt(max(0.0, np.linalg.det(Jr @ Jr.T)))
+        if scheme == "second_order":
+            q = q + dt * dq + 0.5 * dt * dt * ddq
+            dq = dq + dt * ddq
+        else:
+            q = q + dt * dq
+    if scheme != "second_order":  # the velocity held over [t_k, t_k+1): its difference is ddq
+        DDQ[:-1] = np.diff(DQ, axis=0) / dt
+    return ClikResult(
+        scheme=scheme,
+        t=t,
+        q=Q,
+        dq=DQ,
+        ddq=DDQ,
+        x=X,
+        x_ref=ref.x,
+        manipulability=W,
+        manipulability_reduced=WR,
+        tracked=(1, 2, 3) if scheme == "pseudoinverse" else (0, 1, 2, 3),
+        gains={k: (np.asarray(v).tolist()) for k, v in g.items()},
+    )
+
+
+class _Stepper:
+    """Per-step kinematics and inverses for :func:`solve` (one Pinocchio data, no checks)."""
+
+    def __init__(self, robot, scheme, mats, k0, damping, sin_min) -> None:
+        self.robot, self.model, self.data = robot, robot.model, robot.model.createData()
+        self.fid = robot.ee_frame_id
+        self.geo = kin.geometry(robot)
+        self.scheme, self.mats, self.k0 = scheme, mats, k0
+        self.damping, self.sin_min = damping, sin_min
+
+    def kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Pose and analytic Jacobian at q (same conventions as :mod:`scara.kinematics`)."""
+        m, d = self.model, self.data
+        pin.computeJointJacobians(m, d, q)
+        M = pin.updateFramePlacement(m, d, self.fid)
+        J = pin.getFrameJacobian(m, d, self.fid, LWA)[kin.ROWS]
+        g = self.geo
+        phi_lin = g.phi0 + g.signs[0] * q[0] + g.signs[1] * q[1] + g.signs[3] * q[3]
+        R = M.rotation
+        phi = phi_lin + kin.wrap_angle(np.arctan2(R[1, 0], R[0, 0]) - phi_lin)
+        p = M.translation
+        return np.array([p[0], p[1], p[2], phi]), J
+
+    def jacobian_dot(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        pin.computeJointJacobiansTimeVariation(self.model, self.data, q, dq)
+        return pin.getFrameJacobianTimeVariation(self.model, self.data, self.fid, LWA)[kin.ROWS]
+
+    def closeness(self, J: np.ndarray) -> float:
+        """|sin th2| = |det J_A| / (a1 a2); for the pseudoinverse w_r / (a1 + a2)."""
+        if self.scheme == "pseudoinverse":
+            Jr = J[1:]
+            return float(np.sqrt(max(0.0, np.linalg.det(Jr @ Jr.T)))) / (self.geo.a1 + self.geo.a2)
+        return abs(float(np.linalg.det(J))) / (self.geo.a1 * self.geo.a2)
+
+    def inverse(self, J: np.ndarray, t: float, q: np.ndarray) -> np.ndarray:
+        """J^-1, J^+ (pseudoinverse scheme) or the damped least-squares inverse."""
+        Jt = J[1:] if self.scheme == "pseudoinverse" else J
+        s = self.closeness(J)
+        lam2 = 0.0
+        if s < self.sin_min:
+            if self.damping is None:
+                raise SingularityError(
+                    f"{self.scheme} CLIK: J_A is singular at t = {t:.3f} s, "
+                    f"q = {np.round(q, 6).tolist()} "
+                    f"(closeness {s:.2e} < sin_min = {self.sin_min:g}); "
+                    "pass damping=... for a damped least-squares inverse"
+                )
+            lam2 = self.damping**2 * (1.0 - (s / self.sin_min) ** 2)
+        if self.scheme != "pseudoinverse" and lam2 == 0.0:
+            return np.linalg.inv(Jt)
+        return Jt.T @ np.linalg.inv(Jt @ Jt.T + lam2 * np.eye(Jt.shape[0]))
+
+    def pseudoinverse_step(self, q, J, Jp, xdot_d, e) -> np.ndarray:
+        Jr = J[1:]
+        dq = Jp @ (xdot_d[1:] + self.mats["K"] @ e[1:])
+        if self.k0 > 0.0:
+            dq = dq + (np.eye(4) - Jp @ Jr) @ (
+                self.k0 * reduced_manipulability_gradient(self.robot, q, self.data)
+            )
+        return dq
+
+
+def reduced_manipulability(robot: Robot, q: np.ndarray) -> float:
+    """w = sqrt(det(J J^T)) of the rows (y, z, phi) of J_A."""
+    Jr = kin.analytic_jacobian(robot, q)[1:]
+    return float(np.sqrt(max(0.0, np.linalg.det(Jr @ Jr.T))))
+
+
+def reduced_manipulability_gradient(
+    robot: Robot, q: np.ndarray, data: pin.Data | None = None
+) -> np.ndarray:
+    """(4,) analytic gradient dw/dq of :func:`reduced_manipulability`.
+
+    dw/dq_i = w tr(J^+ dJ/dq_i), with dJ/dq_i from Pinocchio's Jacobian time variation
+    along the unit velocity e_i.
+    """
+    m, d = robot.model, (data if data is not None else robot.data)
+    Jr = pin.computeFrameJacobian(m, d, q, robot.ee_frame_id, LWA)[kin.ROWS][1:]
+    M = Jr @ Jr.T
+    w = np.sqrt(max(0.0, np.linalg.det(M)))
+    Jp = Jr.T @ np.linalg.inv(M)
+    grad = np.zeros(4)
+    for i in range(4):
+        pin.computeJointJacobiansTimeVariation(m, d, q, np.eye(4)[i])
+        dJ = pin.getFrameJacobianTimeVariation(m, d, robot.ee_frame_id, LWA)[kin.ROWS][1:]
+        grad[i] = w * np.trace(Jp @ dJ)
+    return grad
