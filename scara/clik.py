@@ -18,8 +18,8 @@ seed's rule); the second-order scheme holds ddq_k over the step and integrates i
 Singularities: J_A is inverted only while ``|det J_A| / (a1 a2) = |sin th2|`` stays above
 ``sin_min`` (default :data:`SIN_MIN`); for the pseudoinverse scheme, whose reduced Jacobian
 loses rank elsewhere (c1 = c12 = 0), the measure is ``w_r / (a1 + a2)``. Below it the
-run stops with a :class:`~scara.errors.SingularityError`, unless ``damping=lambda0`` asks for a damped
-least-squares inverse ``J^T (J J^T + lambda^2 I)^-1`` with the variable damping
+run stops with a :class:`~scara.errors.SingularityError`, unless ``damping=lambda0`` asks for a
+damped least-squares inverse ``J^T (J J^T + lambda^2 I)^-1`` with the variable damping
 ``lambda^2 = lambda0^2 (1 - (s / sin_min)^2)`` for ``s = |sin th2| < sin_min`` and 0 above
 (Siciliano et al., sec. 3.7.1 and Chiaverini's damped least squares).
 """

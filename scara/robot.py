@@ -79,6 +79,10 @@ class Robot:
         other.data = model.createData()
         return other
 
+    def joint_kind_array(self) -> np.ndarray:
+        """Array of ``"R"``/``"P"`` per joint."""
+        return np.array([self.joint_kind(i) for i in range(self.nq)])
+
     def joint_kind(self, i: int) -> str:
         """``"R"`` for a revolute joint, ``"P"`` for a prismatic one (index into q)."""
         name = self.model.joints[i + 1].shortname()

@@ -1,0 +1,93 @@
+"""Adaptive control, Slotine-Li (Siciliano et al., sec. 8.5.4; seed section 6.3).
+
+``dq_r = dq_d + Lambda e``, ``sigma = dq_r - dq``,
+``u = Y(q, dq, dq_r, ddq_r) pi^ + KD sigma``, ``d(pi^)/dt = K_pi^-1 Y^T sigma``,
+with Y the regressor of :func:`scara.dynamics.regressor` and pi^ integrated by explicit
+Euler at the control rate.
+
+Choice of K_pi (:data:`DEFAULT_GAMMA`, K_pi^-1 = gamma I): for a mass-like parameter whose
+regressor entry is gravity g, the estimate obeys d(m^)/dt = gamma g^2 (m - m^) / KD, a first
+order lag with time constant KD / (gamma g^2). With KD = 1250 and gamma = 10 it is 1.3 s,
+short against the 60 s path and long against the 1 ms step, so the discrete update stays
+smooth. The sampled loop on joint i goes unstable near KD dt / B_ii = 2; KD is refused above
+that estimate divided by the margin, with B_ii the smallest diagonal inertia over the joint
+range.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from scara.control.base import STABILITY_MARGIN, JointSpaceController, diagonal_gain
+from scara.dynamics import mass_matrix, parameters, regressor
+from scara.errors import GainError
+from scara.robot import Robot
+
+DEFAULT_GAMMA = 10.0
+
+
+def smallest_diagonal_inertia(model: Robot, n_samples: int = 200, seed: int = 0) -> np.ndarray:
+    """min over sampled configurations of each B_ii (armature included) [kg m^2 or kg]."""
+    rng = np.random.default_rng(seed)
+    qs = rng.uniform(model.q_lower, model.q_upper, size=(n_samples, model.nq))
+    qs[0] = np.where(model.joint_kind_array() == "P", model.q_lower, 0.0)
+    return np.min([np.diag(mass_matrix(model, q)) for q in qs], axis=0)
+
+
+class AdaptiveController(JointSpaceController):
+    """Slotine-Li adaptive controller; records the parameter estimates pi^(t)."""
+
+    name = "adaptive"
+
+    def __init__(
+        self,
+        model: Robot,
+        lam: float | np.ndarray = 1.0,
+        kd: float | np.ndarray = 1250.0,
+        gamma: float | np.ndarray = DEFAULT_GAMMA,
+        pi0: np.ndarray | None = None,
+    ) -> None:
+        super().__init__(model)
+        n = model.model.nv
+        self.lam = diagonal_gain(lam, n, "Lambda")
+        self.kd = diagonal_gain(kd, n, "KD")
+        self.pi0 = parameters(model) if pi0 is None else np.asarray(pi0, dtype=float)
+        self.gamma = diagonal_gain(gamma, len(self.pi0), "K_pi^-1")
+        self.b_min = smallest_diagonal_inertia(model)
+
+    def _after_prepare(self) -> None:
+        limit = 2.0 / STABILITY_MARGIN
+        ratio = self.kd * self.dt / self.b_min
+        bad = np.flatnonzero(ratio >= limit)
+        if bad.size:
+            i = int(bad[0])
+            raise GainError(
+                f"adaptive controller: KD = {self.kd[i]:g} on joint {self.model.joint_names[i]!r} "
+                f"is beyond the sampled-data estimate KD dt / B_ii = {ratio[i]:.3g} (unstable near 2, "
+                f"B_ii >= {self.b_min[i]:.4g}); with the {STABILITY_MARGIN:g}x margin the largest "
+                f"stable KD is {limit * self.b_min[i] / self.dt:.4g}"
+            )
+        self.pi_hat = self.pi0.copy()
+        self.pi_log = np.zeros((len(self.t), len(self.pi0)))
+
+    def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        e = self.q_d[k] - q
+        de = self.dq_d[k] - dq
+        dq_r = self.dq_d[k] + self.lam * e
+        ddq_r = self.ddq_d[k] + self.lam * de
+        sigma = dq_r - dq
+        Y = regressor(self.model, q, dq, dq_r, ddq_r)
+        u = Y @ self.pi_hat + self.kd * sigma
+        self.pi_log[k] = self.pi_hat
+        self.pi_hat = self.pi_hat + self.dt * self.gamma * (Y.T @ sigma)
+        return u
+
+    def logs(self) -> dict[str, np.ndarray]:
+        return {"pi_hat": self.pi_log}
+
+    def gains(self) -> dict[str, object]:
+        return {
+            "Lambda": self.lam.tolist(),
+            "KD": self.kd.tolist(),
+            "K_pi_inv": float(self.gamma[0]),
+        }

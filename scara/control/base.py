@@ -1,0 +1,172 @@
+"""The protocol the simulator expects from a controller, and shared pieces.
+
+A controller is prepared once with the reference and the control time grid, then asked for
+one torque per control step, in order (state in, torque out)::
+
+    ctrl.prepare(reference, t)            # t: (N,) control instants [s]
+    q0, dq0 = ctrl.initial_state()        # where the reference starts, at rest
+    tau_k = ctrl.torque(k, q_k, dq_k)     # k = 0 .. N-1, held over [t_k, t_k+1)
+    x_ref, q_ref = ctrl.reference(k)      # desired pose (4,) and joints (4,) or None
+    ctrl.logs()                           # extra arrays to keep in the result
+
+Joint-space controllers take a :class:`~scara.clik.ClikResult` as reference, the
+operational-space one a :class:`~scara.trajectory.Trajectory`.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from scara.errors import GainError, ScaraError
+from scara.gains import second_order_spectral_radius
+from scara.robot import Robot
+
+#: Gains are refused unless the sampled loop stays stable with every gain 25 % larger.
+STABILITY_MARGIN = 1.25
+
+
+class Controller(ABC):
+    """Base class: a controller computes torques from a model of the robot."""
+
+    name = "controller"
+
+    def __init__(self, model: Robot) -> None:
+        if not isinstance(model, Robot):
+            raise ScaraError(f"a controller needs a Robot as its model, got {type(model).__name__}")
+        self.model = model
+        self.data = model.model.createData()
+        self.t = np.zeros(0)
+        self.dt = 0.0
+
+    @abstractmethod
+    def prepare(self, reference: object, t: np.ndarray) -> None:
+        """Precompute the reference on the control grid ``t`` (N,) [s]."""
+
+    @abstractmethod
+    def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q0, dq0) at the start of the reference."""
+
+    @abstractmethod
+    def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """Torque (nv,) [N m, N] at step k for the measured state."""
+
+    @abstractmethod
+    def reference(self, k: int) -> tuple[np.ndarray, np.ndarray | None]:
+        """(x_ref (4,), q_ref (4,) or None) at step k."""
+
+    def logs(self) -> dict[str, np.ndarray]:
+        """Extra per-step arrays recorded by the controller (e.g. parameter estimates)."""
+        return {}
+
+    def gains(self) -> dict[str, object]:
+        """The gains, for reports."""
+        return {}
+
+    def _set_grid(self, t: np.ndarray) -> None:
+        t = np.asarray(t, dtype=float)
+        if t.ndim != 1 or t.size < 2 or not np.all(np.diff(t) > 0):
+            raise ScaraError("the control grid must be an increasing array of at least 2 times")
+        self.t = t
+        self.dt = float(t[1] - t[0])
+
+
+class JointSpaceController(Controller):
+    """A controller tracking joint references q_d, dq_d, ddq_d from a CLIK result."""
+
+    def prepare(self, reference: object, t: np.ndarray) -> None:
+        from scara.clik import ClikResult
+
+        if not isinstance(reference, ClikResult):
+            raise ScaraError(
+                f"{self.name} is a joint-space controller: its reference must be a ClikResult "
+                f"(from scara.clik.solve), got {type(reference).__name__}"
+            )
+        self._set_grid(t)
+        tr = reference.t
+
+        def on_grid(a: np.ndarray) -> np.ndarray:
+            return np.stack([np.interp(self.t, tr, a[:, j]) for j in range(a.shape[1])], axis=1)
+
+        self.q_d, self.dq_d, self.ddq_d = (
+            on_grid(reference.q),
+            on_grid(reference.dq),
+            on_grid(reference.ddq),
+        )
+        self.x_d = on_grid(reference.x_ref)
+        self._after_prepare()
+
+    def _after_prepare(self) -> None:
+        """Hook for subclasses (allocate logs, check gains against dt)."""
+
+    def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.q_d[0].copy(), self.dq_d[0].copy()
+
+    def reference(self, k: int) -> tuple[np.ndarray, np.ndarray | None]:
+        return self.x_d[k], self.q_d[k]
+
+
+class ConstantTorque(Controller):
+    """Applies a fixed torque (zero by default): free motion, tests, demos."""
+
+    name = "constant_torque"
+
+    def __init__(self, model: Robot, tau: np.ndarray | None = None, q0=None, dq0=None) -> None:
+        super().__init__(model)
+        nv = model.model.nv
+        self.tau = np.zeros(nv) if tau is None else np.asarray(tau, dtype=float)
+        self.q0 = np.zeros(nv) if q0 is None else np.asarray(q0, dtype=float)
+        self.dq0 = np.zeros(nv) if dq0 is None else np.asarray(dq0, dtype=float)
+
+    def prepare(self, reference: object, t: np.ndarray) -> None:
+        self._set_grid(t)
+
+    def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.q0.copy(), self.dq0.copy()
+
+    def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        return self.tau
+
+    def reference(self, k: int) -> tuple[np.ndarray, np.ndarray | None]:
+        return np.full(4, np.nan), None
+
+
+def check_acceleration_gains(kp: np.ndarray, kd: np.ndarray, dt: float, what: str) -> None:
+    """Refuse acceleration-level gains whose sampled loop (ZOH, dt) lacks the margin.
+
+    Per joint or axis, the loop e'' = -kd e' - kp e with the acceleration held over dt is
+    stable iff its spectral radius is < 1 (near kd dt = 2); it must stay so with the gains
+    multiplied by :data:`STABILITY_MARGIN`.
+    """
+    for i, (p, d) in enumerate(zip(np.atleast_1d(kp), np.atleast_1d(kd))):
+        if second_order_spectral_radius(STABILITY_MARGIN * p, STABILITY_MARGIN * d, dt) >= 1.0:
+            kd_max = _largest_stable_kd(float(p), dt)
+            raise GainError(
+                f"{what}: on axis {i + 1} the gains KP = {p:g}, KD = {d:g} are beyond the sampled-"
+                f"data stability estimate at dt = {dt:g} s (KD dt = {d * dt:.3g}, unstable near 2); "
+                f"with a {STABILITY_MARGIN:g}x margin the largest stable KD is {kd_max:.4g}"
+            )
+
+
+def _largest_stable_kd(kp: float, dt: float) -> float:
+    lo, hi = 0.0, 4.0 / dt
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        ok = second_order_spectral_radius(STABILITY_MARGIN * kp, STABILITY_MARGIN * mid, dt) < 1.0
+        lo, hi = (mid, hi) if ok else (lo, mid)
+    return lo
+
+
+def diagonal_gain(
+    value: float | np.ndarray, n: int, name: str, allow_zero: bool = False
+) -> np.ndarray:
+    """(n,) positive gains from a scalar or a vector (diagonal gain matrices)."""
+    a = np.asarray(value, dtype=float)
+    a = np.full(n, float(a)) if a.ndim == 0 else a
+    if a.shape != (n,) or not np.all(np.isfinite(a)):
+        raise GainError(f"gain {name} must be a finite scalar or ({n},), got {value!r}")
+    if np.any(a < 0) or (not allow_zero and np.any(a == 0)):
+        rule = ">= 0" if allow_zero else "> 0"
+        raise GainError(f"gain {name} must be {rule} on every joint, got {a.tolist()}")
+    return a

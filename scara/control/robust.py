@@ -1,0 +1,95 @@
+"""Robust control (Siciliano et al., sec. 8.5.3; seed section 6.2).
+
+``u = B^(q) y + n^(q, dq)``, ``y = ddq_d + KD de + KP e + w`` with e = q_d - q, and the robust
+term ``w = (rho / ||z||) z`` for ``||z|| >= eps``, ``(rho / eps) z`` inside the boundary
+layer, ``z = D^T Q xi``, ``xi = [e, de]``, ``D = [0; I]``. Q solves the Lyapunov equation
+``H^T Q + Q H = -P`` for the closed-loop error matrix ``H = [[0, I], [-KP, -KD]]``.
+
+The choice of ``P = p I`` scales Q and so z linearly. With p = 1 and the seed gains,
+z = 0.01 e + 0.0034 de: a hundredth of the error, so the boundary layer is wide in terms of
+the error and a 3 kg payload leaves centimetre errors. Inside the layer w adds the linear
+gains (rho / eps) Q21 and (rho / eps) Q22 to KP and KD; the sampled-data bound on that
+effective KD caps p. The study uses p = 20 (:data:`DEFAULT_P`): the largest round value for
+which the tightest layer (eps = 0.001) stays stable at 1 kHz with the gains doubled.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import solve_continuous_lyapunov
+
+from scara.control.base import JointSpaceController, check_acceleration_gains, diagonal_gain
+from scara.dynamics import friction
+from scara.errors import GainError
+from scara.robot import Robot
+
+DEFAULT_P = 20.0
+
+
+class RobustController(JointSpaceController):
+    """Inverse dynamics on the model plus a robust term against model uncertainty."""
+
+    name = "robust"
+
+    def __init__(
+        self,
+        model: Robot,
+        kp: float | np.ndarray = 50.0,
+        kd: float | np.ndarray = 150.0,
+        rho: float = 10.0,
+        eps: float = 0.005,
+        p: float | np.ndarray = DEFAULT_P,
+    ) -> None:
+        super().__init__(model)
+        n = model.model.nv
+        self.kp = diagonal_gain(kp, n, "KP")
+        self.kd = diagonal_gain(kd, n, "KD")
+        if not (np.isfinite(rho) and rho >= 0):
+            raise GainError(f"rho must be >= 0 [rad/s^2 or m/s^2], got {rho!r}")
+        if not (np.isfinite(eps) and eps > 0):
+            raise GainError(f"eps (boundary layer) must be > 0, got {eps!r}")
+        self.rho, self.eps = float(rho), float(eps)
+        pv = diagonal_gain(p, 2 * n, "P") if np.ndim(p) else np.full(2 * n, float(p))
+        if np.any(pv <= 0):
+            raise GainError(f"P must be positive definite, got p = {p!r}")
+        self.P = np.diag(pv)
+        I, Z = np.eye(n), np.zeros((n, n))
+        self.H = np.block([[Z, I], [-np.diag(self.kp), -np.diag(self.kd)]])
+        self.Q = solve_continuous_lyapunov(self.H.T, -self.P)
+        self.Q = 0.5 * (self.Q + self.Q.T)
+        self.DtQ = self.Q[n:, :]  # D^T Q: z = D^T Q [e; de]
+        self.Q21, self.Q22 = self.DtQ[:, :n].copy(), self.DtQ[:, n:].copy()
+
+    def effective_gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """KP and KD plus the linear gains of w inside the boundary layer (diagonals)."""
+        g = self.rho / self.eps
+        return self.kp + g * np.diag(self.Q21), self.kd + g * np.diag(self.Q22)
+
+    def _after_prepare(self) -> None:
+        kp_eff, kd_eff = self.effective_gains()
+        check_acceleration_gains(kp_eff, kd_eff, self.dt, f"robust controller (eps = {self.eps:g})")
+        self.w_norm = np.zeros(len(self.t))
+
+    def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        e = self.q_d[k] - q
+        de = self.dq_d[k] - dq
+        z = self.Q21 @ e + self.Q22 @ de
+        nz = float(np.sqrt(z @ z))
+        w = z * (self.rho / (nz if nz >= self.eps else self.eps))
+        self.w_norm[k] = self.rho * min(1.0, nz / self.eps)
+        y = self.ddq_d[k] + self.kd * de + self.kp * e + w
+        m = self.model
+        return pin.rnea(m.model, self.data, q, dq, y) + friction(m, dq)
+
+    def logs(self) -> dict[str, np.ndarray]:
+        return {"w_norm": self.w_norm}
+
+    def gains(self) -> dict[str, object]:
+        return {
+            "KP": self.kp.tolist(),
+            "KD": self.kd.tolist(),
+            "rho": self.rho,
+            "eps": self.eps,
+            "P": float(self.P[0, 0]),
+        }

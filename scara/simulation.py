@@ -1,0 +1,294 @@
+"""Fixed-step closed-loop simulation of a plant (a Robot) under a controller.
+
+The controller is sampled every ``dt`` and its torque held constant over the step (zero-order
+hold). The plant ``ddq = ABA(q, dq, tau - friction(dq))`` is integrated over each step with
+``substeps`` classical Runge-Kutta (RK4) steps of ``dt / substeps``. Plant and controller
+model are two Robot objects: the plant may carry a payload or perturbed parameters that the
+model does not know.
+
+Failures are reported, not hidden: a non-finite state, a joint more than half its range
+beyond a limit, or a kinetic energy above :data:`ENERGY_FACTOR` times the energy at the
+velocity limits stops the run with a :class:`~scara.errors.SimulationError` naming the time,
+the state and the likely cause. Steps outside the joint limits or above the effort limits are
+counted in the result.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from scara import kinematics as kin
+from scara.control.base import Controller
+from scara.errors import ScaraError, SimulationError
+from scara.io import load_npz, save_npz
+from scara.robot import Robot
+
+RUN_KEYS = ("t", "q", "dq", "ddq", "tau", "x", "x_ref")
+ENERGY_FACTOR = 100.0
+
+
+@dataclass
+class SimResult:
+    """A closed-loop run.
+
+    Attributes:
+        t: (N,) [s].  q, dq, ddq: (N, nv) plant state and acceleration.
+        tau: (N, nv) torque applied over [t_k, t_k+1) [N m, N].
+        x: (N, 4) pose reached.  x_ref: (N, 4) desired pose.
+        q_ref: (N, nv) joint reference (NaN for operational-space control).
+        effort_limit: (nv,) from the plant's URDF.
+        joint_limit_steps, torque_limit_steps: (nv,) how many steps were outside the joint
+            limits / above the effort limits.
+        logs: the controller's extra arrays (e.g. ``pi_hat``).
+        name, controller, gains: labels for reports.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    tau: np.ndarray
+    x: np.ndarray
+    x_ref: np.ndarray
+    q_ref: np.ndarray
+    effort_limit: np.ndarray
+    joint_limit_steps: np.ndarray
+    torque_limit_steps: np.ndarray
+    logs: dict[str, np.ndarray] = field(default_factory=dict)
+    name: str = ""
+    controller: str = ""
+    gains: dict = field(default_factory=dict)
+
+    def error(self) -> np.ndarray:
+        """(N, 4) pose error x_ref - x (orientation wrapped)."""
+        e = self.x_ref - self.x
+        e[:, 3] = kin.wrap_angle(e[:, 3])
+        return e
+
+    def metrics(self) -> dict[str, object]:
+        """Tracking errors, joint error, peak torque against the limit, chattering."""
+        e = self.error()
+        ep = np.linalg.norm(e[:, :3], axis=1)
+        span = float(self.t[-1] - self.t[0]) or 1.0
+        out: dict[str, object] = {
+            "max_position_error_m": float(ep.max()),
+            "rms_position_error_m": float(np.sqrt(np.mean(ep**2))),
+            "max_orientation_error_rad": float(np.abs(e[:, 3]).max()),
+            "final_position_error_m": float(ep[-1]),
+            "peak_torque": np.abs(self.tau).max(axis=0).tolist(),
+            "effort_limit": self.effort_limit.tolist(),
+            "peak_torque_fraction_of_limit": (
+                np.abs(self.tau).max(axis=0) / self.effort_limit
+            ).tolist(),
+            "torque_variation_per_s": (
+                np.abs(np.diff(self.tau, axis=0)).sum(axis=0) / span
+            ).tolist(),
+            "joint_limit_steps": self.joint_limit_steps.tolist(),
+            "torque_limit_steps": self.torque_limit_steps.tolist(),
+        }
+        if np.all(np.isfinite(self.q_ref)):
+            out["max_joint_error"] = np.abs(self.q_ref - self.q).max(axis=0).tolist()
+        return out
+
+    def save(self, path) -> None:
+        import json
+
+        arrays = {k: getattr(self, k) for k in RUN_KEYS + ("q_ref", "effort_limit")}
+        arrays["joint_limit_steps"] = self.joint_limit_steps
+        arrays["torque_limit_steps"] = self.torque_limit_steps
+        arrays["meta"] = np.array(
+            json.dumps({"name": self.name, "controller": self.controller, "gains": self.gains})
+        )
+        for k, v in self.logs.items():
+            arrays[f"log_{k}"] = v
+        save_npz(path, arrays)
+
+    @classmethod
+    def load(cls, path) -> SimResult:
+        import json
+
+        a = load_npz(path, RUN_KEYS + ("tau", "meta"))
+        meta = json.loads(str(a["meta"]))
+        nv = a["q"].shape[1]
+        return cls(
+            t=a["t"],
+            q=a["q"],
+            dq=a["dq"],
+            ddq=a["ddq"],
+            tau=a["tau"],
+            x=a["x"],
+            x_ref=a["x_ref"],
+            q_ref=a.get("q_ref", np.full_like(a["q"], np.nan)),
+            effort_limit=a.get("effort_limit", np.full(nv, np.inf)),
+            joint_limit_steps=a.get("joint_limit_steps", np.zeros(nv, int)),
+            torque_limit_steps=a.get("torque_limit_steps", np.zeros(nv, int)),
+            logs={k[4:]: v for k, v in a.items() if k.startswith("log_")},
+            name=meta.get("name", ""),
+            controller=meta.get("controller", ""),
+            gains=meta.get("gains", {}),
+        )
+
+
+def simulate(
+    plant: Robot,
+    controller: Controller,
+    reference: object,
+    dt: float = 1e-3,
+    duration: float | None = None,
+    substeps: int = 1,
+    q0: np.ndarray | None = None,
+    dq0: np.ndarray | None = None,
+    progress: bool | None = None,
+    name: str = "",
+) -> SimResult:
+    """Run ``controller`` on ``plant`` along ``reference`` with control step ``dt`` [s].
+
+    Args:
+        reference: what the controller tracks (a ClikResult or a Trajectory), or None for
+            controllers without one.
+        duration: simulated time [s]; default the reference's duration.
+        substeps: RK4 plant steps per control step.
+        q0, dq0: initial plant state; default the controller's (the reference start, at rest).
+        progress: show a tqdm bar; default only when stderr is a terminal.
+    """
+    if not (np.isfinite(dt) and dt > 0):
+        raise ScaraError(f"dt must be a finite step > 0 s, got {dt!r}")
+    if not isinstance(substeps, int) or substeps < 1:
+        raise ScaraError(f"substeps must be an integer >= 1, got {substeps!r}")
+    if duration is None:
+        duration = getattr(reference, "duration", None)
+        if duration is None and hasattr(reference, "t"):
+            duration = float(reference.t[-1])
+    if duration is None or not (np.isfinite(duration) and duration > 0):
+        raise ScaraError(f"duration must be > 0 s (or given by the reference), got {duration!r}")
+    n = int(round(duration / dt)) + 1
+    t = np.arange(n) * dt
+    controller.prepare(reference, t)
+    q_init, dq_init = controller.initial_state()
+    q = np.array(q_init if q0 is None else q0, dtype=float)
+    dq = np.array(dq_init if dq0 is None else dq0, dtype=float)
+
+    model, data = plant.model, plant.model.createData()
+    nv = model.nv
+    fv, fc = plant.viscous_friction, plant.coulomb_friction
+    coulomb = bool(np.any(fc))
+    lo, hi = plant.q_lower, plant.q_upper
+    span = np.where(np.isfinite(hi - lo), hi - lo, np.inf)
+    hard_lo, hard_hi = lo - 0.5 * span, hi + 0.5 * span
+    B0 = np.diag(pin.crba(model, data, q))
+    e_max = (
+        ENERGY_FACTOR
+        * 0.5
+        * float(
+            np.sum(
+                B0 * np.where(np.isfinite(plant.velocity_limit), plant.velocity_limit, 10.0) ** 2
+            )
+        )
+    )
+
+    def accel(qq: np.ndarray, vv: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        f = fv * vv + (fc * np.sign(vv) if coulomb else 0.0)
+        return pin.aba(model, data, qq, vv, tau - f)
+
+    Q, DQ, DDQ, TAU, X, XR = (np.zeros((n, k)) for k in (nv, nv, nv, nv, 4, 4))
+    QR = np.full((n, nv), np.nan)
+    joint_steps = np.zeros(nv, dtype=int)
+    torque_steps = np.zeros(nv, dtype=int)
+    h = dt / substeps
+    steps = range(n)
+    if progress is None:
+        progress = sys.stderr.isatty()
+    if progress:
+        from tqdm import tqdm
+
+        steps = tqdm(steps, desc=name or controller.name, unit="step", mininterval=0.5, leave=False)
+    for k in steps:
+        tau = np.asarray(controller.torque(k, q, dq), dtype=float)
+        if tau.shape != (nv,) or not np.all(np.isfinite(tau)):
+            raise SimulationError(
+                f"t = {t[k]:.3f} s: {controller.name} returned torque {tau!r}; expected {nv} finite "
+                f"values (state q = {np.round(q, 4).tolist()}, dq = {np.round(dq, 4).tolist()})"
+            )
+        x_ref, q_ref = controller.reference(k)
+        Q[k], DQ[k], TAU[k], XR[k] = q, dq, tau, x_ref
+        if q_ref is not None:
+            QR[k] = q_ref
+        X[k] = _pose(plant, model, data, q)
+        DDQ[k] = accel(q, dq, tau)
+        joint_steps += (q < lo) | (q > hi)
+        torque_steps += np.abs(tau) > plant.effort_limit
+        if k == n - 1:
+            break
+        for _ in range(substeps):
+            k1 = DDQ[k] if _ == 0 else accel(q, dq, tau)
+            q2, v2 = q + 0.5 * h * dq, dq + 0.5 * h * k1
+            k2 = accel(q2, v2, tau)
+            q3, v3 = q + 0.5 * h * v2, dq + 0.5 * h * k2
+            k3 = accel(q3, v3, tau)
+            q4, v4 = q + h * v3, dq + h * k3
+            k4 = accel(q4, v4, tau)
+            q = q + h / 6.0 * (dq + 2 * v2 + 2 * v3 + v4)
+            dq = dq + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        _check_state(plant, t[k + 1], q, dq, hard_lo, hard_hi, e_max, model, data)
+    return SimResult(
+        t=t,
+        q=Q,
+        dq=DQ,
+        ddq=DDQ,
+        tau=TAU,
+        x=X,
+        x_ref=XR,
+        q_ref=QR,
+        effort_limit=plant.effort_limit.copy(),
+        joint_limit_steps=joint_steps,
+        torque_limit_steps=torque_steps,
+        logs=controller.logs(),
+        name=name or controller.name,
+        controller=controller.name,
+        gains=controller.gains(),
+    )
+
+
+def _pose(robot: Robot, model, data, q: np.ndarray) -> np.ndarray:
+    """Pose [x, y, z, phi] of a SCARA plant (NaN for other arms)."""
+    try:
+        g = kin.geometry(robot)
+    except ScaraError:
+        return np.full(4, np.nan)
+    pin.forwardKinematics(model, data, q)
+    M = pin.updateFramePlacement(model, data, robot.ee_frame_id)
+    phi_lin = g.phi0 + g.signs[0] * q[0] + g.signs[1] * q[1] + g.signs[3] * q[3]
+    R = M.rotation
+    p = M.translation
+    return np.array(
+        [p[0], p[1], p[2], phi_lin + kin.wrap_angle(np.arctan2(R[1, 0], R[0, 0]) - phi_lin)]
+    )
+
+
+def _check_state(robot, t, q, dq, hard_lo, hard_hi, e_max, model, data) -> None:
+    state = f"q = {np.round(q, 4).tolist()}, dq = {np.round(dq, 4).tolist()}"
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
+        raise SimulationError(
+            f"t = {t:.3f} s: the state is not finite ({state}); likely cause: an unstable gain "
+            "for this control step, or a too-large dt"
+        )
+    far = np.flatnonzero((q < hard_lo) | (q > hard_hi))
+    if far.size:
+        i = int(far[0])
+        raise SimulationError(
+            f"t = {t:.3f} s: joint {robot.joint_names[i]!r} at {q[i]:.4g}, far beyond its limits "
+            f"[{robot.q_lower[i]:.4g}, {robot.q_upper[i]:.4g}] ({state}); likely cause: the "
+            "controller diverged or the reference leaves the workspace"
+        )
+    B = pin.crba(model, data, q)
+    energy = 0.5 * float(dq @ (np.triu(B) + np.triu(B, 1).T) @ dq)
+    if energy > e_max:
+        raise SimulationError(
+            f"t = {t:.3f} s: kinetic energy {energy:.4g} J exceeds {e_max:.4g} J "
+            f"({ENERGY_FACTOR:g}x the energy at the velocity limits; {state}); likely cause: an "
+            "unstable loop (gains too high for dt) or a model far from the plant"
+        )
