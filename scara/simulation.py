@@ -144,6 +144,7 @@ def simulate(
     dq0: np.ndarray | None = None,
     progress: bool | None = None,
     name: str = "",
+    disturbance: np.ndarray | None = None,
 ) -> SimResult:
     """Run ``controller`` on ``plant`` along ``reference`` with control step ``dt`` [s].
 
@@ -154,6 +155,8 @@ def simulate(
         substeps: RK4 plant steps per control step.
         q0, dq0: initial plant state; default the controller's (the reference start, at rest).
         progress: show a tqdm bar; default only when stderr is a terminal.
+        disturbance: constant external joint torque (nv,) acting on the plant, unknown to the
+            controller [N m, N].
     """
     if not (np.isfinite(dt) and dt > 0):
         raise ScaraError(f"dt must be a finite step > 0 s, got {dt!r}")
@@ -190,9 +193,13 @@ def simulate(
         )
     )
 
+    d_ext = np.zeros(nv) if disturbance is None else np.asarray(disturbance, dtype=float)
+    if d_ext.shape != (nv,) or not np.all(np.isfinite(d_ext)):
+        raise ScaraError(f"disturbance must be {nv} finite joint torques, got {disturbance!r}")
+
     def accel(qq: np.ndarray, vv: np.ndarray, tau: np.ndarray) -> np.ndarray:
         f = fv * vv + (fc * np.sign(vv) if coulomb else 0.0)
-        return pin.aba(model, data, qq, vv, tau - f)
+        return pin.aba(model, data, qq, vv, tau + d_ext - f)
 
     Q, DQ, DDQ, TAU, X, XR = (np.zeros((n, k)) for k in (nv, nv, nv, nv, 4, 4))
     QR = np.full((n, nv), np.nan)

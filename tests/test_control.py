@@ -1,0 +1,152 @@
+"""Controllers: Lyapunov solution, limiting cases, integral action, gain validation, protocol."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import scara
+from scara import clik
+from scara import kinematics as kin
+from scara.control import (
+    AdaptiveController,
+    Controller,
+    OperationalSpaceController,
+    RobustController,
+)
+from scara.errors import GainError, ScaraError
+from scara.simulation import simulate
+from scara.trajectory import build
+from scara.urdf import write_variant
+
+SEED = Path(__file__).resolve().parent.parent / "scenarios" / "seed_path.toml"
+
+
+@pytest.fixture(scope="module")
+def model() -> scara.Robot:
+    return scara.load_robot()
+
+
+@pytest.fixture(scope="module")
+def seed_ref(model) -> clik.ClikResult:
+    return clik.solve(model, scara.trajectory.load(SEED), "second_order")
+
+
+@pytest.mark.parametrize("p", [1.0, 20.0])
+def test_lyapunov_Q_is_spd_and_solves_its_equation(model, p) -> None:
+    c = RobustController(model, p=p)
+    np.testing.assert_allclose(c.Q, c.Q.T, atol=1e-12)
+    assert np.linalg.eigvalsh(c.Q).min() > 0
+    residual = c.H.T @ c.Q + c.Q @ c.H + c.P
+    assert np.abs(residual).max() < 1e-10
+
+
+def test_p_equal_identity_makes_z_a_hundredth_of_the_error(model) -> None:
+    c = RobustController(model, p=1.0)
+    assert np.diag(c.Q21) == pytest.approx(np.full(4, 0.01), abs=1e-9)  # z = 0.01 e + 0.0034 de
+
+
+def test_robust_law_with_perfect_model_and_no_rho_is_computed_torque(model, seed_ref) -> None:
+    run = simulate(model, RobustController(model, rho=0.0), seed_ref, duration=10.0)
+    assert np.abs(run.q_ref - run.q).max() < 1e-6  # [rad], [m]
+
+
+def test_adaptive_started_at_true_parameters_keeps_them_and_tracks(model, seed_ref) -> None:
+    run = simulate(model, AdaptiveController(model), seed_ref, duration=10.0)
+    pi = run.logs["pi_hat"]
+    assert np.abs(pi - pi[0]).max() < 1e-6 * np.abs(pi[0]).max()
+    assert np.abs(run.q_ref - run.q).max() < 1e-6
+
+
+def test_adaptive_error_shrinks_as_the_estimates_adapt(model, seed_ref) -> None:
+    plant = scara.load_robot(payload=3.0)
+    run = simulate(plant, AdaptiveController(model), seed_ref, duration=20.0)
+    e = np.linalg.norm(run.error()[:, :3], axis=1)
+    assert e[15000:].max() < 0.01 * e[:5000].max()
+    # gravity on the quill sees the total mass on it: the estimates take up the 3 kg
+    pi = run.logs["pi_hat"]
+    i3, i4 = 20, 30  # masses of bodies 3 and 4 in pi
+    assert pi[-1, i3] + pi[-1, i4] - (pi[0, i3] + pi[0, i4]) == pytest.approx(3.0, rel=0.02)
+
+
+def test_integral_action_removes_a_constant_disturbance(model) -> None:
+    traj = build({"duration": 1.0, "waypoints": [[0.45, 0.25, 0.2, 0.3], [0.45, 0.27, 0.2, 0.3]]})
+    d = np.array([0.0, 0.0, -25.0, 0.0])  # [N] pushes the quill down, unknown to the model
+    kw = {"duration": 6.0, "disturbance": d}
+    plain = simulate(model, OperationalSpaceController(model, ki=0.0), traj, **kw)
+    integral = simulate(model, OperationalSpaceController(model), traj, **kw)
+    # plain law: B J^-1 KP e = -d at rest, so e = -J B^-1 d / KP
+    q = plain.q[-1]
+    B = scara.dynamics.mass_matrix(model, q)
+    predicted = -kin.analytic_jacobian(model, q) @ np.linalg.solve(B, d) / 300.0
+    np.testing.assert_allclose(plain.error()[-1], predicted, atol=1e-6)
+    assert abs(integral.error()[-1, 2]) < 1e-6
+    assert abs(plain.error()[-1, 2]) > 5e-3
+
+
+@pytest.mark.parametrize(
+    "factory, message",
+    [
+        (lambda m: RobustController(m, eps=0.0), "eps .* must be > 0"),
+        (lambda m: RobustController(m, rho=-1.0), "rho must be >= 0"),
+        (lambda m: RobustController(m, kp=-5.0), "gain KP must be > 0"),
+        (lambda m: RobustController(m, kd=[1, 2, 3]), r"gain KD must be a finite scalar or \(4,\)"),
+        (lambda m: AdaptiveController(m, lam=0.0), "gain Lambda must be > 0"),
+        (lambda m: OperationalSpaceController(m, ki=1e6), "KI must be < KP KD"),
+    ],
+)
+def test_bad_gains_are_refused(model, factory, message) -> None:
+    with pytest.raises(GainError, match=message):
+        factory(model)
+
+
+def test_robust_boundary_layer_too_stiff_for_the_sample_rate_is_refused(model, seed_ref) -> None:
+    with pytest.raises(
+        GainError, match=r"robust controller \(eps = 0.001\): on axis 1 .*largest stable KD"
+    ):
+        simulate(model, RobustController(model, eps=0.001, p=100.0), seed_ref, duration=0.1)
+
+
+def test_adaptive_kd_beyond_the_sampled_data_estimate_names_the_joint(model, seed_ref) -> None:
+    with pytest.raises(GainError, match=r"KD = 3000 on joint 'joint4'.*largest stable KD is 200\d"):
+        simulate(model, AdaptiveController(model, kd=3000.0), seed_ref, duration=0.1)
+
+
+def test_lightened_wrist_is_told_why_the_seed_gain_fails(tmp_path, seed_ref) -> None:
+    light = scara.load_robot(
+        write_variant(tmp_path / "light.urdf", motors={"joint4": {"rotorInertia": 1e-6}})
+    )
+    with pytest.raises(GainError, match=r"joint 'joint4'.*B_ii >= 0\.00\d+"):
+        simulate(light, AdaptiveController(light, kd=1250.0), seed_ref, duration=0.1)
+
+
+def test_operational_space_gains_beyond_the_sample_rate_are_refused(model) -> None:
+    traj = build({"duration": 1.0, "waypoints": [[0.45, 0.25, 0.2, 0.3], [0.45, 0.27, 0.2, 0.3]]})
+    with pytest.raises(GainError, match="operational-space controller: on axis 1"):
+        simulate(model, OperationalSpaceController(model, kp=100.0, kd=1800.0, ki=0.0), traj)
+
+
+def test_controllers_follow_the_protocol(model, seed_ref) -> None:
+    traj = scara.trajectory.load(SEED)
+    for ctrl, ref in (
+        (RobustController(model), seed_ref),
+        (AdaptiveController(model), seed_ref),
+        (OperationalSpaceController(model), traj),
+    ):
+        assert isinstance(ctrl, Controller)
+        t = np.arange(11) * 1e-3
+        ctrl.prepare(ref, t)
+        q0, dq0 = ctrl.initial_state()
+        tau = ctrl.torque(0, q0, dq0)
+        x_ref, q_ref = ctrl.reference(0)
+        assert tau.shape == (4,) and np.all(np.isfinite(tau))
+        np.testing.assert_allclose(x_ref, traj.sample(0.0).x, atol=1e-9)
+        assert q_ref is None or q_ref.shape == (4,)
+    with pytest.raises(
+        ScaraError, match="joint-space controller: its reference must be a ClikResult"
+    ):
+        RobustController(model).prepare(traj, np.arange(3) * 1e-3)
+    with pytest.raises(ScaraError, match="tracks a Trajectory"):
+        OperationalSpaceController(model).prepare(seed_ref, np.arange(3) * 1e-3)

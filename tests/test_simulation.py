@@ -1,0 +1,117 @@
+"""Closed-loop simulator: energy balance, step convergence, failure reports, result files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import scara
+from scara import clik, simulation
+from scara import dynamics as dyn
+from scara.control import ConstantTorque, RobustController
+from scara.errors import RunFileError, SimulationError
+from scara.urdf import write_variant
+
+SEED = Path(__file__).resolve().parent.parent / "scenarios" / "seed_path.toml"
+Q0 = np.array([0.3, 1.2, 0.7, 0.1])
+
+
+def energy_balance(robot, run, tau) -> np.ndarray:
+    """T + V - tau . (q - q0): constant in free motion under a constant torque."""
+    return np.array(
+        [
+            dyn.kinetic_energy(robot, q, dq) + dyn.potential_energy(robot, q) - tau @ (q - run.q[0])
+            for q, dq in zip(run.q, run.dq)
+        ]
+    )
+
+
+@pytest.fixture(scope="module")
+def frictionless(tmp_path_factory) -> scara.Robot:
+    path = tmp_path_factory.mktemp("urdf") / "frictionless.urdf"
+    zero = {"viscousFriction": 0.0}
+    write_variant(path, motors={j: zero for j in ("joint1", "joint2", "joint3", "joint4")})
+    return scara.load_robot(path)
+
+
+def test_free_motion_without_friction_conserves_energy(frictionless) -> None:
+    hold = dyn.gravity(frictionless, Q0)  # holds the quill against gravity; does work tau . dq
+    ctrl = ConstantTorque(frictionless, hold, q0=Q0, dq0=np.array([1.0, -1.5, 0.1, 2.0]))
+    run = simulation.simulate(frictionless, ctrl, None, dt=1e-3, duration=2.0)
+    E = energy_balance(frictionless, run, hold)
+    assert np.abs(E - E[0]).max() < 1e-8 * max(1.0, abs(E[0]))  # RK4 at 1 ms: O(dt^4)
+
+
+def test_with_friction_energy_decreases_monotonically(robot) -> None:
+    hold = dyn.gravity(robot, Q0)
+    ctrl = ConstantTorque(robot, hold, q0=Q0, dq0=np.array([1.0, -1.5, 0.1, 2.0]))
+    run = simulation.simulate(robot, ctrl, None, dt=1e-3, duration=2.0)
+    E = energy_balance(robot, run, hold)
+    assert np.all(np.diff(E) < 0.0)
+    assert E[-1] < E[0] - 0.05
+
+
+def test_one_ms_run_agrees_with_a_ten_times_finer_plant_step() -> None:
+    model, plant = scara.load_robot(), scara.load_robot(payload=3.0)
+    ref = clik.solve(model, scara.trajectory.load(SEED), "second_order")
+    kw = {"dt": 1e-3, "duration": 15.0}
+    coarse = simulation.simulate(plant, RobustController(model, eps=0.001), ref, **kw)
+    fine = simulation.simulate(plant, RobustController(model, eps=0.001), ref, substeps=10, **kw)
+    assert np.abs(coarse.q - fine.q).max() < 1e-4  # [rad] and [m]
+    assert np.abs(coarse.x - fine.x)[:, :3].max() < 1e-4  # [m]
+
+
+class _Nan(ConstantTorque):
+    def torque(self, k, q, dq):
+        return np.full(4, np.nan) if k == 5 else self.tau
+
+
+def test_non_finite_torque_stops_the_run_naming_time_and_state(robot) -> None:
+    ctrl = _Nan(robot, dyn.gravity(robot, Q0), q0=Q0)
+    with pytest.raises(
+        SimulationError, match=r"t = 0.005 s: constant_torque returned torque .*state q = \["
+    ):
+        simulation.simulate(robot, ctrl, None, duration=1.0)
+
+
+def test_joint_far_beyond_its_limit_stops_the_run(robot) -> None:
+    ctrl = ConstantTorque(robot, np.array([0, 0, 0, 20.0]) + dyn.gravity(robot, Q0), q0=Q0)
+    with pytest.raises(
+        SimulationError, match=r"joint 'joint4' .* far beyond its limits.*likely cause"
+    ):
+        simulation.simulate(robot, ctrl, None, duration=5.0)
+
+
+def test_growing_energy_stops_the_run(robot, monkeypatch) -> None:
+    monkeypatch.setattr(simulation, "ENERGY_FACTOR", 1e-4)
+    ctrl = ConstantTorque(robot, np.array([50.0, 0, 0, 0]) + dyn.gravity(robot, Q0), q0=Q0)
+    with pytest.raises(SimulationError, match=r"kinetic energy .* exceeds .*unstable loop"):
+        simulation.simulate(robot, ctrl, None, duration=2.0)
+
+
+def test_limit_violations_are_counted(robot) -> None:
+    q0 = Q0.copy()
+    q0[2] = 1.08  # 3 cm below the quill's lower stop, inside the hard bound
+    hold = dyn.gravity(robot, q0) + np.array([0, 150.0, 0, 0])  # joint 2 above its 100 N m
+    run = simulation.simulate(robot, ConstantTorque(robot, hold, q0=q0), None, duration=0.05)
+    assert run.torque_limit_steps.tolist() == [0, 51, 0, 0]
+    assert run.joint_limit_steps[2] == 51
+
+
+def test_result_round_trips_through_npz(robot, tmp_path) -> None:
+    run = simulation.simulate(
+        robot, ConstantTorque(robot, dyn.gravity(robot, Q0), q0=Q0), None, duration=0.1
+    )
+    run.save(tmp_path / "r.npz")
+    back = simulation.SimResult.load(tmp_path / "r.npz")
+    for k in simulation.RUN_KEYS:
+        np.testing.assert_array_equal(getattr(back, k), getattr(run, k))
+    assert back.controller == "constant_torque"
+    (tmp_path / "junk.npz").write_bytes(b"not a zip")
+    with pytest.raises(RunFileError, match="not a .npz run file"):
+        simulation.SimResult.load(tmp_path / "junk.npz")
+    np.savez(tmp_path / "other.npz", a=np.zeros(3))
+    with pytest.raises(RunFileError, match="not a run of this package, missing arrays"):
+        simulation.SimResult.load(tmp_path / "other.npz")
