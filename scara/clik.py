@@ -142,6 +142,7 @@ def solve(
     damping: float | None = None,
     sin_min: float = SIN_MIN,
     progress: bool = False,
+    duration: float | None = None,
     **gains: float | np.ndarray,
 ) -> ClikResult:
     """Run a CLIK scheme along ``trajectory``.
@@ -154,6 +155,8 @@ def solve(
         damping: lambda0 [m] of the damped least-squares inverse near singularities; None
             stops the run there instead.
         sin_min: singularity threshold on |sin th2|.
+        progress: show a tqdm progress bar.
+        duration: run only the first ``duration`` seconds [s] (default: the whole trajectory).
         gains: ``K`` (and ``k0`` for the pseudoinverse), or ``KP`` and ``KD``; scalars mean a
             multiple of the identity. Missing gains take :data:`DEFAULT_GAINS`.
     """
@@ -183,7 +186,10 @@ def solve(
     else:
         check_second_order_bound(mats["KP"], mats["KD"], dt)
 
-    n = int(round(trajectory.duration / dt)) + 1
+    span = trajectory.duration if duration is None else float(duration)
+    if not (np.isfinite(span) and span > 0):
+        raise ScaraError(f"duration must be > 0 s, got {duration!r}")
+    n = int(round(min(span, trajectory.duration) / dt)) + 1
     t = np.arange(n) * dt
     ref = trajectory.sample(t)
     q = (

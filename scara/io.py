@@ -25,8 +25,11 @@ def atomic_path(path: Path) -> Iterator[Path]:
     except OSError as exc:
         raise ScaraError(f"cannot write {path}: {exc.strerror or exc}") from None
     os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
     try:
         yield Path(tmp)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

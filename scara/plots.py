@@ -198,3 +198,81 @@ def clik_manipulability_figure(results: dict) -> Figure:
     ax_w.legend(fontsize=8)
     fig.suptitle("Manipulability along the CLIK runs")
     return fig
+
+
+def control_error_figure(runs: dict, title: str) -> Figure:
+    """Position error norm and orientation error of several runs, side by side (log scale)."""
+    fig = Figure(figsize=(10, 6), layout="constrained")
+    ax_p, ax_o = fig.subplots(2, 1, sharex=True)
+    for (name, run), color in zip(runs.items(), COLORS):
+        e = run.error()
+        ax_p.semilogy(
+            run.t,
+            np.maximum(np.linalg.norm(e[:, :3], axis=1), 1e-12),
+            color=color,
+            lw=1.1,
+            label=name,
+        )
+        ax_o.semilogy(run.t, np.maximum(np.abs(e[:, 3]), 1e-12), color=color, lw=1.1, label=name)
+    ax_p.set_ylabel("|position error| [m]")
+    ax_o.set_ylabel("|phi error| [rad]")
+    ax_o.set_xlabel("t [s]")
+    for ax in (ax_p, ax_o):
+        ax.grid(True, which="both", alpha=0.3)
+    ax_p.legend(fontsize=8, ncol=3, loc="upper right")
+    fig.suptitle(title)
+    return fig
+
+
+def torque_figure(runs: dict, title: str) -> Figure:
+    """Joint torques of several runs, one row per joint, with the effort limits."""
+    first = next(iter(runs.values()))
+    nv = first.tau.shape[1]
+    fig = Figure(figsize=(10, 1.9 * nv + 0.8), layout="constrained")
+    axes = fig.subplots(nv, 1, sharex=True)
+    units = ["N m", "N m", "N", "N m"]
+    for (name, run), color in zip(runs.items(), COLORS):
+        for j, ax in enumerate(axes):
+            ax.plot(run.t, run.tau[:, j], color=color, lw=0.9, label=name)
+    for j, ax in enumerate(axes):
+        lim = first.effort_limit[j]
+        ax.set_ylabel(f"tau{j + 1} [{units[j] if j < 4 else 'N m'}]")
+        ax.grid(True, alpha=0.3)
+        ax.set_title(f"joint {j + 1}: effort limit {lim:g}", fontsize=8, loc="right")
+    axes[0].legend(fontsize=8, ncol=3, loc="upper left")
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(title)
+    return fig
+
+
+def joint_acceleration_figure(runs: dict, title: str) -> Figure:
+    """Joint accelerations of several runs."""
+    first = next(iter(runs.values()))
+    return time_series_figure(
+        first.t,
+        {name: run.ddq for name, run in runs.items()},
+        ["ddq1 [rad/s^2]", "ddq2 [rad/s^2]", "ddd3 [m/s^2]", "ddq4 [rad/s^2]"],
+        title,
+    )
+
+
+def parameter_estimate_figure(run, names: list[str], top: int = 8) -> Figure:
+    """The adaptive estimates pi^(t) that moved most, relative to their start."""
+    pi = run.logs["pi_hat"]
+    change = np.abs(pi[-1] - pi[0])
+    idx = np.argsort(change)[::-1][:top]
+    fig = Figure(figsize=(10, 4.8), layout="constrained")
+    ax = fig.subplots()
+    for i, color in zip(idx, COLORS * 2):
+        ax.plot(run.t, pi[:, i] - pi[0, i], color=color, lw=1.2, label=names[i])
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("pi^(t) - pi^(0)  [SI]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, ncol=2)
+    ax.set_title(f"Adaptive control: the {len(idx)} parameter estimates that moved most")
+    return fig
+
+
+def p_sweep_figure(runs: dict) -> Figure:
+    """Robust control: the position error for several Lyapunov weights P = p I."""
+    return control_error_figure(runs, "Robust control: effect of P = p I on the error (same eps)")

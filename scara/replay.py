@@ -1,0 +1,235 @@
+"""Meshcat replay of a run: live in the browser, or as a standalone HTML file.
+
+The arm is drawn from the URDF's visual geometry (boxes and cylinders, read with yourdfpy)
+and moved with Pinocchio's frame placements; a scrubbable Meshcat animation carries the
+motion. The desired path is a line, the actual end-effector trail a second line, and an
+optional translucent ghost shows the reference configuration. This is the only module
+that imports meshcat.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import yourdfpy
+
+from scara import kinematics as kin
+from scara.errors import ScaraError, UnreachablePoseError
+from scara.io import load_npz, write_text
+from scara.robot import Robot, load_robot
+
+FPS = 25  # animation frames per second of playback
+RX90 = np.array(
+    [[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]]
+)  # Meshcat cylinders lie along y
+
+
+def _meshcat():
+    try:
+        import meshcat
+        import meshcat.animation
+        import meshcat.geometry
+    except ImportError:  # pragma: no cover
+        raise ScaraError("the replay needs meshcat: pip install meshcat") from None
+    return meshcat
+
+
+def _rgba_hex(rgba) -> tuple[int, float]:
+    r, g, b, a = (list(rgba) + [1.0] * 4)[:4]
+    return (int(r * 255) << 16) + (int(g * 255) << 8) + int(b * 255), float(a)
+
+
+def _visuals(robot: Robot) -> dict[str, list[tuple[object, np.ndarray, int]]]:
+    """link name -> [(meshcat geometry, transform link -> visual, color)]."""
+    mc = _meshcat()
+    g = mc.geometry
+    doc = yourdfpy.URDF.load(str(robot.urdf_path), build_scene_graph=False, load_meshes=False).robot
+    colors = {m.name: m.color.rgba for m in doc.materials if m.color is not None}
+    out: dict[str, list] = {}
+    for link in doc.links:
+        for v in link.visuals:
+            geo, T = (
+                v.geometry,
+                np.asarray(v.origin if v.origin is not None else np.eye(4), dtype=float),
+            )
+            if geo.box is not None:
+                shape = g.Box(list(map(float, geo.box.size)))
+            elif geo.cylinder is not None:
+                shape, T = (
+                    g.Cylinder(float(geo.cylinder.length), float(geo.cylinder.radius)),
+                    T @ RX90,
+                )
+            elif geo.sphere is not None:
+                shape = g.Sphere(float(geo.sphere.radius))
+            else:
+                continue  # meshes are not drawn in the replay
+            mat = v.material
+            rgba = (
+                mat.color.rgba
+                if mat is not None and mat.color is not None
+                else colors.get(getattr(mat, "name", ""), (0.6, 0.6, 0.6, 1))
+            )
+            out.setdefault(link.name, []).append((shape, T, _rgba_hex(rgba)[0]))
+    return out
+
+
+def _translation(p) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = p
+    return T
+
+
+def _placements(robot: Robot, links: list[str], q: np.ndarray) -> list[np.ndarray]:
+    m, d = robot.model, robot.data
+    pin.framesForwardKinematics(m, d, q)
+    return [d.oMf[m.getFrameId(name)].homogeneous.copy() for name in links]
+
+
+def build_scene(
+    vis, robot: Robot, run: Mapping[str, np.ndarray], speed: float = 1.0, ghost: bool = True
+) -> int:
+    """Fill ``vis`` with the arm, the paths and the animation of ``run``; returns the frame count."""
+    mc = _meshcat()
+    g = mc.geometry
+    if not (np.isfinite(speed) and speed > 0):
+        raise ScaraError(f"speed must be > 0, got {speed!r}")
+    t, q = run["t"], run["q"]
+    if q.ndim != 2 or q.shape[1] != robot.nq:
+        raise ScaraError(f"the run has q of shape {q.shape}; the robot has {robot.nq} joints")
+    visuals = _visuals(robot)
+    links = [name for name in visuals if robot.model.existFrame(name)]
+    vis.delete()
+    q_ghost = _ghost_configurations(robot, run) if ghost else None
+    trees = [("arm", 1.0)] + ([("ghost", 0.25)] if q_ghost is not None else [])
+    for tree, opacity in trees:
+        for link in links:
+            for i, (shape, T, color) in enumerate(visuals[link]):
+                material = g.MeshLambertMaterial(
+                    color=color if tree == "arm" else 0x55AAFF,
+                    opacity=opacity,
+                    transparent=opacity < 1,
+                )
+                vis[f"{tree}/{link}/v{i}"].set_object(shape, material)
+                vis[f"{tree}/{link}/v{i}"].set_transform(T)
+    stride = max(1, len(t) // 4000)
+    x_ref = run.get("x_ref")
+    if x_ref is not None and np.all(np.isfinite(x_ref[:, :3])):
+        pts = np.ascontiguousarray(x_ref[::stride, :3].T, dtype=np.float32)
+        vis["path/desired"].set_object(
+            g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=0x2266FF, linewidth=2))
+        )
+    if "x" in run:
+        pts = np.ascontiguousarray(run["x"][::stride, :3].T, dtype=np.float32)
+        vis["path/actual"].set_object(
+            g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=0xFF3322, linewidth=2))
+        )
+    geo = kin.geometry(robot)
+    reach = geo.a1 + geo.a2
+    vis["/Cameras/default"].set_transform(_translation([0.3 * reach, 0.2 * reach, 0.6 * geo.d0]))
+    vis["/Cameras/default/rotated/<object>"].set_property(
+        "position", [1.4 * reach, 1.0 * geo.d0, 1.8 * reach]
+    )
+
+    duration = float(t[-1] - t[0])
+    n_frames = max(2, int(duration / speed * FPS) + 1)
+    frame_times = np.linspace(t[0], t[-1], n_frames)
+    idx = np.clip(np.searchsorted(t, frame_times), 0, len(t) - 1)
+    anim = mc.animation.Animation(default_framerate=FPS)
+    for f, k in enumerate(idx):
+        with anim.at_frame(vis, f) as frame:
+            for link, T in zip(links, _placements(robot, links, q[k])):
+                frame[f"arm/{link}"].set_transform(T)
+            if q_ghost is not None:
+                for link, T in zip(links, _placements(robot, links, q_ghost[k])):
+                    frame[f"ghost/{link}"].set_transform(T)
+    for link, T in zip(links, _placements(robot, links, q[0])):
+        vis[f"arm/{link}"].set_transform(T)
+        if q_ghost is not None:
+            vis[f"ghost/{link}"].set_transform(T)
+    vis.set_animation(anim, play=True, repetitions=1)
+    return n_frames
+
+
+def _ghost_configurations(robot: Robot, run: Mapping[str, np.ndarray]) -> np.ndarray | None:
+    q_ref = run.get("q_ref")
+    if q_ref is not None and np.all(np.isfinite(q_ref)):
+        return q_ref
+    x_ref = run.get("x_ref")
+    if x_ref is None or not np.all(np.isfinite(x_ref)):
+        return None
+    out = np.array(run["q"], dtype=float)
+    for k in range(len(x_ref)):
+        try:
+            out[k] = kin.inverse_kinematics(
+                robot, x_ref[k], "positive" if run["q"][k, 1] >= 0 else "negative"
+            )
+        except UnreachablePoseError:
+            out[k] = out[k - 1] if k else out[k]
+    return out
+
+
+def write_replays(
+    runs: Mapping[str, Path], out_dir: Path, robot: Robot | None = None
+) -> list[Path]:
+    """One standalone HTML replay per run file (one Meshcat server for all)."""
+    robot = robot or load_robot()
+    vis = _visualizer()
+    paths = []
+    try:
+        for name, npz in runs.items():
+            run = load_npz(npz, ("t", "q"))
+            build_scene(vis, robot, run)
+            paths.append(write_text(Path(out_dir) / f"{name}.html", vis.static_html()))
+    finally:
+        _close(vis)
+    return paths
+
+
+def _visualizer():
+    """A Meshcat visualizer with its server on 127.0.0.1 (its start-up banner silenced)."""
+    import contextlib
+    import io
+
+    mc = _meshcat()
+    with contextlib.redirect_stdout(io.StringIO()):
+        return mc.Visualizer()
+
+
+def _close(vis) -> None:
+    try:
+        vis.window.server_proc.kill()
+        vis.window.server_proc.wait(timeout=5)
+    except Exception:  # the server may already be gone
+        pass
+
+
+def replay_file(
+    run: str | Path,
+    html: str | Path | None = None,
+    speed: float = 1.0,
+    urdf: str | Path | None = None,
+    ghost: bool = True,
+) -> None:
+    """``scara replay``: a run file in Meshcat, live on 127.0.0.1 or as a standalone HTML."""
+    data = load_npz(run, ("t", "q"))
+    robot = load_robot(urdf)
+    vis = _visualizer()
+    try:
+        n = build_scene(vis, robot, data, speed=speed, ghost=ghost)
+        if html is not None:
+            write_text(Path(html), vis.static_html())
+            print(f"wrote {html} ({n} frames; open it in a browser, works offline)")
+            return
+        print(f"Meshcat replay of {run} at {vis.url()}  ({n} frames) - press Ctrl-C to stop")
+        sys.stdout.flush()
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        _close(vis)

@@ -1,0 +1,248 @@
+"""The study report: Markdown following the seed report's sections, rendered to HTML.
+
+Every number and every conclusion sentence is computed from the summary of the run.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from scara.io import write_text
+
+
+def _table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def _e(v: float) -> str:
+    return f"{v:.3g}"
+
+
+def _fig(name: str, caption: str) -> str:
+    return f"![{caption}](figures/{name})\n\n*{caption}*\n"
+
+
+def build_markdown(s: dict[str, Any], cfg) -> str:
+    k, tr, ck, dyn, ct = s["kinematics"], s["trajectory"], s["clik"], s["dynamics"], s["control"]
+    out = [f"# Analysis and control of a SCARA robot: {s['study']['name']} study", ""]
+    out += [
+        "## 1. Introduction",
+        f"A 4-DOF SCARA (joints R R P R) read from its URDF: a1 = {k['a1']:g} m, a2 = {k['a2']:g} m, "
+        f"d0 = {k['d0']:g} m. Control period {s['study']['dt'] * 1e3:g} ms; the plant carries a "
+        f"{s['study']['payload_kg']:g} kg payload that the controllers' model does not know.",
+        "",
+        "## 2. Kinematics",
+        "DH table, derived from the loaded model:",
+        "",
+        _table(
+            ["link", "a [m]", "alpha", "d [m]", "theta"],
+            [[r["link"], r["a"], r["alpha"], r["d"], r["theta"]] for r in k["dh_table"]],
+        ),
+        "",
+        "Singularities at th2 = 0 and pi, where det J_A = a1 a2 sin th2 vanishes.",
+        "",
+        "## 3. Manipulability ellipsoids",
+        "",
+        _table(
+            ["th2 [deg]", "w [m^2]", "velocity semi-axes", "force semi-axes"],
+            [
+                [
+                    f"{r['th2_deg']:g}",
+                    f"{r['manipulability']:.4f}",
+                    ", ".join(_e(a) for a in r["velocity_semi_axes"]),
+                    ", ".join(_e(a) for a in r["force_semi_axes"]),
+                ]
+                for r in k["ellipsoids"]
+            ],
+        ),
+        "",
+    ]
+    ell = k["ellipsoids"]
+    ratio = [max(r["velocity_semi_axes"]) / min(r["velocity_semi_axes"]) for r in ell]
+    out += [
+        f"**Conclusion.** From th2 = {ell[0]['th2_deg']:g} deg to {ell[-1]['th2_deg']:g} deg the manipulability "
+        f"falls from {ell[0]['manipulability']:.3f} to {ell[-1]['manipulability']:.3f} m^2 and the velocity "
+        f"ellipse's axis ratio grows from {ratio[0]:.3g} to {ratio[-1]:.3g}: it collapses towards a line as "
+        "the links align, while the force ellipse stretches along the same direction (reciprocal semi-axes).",
+        "",
+    ]
+    out += [
+        _fig(f"ellipsoids_th2_{r['th2_deg']:g}deg.png", f"Ellipses at th2 = {r['th2_deg']:g} deg")
+        for r in ell
+    ]
+    out += [_fig("manipulability_vs_th2.png", "Manipulability against th2")]
+    out += [
+        "## 4. Trajectory planning",
+        f"{tr['waypoints']} waypoints, {tr['segments']} segments, via-point blends at waypoints "
+        f"{tr['blended_waypoints']}, {tr['duration_s']:g} s in all. Peak speed {tr['max_speed_m_s']:.3g} m/s, "
+        f"peak phi rate {tr['max_phi_rate_rad_s']:.3g} rad/s. **Conclusion.** Every sample is reachable within "
+        f"the joint limits; the path stays at |sin th2| >= {tr['min_abs_sin_th2']:.3f} from the singularity.",
+        "",
+        _fig("trajectory_3d.png", "The path with its numbered waypoints"),
+        _fig("trajectory_time.png", "Position, velocity and acceleration in operational space"),
+        "## 5. Inverse kinematics (CLIK)",
+        "",
+        _table(
+            [
+                "scheme",
+                "gains",
+                "max pos. error [m]",
+                "RMS pos. error [m]",
+                "max phi error [rad]",
+                "mean w (y, z, phi rows)",
+            ],
+            [
+                [
+                    n,
+                    ", ".join(f"{a}={b}" for a, b in m["gains"].items()),
+                    _e(m["max_position_error_m"]),
+                    _e(m["rms_position_error_m"]),
+                    _e(m["max_orientation_error_rad"]),
+                    f"{m['mean_manipulability_reduced']:.4f}",
+                ]
+                for n, m in ck.items()
+            ],
+        ),
+        "",
+    ]
+    inv, tp, ps, so = ck["inverse"], ck["transpose"], ck["pseudoinverse"], ck["second_order"]
+    out += [
+        f"**Conclusion.** The inverse and second-order schemes track to {_e(inv['max_position_error_m'])} m and "
+        f"{_e(so['max_position_error_m'])} m. The transpose scheme, without feedforward, lags by up to "
+        f"{_e(tp['max_position_error_m'])} m ({tp['max_position_error_m'] / inv['max_position_error_m']:.3g} times the "
+        "inverse scheme's error). The pseudoinverse scheme tracks y, z, phi to "
+        f"{_e(ps['max_position_error_m'])} m while the relaxed x drifts by {_e(ps.get('max_relaxed_x_deviation_m', 0.0))} m, "
+        f"and raises the mean manipulability of its task from {inv['mean_manipulability_reduced']:.3f} to "
+        f"{ps['mean_manipulability_reduced']:.3f}.",
+        "",
+        _fig("clik_errors.png", "CLIK position and orientation errors"),
+        _fig("clik_manipulability.png", "Manipulability: inverse against pseudoinverse"),
+        "## 6. Motion control",
+        "### 6.1 Dynamic model",
+        f"B(q) from CRBA with the reflected rotor inertias k_r^2 I_m = {[round(a, 3) for a in dyn['armature']]} on its "
+        f"diagonal, C(q, dq) from Christoffel symbols, F_v = {[round(a, 3) for a in dyn['viscous_friction']]}, g(q) "
+        f"acting on the quill only: {dyn['g_at_start_model'][2]:.2f} N for the model, {dyn['g_at_start_plant'][2]:.2f} N "
+        f"for the plant with its payload. Of the {dyn['n_parameters']} parameters, {dyn['n_base_parameters']} are "
+        "identifiable.",
+        "",
+        "### Control results",
+        "",
+        _table(
+            [
+                "run",
+                "max pos. error [m]",
+                "RMS pos. error [m]",
+                "max phi error [rad]",
+                "peak torque (limit)",
+                "chatter index",
+            ],
+            [
+                [
+                    n,
+                    _e(m["max_position_error_m"]),
+                    _e(m["rms_position_error_m"]),
+                    _e(m["max_orientation_error_rad"]),
+                    ", ".join(
+                        f"{p:.3g} ({lim:g})" for p, lim in zip(m["peak_torque"], m["effort_limit"])
+                    ),
+                    ", ".join(f"{c:.2g}" for c in m["chatter_index"]),
+                ]
+                for n, m in ct.items()
+            ],
+        ),
+        "",
+    ]
+    out += _control_conclusions(s)
+    return "\n".join(out) + "\n"
+
+
+def _control_conclusions(s: dict[str, Any]) -> list[str]:
+    ct = s["control"]
+    robust = {n: m for n, m in ct.items() if n.startswith("robust")}
+    by_eps = sorted(robust.items(), key=lambda kv: kv[1]["gains"]["eps"])
+    errs = ", ".join(
+        f"eps = {m['gains']['eps']:g}: {_e(m['max_position_error_m'])} m" for _, m in by_eps
+    )
+    chat = ", ".join(f"{sum(m['chatter_index']):.2g}" for _, m in by_eps)
+    out = [
+        "### 6.2 Robust control",
+        f"Maximum position error {errs}; chatter index (sum over joints) {chat}.",
+        "",
+    ]
+    if "robust_p_sweep" in s:
+        sw = s["robust_p_sweep"]
+        out += [
+            _table(
+                ["P = p I", "eps", "max pos. error [m]", "RMS pos. error [m]"],
+                [
+                    [
+                        f"{m['p']:g}",
+                        f"{m['eps']:g}",
+                        _e(m["max_position_error_m"]),
+                        _e(m["rms_position_error_m"]),
+                    ]
+                    for m in sw.values()
+                ],
+            ),
+            "",
+        ]
+        ps = sorted(sw.values(), key=lambda m: m["p"])
+        out += [
+            f"**Conclusion.** P scales Q and so z: raising p from {ps[0]['p']:g} to {ps[-1]['p']:g} cuts the error "
+            f"from {_e(ps[0]['max_position_error_m'])} m to {_e(ps[-1]['max_position_error_m'])} m at the same eps. "
+            f"The smaller eps, the smaller the error ({errs}).",
+            "",
+        ]
+    out += [
+        _fig("robust_errors.png", "Robust control: errors for each eps"),
+        _fig("robust_torques.png", "Robust control: torques"),
+        _fig("robust_accelerations.png", "Robust control: joint accelerations"),
+        _fig("robust_p_sweep.png", "Effect of P"),
+    ]
+    ad = ct["adaptive"]
+    thirds = ad["max_position_error_by_third_m"]
+    out += [
+        "### 6.3 Adaptive control (Slotine-Li)",
+        f"**Conclusion.** The maximum position error falls from {_e(thirds[0])} m in the first third of the run to "
+        f"{_e(thirds[-1])} m in the last as the estimates take up the payload.",
+        "",
+        _fig("adaptive_errors.png", "Adaptive control: errors"),
+        _fig("adaptive_parameters.png", "Parameter estimates"),
+        _fig("adaptive_torques.png", "Adaptive control: torques"),
+        _fig("adaptive_accelerations.png", "Adaptive control: joint accelerations"),
+    ]
+    oi, op = ct["operational_space_integral"], ct["operational_space_plain"]
+    out += [
+        "### 6.4 Operational-space inverse dynamics",
+        f"**Conclusion.** Against the uncompensated payload, the plain law keeps a z offset of "
+        f"{_e(op['z_error_last_10pct_max_m'])} m over the last tenth of the run; with integral action it is "
+        f"{_e(oi['z_error_last_10pct_max_m'])} m.",
+        "",
+        _fig("osc_errors.png", "Operational-space control: errors"),
+        _fig("osc_torques.png", "Operational-space control: torques"),
+        "## Replays",
+        "",
+        "Standalone Meshcat replays (open in a browser): "
+        + ", ".join(f"[{n}](replay/{n}.html)" for n in ct),
+        "",
+    ]
+    return out
+
+
+def write_report(summary: dict[str, Any], out: Path, cfg) -> None:
+    """Write ``report.md`` and its rendering ``report.html`` under ``out``."""
+    import markdown
+
+    md = build_markdown(summary, cfg)
+    write_text(out / "report.md", md)
+    body = markdown.markdown(md, extensions=["tables"])
+    html = (
+        "<!doctype html><html><head><meta charset='utf-8'><title>SCARA study</title><style>"
+        "body{font-family:sans-serif;max-width:1100px;margin:2em auto;line-height:1.45}"
+        "table{border-collapse:collapse;font-size:0.9em}td,th{border:1px solid #ccc;padding:3px 7px}"
+        "img{max-width:100%}</style></head><body>" + body + "</body></html>"
+    )
+    write_text(out / "report.html", html)

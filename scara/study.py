@@ -1,0 +1,290 @@
+"""The whole seed study in one call: kinematics, trajectory, CLIK, dynamics, control, report.
+
+The output folder is built beside its final place and moved there only when every file is
+written, so a crash leaves no half-written study and an existing folder is never mixed
+with a new run (it is replaced only with ``overwrite=True``).
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from scara import clik, dynamics, plots
+from scara import kinematics as kin
+from scara.control import AdaptiveController, OperationalSpaceController, RobustController
+from scara.errors import ScaraError
+from scara.io import write_json
+from scara.robot import load_robot
+from scara.simulation import SimResult, simulate
+from scara.study_config import StudyConfig, load_study
+from scara.trajectory import load as load_trajectory
+
+
+class Progress:
+    """One line per section on stderr: ``[3/8] CLIK second_order ... 2.1 s``."""
+
+    def __init__(self, total: int, enabled: bool) -> None:
+        self.total, self.enabled, self.i = total, enabled, 0
+        self.t0 = time.perf_counter()
+
+    def __call__(self, label: str) -> None:
+        self.i += 1
+        if self.enabled:
+            print(
+                f"[{self.i}/{self.total}] {label}  (t = {time.perf_counter() - self.t0:.1f} s)",
+                file=sys.stderr,
+                flush=True,
+            )
+
+
+def run_study(
+    scenario: str | Path | None = None,
+    out: str | Path = "results/seed-study",
+    figures: bool = True,
+    overwrite: bool = False,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run every section of the study and write its files under ``out``; returns the summary."""
+    cfg = load_study(scenario)
+    out = Path(out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())) and not overwrite:
+        raise ScaraError(
+            f"output folder {out} exists and is not empty; pass --overwrite to replace it, "
+            "or choose another --out"
+        )
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        work = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    except OSError as exc:
+        raise ScaraError(f"cannot write the output folder {out}: {exc.strerror or exc}") from None
+    try:
+        summary = _run(cfg, work, figures, progress)
+        if out.exists():
+            shutil.rmtree(out) if out.is_dir() else out.unlink()
+        work.rename(out)
+    finally:
+        if work.exists():
+            shutil.rmtree(work, ignore_errors=True)
+    if progress:
+        print(f"study written to {out}", file=sys.stderr)
+    return summary
+
+
+def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool) -> dict[str, Any]:
+    step = Progress(10 if figures else 7, show)
+    model = load_robot()
+    plant = load_robot(payload=cfg.payload)
+    fig_dir = out / "figures"
+    summary: dict[str, Any] = {
+        "study": {
+            "name": cfg.name,
+            "scenario": str(cfg.source),
+            "path": str(cfg.path_file),
+            "dt": cfg.dt,
+            "payload_kg": cfg.payload,
+        }
+    }
+
+    step("kinematics and manipulability ellipsoids")
+    summary["kinematics"] = _kinematics(model, cfg)
+    if figures:
+        plots.save_ellipsoid_figures(model, cfg.ellipsoid_th2_deg, fig_dir)
+        plots.save_manipulability_figure(model, fig_dir)
+
+    step("trajectory")
+    traj = load_trajectory(cfg.path_file)
+    feas = traj.check_feasible(model)
+    s = traj.sample(np.arange(0.0, traj.duration + cfg.dt / 2, cfg.dt))
+    summary["trajectory"] = {
+        "duration_s": traj.duration,
+        "waypoints": len(traj.waypoints),
+        "segments": len(traj.primitives),
+        "blended_waypoints": [k + 1 for k in traj.blended],
+        "max_speed_m_s": float(np.linalg.norm(s.xdot[:, :3], axis=1).max()),
+        "max_phi_rate_rad_s": float(np.abs(s.xdot[:, 3]).max()),
+        "min_singularity_distance": feas.min_singularity_distance,
+        "min_abs_sin_th2": feas.min_abs_sin_th2,
+    }
+    if figures:
+        plots.save(plots.trajectory_3d_figure(traj), fig_dir / "trajectory_3d.png")
+        plots.save(plots.trajectory_time_figure(traj), fig_dir / "trajectory_time.png")
+
+    step("CLIK: inverse, transpose, pseudoinverse, second order")
+    runs = {}
+    for scheme in clik.SCHEMES:
+        runs[scheme] = clik.solve(
+            model,
+            traj,
+            scheme,
+            dt=cfg.dt,
+            progress=show and sys.stderr.isatty(),
+            **cfg.clik[scheme],
+        )
+        runs[scheme].save(out / "clik" / f"{scheme}.npz")
+    summary["clik"] = {k: {**r.metrics(), "gains": r.gains} for k, r in runs.items()}
+    if figures:
+        plots.save(plots.clik_error_figure(runs), fig_dir / "clik_errors.png")
+        pair = {k: runs[k] for k in ("inverse", "pseudoinverse")}
+        plots.save(plots.clik_manipulability_figure(pair), fig_dir / "clik_manipulability.png")
+
+    step("dynamic model")
+    summary["dynamics"] = _dynamics(model, plant, runs[cfg.reference_scheme].q[0])
+
+    ref = runs[cfg.reference_scheme]
+    bar = show and sys.stderr.isatty()
+    ctrl_runs: dict[str, SimResult] = {}
+    step(f"robust control at eps = {cfg.robust['eps']}")
+    rb = {k: cfg.robust[k] for k in ("kp", "kd", "rho", "p")}
+    for eps in cfg.robust["eps"]:
+        name = f"robust_eps_{eps:g}"
+        ctrl_runs[name] = simulate(
+            plant, RobustController(model, eps=eps, **rb), ref, dt=cfg.dt, progress=bar, name=name
+        )
+    step("adaptive control (Slotine-Li)")
+    ctrl_runs["adaptive"] = simulate(
+        plant,
+        AdaptiveController(model, **cfg.adaptive),
+        ref,
+        dt=cfg.dt,
+        progress=bar,
+        name="adaptive",
+    )
+    step("operational-space control with and without integral action")
+    osc = cfg.operational_space
+    for name, ki in (("operational_space_integral", osc["ki"]), ("operational_space_plain", 0.0)):
+        ctrl = OperationalSpaceController(model, kp=osc["kp"], kd=osc["kd"], ki=ki)
+        ctrl_runs[name] = simulate(plant, ctrl, traj, dt=cfg.dt, progress=bar, name=name)
+    summary["control"] = {}
+    for name, run in ctrl_runs.items():
+        run.save(out / "control" / f"{name}.npz")
+        summary["control"][name] = {**control_metrics(run), "gains": run.gains}
+
+    if figures:
+        step("robust control: sweep of P, figures")
+        sweep = {}
+        eps0 = cfg.robust["eps"][0]
+        for p in cfg.robust["p_sweep"]:
+            if float(p) == float(cfg.robust["p"]):
+                sweep[f"p = {p:g}"] = ctrl_runs[f"robust_eps_{eps0:g}"]
+                continue
+            kw = {**rb, "p": float(p)}
+            sweep[f"p = {p:g}"] = simulate(
+                plant, RobustController(model, eps=eps0, **kw), ref, dt=cfg.dt, progress=bar
+            )
+        summary["robust_p_sweep"] = {
+            name: {"p": float(name.split("=")[1]), "eps": eps0, **control_metrics(r)}
+            for name, r in sweep.items()
+        }
+        _control_figures(ctrl_runs, sweep, model, fig_dir)
+        step("Meshcat replays")
+        from scara.replay import write_replays
+
+        write_replays({n: out / "control" / f"{n}.npz" for n in ctrl_runs}, out / "replay", model)
+        step("report")
+        from scara.report import write_report
+
+        write_report(summary, out, cfg)
+    write_json(out / "summary.json", summary)
+    return summary
+
+
+def control_metrics(run: SimResult) -> dict[str, Any]:
+    """The run's metrics plus the chattering index and the late z error."""
+    m = run.metrics()
+    d2 = np.abs(run.tau[2:] - 2 * run.tau[1:-1] + run.tau[:-2])
+    m["chatter_index"] = d2.mean(axis=0).tolist()  # mean |second difference| per step
+    n = max(1, len(run.t) // 10)
+    m["z_error_last_10pct_max_m"] = float(np.abs(run.error()[-n:, 2]).max())
+    e = np.linalg.norm(run.error()[:, :3], axis=1)
+    thirds = np.array_split(e, 3)
+    m["max_position_error_by_third_m"] = [float(x.max()) for x in thirds]
+    return m
+
+
+def _kinematics(model, cfg: StudyConfig) -> dict[str, Any]:
+    from scara.info import dh_table
+
+    mid = 0.5 * (model.q_lower[2] + model.q_upper[2])
+    rows = []
+    for th2 in cfg.ellipsoid_th2_deg:
+        q = np.array([0.0, np.radians(th2), mid, 0.0])
+        v, f = kin.velocity_ellipsoid(model, q), kin.force_ellipsoid(model, q)
+        rows.append(
+            {
+                "th2_deg": th2,
+                "manipulability": kin.manipulability(model, q),
+                "velocity_semi_axes": v.semi_axes.tolist(),
+                "force_semi_axes": f.semi_axes.tolist(),
+            }
+        )
+    geo = kin.geometry(model)
+    return {
+        "dh_table": dh_table(model),
+        "a1": geo.a1,
+        "a2": geo.a2,
+        "d0": geo.d0,
+        "ellipsoids": rows,
+    }
+
+
+def _dynamics(model, plant, q0: np.ndarray) -> dict[str, Any]:
+    base = dynamics.base_parameters(model)
+    return {
+        "B_at_start": dynamics.mass_matrix(model, q0).tolist(),
+        "g_at_start_model": dynamics.gravity(model, q0).tolist(),
+        "g_at_start_plant": dynamics.gravity(plant, q0).tolist(),
+        "armature": model.armature.tolist(),
+        "viscous_friction": model.viscous_friction.tolist(),
+        "n_parameters": int(len(dynamics.parameters(model))),
+        "n_base_parameters": base.rank,
+    }
+
+
+def _control_figures(runs: dict, sweep: dict, model, fig_dir: Path) -> None:
+    robust = {k: v for k, v in runs.items() if k.startswith("robust")}
+    osc = {k: v for k, v in runs.items() if k.startswith("operational")}
+    plots.save(
+        plots.control_error_figure(robust, "Robust control: errors for each eps"),
+        fig_dir / "robust_errors.png",
+    )
+    plots.save(
+        plots.torque_figure(robust, "Robust control: joint torques for each eps"),
+        fig_dir / "robust_torques.png",
+    )
+    plots.save(
+        plots.joint_acceleration_figure(robust, "Robust control: joint accelerations"),
+        fig_dir / "robust_accelerations.png",
+    )
+    plots.save(plots.p_sweep_figure(sweep), fig_dir / "robust_p_sweep.png")
+    ad = {"adaptive": runs["adaptive"]}
+    plots.save(
+        plots.control_error_figure(ad, "Adaptive control: errors"), fig_dir / "adaptive_errors.png"
+    )
+    plots.save(
+        plots.torque_figure(ad, "Adaptive control: joint torques"), fig_dir / "adaptive_torques.png"
+    )
+    plots.save(
+        plots.joint_acceleration_figure(ad, "Adaptive control: joint accelerations"),
+        fig_dir / "adaptive_accelerations.png",
+    )
+    plots.save(
+        plots.parameter_estimate_figure(runs["adaptive"], dynamics.parameter_names(model)),
+        fig_dir / "adaptive_parameters.png",
+    )
+    plots.save(
+        plots.control_error_figure(
+            osc, "Operational-space control: with and without integral action"
+        ),
+        fig_dir / "osc_errors.png",
+    )
+    plots.save(
+        plots.torque_figure(osc, "Operational-space control: joint torques"),
+        fig_dir / "osc_torques.png",
+    )
