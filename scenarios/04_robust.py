@@ -1,0 +1,35 @@
+"""Robust control at eps = 0.005, 0.001, 0.01 against a 3 kg payload: errors, accelerations, torques."""
+
+import sys
+from pathlib import Path
+
+import scara
+from scara import clik, plots
+from scara.control import RobustController
+from scara.simulation import simulate
+
+out = Path(sys.argv[1] if len(sys.argv) > 1 else "results/04_robust")
+model, plant = scara.load_robot(), scara.load_robot(payload=3.0)
+traj = scara.trajectory.load(Path(__file__).with_name("seed_path.toml"))
+ref = clik.solve(model, traj, "second_order", dt=1e-3)
+runs = {
+    f"eps = {eps:g}": simulate(
+        plant, RobustController(model, kp=50.0, kd=150.0, rho=10.0, eps=eps), ref
+    )
+    for eps in (0.005, 0.001, 0.01)
+}
+for name, run in runs.items():
+    m = run.metrics()
+    print(f"{name:12s} max |e_p| {m['max_position_error_m']:.3e} m  peak tau {m['peak_torque']}")
+print(
+    plots.save(
+        plots.control_error_figure(runs, "Robust control: errors"), out / "robust_errors.png"
+    )
+)
+print(
+    plots.save(
+        plots.joint_acceleration_figure(runs, "Robust control: joint accelerations"),
+        out / "robust_acc.png",
+    )
+)
+print(plots.save(plots.torque_figure(runs, "Robust control: torques"), out / "robust_torques.png"))

@@ -1,0 +1,31 @@
+"""Operational-space inverse dynamics with and without integral action against a 3 kg load."""
+
+import sys
+from pathlib import Path
+
+import scara
+from scara import plots
+from scara.control import OperationalSpaceController
+from scara.simulation import simulate
+
+out = Path(sys.argv[1] if len(sys.argv) > 1 else "results/06_operational_space")
+model, plant = scara.load_robot(), scara.load_robot(payload=3.0)
+traj = scara.trajectory.load(Path(__file__).with_name("seed_path.toml"))
+runs = {
+    f"KI = {ki:g}": simulate(
+        plant, OperationalSpaceController(model, kp=300.0, kd=30.0, ki=ki), traj
+    )
+    for ki in (1000.0, 0.0)
+}
+for name, run in runs.items():
+    print(f"{name:10s} final z error {run.error()[-1, 2]:+.3e} m")
+print(
+    plots.save(
+        plots.control_error_figure(runs, "Operational-space control"), out / "osc_errors.png"
+    )
+)
+print(
+    plots.save(
+        plots.torque_figure(runs, "Operational-space control: torques"), out / "osc_torques.png"
+    )
+)
