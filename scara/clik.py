@@ -26,10 +26,13 @@ damped least-squares inverse ``J^T (J J^T + lambda^2 I)^-1`` with the variable d
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack
 
 from scara import kinematics as kin
 from scara.errors import GainError, ScaraError, SingularityError
@@ -200,42 +203,51 @@ def solve(
     q = kin._check_q(robot, q, "q0")
     stepper = _Stepper(robot, scheme, mats, k0, damping, sin_min)
     Q, DQ, DDQ, X = (np.zeros((n, 4)) for _ in range(4))
-    W, WR = np.zeros(n), np.zeros(n)
+    JH = np.zeros((n, 4, 4))  # J_A along the run: manipulability is computed from it afterwards
     dq = np.zeros(4)
+    zero = np.zeros(4)
+    xr, xdr, xddr = ref.x, ref.xdot, ref.xddot
     steps = range(n)
     if progress:
         from tqdm import tqdm
 
         steps = tqdm(steps, desc=f"CLIK {scheme}", unit="step", mininterval=0.5)
+    K = KP = KD = stepper.gain("K" if "K" in mats else "KP")
+    if scheme == "second_order":
+        KP, KD = stepper.gain("KP"), stepper.gain("KD")
+    DT, HALF_DT2 = np.full(4, dt), np.full(4, 0.5 * dt * dt)  # arrays: faster than floats
     for k in steps:
         x, J = stepper.kinematics(q)
-        e = ref.x[k] - x
-        e[3] = kin.wrap_angle(e[3])
-        Jinv = stepper.inverse(J, t[k], q) if scheme != "transpose" else None
+        e = xr[k] - x
+        e[3] = _wrap(e[3])
         if scheme == "inverse":
-            dq = Jinv @ (ref.xdot[k] + mats["K"] @ e)
-            ddq = np.zeros(4)
+            dq = stepper.solve(J, t[k], q, xdr[k] + K(e))
+            ddq = zero
         elif scheme == "transpose":
-            dq = J.T @ (mats["K"] @ e)
-            ddq = np.zeros(4)
+            dq = J.T @ K(e)
+            ddq = zero
         elif scheme == "pseudoinverse":
-            dq = stepper.pseudoinverse_step(q, J, Jinv, ref.xdot[k], e)
-            ddq = np.zeros(4)
+            dq = stepper.pseudoinverse_step(q, J, t[k], xdr[k], e, K)
+            ddq = zero
         else:
             Jdot = stepper.jacobian_dot(q, dq)
-            edot = ref.xdot[k] - J @ dq
-            ddq = Jinv @ (ref.xddot[k] + mats["KD"] @ edot + mats["KP"] @ e - Jdot @ dq)
-        Q[k], DQ[k], DDQ[k], X[k] = q, dq, ddq, x
-        W[k] = abs(np.linalg.det(J[:2, :2]))
-        Jr = J[1:]
-        WR[k] = np.sqrt(max(0.0, np.linalg.det(Jr @ Jr.T)))
+            edot = xdr[k] - J @ dq
+            ddq = stepper.solve(J, t[k], q, xddr[k] + KD(edot) + KP(e) - Jdot @ dq)
+        Q[k] = q
+        DQ[k] = dq
+        DDQ[k] = ddq
+        X[k] = x
+        JH[k] = J
         if scheme == "second_order":
-            q = q + dt * dq + 0.5 * dt * dt * ddq
-            dq = dq + dt * ddq
+            q = q + DT * dq + HALF_DT2 * ddq
+            dq = dq + DT * ddq
         else:
-            q = q + dt * dq
+            q = q + DT * dq
     if scheme != "second_order":  # the velocity held over [t_k, t_k+1): its difference is ddq
         DDQ[:-1] = np.diff(DQ, axis=0) / dt
+    W = np.abs(np.linalg.det(JH[:, :2, :2]))
+    Jr = JH[:, 1:, :]
+    WR = np.sqrt(np.maximum(0.0, np.linalg.det(Jr @ Jr.transpose(0, 2, 1))))
     return ClikResult(
         scheme=scheme,
         t=t,
@@ -251,66 +263,105 @@ def solve(
     )
 
 
+def _det3(A: np.ndarray) -> float:
+    """Determinant of a 3 x 3 matrix (rule of Sarrus, on Python floats)."""
+    (a, b, c), (d, e, f), (g, h, i) = A.tolist()
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+
+
+def _wrap(a: float) -> float:
+    """Wrap a float angle to (-pi, pi] (scalar twin of kinematics.wrap_angle)."""
+    return math.pi - (math.pi - a) % (2 * math.pi)
+
+
 class _Stepper:
-    """Per-step kinematics and inverses for :func:`solve` (one Pinocchio data, no checks)."""
+    """Per-step kinematics and inverses for :func:`solve` (own Pinocchio data, no checks).
+
+    Written for few NumPy calls per step: the 4 x 4 systems go to LAPACK's dgesv directly,
+    the singularity measure and the heading use Python floats.
+    """
 
     def __init__(self, robot, scheme, mats, k0, damping, sin_min) -> None:
         self.robot, self.model, self.data = robot, robot.model, robot.model.createData()
         self.fid = robot.ee_frame_id
         self.geo = kin.geometry(robot)
+        g = self.geo
+        self.phi_coeff = (g.phi0, float(g.signs[0]), float(g.signs[1]), float(g.signs[3]))
         self.scheme, self.mats, self.k0 = scheme, mats, k0
         self.damping, self.sin_min = damping, sin_min
+        self.rows = np.array(kin.ROWS)
+        self.eye4 = np.eye(4)
+        self.basis = [np.ascontiguousarray(v) for v in np.eye(4)]
+
+    def gain(self, name: str) -> Callable[[np.ndarray], np.ndarray]:
+        """``e -> K e`` as an elementwise product when K is diagonal."""
+        K = self.mats[name]
+        if np.count_nonzero(K - np.diag(np.diag(K))) == 0:
+            d = np.diag(K).copy()
+            return lambda e: d * e
+        return lambda e: K @ e
 
     def kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pose and analytic Jacobian at q (same conventions as :mod:`scara.kinematics`)."""
         m, d = self.model, self.data
-        pin.computeJointJacobians(m, d, q)
-        M = pin.updateFramePlacement(m, d, self.fid)
-        J = pin.getFrameJacobian(m, d, self.fid, LWA)[kin.ROWS]
-        g = self.geo
-        phi_lin = g.phi0 + g.signs[0] * q[0] + g.signs[1] * q[1] + g.signs[3] * q[3]
+        J = pin.computeFrameJacobian(m, d, q, self.fid, LWA).take(self.rows, axis=0)
+        M = d.oMf[self.fid]
         R = M.rotation
-        phi = phi_lin + kin.wrap_angle(np.arctan2(R[1, 0], R[0, 0]) - phi_lin)
-        p = M.translation
-        return np.array([p[0], p[1], p[2], phi]), J
+        phi0, s1, s2, s4 = self.phi_coeff
+        q0, q1, _, q3 = q.tolist()
+        phi_lin = phi0 + s1 * q0 + s2 * q1 + s4 * q3
+        phi = phi_lin + _wrap(math.atan2(R[1, 0], R[0, 0]) - phi_lin)
+        x = M.translation.tolist()
+        x.append(phi)
+        return np.array(x), J
 
     def jacobian_dot(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         pin.computeJointJacobiansTimeVariation(self.model, self.data, q, dq)
-        return pin.getFrameJacobianTimeVariation(self.model, self.data, self.fid, LWA)[kin.ROWS]
+        dJ = pin.getFrameJacobianTimeVariation(self.model, self.data, self.fid, LWA)
+        return dJ.take(self.rows, axis=0)
 
     def closeness(self, J: np.ndarray) -> float:
-        """|sin th2| = |det J_A| / (a1 a2); for the pseudoinverse w_r / (a1 + a2)."""
-        if self.scheme == "pseudoinverse":
-            Jr = J[1:]
-            return float(np.sqrt(max(0.0, np.linalg.det(Jr @ Jr.T)))) / (self.geo.a1 + self.geo.a2)
-        return abs(float(np.linalg.det(J))) / (self.geo.a1 * self.geo.a2)
+        """|sin th2| = |det J_A| / (a1 a2) (for the pseudoinverse: w_r / (a1 + a2), below)."""
+        # x and y rows do not depend on d3, th4 (vertical axes): det J_A = +-det of the 2 x 2 block
+        return abs(J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]) / (self.geo.a1 * self.geo.a2)
 
-    def inverse(self, J: np.ndarray, t: float, q: np.ndarray) -> np.ndarray:
-        """J^-1, J^+ (pseudoinverse scheme) or the damped least-squares inverse."""
-        Jt = J[1:] if self.scheme == "pseudoinverse" else J
-        s = self.closeness(J)
-        lam2 = 0.0
-        if s < self.sin_min:
-            if self.damping is None:
-                raise SingularityError(
-                    f"{self.scheme} CLIK: J_A is singular at t = {t:.3f} s, "
-                    f"q = {np.round(q, 6).tolist()} "
-                    f"(closeness {s:.2e} < sin_min = {self.sin_min:g}); "
-                    "pass damping=... for a damped least-squares inverse"
-                )
-            lam2 = self.damping**2 * (1.0 - (s / self.sin_min) ** 2)
-        if self.scheme != "pseudoinverse" and lam2 == 0.0:
-            return np.linalg.inv(Jt)
-        return Jt.T @ np.linalg.inv(Jt @ Jt.T + lam2 * np.eye(Jt.shape[0]))
-
-    def pseudoinverse_step(self, q, J, Jp, xdot_d, e) -> np.ndarray:
-        Jr = J[1:]
-        dq = Jp @ (xdot_d[1:] + self.mats["K"] @ e[1:])
-        if self.k0 > 0.0:
-            dq = dq + (np.eye(4) - Jp @ Jr) @ (
-                self.k0 * reduced_manipulability_gradient(self.robot, q, self.data)
+    def _damping2(self, s: float, t: float, q: np.ndarray) -> float:
+        """lambda^2 of the damped inverse for the closeness s (0 away from singularities)."""
+        if s >= self.sin_min:
+            return 0.0
+        if self.damping is None:
+            raise SingularityError(
+                f"{self.scheme} CLIK: J_A is singular at t = {t:.3f} s, "
+                f"q = {np.round(q, 6).tolist()} "
+                f"(closeness {s:.2e} < sin_min = {self.sin_min:g}); "
+                "pass damping=... for a damped least-squares inverse"
             )
-        return dq
+        return self.damping**2 * (1.0 - (s / self.sin_min) ** 2)
+
+    def solve(self, J: np.ndarray, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """J_A^-1 v, or the damped least-squares J^T (J J^T + lambda^2 I)^-1 v near singularities."""
+        lam2 = self._damping2(self.closeness(J), t, q)
+        if lam2 == 0.0:
+            return lapack.dgesv(J, v)[2]
+        return J.T @ lapack.dgesv(J @ J.T + lam2 * self.eye4, v)[2]
+
+    def pseudoinverse_step(self, q, J, t, xdot_d, e, K) -> np.ndarray:
+        """dq = J^+ (xdot_d + K e) + (I - J^+ J) dq0 on the rows y, z, phi."""
+        Jr = J[1:]
+        A = Jr @ Jr.T
+        w = math.sqrt(max(0.0, _det3(A)))
+        lam2 = self._damping2(w / (self.geo.a1 + self.geo.a2), t, q)
+        v = xdot_d[1:] + K(e[1:])
+        g = (
+            self.k0 * reduced_manipulability_gradient(self.robot, q, self.data, Jr, A, w)
+            if self.k0 > 0.0
+            else None
+        )
+        if lam2:
+            A = A + lam2 * np.eye(3)
+        if g is not None:
+            return Jr.T @ lapack.dgesv(A, v - Jr @ g)[2] + g
+        return Jr.T @ lapack.dgesv(A, v)[2]
 
 
 def reduced_manipulability(robot: Robot, q: np.ndarray) -> float:
@@ -319,22 +370,60 @@ def reduced_manipulability(robot: Robot, q: np.ndarray) -> float:
     return float(np.sqrt(max(0.0, np.linalg.det(Jr @ Jr.T))))
 
 
+_BASIS = [np.ascontiguousarray(v) for v in np.eye(4)]
+
+
+def _moving_partials(robot: Robot) -> tuple[int, ...]:
+    """Joints i with dJ_A/dq_i not identically zero (cached per robot).
+
+    Probed at three seeded random configurations; a partial derivative of the (analytic)
+    Jacobian that vanishes there vanishes identically (for the SCARA: d3 and th4 move no
+    joint axis and leave the frame origin on the th4 axis).
+    """
+    cached = getattr(robot, "_moving_partials", None)
+    if cached is not None:
+        return cached
+    m, d = robot.model, robot.model.createData()
+    rng = np.random.default_rng(0)
+    moving = set()
+    for _ in range(3):
+        q = rng.uniform(robot.q_lower, robot.q_upper)
+        for i in range(4):
+            pin.computeJointJacobiansTimeVariation(m, d, q, _BASIS[i])
+            dJ = pin.getFrameJacobianTimeVariation(m, d, robot.ee_frame_id, LWA)
+            if np.abs(dJ[kin.ROWS]).max() > 1e-12:
+                moving.add(i)
+    robot._moving_partials = tuple(sorted(moving))  # type: ignore[attr-defined]
+    return robot._moving_partials  # type: ignore[attr-defined]
+
+
 def reduced_manipulability_gradient(
-    robot: Robot, q: np.ndarray, data: pin.Data | None = None
+    robot: Robot,
+    q: np.ndarray,
+    data: pin.Data | None = None,
+    Jr: np.ndarray | None = None,
+    A: np.ndarray | None = None,
+    w: float | None = None,
 ) -> np.ndarray:
     """(4,) analytic gradient dw/dq of :func:`reduced_manipulability`.
 
-    dw/dq_i = w tr(J^+ dJ/dq_i), with dJ/dq_i from Pinocchio's Jacobian time variation
-    along the unit velocity e_i.
+    dw/dq_i = w tr(J^+ dJ/dq_i) with J^+ = J^T (J J^T)^-1, so tr(J^+ dJ_i) is the sum of
+    the entries of ((J J^T)^-1 J) * dJ_i; dJ/dq_i comes from Pinocchio's Jacobian time
+    variation along the unit velocity e_i. ``Jr``, ``A = Jr Jr^T`` and ``w`` may be passed
+    when known.
     """
-    m, d = robot.model, (data if data is not None else robot.data)
-    Jr = pin.computeFrameJacobian(m, d, q, robot.ee_frame_id, LWA)[kin.ROWS][1:]
-    M = Jr @ Jr.T
-    w = np.sqrt(max(0.0, np.linalg.det(M)))
-    Jp = Jr.T @ np.linalg.inv(M)
+    m, d, fid = robot.model, (data if data is not None else robot.data), robot.ee_frame_id
+    if Jr is None:
+        Jr = pin.computeFrameJacobian(m, d, q, fid, LWA)[kin.ROWS][1:]
+    if A is None:
+        A = Jr @ Jr.T
+    if w is None:
+        w = math.sqrt(max(0.0, _det3(A)))
+    AinvJ = lapack.dgesv(A, Jr)[2]  # (J J^T)^-1 J = (J^+)^T
+    rows = np.array(kin.ROWS[1:])
     grad = np.zeros(4)
-    for i in range(4):
-        pin.computeJointJacobiansTimeVariation(m, d, q, np.eye(4)[i])
-        dJ = pin.getFrameJacobianTimeVariation(m, d, robot.ee_frame_id, LWA)[kin.ROWS][1:]
-        grad[i] = w * np.trace(Jp @ dJ)
+    for i in _moving_partials(robot):
+        pin.computeJointJacobiansTimeVariation(m, d, q, _BASIS[i])
+        dJ = pin.getFrameJacobianTimeVariation(m, d, fid, LWA).take(rows, axis=0)
+        grad[i] = w * float(np.vdot(AinvJ, dJ))
     return grad

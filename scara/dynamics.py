@@ -87,7 +87,12 @@ def parameter_names(robot: Robot) -> list[str]:
 
 
 def regressor(
-    robot: Robot, q: np.ndarray, dq: np.ndarray, dq_r: np.ndarray, ddq_r: np.ndarray
+    robot: Robot,
+    q: np.ndarray,
+    dq: np.ndarray,
+    dq_r: np.ndarray,
+    ddq_r: np.ndarray,
+    out: np.ndarray | None = None,
 ) -> np.ndarray:
     """Slotine-Li regressor Y with ``Y pi = B ddq_r + C(q, dq) dq_r + F_v dq_r + g``.
 
@@ -97,13 +102,22 @@ def regressor(
     regressors at single velocities: ``Gamma(a, b) = (h(a + b) - h(a - b)) / 4`` with
     ``h(v) = C(q, v) v``. Hence
     ``Y_inertial = Y_0(q, 0, ddq_r) + (Y_0(q, dq + dq_r, 0) - Y_0(q, dq - dq_r, 0)) / 4``.
+
+    ``out``, an (nv, 10 nb + 2 nv) array of zeros, is filled and returned (no allocation).
     """
     m, d = robot.model, robot.data
-    zero = np.zeros(m.nv)
+    nv = m.nv
+    zero = np.zeros(nv)
+    Y = np.zeros((nv, N_INERTIAL * (m.njoints - 1) + 2 * nv)) if out is None else out
+    n_in = Y.shape[1] - 2 * nv
     Y0 = pin.computeJointTorqueRegressor(m, d, q, zero, ddq_r).copy()
     Yp = pin.computeJointTorqueRegressor(m, d, q, dq + dq_r, zero).copy()
     Ym = pin.computeJointTorqueRegressor(m, d, q, dq - dq_r, zero)
-    return np.hstack([Y0 + 0.25 * (Yp - Ym), np.diag(ddq_r), np.diag(dq_r)])
+    Y[:, :n_in] = Y0 + 0.25 * (Yp - Ym)
+    idx = np.arange(nv)
+    Y[idx, n_in + idx] = ddq_r
+    Y[idx, n_in + nv + idx] = dq_r
+    return Y
 
 
 @dataclass(frozen=True)

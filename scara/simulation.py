@@ -6,10 +6,10 @@ hold). The plant ``ddq = ABA(q, dq, tau - friction(dq))`` is integrated over eac
 model are two Robot objects: the plant may carry a payload or perturbed parameters that the
 model does not know.
 
-Failures are reported, not hidden: a non-finite state, a joint more than half its range
-beyond a limit, or a kinetic energy above :data:`ENERGY_FACTOR` times the energy at the
-velocity limits stops the run with a :class:`~scara.errors.SimulationError` naming the time,
-the state and the likely cause. Steps outside the joint limits or above the effort limits are
+Failures are reported, not hidden: a non-finite torque or state, a joint more than half its
+range beyond a limit, or a kinetic energy above :data:`ENERGY_FACTOR` times the energy at
+the velocity limits (checked every :data:`CHECK_EVERY` control steps) stops the run with a
+:class:`~scara.errors.SimulationError` naming the time, the state and the likely cause. Steps outside the joint limits or above the effort limits are
 counted in the result.
 """
 
@@ -29,6 +29,7 @@ from scara.robot import Robot
 
 RUN_KEYS = ("t", "q", "dq", "ddq", "tau", "x", "x_ref")
 ENERGY_FACTOR = 100.0
+CHECK_EVERY = 10  # control steps between divergence checks (10 ms at 1 kHz)
 
 
 @dataclass
@@ -181,31 +182,20 @@ def simulate(
     coulomb = bool(np.any(fc))
     lo, hi = plant.q_lower, plant.q_upper
     span = np.where(np.isfinite(hi - lo), hi - lo, np.inf)
-    hard_lo, hard_hi = lo - 0.5 * span, hi + 0.5 * span
+    bounds = (lo - 0.5 * span, hi + 0.5 * span)
     B0 = np.diag(pin.crba(model, data, q))
-    e_max = (
-        ENERGY_FACTOR
-        * 0.5
-        * float(
-            np.sum(
-                B0 * np.where(np.isfinite(plant.velocity_limit), plant.velocity_limit, 10.0) ** 2
-            )
-        )
-    )
-
+    vlim = np.where(np.isfinite(plant.velocity_limit), plant.velocity_limit, 10.0)
+    e_max = ENERGY_FACTOR * 0.5 * float(np.sum(B0 * vlim**2))
     d_ext = np.zeros(nv) if disturbance is None else np.asarray(disturbance, dtype=float)
     if d_ext.shape != (nv,) or not np.all(np.isfinite(d_ext)):
         raise ScaraError(f"disturbance must be {nv} finite joint torques, got {disturbance!r}")
+    has_ext = bool(np.any(d_ext))
 
-    def accel(qq: np.ndarray, vv: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        f = fv * vv + (fc * np.sign(vv) if coulomb else 0.0)
-        return pin.aba(model, data, qq, vv, tau + d_ext - f)
-
-    Q, DQ, DDQ, TAU, X, XR = (np.zeros((n, k)) for k in (nv, nv, nv, nv, 4, 4))
-    QR = np.full((n, nv), np.nan)
-    joint_steps = np.zeros(nv, dtype=int)
-    torque_steps = np.zeros(nv, dtype=int)
+    Q, DQ, DDQ, TAU = (np.zeros((n, nv)) for _ in range(4))
     h = dt / substeps
+    # step sizes as arrays: array * array is about twice as fast as float * array in NumPy
+    H, HH, H6 = np.full(nv, h), np.full(nv, 0.5 * h), np.full(nv, h / 6.0)
+    aba, torque = pin.aba, controller.torque
     steps = range(n)
     if progress is None:
         progress = sys.stderr.isatty()
@@ -213,34 +203,47 @@ def simulate(
         from tqdm import tqdm
 
         steps = tqdm(steps, desc=name or controller.name, unit="step", mininterval=0.5, leave=False)
+    tau = np.asarray(torque(0, q, dq), dtype=float)
+    if tau.shape != (nv,):
+        raise SimulationError(
+            f"{controller.name} returned a torque of shape {tau.shape}; expected ({nv},)"
+        )
+    # Hot loop: no per-step checks or logging beyond the four state rows (see _check_state).
     for k in steps:
-        tau = np.asarray(controller.torque(k, q, dq), dtype=float)
-        if tau.shape != (nv,) or not np.all(np.isfinite(tau)):
-            raise SimulationError(
-                f"t = {t[k]:.3f} s: {controller.name} returned torque {tau!r}; expected {nv} finite "
-                f"values (state q = {np.round(q, 4).tolist()}, dq = {np.round(dq, 4).tolist()})"
-            )
-        x_ref, q_ref = controller.reference(k)
-        Q[k], DQ[k], TAU[k], XR[k] = q, dq, tau, x_ref
-        if q_ref is not None:
-            QR[k] = q_ref
-        X[k] = _pose(plant, model, data, q)
-        DDQ[k] = accel(q, dq, tau)
-        joint_steps += (q < lo) | (q > hi)
-        torque_steps += np.abs(tau) > plant.effort_limit
+        if k:
+            tau = torque(k, q, dq)
+        Q[k] = q
+        DQ[k] = dq
+        TAU[k] = tau
+        te = tau + d_ext if has_ext else tau
+        if coulomb:
+            a1 = DDQ[k] = aba(model, data, q, dq, te - fv * dq - fc * np.sign(dq))
+        else:
+            a1 = DDQ[k] = aba(model, data, q, dq, te - fv * dq)
         if k == n - 1:
             break
-        for _ in range(substeps):
-            k1 = DDQ[k] if _ == 0 else accel(q, dq, tau)
-            q2, v2 = q + 0.5 * h * dq, dq + 0.5 * h * k1
-            k2 = accel(q2, v2, tau)
-            q3, v3 = q + 0.5 * h * v2, dq + 0.5 * h * k2
-            k3 = accel(q3, v3, tau)
-            q4, v4 = q + h * v3, dq + h * k3
-            k4 = accel(q4, v4, tau)
-            q = q + h / 6.0 * (dq + 2 * v2 + 2 * v3 + v4)
-            dq = dq + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-        _check_state(plant, t[k + 1], q, dq, hard_lo, hard_hi, e_max, model, data)
+        for sub in range(substeps):
+            if sub:
+                a1 = _accel(model, data, q, dq, te, fv, fc, coulomb)
+            q2 = q + HH * dq
+            v2 = dq + HH * a1
+            a2 = _accel(model, data, q2, v2, te, fv, fc, coulomb)
+            q3 = q + HH * v2
+            v3 = dq + HH * a2
+            a3 = _accel(model, data, q3, v3, te, fv, fc, coulomb)
+            q4 = q + H * v3
+            v4 = dq + H * a3
+            a4 = _accel(model, data, q4, v4, te, fv, fc, coulomb)
+            q = q + H6 * (dq + (v2 + v2) + (v3 + v3) + v4)
+            dq = dq + H6 * (a1 + (a2 + a2) + (a3 + a3) + a4)
+        if k % CHECK_EVERY == CHECK_EVERY - 1:
+            _check_state(
+                plant, t, k + 1, q, dq, TAU, Q, bounds, e_max, model, data, controller.name
+            )
+    _check_state(plant, t, n - 1, q, dq, TAU, Q, bounds, e_max, model, data, controller.name)
+
+    X = poses(plant, Q)
+    x_ref, q_ref = controller.reference_arrays()
     return SimResult(
         t=t,
         q=Q,
@@ -248,11 +251,11 @@ def simulate(
         ddq=DDQ,
         tau=TAU,
         x=X,
-        x_ref=XR,
-        q_ref=QR,
+        x_ref=x_ref,
+        q_ref=np.full((n, nv), np.nan) if q_ref is None else q_ref,
         effort_limit=plant.effort_limit.copy(),
-        joint_limit_steps=joint_steps,
-        torque_limit_steps=torque_steps,
+        joint_limit_steps=np.sum((Q < lo) | (Q > hi), axis=0),
+        torque_limit_steps=np.sum(np.abs(TAU) > plant.effort_limit, axis=0),
         logs=controller.logs(),
         name=name or controller.name,
         controller=controller.name,
@@ -260,42 +263,68 @@ def simulate(
     )
 
 
-def _pose(robot: Robot, model, data, q: np.ndarray) -> np.ndarray:
-    """Pose [x, y, z, phi] of a SCARA plant (NaN for other arms)."""
+def _accel(model, data, q, v, te, fv, fc, coulomb) -> np.ndarray:
+    """Plant acceleration under the held torque te, friction subtracted (ABA)."""
+    if coulomb:
+        return pin.aba(model, data, q, v, te - fv * v - fc * np.sign(v))
+    return pin.aba(model, data, q, v, te - fv * v)
+
+
+def poses(robot: Robot, Q: np.ndarray) -> np.ndarray:
+    """(N, 4) poses [x, y, z, phi] of a SCARA along the configurations Q (NaN for other arms)."""
     try:
         g = kin.geometry(robot)
     except ScaraError:
-        return np.full(4, np.nan)
-    pin.forwardKinematics(model, data, q)
-    M = pin.updateFramePlacement(model, data, robot.ee_frame_id)
-    phi_lin = g.phi0 + g.signs[0] * q[0] + g.signs[1] * q[1] + g.signs[3] * q[3]
-    R = M.rotation
-    p = M.translation
-    return np.array(
-        [p[0], p[1], p[2], phi_lin + kin.wrap_angle(np.arctan2(R[1, 0], R[0, 0]) - phi_lin)]
-    )
+        return np.full((len(Q), 4), np.nan)
+    model, data, fid = robot.model, robot.model.createData(), robot.ee_frame_id
+    X = np.empty((len(Q), 4))
+    heading = np.empty((len(Q), 2))
+    fk, update = pin.forwardKinematics, pin.updateFramePlacement
+    for k in range(len(Q)):
+        fk(model, data, Q[k])
+        M = update(model, data, fid)
+        X[k, :3] = M.translation
+        R = M.rotation
+        heading[k, 0] = R[1, 0]
+        heading[k, 1] = R[0, 0]
+    phi_lin = g.phi0 + g.signs[0] * Q[:, 0] + g.signs[1] * Q[:, 1] + g.signs[3] * Q[:, 3]
+    X[:, 3] = phi_lin + kin.wrap_angle(np.arctan2(heading[:, 0], heading[:, 1]) - phi_lin)
+    return X
 
 
-def _check_state(robot, t, q, dq, hard_lo, hard_hi, e_max, model, data) -> None:
-    state = f"q = {np.round(q, 4).tolist()}, dq = {np.round(dq, 4).tolist()}"
-    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
+def _check_state(robot, t, k, q, dq, TAU, Q, bounds, e_max, model, data, ctrl_name) -> None:
+    """Divergence checks, every CHECK_EVERY steps: torques, finiteness, joint range, energy."""
+    window = TAU[max(0, k + 1 - CHECK_EVERY - 1) : k + 1]
+    if not np.isfinite(window).all():
+        bad = ~np.isfinite(TAU[: k + 1]).all(axis=1)
+        j = int(np.argmax(bad))
         raise SimulationError(
-            f"t = {t:.3f} s: the state is not finite ({state}); likely cause: an unstable gain "
+            f"t = {t[j]:.3f} s: {ctrl_name} returned torque {TAU[j].tolist()}; expected finite "
+            f"values (state q = {np.round(Q[j], 4).tolist()}); likely cause: a singular or "
+            "unstable controller"
+        )
+
+    def state() -> str:
+        return f"q = {np.round(q, 4).tolist()}, dq = {np.round(dq, 4).tolist()}"
+
+    if not (np.isfinite(q).all() and np.isfinite(dq).all()):
+        raise SimulationError(
+            f"t = {t[k]:.3f} s: the state is not finite ({state()}); likely cause: an unstable gain "
             "for this control step, or a too-large dt"
         )
-    far = np.flatnonzero((q < hard_lo) | (q > hard_hi))
+    far = np.flatnonzero((q < bounds[0]) | (q > bounds[1]))
     if far.size:
         i = int(far[0])
         raise SimulationError(
-            f"t = {t:.3f} s: joint {robot.joint_names[i]!r} at {q[i]:.4g}, far beyond its limits "
-            f"[{robot.q_lower[i]:.4g}, {robot.q_upper[i]:.4g}] ({state}); likely cause: the "
+            f"t = {t[k]:.3f} s: joint {robot.joint_names[i]!r} at {q[i]:.4g}, far beyond its limits "
+            f"[{robot.q_lower[i]:.4g}, {robot.q_upper[i]:.4g}] ({state()}); likely cause: the "
             "controller diverged or the reference leaves the workspace"
         )
     B = pin.crba(model, data, q)
     energy = 0.5 * float(dq @ (np.triu(B) + np.triu(B, 1).T) @ dq)
     if energy > e_max:
         raise SimulationError(
-            f"t = {t:.3f} s: kinetic energy {energy:.4g} J exceeds {e_max:.4g} J "
-            f"({ENERGY_FACTOR:g}x the energy at the velocity limits; {state}); likely cause: an "
+            f"t = {t[k]:.3f} s: kinetic energy {energy:.4g} J exceeds {e_max:.4g} J "
+            f"({ENERGY_FACTOR:g}x the energy at the velocity limits; {state()}); likely cause: an "
             "unstable loop (gains too high for dt) or a model far from the plant"
         )

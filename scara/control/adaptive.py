@@ -69,6 +69,8 @@ class AdaptiveController(JointSpaceController):
             )
         self.pi_hat = self.pi0.copy()
         self.pi_log = np.zeros((len(self.t), len(self.pi0)))
+        self._Y = np.zeros((self.model.nq, len(self.pi0)))
+        self._dt_gamma = self.dt * self.gamma
 
     def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         e = self.q_d[k] - q
@@ -76,10 +78,10 @@ class AdaptiveController(JointSpaceController):
         dq_r = self.dq_d[k] + self.lam * e
         ddq_r = self.ddq_d[k] + self.lam * de
         sigma = dq_r - dq
-        Y = regressor(self.model, q, dq, dq_r, ddq_r)
+        Y = regressor(self.model, q, dq, dq_r, ddq_r, out=self._Y)
         u = Y @ self.pi_hat + self.kd * sigma
         self.pi_log[k] = self.pi_hat
-        self.pi_hat = self.pi_hat + self.dt * self.gamma * (Y.T @ sigma)
+        self.pi_hat = self.pi_hat + self._dt_gamma * (Y.T @ sigma)
         return u
 
     def logs(self) -> dict[str, np.ndarray]:

@@ -7,6 +7,7 @@ one torque per control step, in order (state in, torque out)::
     q0, dq0 = ctrl.initial_state()        # where the reference starts, at rest
     tau_k = ctrl.torque(k, q_k, dq_k)     # k = 0 .. N-1, held over [t_k, t_k+1)
     x_ref, q_ref = ctrl.reference(k)      # desired pose (4,) and joints (4,) or None
+    ctrl.reference_arrays()               # the same on the whole grid: (N, 4), (N, 4) or None
     ctrl.logs()                           # extra arrays to keep in the result
 
 Joint-space controllers take a :class:`~scara.clik.ClikResult` as reference, the
@@ -55,6 +56,13 @@ class Controller(ABC):
     @abstractmethod
     def reference(self, k: int) -> tuple[np.ndarray, np.ndarray | None]:
         """(x_ref (4,), q_ref (4,) or None) at step k."""
+
+    def reference_arrays(self) -> tuple[np.ndarray, np.ndarray | None]:
+        """The whole reference on the grid: x_ref (N, 4) and q_ref (N, nv) or None."""
+        refs = [self.reference(k) for k in range(len(self.t))]
+        x = np.stack([r[0] for r in refs])
+        q = None if refs[0][1] is None else np.stack([r[1] for r in refs])  # type: ignore[misc]
+        return x, q
 
     def logs(self) -> dict[str, np.ndarray]:
         """Extra per-step arrays recorded by the controller (e.g. parameter estimates)."""
@@ -105,6 +113,9 @@ class JointSpaceController(Controller):
 
     def reference(self, k: int) -> tuple[np.ndarray, np.ndarray | None]:
         return self.x_d[k], self.q_d[k]
+
+    def reference_arrays(self) -> tuple[np.ndarray, np.ndarray | None]:
+        return self.x_d, self.q_d
 
 
 class ConstantTorque(Controller):

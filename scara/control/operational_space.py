@@ -16,18 +16,22 @@ for the 3 kg payload e_z = 3 * 9.81 / (B^_33 KP) ~ 1.2 cm; the integral removes 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack
 
 from scara import kinematics as kin
+from scara.clik import _wrap
 from scara.control.base import Controller, check_acceleration_gains, diagonal_gain
-from scara.dynamics import friction
 from scara.errors import ScaraError, SingularityError
 from scara.robot import Robot
 
 OMEGA = 10.0  # [rad/s]
 DEFAULT_GAINS = {"kp": 3 * OMEGA**2, "kd": 3 * OMEGA, "ki": OMEGA**3}
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+ROWS = np.array(kin.ROWS)
 SIN_MIN = 1e-3  # |sin th2| below which J_A is not inverted
 
 
@@ -70,6 +74,12 @@ class OperationalSpaceController(Controller):
         self.x_d, self.xdot_d, self.xddot_d = reference.sample(self.t)
         self.integral = np.zeros(4)
         self.integral_log = np.zeros((len(self.t), 4))
+        g = self.geo
+        self._phi = (g.phi0, float(g.signs[0]), float(g.signs[1]), float(g.signs[3]))
+        self._a1a2 = g.a1 * g.a2
+        self._fv = self.model.viscous_friction
+        if np.any(self.model.coulomb_friction):
+            raise ScaraError("the operational-space controller models viscous friction only")
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
         q0 = kin.inverse_kinematics(self.model, self.x_d[0], self.traj.elbow)
@@ -79,31 +89,35 @@ class OperationalSpaceController(Controller):
     def reference(self, k: int) -> tuple[np.ndarray, np.ndarray | None]:
         return self.x_d[k], None
 
+    def reference_arrays(self) -> tuple[np.ndarray, np.ndarray | None]:
+        return self.x_d, None
+
     def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        m, d, fid, g = self.model.model, self.data, self.model.ee_frame_id, self.geo
-        pin.computeJointJacobians(m, d, q)
-        M = pin.updateFramePlacement(m, d, fid)
-        J = pin.getFrameJacobian(m, d, fid, LWA)[kin.ROWS]
+        m, d, fid = self.model.model, self.data, self.model.ee_frame_id
+        J = pin.computeFrameJacobian(m, d, q, fid, LWA).take(ROWS, axis=0)
         pin.computeJointJacobiansTimeVariation(m, d, q, dq)
-        Jdot = pin.getFrameJacobianTimeVariation(m, d, fid, LWA)[kin.ROWS]
-        phi_lin = g.phi0 + g.signs[0] * q[0] + g.signs[1] * q[1] + g.signs[3] * q[3]
+        Jdot = pin.getFrameJacobianTimeVariation(m, d, fid, LWA).take(ROWS, axis=0)
+        M = d.oMf[fid]
         R = M.rotation
-        phi = phi_lin + kin.wrap_angle(np.arctan2(R[1, 0], R[0, 0]) - phi_lin)
-        x = np.array([M.translation[0], M.translation[1], M.translation[2], phi])
-        e = self.x_d[k] - x
-        e[3] = kin.wrap_angle(e[3])
+        phi0, s1, s2, s4 = self._phi
+        q0, q1, _, q3 = q.tolist()
+        phi_lin = phi0 + s1 * q0 + s2 * q1 + s4 * q3
+        x = M.translation.tolist()
+        x.append(phi_lin + _wrap(math.atan2(R[1, 0], R[0, 0]) - phi_lin))
+        e = self.x_d[k] - np.array(x)
+        e[3] = _wrap(e[3])
         edot = self.xdot_d[k] - J @ dq
-        s = abs(np.linalg.det(J)) / (g.a1 * g.a2)
+        s = abs(J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]) / self._a1a2  # |sin th2|
         if s < SIN_MIN:
             raise SingularityError(
                 f"operational-space controller: J_A singular at t = {self.t[k]:.3f} s, "
                 f"q = {np.round(q, 6).tolist()} (|sin th2| = {s:.2e})"
             )
         a = self.xddot_d[k] + self.kd * edot + self.kp * e + self.ki * self.integral - Jdot @ dq
-        y = np.linalg.solve(J, a)
+        y = lapack.dgesv(J, a)[2]
         self.integral_log[k] = self.integral
         self.integral = self.integral + self.dt * e
-        return pin.rnea(m, d, q, dq, y) + friction(self.model, dq)
+        return pin.rnea(m, d, q, dq, y) + self._fv * dq
 
     def logs(self) -> dict[str, np.ndarray]:
         return {"error_integral": self.integral_log}

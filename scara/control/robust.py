@@ -15,12 +15,13 @@ which the tightest layer (eps = 0.001) stays stable at 1 kHz with the gains doub
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 from scipy.linalg import solve_continuous_lyapunov
 
 from scara.control.base import JointSpaceController, check_acceleration_gains, diagonal_gain
-from scara.dynamics import friction
 from scara.errors import GainError
 from scara.robot import Robot
 
@@ -70,17 +71,23 @@ class RobustController(JointSpaceController):
         kp_eff, kd_eff = self.effective_gains()
         check_acceleration_gains(kp_eff, kd_eff, self.dt, f"robust controller (eps = {self.eps:g})")
         self.w_norm = np.zeros(len(self.t))
+        # per-step data, laid out for few NumPy calls: xi_d = [q_d, dq_d], z = D^T Q xi,
+        # the PD action [KP KD] xi
+        self._xi_d = np.hstack([self.q_d, self.dq_d])
+        self._pd = np.hstack([np.diag(self.kp), np.diag(self.kd)])
+        self._fv = self.model.viscous_friction
+        self._coulomb = self.model.coulomb_friction if np.any(self.model.coulomb_friction) else None
 
     def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        e = self.q_d[k] - q
-        de = self.dq_d[k] - dq
-        z = self.Q21 @ e + self.Q22 @ de
-        nz = float(np.sqrt(z @ z))
-        w = z * (self.rho / (nz if nz >= self.eps else self.eps))
+        xi = self._xi_d[k] - np.concatenate((q, dq))  # [e, de]
+        z = self.DtQ @ xi
+        nz = math.sqrt(z @ z)
         self.w_norm[k] = self.rho * min(1.0, nz / self.eps)
-        y = self.ddq_d[k] + self.kd * de + self.kp * e + w
-        m = self.model
-        return pin.rnea(m.model, self.data, q, dq, y) + friction(m, dq)
+        y = self.ddq_d[k] + self._pd @ xi + z * (self.rho / (nz if nz >= self.eps else self.eps))
+        tau = pin.rnea(self.model.model, self.data, q, dq, y) + self._fv * dq
+        if self._coulomb is not None:
+            tau += self._coulomb * np.sign(dq)
+        return tau
 
     def logs(self) -> dict[str, np.ndarray]:
         return {"w_norm": self.w_norm}
