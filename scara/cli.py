@@ -29,6 +29,7 @@ def _study(args: argparse.Namespace) -> int:
         figures=not args.no_figures,
         overwrite=args.overwrite,
         progress=not args.quiet,
+        jobs=args.jobs,
     )
     return 0
 
@@ -59,6 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-figures", action="store_true", help="skip figures, replays and report")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output folder")
     p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.add_argument("--jobs", type=int, default=None, help="worker processes (default: all cores)")
     p.set_defaults(func=_study)
 
     p = sub.add_parser("replay", help="replay a saved run in Meshcat (live or standalone HTML)")

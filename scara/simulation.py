@@ -9,8 +9,8 @@ model does not know.
 Failures are reported, not hidden: a non-finite torque or state, a joint more than half its
 range beyond a limit, or a kinetic energy above :data:`ENERGY_FACTOR` times the energy at
 the velocity limits (checked every :data:`CHECK_EVERY` control steps) stops the run with a
-:class:`~scara.errors.SimulationError` naming the time, the state and the likely cause. Steps outside the joint limits or above the effort limits are
-counted in the result.
+:class:`~scara.errors.SimulationError` naming the time, the state and the likely cause.
+Steps outside the joint limits or above the effort limits are counted in the result.
 """
 
 from __future__ import annotations

@@ -16,13 +16,12 @@ from typing import Any
 
 import numpy as np
 
-from scara import clik, dynamics, plots
+from scara import dynamics, plots, study_runs
 from scara import kinematics as kin
-from scara.control import AdaptiveController, OperationalSpaceController, RobustController
 from scara.errors import ScaraError
 from scara.io import write_json
 from scara.robot import load_robot
-from scara.simulation import SimResult, simulate
+from scara.simulation import SimResult
 from scara.study_config import StudyConfig, load_study
 from scara.trajectory import load as load_trajectory
 
@@ -50,8 +49,15 @@ def run_study(
     figures: bool = True,
     overwrite: bool = False,
     progress: bool = True,
+    jobs: int | None = None,
 ) -> dict[str, Any]:
-    """Run every section of the study and write its files under ``out``; returns the summary."""
+    """Run every section of the study and write its files under ``out``; returns the summary.
+
+    ``jobs`` worker processes share the independent runs (default: the usable cores); the
+    results do not depend on it.
+    """
+    if jobs is not None and (not isinstance(jobs, int) or jobs < 1):
+        raise ScaraError(f"jobs must be an integer >= 1, got {jobs!r}")
     cfg = load_study(scenario)
     out = Path(out)
     if out.exists() and (not out.is_dir() or any(out.iterdir())) and not overwrite:
@@ -65,7 +71,7 @@ def run_study(
     except OSError as exc:
         raise ScaraError(f"cannot write the output folder {out}: {exc.strerror or exc}") from None
     try:
-        summary = _run(cfg, work, figures, progress)
+        summary = _run(cfg, work, figures, progress, jobs or study_runs.default_jobs())
         if out.exists():
             shutil.rmtree(out) if out.is_dir() else out.unlink()
         work.rename(out)
@@ -77,8 +83,8 @@ def run_study(
     return summary
 
 
-def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool) -> dict[str, Any]:
-    step = Progress(10 if figures else 7, show)
+def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> dict[str, Any]:
+    step = Progress(8 if figures else 5, show)
     model = load_robot()
     plant = load_robot(payload=cfg.payload)
     fig_dir = out / "figures"
@@ -116,18 +122,11 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool) -> dict[str, An
         plots.save(plots.trajectory_3d_figure(traj), fig_dir / "trajectory_3d.png")
         plots.save(plots.trajectory_time_figure(traj), fig_dir / "trajectory_time.png")
 
-    step("CLIK: inverse, transpose, pseudoinverse, second order")
-    runs = {}
-    for scheme in clik.SCHEMES:
-        runs[scheme] = clik.solve(
-            model,
-            traj,
-            scheme,
-            dt=cfg.dt,
-            progress=show and sys.stderr.isatty(),
-            **cfg.clik[scheme],
-        )
-        runs[scheme].save(out / "clik" / f"{scheme}.npz")
+    init = (str(cfg.path_file), cfg.payload, cfg.dt, None)
+    step(f"CLIK: inverse, transpose, pseudoinverse, second order ({jobs} processes)")
+    runs = study_runs.run_all(study_runs.clik_tasks(cfg), init, jobs)
+    for scheme, res in runs.items():
+        res.save(out / "clik" / f"{scheme}.npz")
     summary["clik"] = {k: {**r.metrics(), "gains": r.gains} for k, r in runs.items()}
     if figures:
         plots.save(plots.clik_error_figure(runs), fig_dir / "clik_errors.png")
@@ -138,45 +137,28 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool) -> dict[str, An
     summary["dynamics"] = _dynamics(model, plant, runs[cfg.reference_scheme].q[0])
 
     ref = runs[cfg.reference_scheme]
-    bar = show and sys.stderr.isatty()
-    ctrl_runs: dict[str, SimResult] = {}
-    step(f"robust control at eps = {cfg.robust['eps']}")
-    rb = {k: cfg.robust[k] for k in ("kp", "kd", "rho", "p")}
-    for eps in cfg.robust["eps"]:
-        name = f"robust_eps_{eps:g}"
-        ctrl_runs[name] = simulate(
-            plant, RobustController(model, eps=eps, **rb), ref, dt=cfg.dt, progress=bar, name=name
-        )
-    step("adaptive control (Slotine-Li)")
-    ctrl_runs["adaptive"] = simulate(
-        plant,
-        AdaptiveController(model, **cfg.adaptive),
-        ref,
-        dt=cfg.dt,
-        progress=bar,
-        name="adaptive",
+    step(
+        f"control: robust at eps = {cfg.robust['eps']}, adaptive, operational space with and "
+        f"without integral action{', P sweep' if figures else ''} ({jobs} processes)"
     )
-    step("operational-space control with and without integral action")
-    osc = cfg.operational_space
-    for name, ki in (("operational_space_integral", osc["ki"]), ("operational_space_plain", 0.0)):
-        ctrl = OperationalSpaceController(model, kp=osc["kp"], kd=osc["kd"], ki=ki)
-        ctrl_runs[name] = simulate(plant, ctrl, traj, dt=cfg.dt, progress=bar, name=name)
+    init = (str(cfg.path_file), cfg.payload, cfg.dt, ref)
+    results = study_runs.run_all(study_runs.control_tasks(cfg, sweep=figures), init, jobs)
+    ctrl_runs: dict[str, SimResult] = {
+        k: v for k, v in results.items() if not k.startswith("sweep_")
+    }
     summary["control"] = {}
     for name, run in ctrl_runs.items():
         run.save(out / "control" / f"{name}.npz")
         summary["control"][name] = {**control_metrics(run), "gains": run.gains}
 
     if figures:
-        step("robust control: sweep of P, figures")
-        sweep = {}
+        step("figures")
         eps0 = cfg.robust["eps"][0]
+        sweep = {}
         for p in cfg.robust["p_sweep"]:
-            if float(p) == float(cfg.robust["p"]):
-                sweep[f"p = {p:g}"] = ctrl_runs[f"robust_eps_{eps0:g}"]
-                continue
-            kw = {**rb, "p": float(p)}
-            sweep[f"p = {p:g}"] = simulate(
-                plant, RobustController(model, eps=eps0, **kw), ref, dt=cfg.dt, progress=bar
+            same = float(p) == float(cfg.robust["p"])
+            sweep[f"p = {p:g}"] = (
+                ctrl_runs[f"robust_eps_{eps0:g}"] if same else results[f"sweep_p_{p:g}"]
             )
         summary["robust_p_sweep"] = {
             name: {"p": float(name.split("=")[1]), "eps": eps0, **control_metrics(r)}
