@@ -187,6 +187,11 @@ def control_metrics(run: SimResult) -> dict[str, Any]:
     e = np.linalg.norm(run.error()[:, :3], axis=1)
     thirds = np.array_split(e, 3)
     m["max_position_error_by_third_m"] = [float(x.max()) for x in thirds]
+    if "w_norm" in run.logs:  # robust control: how often z left the boundary layer (w = rho)
+        rho = float(run.gains.get("rho", 0.0))
+        m["outside_boundary_layer_fraction"] = (
+            float(np.mean(run.logs["w_norm"] >= rho * (1 - 1e-12))) if rho else 0.0
+        )
     return m
 
 
