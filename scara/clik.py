@@ -219,7 +219,7 @@ def solve(
     for k in steps:
         x, J = stepper.kinematics(q)
         e = xr[k] - x
-        e[3] = _wrap(e[3])
+        e[3] = kin.wrap_float(e[3])
         if scheme == "inverse":
             dq = stepper.solve(J, t[k], q, xdr[k] + K(e))
             ddq = zero
@@ -269,11 +269,6 @@ def _det3(A: np.ndarray) -> float:
     return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
 
 
-def _wrap(a: float) -> float:
-    """Wrap a float angle to (-pi, pi] (scalar twin of kinematics.wrap_angle)."""
-    return math.pi - (math.pi - a) % (2 * math.pi)
-
-
 class _Stepper:
     """Per-step kinematics and inverses for :func:`solve` (own Pinocchio data, no checks).
 
@@ -285,8 +280,7 @@ class _Stepper:
         self.robot, self.model, self.data = robot, robot.model, robot.model.createData()
         self.fid = robot.ee_frame_id
         self.geo = kin.geometry(robot)
-        g = self.geo
-        self.phi_coeff = (g.phi0, float(g.signs[0]), float(g.signs[1]), float(g.signs[3]))
+        self.phi_coeff = kin.heading_coefficients(robot)
         self.scheme, self.mats, self.k0 = scheme, mats, k0
         self.damping, self.sin_min = damping, sin_min
         self.rows = np.array(kin.ROWS)
@@ -303,17 +297,10 @@ class _Stepper:
 
     def kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pose and analytic Jacobian at q (same conventions as :mod:`scara.kinematics`)."""
-        m, d = self.model, self.data
-        J = pin.computeFrameJacobian(m, d, q, self.fid, LWA).take(self.rows, axis=0)
-        M = d.oMf[self.fid]
-        R = M.rotation
-        phi0, s1, s2, s4 = self.phi_coeff
-        q0, q1, _, q3 = q.tolist()
-        phi_lin = phi0 + s1 * q0 + s2 * q1 + s4 * q3
-        phi = phi_lin + _wrap(math.atan2(R[1, 0], R[0, 0]) - phi_lin)
-        x = M.translation.tolist()
-        x.append(phi)
-        return np.array(x), J
+        J = pin.computeFrameJacobian(self.model, self.data, q, self.fid, LWA).take(
+            self.rows, axis=0
+        )
+        return kin.pose_from_placement(self.phi_coeff, q, self.data.oMf[self.fid]), J
 
     def jacobian_dot(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         pin.computeJointJacobiansTimeVariation(self.model, self.data, q, dq)

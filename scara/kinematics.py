@@ -11,6 +11,7 @@ once per robot by :func:`geometry`; nothing here hard-codes a link length.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -136,11 +137,34 @@ def pose(robot: Robot, q: np.ndarray) -> np.ndarray:
     phi is the heading of the end-effector frame from Pinocchio, continued by whole turns so
     that it is the same linear function of the joint angles everywhere (no wrap at pi).
     """
-    geo = geometry(robot)
-    T = transform(robot, q)
-    phi_lin = geo.phi0 + geo.signs[0] * q[0] + geo.signs[1] * q[1] + geo.signs[3] * q[3]
-    heading = np.arctan2(T[1, 0], T[0, 0])
-    return np.array([T[0, 3], T[1, 3], T[2, 3], phi_lin + wrap_angle(heading - phi_lin)])
+    coeff = heading_coefficients(robot)
+    q = _check_q(robot, q)
+    pin.framesForwardKinematics(robot.model, robot.data, q)
+    return pose_from_placement(coeff, q, robot.data.oMf[robot.ee_frame_id])
+
+
+def heading_coefficients(robot: Robot) -> tuple[float, float, float, float]:
+    """(phi0, sign1, sign2, sign4): phi = phi0 + sign1 th1 + sign2 th2 + sign4 th4."""
+    g = geometry(robot)
+    return g.phi0, float(g.signs[0]), float(g.signs[1]), float(g.signs[3])
+
+
+def pose_from_placement(
+    coeff: tuple[float, float, float, float], q: np.ndarray, M: pin.SE3
+) -> np.ndarray:
+    """Pose from the end-effector placement M at q (Python floats: cheap in a hot loop)."""
+    phi0, s1, s2, s4 = coeff
+    q0, q1, _, q3 = q.tolist()
+    phi_lin = phi0 + s1 * q0 + s2 * q1 + s4 * q3
+    R = M.rotation
+    x = M.translation.tolist()
+    x.append(phi_lin + wrap_float(math.atan2(R[1, 0], R[0, 0]) - phi_lin))
+    return np.array(x)
+
+
+def wrap_float(a: float) -> float:
+    """Wrap one float angle to (-pi, pi] (scalar twin of :func:`wrap_angle`)."""
+    return math.pi - (math.pi - a) % (2 * math.pi)
 
 
 def unwrap_phi(x: np.ndarray) -> np.ndarray:

@@ -16,14 +16,11 @@ for the 3 kg payload e_z = 3 * 9.81 / (B^_33 KP) ~ 1.2 cm; the integral removes 
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
 from scara import kinematics as kin
-from scara.clik import _wrap
 from scara.control.base import Controller, check_acceleration_gains, diagonal_gain
 from scara.errors import ScaraError, SingularityError
 from scara.robot import Robot
@@ -74,9 +71,8 @@ class OperationalSpaceController(Controller):
         self.x_d, self.xdot_d, self.xddot_d = reference.sample(self.t)
         self.integral = np.zeros(4)
         self.integral_log = np.zeros((len(self.t), 4))
-        g = self.geo
-        self._phi = (g.phi0, float(g.signs[0]), float(g.signs[1]), float(g.signs[3]))
-        self._a1a2 = g.a1 * g.a2
+        self._phi = kin.heading_coefficients(self.model)
+        self._a1a2 = self.geo.a1 * self.geo.a2
         self._fv = self.model.viscous_friction
         if np.any(self.model.coulomb_friction):
             raise ScaraError("the operational-space controller models viscous friction only")
@@ -97,15 +93,8 @@ class OperationalSpaceController(Controller):
         J = pin.computeFrameJacobian(m, d, q, fid, LWA).take(ROWS, axis=0)
         pin.computeJointJacobiansTimeVariation(m, d, q, dq)
         Jdot = pin.getFrameJacobianTimeVariation(m, d, fid, LWA).take(ROWS, axis=0)
-        M = d.oMf[fid]
-        R = M.rotation
-        phi0, s1, s2, s4 = self._phi
-        q0, q1, _, q3 = q.tolist()
-        phi_lin = phi0 + s1 * q0 + s2 * q1 + s4 * q3
-        x = M.translation.tolist()
-        x.append(phi_lin + _wrap(math.atan2(R[1, 0], R[0, 0]) - phi_lin))
-        e = self.x_d[k] - np.array(x)
-        e[3] = _wrap(e[3])
+        e = self.x_d[k] - kin.pose_from_placement(self._phi, q, d.oMf[fid])
+        e[3] = kin.wrap_float(e[3])
         edot = self.xdot_d[k] - J @ dq
         s = abs(J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]) / self._a1a2  # |sin th2|
         if s < SIN_MIN:
