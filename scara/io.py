@@ -69,7 +69,7 @@ def load_npz(path: str | Path, required: tuple[str, ...]) -> dict[str, np.ndarra
         raise RunFileError(f"{path}: not a run of this package, missing arrays {missing}")
     n = arrays["t"].shape[0] if "t" in arrays else None
     for k in required:
-        if k != "t" and arrays[k].ndim >= 1 and arrays[k].shape[0] != n and k not in ("gains",):
-            if arrays[k].dtype.kind in "fc" and arrays[k].ndim == 2:
-                raise RunFileError(f"{path}: array {k!r} has {arrays[k].shape[0]} rows, t has {n}")
+        a = arrays[k]
+        if n is not None and a.ndim == 2 and a.shape[0] != n:
+            raise RunFileError(f"{path}: array {k!r} has {a.shape[0]} rows, t has {n}")
     return arrays

@@ -28,6 +28,7 @@ __all__ = [
     "force_ellipsoid",
     "geometry",
     "inverse_kinematics",
+    "inverse_kinematics_many",
     "is_singular",
     "jacobian_determinant",
     "manipulability",
@@ -211,50 +212,71 @@ def inverse_kinematics(robot: Robot, x: np.ndarray, elbow: str = "positive") -> 
         UnreachablePoseError: the point is outside the annulus the arm reaches, or a joint
             would leave its limits.
     """
-    if elbow not in ("positive", "negative"):
-        raise ScaraError(f"elbow must be 'positive' or 'negative', got {elbow!r}")
     x = np.asarray(x, dtype=float)
     if x.shape != (4,) or not np.all(np.isfinite(x)):
         raise ScaraError(f"pose must be 4 finite numbers [x, y, z, phi], got {x!r}")
+    return inverse_kinematics_many(robot, x[None, :], elbow)[0]
+
+
+def inverse_kinematics_many(robot: Robot, X: np.ndarray, elbow: str = "positive") -> np.ndarray:
+    """:func:`inverse_kinematics` of every row of ``X`` (N, 4), vectorised; (N, 4) joints.
+
+    Raises:
+        UnreachablePoseError: for the first unreachable row, naming it.
+    """
+    if elbow not in ("positive", "negative"):
+        raise ScaraError(f"elbow must be 'positive' or 'negative', got {elbow!r}")
+    X = np.asarray(X, dtype=float)
+    if X.ndim != 2 or X.shape[1] != 4 or not np.all(np.isfinite(X)):
+        raise ScaraError(f"poses must be an (N, 4) array of finite numbers, got shape {X.shape}")
     geo = geometry(robot)
     a1, a2 = geo.a1, geo.a2
-    px, py = x[:2] - geo.base_xy
+    px, py = X[:, 0] - geo.base_xy[0], X[:, 1] - geo.base_xy[1]
     r2 = px * px + py * py
     c2 = (r2 - a1 * a1 - a2 * a2) / (2 * a1 * a2)
-    if abs(c2) > 1.0:
+    out = np.flatnonzero(np.abs(c2) > 1.0)
+    where = (
+        (lambda i: f"pose {np.round(X[i], 6).tolist()}")
+        if len(X) == 1
+        else (lambda i: f"pose {i} {np.round(X[i], 6).tolist()}")
+    )
+    if out.size:
+        i = int(out[0])
         raise UnreachablePoseError(
-            f"pose {np.round(x, 6).tolist()}: planar distance {np.sqrt(r2):.6g} m is outside "
+            f"{where(i)}: planar distance {np.sqrt(r2[i]):.6g} m is outside "
             f"the annulus [{abs(a1 - a2):.6g}, {a1 + a2:.6g}] m"
         )
-    s2 = np.sqrt(max(0.0, 1.0 - c2 * c2)) * (1.0 if elbow == "positive" else -1.0)
+    s2 = np.sqrt(np.maximum(0.0, 1.0 - c2 * c2)) * (1.0 if elbow == "positive" else -1.0)
     u2 = np.arctan2(s2, c2)
     u1 = np.arctan2(py, px) - np.arctan2(a2 * s2, a1 + a2 * c2)
-    s = geo.signs
-    th1 = _shift_into((u1 - geo.offsets[0]) * s[0], robot.q_lower[0], robot.q_upper[0])
-    th2 = _shift_into((u2 - geo.offsets[1]) * s[1], robot.q_lower[1], robot.q_upper[1])
-    d3 = (x[2] - geo.d0) * s[2]
+    s, lo, hi = geo.signs, robot.q_lower, robot.q_upper
+    th1 = _shift_into((u1 - geo.offsets[0]) * s[0], lo[0], hi[0])
+    th2 = _shift_into((u2 - geo.offsets[1]) * s[1], lo[1], hi[1])
+    d3 = (X[:, 2] - geo.d0) * s[2]
     # th4 from phi as given (no whole-turn shift: phi counts turns)
-    th4 = (x[3] - geo.phi0 - s[0] * th1 - s[1] * th2) * s[3]
-    q = np.array([th1, th2, d3, th4])
-    bad = np.flatnonzero((q < robot.q_lower - 1e-12) | (q > robot.q_upper + 1e-12))
+    th4 = (X[:, 3] - geo.phi0 - s[0] * th1 - s[1] * th2) * s[3]
+    Q = np.stack([th1, th2, d3, th4], axis=1)
+    bad = np.argwhere((Q < lo - 1e-12) | (Q > hi + 1e-12))
     if bad.size:
-        i = int(bad[0])
+        k, i = (int(v) for v in bad[0])
         raise UnreachablePoseError(
-            f"pose {np.round(x, 6).tolist()} ({elbow} elbow): joint {robot.joint_names[i]!r} "
-            f"would be {q[i]:.6g}, outside its limits [{robot.q_lower[i]:.6g}, "
-            f"{robot.q_upper[i]:.6g}]"
+            f"{where(k)} ({elbow} elbow): joint {robot.joint_names[i]!r} "
+            f"would be {Q[k, i]:.6g}, outside its limits [{lo[i]:.6g}, {hi[i]:.6g}]"
         )
-    return q
+    return Q
 
 
-def _shift_into(a: float, lo: float, hi: float) -> float:
-    """Shift the angle ``a`` by whole turns into [lo, hi] if one fits (else leave it)."""
-    a = float(wrap_angle(a))
-    for k in (0, 1, -1, 2, -2):
+def _shift_into(a: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """Shift angles by whole turns into [lo, hi] where one fits (else leave them wrapped)."""
+    a = np.asarray(wrap_angle(a), dtype=float)
+    out = a.copy()
+    placed = (a >= lo) & (a <= hi)
+    for k in (1, -1, 2, -2):
         b = a + 2 * np.pi * k
-        if lo <= b <= hi:
-            return b
-    return a
+        fit = ~placed & (b >= lo) & (b <= hi)
+        out[fit] = b[fit]
+        placed |= fit
+    return out
 
 
 # Manipulability lives in its own module; it is part of this module's public interface.

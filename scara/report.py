@@ -136,6 +136,7 @@ def build_markdown(s: dict[str, Any], cfg) -> str:
                 "max pos. error [m]",
                 "RMS pos. error [m]",
                 "max phi error [rad]",
+                "max joint error [rad, rad, m, rad]",
                 "peak torque (limit)",
                 "chatter index",
             ],
@@ -145,6 +146,7 @@ def build_markdown(s: dict[str, Any], cfg) -> str:
                     _e(m["max_position_error_m"]),
                     _e(m["rms_position_error_m"]),
                     _e(m["max_orientation_error_rad"]),
+                    ", ".join(f"{v:.2g}" for v in m.get("max_joint_error", [])),
                     ", ".join(
                         f"{p:.3g} ({lim:g})" for p, lim in zip(m["peak_torque"], m["effort_limit"])
                     ),

@@ -15,6 +15,7 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 from scara import clik
+from scara import kinematics as kin
 from scara.control import (
     AdaptiveController,
     Controller,
@@ -51,7 +52,11 @@ def _control(name: str, kind: str, kwargs: dict[str, Any]):
         ctrl, ref = AdaptiveController(model, **kwargs), _CTX["ref"]
     else:
         ctrl, ref = OperationalSpaceController(model, **kwargs), _CTX["traj"]
-    return simulate(_CTX["plant"], ctrl, ref, dt=_CTX["dt"], progress=False, name=name)
+    run = simulate(_CTX["plant"], ctrl, ref, dt=_CTX["dt"], progress=False, name=name)
+    if kind == "operational_space":  # the joint reference the pose reference implies
+        elbow = _CTX["traj"].elbow
+        run.q_ref = kin.inverse_kinematics_many(model, run.x_ref, elbow)
+    return run
 
 
 def default_jobs() -> int:

@@ -139,17 +139,23 @@ class Trajectory:
         n = int(np.ceil(self.duration / dt)) + 1
         times = np.linspace(0.0, self.duration, n)
         xs = self.sample(times).x
-        best, t_best, sin_min = np.inf, 0.0, np.inf
-        for t, x in zip(times, xs):
-            try:
-                q = kin.inverse_kinematics(robot, x, self.elbow)  # type: ignore[arg-type]
-            except UnreachablePoseError as exc:
-                raise ScenarioError(
-                    f"{self.name}: infeasible at t = {t:.3f} s in "
-                    f"{self.describe_segment(self.segment_at(t))}: {exc}"
-                ) from None
-            d = kin.singularity_distance(robot, q)  # type: ignore[arg-type]
-            if d < best:
-                best, t_best = d, float(t)
-            sin_min = min(sin_min, abs(float(np.sin(q[1]))))
+        try:
+            Q = kin.inverse_kinematics_many(robot, xs, self.elbow)  # type: ignore[arg-type]
+        except UnreachablePoseError:
+            for t, x in zip(times, xs):  # find the first offending sample for the message
+                try:
+                    kin.inverse_kinematics(robot, x, self.elbow)  # type: ignore[arg-type]
+                except UnreachablePoseError as exc:
+                    raise ScenarioError(
+                        f"{self.name}: infeasible at t = {t:.3f} s in "
+                        f"{self.describe_segment(self.segment_at(t))}: {exc}"
+                    ) from None
+            raise
+        dist = np.array([kin.singularity_distance(robot, q) for q in Q])  # type: ignore[arg-type]
+        k = int(np.argmin(dist))
+        best, t_best, sin_min = (
+            float(dist[k]),
+            float(times[k]),
+            float(np.abs(np.sin(Q[:, 1])).min()),
+        )
         return Feasibility(float(best), t_best, float(sin_min), n)
