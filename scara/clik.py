@@ -285,7 +285,6 @@ class _Stepper:
         self.damping, self.sin_min = damping, sin_min
         self.rows = np.array(kin.ROWS)
         self.eye4 = np.eye(4)
-        self.basis = [np.ascontiguousarray(v) for v in np.eye(4)]
 
     def gain(self, name: str) -> Callable[[np.ndarray], np.ndarray]:
         """``e -> K e`` as an elementwise product when K is diagonal."""
