@@ -82,9 +82,7 @@ class ClikResult:
 
     def error(self) -> np.ndarray:
         """(N, 4) pose error x_ref - x, orientation wrapped to (-pi, pi]."""
-        e = self.x_ref - self.x
-        e[:, 3] = kin.wrap_angle(e[:, 3])
-        return e
+        return kin.pose_error(self.x_ref, self.x)
 
     def position_error(self) -> np.ndarray:
         """(N,) norm of the tracked position components of the error [m]."""

@@ -33,6 +33,7 @@ __all__ = [
     "jacobian_determinant",
     "manipulability",
     "pose",
+    "pose_error",
     "singularity_distance",
     "transform",
     "unwrap_phi",
@@ -166,6 +167,13 @@ def pose_from_placement(
 def wrap_float(a: float) -> float:
     """Wrap one float angle to (-pi, pi] (scalar twin of :func:`wrap_angle`)."""
     return math.pi - (math.pi - a) % (2 * math.pi)
+
+
+def pose_error(x_ref: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """x_ref - x for poses (..., 4), the orientation component wrapped to (-pi, pi]."""
+    e = np.array(x_ref, dtype=float) - x
+    e[..., 3] = wrap_angle(e[..., 3])
+    return e
 
 
 def unwrap_phi(x: np.ndarray) -> np.ndarray:

@@ -163,24 +163,28 @@ def trajectory_time_figure(traj, dt: float = 0.01) -> Figure:
     return fig
 
 
-def clik_error_figure(results: dict) -> Figure:
-    """Position error norm (tracked components) and orientation error, per scheme, log scale."""
+def _error_figure(curves: dict, title: str) -> Figure:
+    """Position error norm and |phi error| of several runs (log scale); curves: name ->
+    (t, position error (N,), phi error (N,))."""
     fig = Figure(figsize=(10, 6), layout="constrained")
     ax_p, ax_o = fig.subplots(2, 1, sharex=True)
-    for (name, res), color in zip(results.items(), COLORS):
-        e = res.error()
-        ax_p.semilogy(
-            res.t, np.maximum(res.position_error(), 1e-12), color=color, lw=1.1, label=name
-        )
-        ax_o.semilogy(res.t, np.maximum(np.abs(e[:, 3]), 1e-12), color=color, lw=1.1, label=name)
+    for (name, (t, ep, ephi)), color in zip(curves.items(), COLORS):
+        ax_p.semilogy(t, np.maximum(ep, 1e-12), color=color, lw=1.1, label=name)
+        ax_o.semilogy(t, np.maximum(np.abs(ephi), 1e-12), color=color, lw=1.1, label=name)
     ax_p.set_ylabel("|position error| [m]")
     ax_o.set_ylabel("|phi error| [rad]")
     ax_o.set_xlabel("t [s]")
     for ax in (ax_p, ax_o):
         ax.grid(True, which="both", alpha=0.3)
     ax_p.legend(ncol=4, fontsize=8, loc="upper right")
-    fig.suptitle("CLIK tracking errors (pseudoinverse: y, z only; x is relaxed)")
+    fig.suptitle(title)
     return fig
+
+
+def clik_error_figure(results: dict) -> Figure:
+    """CLIK errors per scheme (tracked position components only)."""
+    curves = {n: (r.t, r.position_error(), r.error()[:, 3]) for n, r in results.items()}
+    return _error_figure(curves, "CLIK tracking errors (pseudoinverse: y, z only; x is relaxed)")
 
 
 def clik_manipulability_figure(results: dict) -> Figure:
@@ -201,27 +205,12 @@ def clik_manipulability_figure(results: dict) -> Figure:
 
 
 def control_error_figure(runs: dict, title: str) -> Figure:
-    """Position error norm and orientation error of several runs, side by side (log scale)."""
-    fig = Figure(figsize=(10, 6), layout="constrained")
-    ax_p, ax_o = fig.subplots(2, 1, sharex=True)
-    for (name, run), color in zip(runs.items(), COLORS):
+    """Position error norm and orientation error of several closed-loop runs."""
+    curves = {}
+    for name, run in runs.items():
         e = run.error()
-        ax_p.semilogy(
-            run.t,
-            np.maximum(np.linalg.norm(e[:, :3], axis=1), 1e-12),
-            color=color,
-            lw=1.1,
-            label=name,
-        )
-        ax_o.semilogy(run.t, np.maximum(np.abs(e[:, 3]), 1e-12), color=color, lw=1.1, label=name)
-    ax_p.set_ylabel("|position error| [m]")
-    ax_o.set_ylabel("|phi error| [rad]")
-    ax_o.set_xlabel("t [s]")
-    for ax in (ax_p, ax_o):
-        ax.grid(True, which="both", alpha=0.3)
-    ax_p.legend(fontsize=8, ncol=3, loc="upper right")
-    fig.suptitle(title)
-    return fig
+        curves[name] = (run.t, np.linalg.norm(e[:, :3], axis=1), e[:, 3])
+    return _error_figure(curves, title)
 
 
 def torque_figure(runs: dict, title: str) -> Figure:

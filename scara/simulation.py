@@ -66,9 +66,7 @@ class SimResult:
 
     def error(self) -> np.ndarray:
         """(N, 4) pose error x_ref - x (orientation wrapped)."""
-        e = self.x_ref - self.x
-        e[:, 3] = kin.wrap_angle(e[:, 3])
-        return e
+        return kin.pose_error(self.x_ref, self.x)
 
     def metrics(self) -> dict[str, object]:
         """Tracking errors, joint error, peak torque against the limit, chattering."""
@@ -195,7 +193,7 @@ def simulate(
     h = dt / substeps
     # step sizes as arrays: array * array is about twice as fast as float * array in NumPy
     H, HH, H6 = np.full(nv, h), np.full(nv, 0.5 * h), np.full(nv, h / 6.0)
-    aba, torque = pin.aba, controller.torque
+    torque = controller.torque
     steps = range(n)
     if progress is None:
         progress = sys.stderr.isatty()
@@ -216,10 +214,7 @@ def simulate(
         DQ[k] = dq
         TAU[k] = tau
         te = tau + d_ext if has_ext else tau
-        if coulomb:
-            a1 = DDQ[k] = aba(model, data, q, dq, te - fv * dq - fc * np.sign(dq))
-        else:
-            a1 = DDQ[k] = aba(model, data, q, dq, te - fv * dq)
+        a1 = DDQ[k] = _accel(model, data, q, dq, te, fv, fc, coulomb)
         if k == n - 1:
             break
         for sub in range(substeps):

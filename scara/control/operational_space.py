@@ -20,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
+from scara import clik
 from scara import kinematics as kin
 from scara.control.base import Controller, check_acceleration_gains, diagonal_gain
 from scara.errors import ScaraError, SingularityError
@@ -29,7 +30,7 @@ OMEGA = 10.0  # [rad/s]
 DEFAULT_GAINS = {"kp": 3 * OMEGA**2, "kd": 3 * OMEGA, "ki": OMEGA**3}
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 ROWS = np.array(kin.ROWS)
-SIN_MIN = 1e-3  # |sin th2| below which J_A is not inverted
+SIN_MIN = clik.SIN_MIN  # |sin th2| below which J_A is not inverted
 
 
 class OperationalSpaceController(Controller):
