@@ -76,6 +76,30 @@ def build_markdown(s: dict[str, Any], cfg) -> str:
     out += [_fig("manipulability_vs_th2.png", "Manipulability against th2")]
     out += [
         "## 4. Trajectory planning",
+        "",
+        _table(
+            [
+                "waypoints",
+                "segments",
+                "blended waypoints",
+                "duration [s]",
+                "peak speed [m/s]",
+                "peak phi rate [rad/s]",
+                "min abs(sin th2)",
+            ],
+            [
+                [
+                    str(tr["waypoints"]),
+                    str(tr["segments"]),
+                    str(tr["blended_waypoints"]),
+                    f"{tr['duration_s']:g}",
+                    f"{tr['max_speed_m_s']:.3g}",
+                    f"{tr['max_phi_rate_rad_s']:.3g}",
+                    f"{tr['min_abs_sin_th2']:.3f}",
+                ]
+            ],
+        ),
+        "",
         f"{tr['waypoints']} waypoints, {tr['segments']} segments, via-point blends at waypoints "
         f"{tr['blended_waypoints']}, {tr['duration_s']:g} s in all. Peak speed {tr['max_speed_m_s']:.3g} m/s, "
         f"peak phi rate {tr['max_phi_rate_rad_s']:.3g} rad/s. **Conclusion.** Every sample is reachable within "
