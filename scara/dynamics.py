@@ -19,6 +19,8 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import qr
 
+from scara import _kernels
+from scara.errors import ScaraError
 from scara.robot import Robot
 
 N_INERTIAL = 10  # inertial parameters per body
@@ -108,16 +110,27 @@ def regressor(
     m, d = robot.model, robot.data
     nv = m.nv
     zero = np.zeros(nv)
-    Y = np.zeros((nv, N_INERTIAL * (m.njoints - 1) + 2 * nv)) if out is None else out
-    n_in = Y.shape[1] - 2 * nv
-    Y0 = pin.computeJointTorqueRegressor(m, d, q, zero, ddq_r).copy()
-    Yp = pin.computeJointTorqueRegressor(m, d, q, dq + dq_r, zero).copy()
-    Ym = pin.computeJointTorqueRegressor(m, d, q, dq - dq_r, zero)
-    Y[:, :n_in] = Y0 + 0.25 * (Yp - Ym)
-    idx = np.arange(nv)
-    Y[idx, n_in + idx] = ddq_r
-    Y[idx, n_in + nv + idx] = dq_r
+    shape = (nv, N_INERTIAL * (m.njoints - 1) + 2 * nv)
+    Y = np.zeros(shape) if out is None else out
+    dq_r = np.ascontiguousarray(dq_r, dtype=float)
+    ddq_r = np.ascontiguousarray(ddq_r, dtype=float)
+    if Y.shape != shape or Y.dtype != np.float64 or dq_r.shape != (nv,) or ddq_r.shape != (nv,):
+        raise ScaraError(
+            f"regressor: dq_r and ddq_r must be ({nv},) and out a float array {shape}, got "
+            f"{dq_r.shape}, {ddq_r.shape} and {Y.shape}"
+        )
+    Y0, Yp, Ym = regressor_terms(m, d, q, dq + dq_r, dq - dq_r, ddq_r, zero)
+    _kernels.polarised_regressor(Y0, Yp, Ym, dq_r, ddq_r, Y)
     return Y
+
+
+def regressor_terms(m, d, q, v_plus, v_minus, ddq_r, zero):
+    """Pinocchio's regressors Y_0(q, 0, ddq_r), Y_0(q, dq + dq_r, 0), Y_0(q, dq - dq_r, 0)
+    (v_plus, v_minus = dq +- dq_r) that :func:`regressor` combines; no checks, for hot loops.
+    Each is a new array."""
+    Y0 = pin.computeJointTorqueRegressor(m, d, q, zero, ddq_r)
+    Yp = pin.computeJointTorqueRegressor(m, d, q, v_plus, zero)
+    return Y0, Yp, pin.computeJointTorqueRegressor(m, d, q, v_minus, zero)
 
 
 @dataclass(frozen=True)
@@ -175,8 +188,6 @@ def perturbed(robot: Robot, relative: float, seed: int = 0) -> Robot:
     physical for ``relative < 1``.
     """
     if not 0.0 <= relative < 1.0:
-        from scara.errors import ScaraError
-
         raise ScaraError(f"relative perturbation must be in [0, 1), got {relative!r}")
     rng = np.random.default_rng(seed)
     other = robot.copy()

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from scara import _kernels
 from scara import kinematics as kin
 from scara.control.base import Controller
 from scara.errors import ScaraError, SimulationError
@@ -176,8 +177,15 @@ def simulate(
 
     model, data = plant.model, plant.model.createData()
     nv = model.nv
-    fv, fc = plant.viscous_friction, plant.coulomb_friction
-    coulomb = bool(np.any(fc))
+    if (
+        q.shape != (nv,)
+        or dq.shape != (nv,)
+        or not (np.isfinite(q).all() and np.isfinite(dq).all())
+    ):
+        raise ScaraError(
+            f"the initial state must be {nv} finite positions and velocities, got q0 = "
+            f"{q.tolist()}, dq0 = {dq.tolist()}"
+        )
     lo, hi = plant.q_lower, plant.q_upper
     span = np.where(np.isfinite(hi - lo), hi - lo, np.inf)
     bounds = (lo - 0.5 * span, hi + 0.5 * span)
@@ -187,13 +195,26 @@ def simulate(
     d_ext = np.zeros(nv) if disturbance is None else np.asarray(disturbance, dtype=float)
     if d_ext.shape != (nv,) or not np.all(np.isfinite(d_ext)):
         raise ScaraError(f"disturbance must be {nv} finite joint torques, got {disturbance!r}")
-    has_ext = bool(np.any(d_ext))
 
     Q, DQ, DDQ, TAU = (np.zeros((n, nv)) for _ in range(4))
+    Q[0], DQ[0] = q, dq
     h = dt / substeps
-    # step sizes as arrays: array * array is about twice as fast as float * array in NumPy
-    H, HH, H6 = np.full(nv, h), np.full(nv, 0.5 * h), np.full(nv, h / 6.0)
-    torque = controller.torque
+    hh, h6 = 0.5 * h, h / 6.0
+    # the plant's vectors, rows of one workspace (scara._kernels.PLANT_ROWS), and views of them
+    S = np.zeros((len(_kernels.PLANT_ROWS), nv))
+    rows = dict(zip(_kernels.PLANT_ROWS, S))
+    rows["q"][:], rows["dq"][:], rows["d_ext"][:] = q, dq, d_ext
+    rows["fv"][:], rows["fc"][:] = plant.viscous_friction, plant.coulomb_friction
+    q, dq, tau_net, q2, v2, q3, v3, q4, v4 = (
+        rows[r] for r in ("q", "dq", "tau_net", "q2", "v2", "q3", "v3", "q4", "v4")
+    )
+    aba, torque = pin.aba, controller.torque
+    hold, net, stage, update = (
+        _kernels.plant_hold,
+        _kernels.net_torque,
+        _kernels.plant_stage,
+        _kernels.plant_update,
+    )
     steps = range(n)
     if progress is None:
         progress = sys.stderr.isatty()
@@ -201,41 +222,36 @@ def simulate(
         from tqdm import tqdm
 
         steps = tqdm(steps, desc=name or controller.name, unit="step", mininterval=0.5, leave=False)
-    tau = np.asarray(torque(0, q, dq), dtype=float)
-    if tau.shape != (nv,):
-        raise SimulationError(
-            f"{controller.name} returned a torque of shape {tau.shape}; expected ({nv},)"
-        )
-    # Hot loop: no per-step checks or logging beyond the four state rows (see _check_state).
+    f64, shape, ctrl = np.dtype(np.float64), (nv,), controller.name
+    tau = _as_torque(torque(0, Q[0], DQ[0]), nv, controller.name)
+    # Hot loop: the controller sees the logged rows Q[k], DQ[k]; the plant state lives in q, dq.
+    # No per-step checks beyond the logs (see _check_state, every CHECK_EVERY steps).
     for k in steps:
         if k:
-            tau = torque(k, q, dq)
-        Q[k] = q
-        DQ[k] = dq
-        TAU[k] = tau
-        te = tau + d_ext if has_ext else tau
-        a1 = DDQ[k] = _accel(model, data, q, dq, te, fv, fc, coulomb)
+            tau = torque(k, Q[k], DQ[k])
+            if type(tau) is not np.ndarray or tau.dtype != f64 or tau.shape != shape:
+                tau = _as_torque(tau, nv, controller.name)
+        hold(S, tau, TAU, k)
+        a1 = aba(model, data, q, dq, tau_net)
         if k == n - 1:
+            DDQ[k] = a1
             break
         for sub in range(substeps):
             if sub:
-                a1 = _accel(model, data, q, dq, te, fv, fc, coulomb)
-            q2 = q + HH * dq
-            v2 = dq + HH * a1
-            a2 = _accel(model, data, q2, v2, te, fv, fc, coulomb)
-            q3 = q + HH * v2
-            v3 = dq + HH * a2
-            a3 = _accel(model, data, q3, v3, te, fv, fc, coulomb)
-            q4 = q + H * v3
-            v4 = dq + H * a3
-            a4 = _accel(model, data, q4, v4, te, fv, fc, coulomb)
-            q = q + H6 * (dq + (v2 + v2) + (v3 + v3) + v4)
-            dq = dq + H6 * (a1 + (a2 + a2) + (a3 + a3) + a4)
+                net(S, 1)
+                a1 = aba(model, data, q, dq, tau_net)
+            stage(S, a1, hh, 2, DDQ, -1 if sub else k)
+            a2 = aba(model, data, q2, v2, tau_net)
+            stage(S, a2, hh, 3, DDQ, -1)
+            a3 = aba(model, data, q3, v3, tau_net)
+            stage(S, a3, h, 4, DDQ, -1)
+            update(S, aba(model, data, q4, v4, tau_net), h6, Q, DQ, k + 1)
         if k % CHECK_EVERY == CHECK_EVERY - 1:
-            _check_state(
-                plant, t, k + 1, q, dq, TAU, Q, bounds, e_max, model, data, controller.name
-            )
-    _check_state(plant, t, n - 1, q, dq, TAU, Q, bounds, e_max, model, data, controller.name)
+            if not _kernels.state_ok(
+                TAU, k + 1 - CHECK_EVERY, k + 1, S, *bounds, pin.crba(model, data, q), e_max
+            ):
+                _check_state(plant, t, k + 1, q, dq, TAU, Q, bounds, e_max, model, data, ctrl)
+    _check_state(plant, t, n - 1, q, dq, TAU, Q, bounds, e_max, model, data, ctrl)
 
     X = poses(plant, Q)
     x_ref, q_ref = controller.reference_arrays()
@@ -258,11 +274,12 @@ def simulate(
     )
 
 
-def _accel(model, data, q, v, te, fv, fc, coulomb) -> np.ndarray:
-    """Plant acceleration under the held torque te, friction subtracted (ABA)."""
-    if coulomb:
-        return pin.aba(model, data, q, v, te - fv * v - fc * np.sign(v))
-    return pin.aba(model, data, q, v, te - fv * v)
+def _as_torque(tau: object, nv: int, name: str) -> np.ndarray:
+    """A controller's torque as a contiguous float array (nv,), or a SimulationError."""
+    out = np.ascontiguousarray(tau, dtype=float)
+    if out.shape != (nv,):
+        raise SimulationError(f"{name} returned a torque of shape {out.shape}; expected ({nv},)")
+    return out
 
 
 def poses(robot: Robot, Q: np.ndarray) -> np.ndarray:
@@ -272,23 +289,26 @@ def poses(robot: Robot, Q: np.ndarray) -> np.ndarray:
     except ScaraError:
         return np.full((len(Q), 4), np.nan)
     model, data, fid = robot.model, robot.model.createData(), robot.ee_frame_id
-    X = np.empty((len(Q), 4))
-    heading = np.empty((len(Q), 2))
+    placement = data.oMf[fid]  # a live view of the frame's placement in data
+    H = np.empty((len(Q), 4, 4))
     fk, update = pin.forwardKinematics, pin.updateFramePlacement
     for k in range(len(Q)):
         fk(model, data, Q[k])
-        M = update(model, data, fid)
-        X[k, :3] = M.translation
-        R = M.rotation
-        heading[k, 0] = R[1, 0]
-        heading[k, 1] = R[0, 0]
+        update(model, data, fid)
+        H[k] = placement.homogeneous
+    X = np.empty((len(Q), 4))
+    X[:, :3] = H[:, :3, 3]
     phi_lin = g.phi0 + g.signs[0] * Q[:, 0] + g.signs[1] * Q[:, 1] + g.signs[3] * Q[:, 3]
-    X[:, 3] = phi_lin + kin.wrap_angle(np.arctan2(heading[:, 0], heading[:, 1]) - phi_lin)
+    X[:, 3] = phi_lin + kin.wrap_angle(np.arctan2(H[:, 1, 0], H[:, 0, 0]) - phi_lin)
     return X
 
 
 def _check_state(robot, t, k, q, dq, TAU, Q, bounds, e_max, model, data, ctrl_name) -> None:
-    """Divergence checks, every CHECK_EVERY steps: torques, finiteness, joint range, energy."""
+    """Divergence checks with their messages: torques, finiteness, joint range, energy.
+
+    The simulator calls it every CHECK_EVERY steps where the compiled ``state_ok`` fails,
+    and at the end of the run.
+    """
     window = TAU[max(0, k + 1 - CHECK_EVERY - 1) : k + 1]
     if not np.isfinite(window).all():
         bad = ~np.isfinite(TAU[: k + 1]).all(axis=1)
@@ -315,8 +335,7 @@ def _check_state(robot, t, k, q, dq, TAU, Q, bounds, e_max, model, data, ctrl_na
             f"[{robot.q_lower[i]:.4g}, {robot.q_upper[i]:.4g}] ({state()}); likely cause: the "
             "controller diverged or the reference leaves the workspace"
         )
-    B = pin.crba(model, data, q)
-    energy = 0.5 * float(dq @ (np.triu(B) + np.triu(B, 1).T) @ dq)
+    energy = _kernels.kinetic_energy(pin.crba(model, data, q), dq)
     if energy > e_max:
         raise SimulationError(
             f"t = {t[k]:.3f} s: kinetic energy {energy:.4g} J exceeds {e_max:.4g} J "

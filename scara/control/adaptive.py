@@ -18,8 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from scara import _kernels
 from scara.control.base import STABILITY_MARGIN, JointSpaceController, diagonal_gain
-from scara.dynamics import mass_matrix, parameters, regressor
+from scara.dynamics import mass_matrix, parameters, regressor_terms
 from scara.errors import GainError
 from scara.robot import Robot
 
@@ -51,7 +52,13 @@ class AdaptiveController(JointSpaceController):
         n = model.model.nv
         self.lam = diagonal_gain(lam, n, "Lambda")
         self.kd = diagonal_gain(kd, n, "KD")
-        self.pi0 = parameters(model) if pi0 is None else np.asarray(pi0, dtype=float)
+        n_par = len(parameters(model))
+        self.pi0 = parameters(model) if pi0 is None else np.array(pi0, dtype=float)
+        if self.pi0.shape != (n_par,) or not np.all(np.isfinite(self.pi0)):
+            raise GainError(
+                f"pi0 must be {n_par} finite parameters (scara.dynamics.parameters), "
+                f"got shape {self.pi0.shape}"
+            )
         self.gamma = diagonal_gain(gamma, len(self.pi0), "K_pi^-1")
         self.b_min = smallest_diagonal_inertia(model)
 
@@ -67,21 +74,26 @@ class AdaptiveController(JointSpaceController):
                 f"B_ii >= {self.b_min[i]:.4g}); with the {STABILITY_MARGIN:g}x margin the largest "
                 f"stable KD is {limit * self.b_min[i] / self.dt:.4g}"
             )
-        self.pi_hat = self.pi0.copy()
-        self.pi_log = np.zeros((len(self.t), len(self.pi0)))
-        self._Y = np.zeros((self.model.nq, len(self.pi0)))
-        self._dt_gamma = self.dt * self.gamma
+        n, n_par = self.model.model.nv, len(self.pi0)
+        # data of the compiled law (scara._kernels): references R = [q_d, dq_d, ddq_d],
+        # workspace W (rows SLOTINE_LI_ROWS), P = [pi^; dt K_pi^-1], regressor Y
+        self._R = np.hstack([self.q_d, self.dq_d, self.ddq_d])
+        self._W = np.zeros((len(_kernels.SLOTINE_LI_ROWS), n))
+        self._W[5], self._W[6] = self.lam, self.kd
+        self._P = np.vstack([self.pi0, self.dt * self.gamma])
+        self.pi_hat = self._P[0]  # the current estimate (a view, updated in place)
+        self.pi_log = np.zeros((len(self.t), n_par))
+        self._Y = np.zeros((n, n_par))
+        self._zero = np.zeros(n)
+        self._vp, self._vm, self._ddq_r = self._W[3], self._W[4], self._W[1]
 
     def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        e = self.q_d[k] - q
-        de = self.dq_d[k] - dq
-        dq_r = self.dq_d[k] + self.lam * e
-        ddq_r = self.ddq_d[k] + self.lam * de
-        sigma = dq_r - dq
-        Y = regressor(self.model, q, dq, dq_r, ddq_r, out=self._Y)
-        u = Y @ self.pi_hat + self.kd * sigma
-        self.pi_log[k] = self.pi_hat
-        self.pi_hat = self.pi_hat + self._dt_gamma * (Y.T @ sigma)
+        W = self._W
+        _kernels.slotine_li_references(k, q, dq, self._R, W)
+        m, d = self.model.model, self.data
+        Y0, Yp, Ym = regressor_terms(m, d, q, self._vp, self._vm, self._ddq_r, self._zero)
+        u = np.empty(len(dq))
+        _kernels.slotine_li_update(k, Y0, Yp, Ym, W, self._Y, self._P, self.pi_log, u)
         return u
 
     def logs(self) -> dict[str, np.ndarray]:

@@ -18,9 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import lapack
 
-from scara import clik
+from scara import _kernels, clik
 from scara import kinematics as kin
 from scara.control.base import Controller, check_acceleration_gains, diagonal_gain
 from scara.errors import ScaraError, SingularityError
@@ -29,7 +28,6 @@ from scara.robot import Robot
 OMEGA = 10.0  # [rad/s]
 DEFAULT_GAINS = {"kp": 3 * OMEGA**2, "kd": 3 * OMEGA, "ki": OMEGA**3}
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-ROWS = np.array(kin.ROWS)
 SIN_MIN = clik.SIN_MIN  # |sin th2| below which J_A is not inverted
 
 
@@ -70,13 +68,18 @@ class OperationalSpaceController(Controller):
         check_acceleration_gains(self.kp, self.kd, self.dt, "operational-space controller")
         self.traj = reference
         self.x_d, self.xdot_d, self.xddot_d = reference.sample(self.t)
-        self.integral = np.zeros(4)
         self.integral_log = np.zeros((len(self.t), 4))
-        self._phi = kin.heading_coefficients(self.model)
-        self._a1a2 = self.geo.a1 * self.geo.a2
-        self._fv = self.model.viscous_friction
-        if np.any(self.model.coulomb_friction):
-            raise ScaraError("the operational-space controller models viscous friction only")
+        # data of the compiled law (scara._kernels.operational_space_accel): references
+        # R = [x_d, xdot_d, xddot_d], gains K, constants C, workspace W = [J_A; x; y; int(e)]
+        self._R = np.hstack([self.x_d, self.xdot_d, self.xddot_d])
+        self._K = np.vstack([self.kp, self.kd, self.ki])
+        a1a2 = self.geo.a1 * self.geo.a2
+        self._C = np.array([*kin.heading_coefficients(self.model), a1a2, SIN_MIN, self.dt])
+        self._W = np.zeros((7, 4))
+        self._y = self._W[5]
+        self.integral = self._W[6]  # the integral of the error (a view, updated in place)
+        self._F = np.vstack([self.model.viscous_friction, self.model.coulomb_friction])
+        self._placement = self.data.oMf[self.model.ee_frame_id]  # a live view into self.data
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
         q0 = kin.inverse_kinematics(self.model, self.x_d[0], self.traj.elbow)
@@ -91,23 +94,21 @@ class OperationalSpaceController(Controller):
 
     def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         m, d, fid = self.model.model, self.data, self.model.ee_frame_id
-        J = pin.computeFrameJacobian(m, d, q, fid, LWA).take(ROWS, axis=0)
+        J6 = pin.computeFrameJacobian(m, d, q, fid, LWA)  # also places the frame
         pin.computeJointJacobiansTimeVariation(m, d, q, dq)
-        Jdot = pin.getFrameJacobianTimeVariation(m, d, fid, LWA).take(ROWS, axis=0)
-        e = self.x_d[k] - kin.pose_from_placement(self._phi, q, d.oMf[fid])
-        e[3] = kin.wrap_float(e[3])
-        edot = self.xdot_d[k] - J @ dq
-        s = abs(J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]) / self._a1a2  # |sin th2|
+        Jdot6 = pin.getFrameJacobianTimeVariation(m, d, fid, LWA)
+        H = self._placement.homogeneous
+        s = _kernels.operational_space_accel(
+            k, q, dq, J6, Jdot6, H, self._R, self._K, self._C, self._W, self.integral_log
+        )
         if s < SIN_MIN:
             raise SingularityError(
                 f"operational-space controller: J_A singular at t = {self.t[k]:.3f} s, "
                 f"q = {np.round(q, 6).tolist()} (|sin th2| = {s:.2e})"
             )
-        a = self.xddot_d[k] + self.kd * edot + self.kp * e + self.ki * self.integral - Jdot @ dq
-        y = lapack.dgesv(J, a)[2]
-        self.integral_log[k] = self.integral
-        self.integral = self.integral + self.dt * e
-        return pin.rnea(m, d, q, dq, y) + self._fv * dq
+        tau = pin.rnea(m, d, q, dq, self._y)
+        _kernels.add_friction(tau, dq, self._F)
+        return tau
 
     def logs(self) -> dict[str, np.ndarray]:
         return {"error_integral": self.integral_log}

@@ -15,12 +15,11 @@ which the tightest layer (eps = 0.001) stays stable at 1 kHz with the gains doub
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pinocchio as pin
 from scipy.linalg import solve_continuous_lyapunov
 
+from scara import _kernels
 from scara.control.base import JointSpaceController, check_acceleration_gains, diagonal_gain
 from scara.errors import GainError
 from scara.robot import Robot
@@ -71,22 +70,19 @@ class RobustController(JointSpaceController):
         kp_eff, kd_eff = self.effective_gains()
         check_acceleration_gains(kp_eff, kd_eff, self.dt, f"robust controller (eps = {self.eps:g})")
         self.w_norm = np.zeros(len(self.t))
-        # per-step data, laid out for few NumPy calls: xi_d = [q_d, dq_d], z = D^T Q xi,
-        # the PD action [KP KD] xi
-        self._xi_d = np.hstack([self.q_d, self.dq_d])
-        self._pd = np.hstack([np.diag(self.kp), np.diag(self.kd)])
-        self._fv = self.model.viscous_friction
-        self._coulomb = self.model.coulomb_friction if np.any(self.model.coulomb_friction) else None
+        # per-step data for the compiled law (scara._kernels.robust_accel): references
+        # R = [q_d, dq_d, ddq_d], gains G = [D^T Q; KP KD], workspace W = [xi, z, y]
+        n = self.model.model.nv
+        self._R = np.hstack([self.q_d, self.dq_d, self.ddq_d])
+        self._G = np.vstack([self.DtQ, np.hstack([np.diag(self.kp), np.diag(self.kd)])])
+        self._W = np.zeros(4 * n)
+        self._y = self._W[3 * n :]
+        self._F = np.vstack([self.model.viscous_friction, self.model.coulomb_friction])
 
     def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        xi = self._xi_d[k] - np.concatenate((q, dq))  # [e, de]
-        z = self.DtQ @ xi
-        nz = math.sqrt(z @ z)
-        self.w_norm[k] = self.rho * min(1.0, nz / self.eps)
-        y = self.ddq_d[k] + self._pd @ xi + z * (self.rho / (nz if nz >= self.eps else self.eps))
-        tau = pin.rnea(self.model.model, self.data, q, dq, y) + self._fv * dq
-        if self._coulomb is not None:
-            tau += self._coulomb * np.sign(dq)
+        _kernels.robust_accel(k, q, dq, self._R, self._G, self._W, self.w_norm, self.rho, self.eps)
+        tau = pin.rnea(self.model.model, self.data, q, dq, self._y)
+        _kernels.add_friction(tau, dq, self._F)
         return tau
 
     def logs(self) -> dict[str, np.ndarray]:

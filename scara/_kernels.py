@@ -1,0 +1,284 @@
+"""Compiled per-step arithmetic for the hot loops (Numba).
+
+Pinocchio's algorithms cost about a microsecond per call for this arm; the NumPy operations
+between them cost about 0.3 us each on 4-vectors, mostly dispatch, and a plain RK4 step or
+control law needs dozens of them. Each kernel here fuses the arithmetic between two
+Pinocchio calls into one compiled call (about 0.4 us), writing into buffers the caller owns.
+The rigid-body algorithms stay in Pinocchio.
+
+The kernels evaluate the same expressions in the same order as the NumPy code they replace,
+so results agree to rounding (matrix-vector products are summed in index order rather than
+by BLAS). Compiled code is cached next to this file (``cache=True``): the first run of a
+fresh install compiles it once, in a few seconds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from scara import kinematics as kin
+
+TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True)
+def sign(v: float) -> float:
+    """np.sign of one float (0 at 0)."""
+    if v > 0.0:
+        return 1.0
+    if v < 0.0:
+        return -1.0
+    return 0.0
+
+
+@njit(cache=True)
+def wrap(a: float) -> float:
+    """Wrap an angle to (-pi, pi] (same rule as :func:`scara.kinematics.wrap_float`)."""
+    return math.pi - (math.pi - a) % TWO_PI
+
+
+# ---------------------------------------------------------------------------------------------
+# Plant: RK4 on ddq = ABA(q, dq, tau - F_v dq - F_c sign(dq)), torque held over the step.
+# Numba's dispatch costs about 70 ns per array argument, so the plant's vectors are rows of
+# one workspace array S (see PLANT_ROWS); Pinocchio reads and writes views of its rows.
+# ---------------------------------------------------------------------------------------------
+
+#: Rows of the plant workspace S (nv columns): state, held torque, friction, stage states.
+PLANT_ROWS = (
+    "q",
+    "dq",
+    "te",
+    "fv",
+    "fc",
+    "d_ext",
+    "tau_net",
+    "q2",
+    "v2",
+    "q3",
+    "v3",
+    "q4",
+    "v4",
+    "a1",
+    "a2",
+    "a3",
+)
+_Q, _DQ, _TE, _FV, _FC, _DEXT, _TN, _Q2, _A1 = 0, 1, 2, 3, 4, 5, 6, 7, 13
+
+
+@njit(cache=True)
+def plant_hold(S, tau, TAU, k):
+    """Log TAU[k] = tau; held torque te = tau + d_ext and its net torque te - friction(dq)."""
+    for i in range(S.shape[1]):
+        TAU[k, i] = tau[i]
+        S[_TE, i] = tau[i] + S[_DEXT, i]
+    net_torque(S, _DQ)
+
+
+@njit(cache=True)
+def net_torque(S, v_row):
+    """tau_net = te - F_v v - F_c sign(v) for the velocity in row v_row of S."""
+    for i in range(S.shape[1]):
+        v = S[v_row, i]
+        S[_TN, i] = S[_TE, i] - S[_FV, i] * v - S[_FC, i] * sign(v)
+
+
+@njit(cache=True)
+def plant_stage(S, a_prev, c, j, DDQ, k):
+    """RK4 stage j = 2, 3, 4: q_j = q + c v_(j-1), v_j = dq + c a_(j-1), and its net torque.
+
+    a_prev is a_(j-1) from ABA, kept in S; for j = 2 it is also logged in DDQ[k] when k >= 0.
+    """
+    src_v = _DQ if j == 2 else _Q2 + 2 * (j - 3) + 1
+    dst = _Q2 + 2 * (j - 2)
+    for i in range(S.shape[1]):
+        S[_A1 + j - 2, i] = a_prev[i]
+        S[dst, i] = S[_Q, i] + c * S[src_v, i]
+        S[dst + 1, i] = S[_DQ, i] + c * a_prev[i]
+    net_torque(S, dst + 1)
+    if j == 2 and k >= 0:
+        for i in range(S.shape[1]):
+            DDQ[k, i] = a_prev[i]
+
+
+@njit(cache=True)
+def plant_update(S, a4, h6, Q, DQ, k):
+    """RK4 combination of the four stages into (q, dq), copied into row k of Q and DQ."""
+    for i in range(S.shape[1]):
+        v2, v3, v4 = S[_Q2 + 1, i], S[_Q2 + 3, i], S[_Q2 + 5, i]
+        a1, a2, a3 = S[_A1, i], S[_A1 + 1, i], S[_A1 + 2, i]
+        S[_Q, i] = S[_Q, i] + h6 * (S[_DQ, i] + (v2 + v2) + (v3 + v3) + v4)
+        S[_DQ, i] = S[_DQ, i] + h6 * (a1 + (a2 + a2) + (a3 + a3) + a4[i])
+        Q[k, i] = S[_Q, i]
+        DQ[k, i] = S[_DQ, i]
+
+
+@njit(cache=True)
+def kinetic_energy(B, dq):
+    """1/2 dq^T B dq from the upper triangle of B (what Pinocchio's CRBA fills)."""
+    n = dq.size
+    e = 0.0
+    for i in range(n):
+        e += 0.5 * B[i, i] * dq[i] * dq[i]
+        for j in range(i + 1, n):
+            e += B[i, j] * dq[i] * dq[j]
+    return e
+
+
+@njit(cache=True)
+def state_ok(TAU, k0, k1, S, lo, hi, B, e_max):
+    """True when TAU[k0:k1] and (q, dq) = S[0], S[1] are finite, q lies within [lo, hi] and
+    the kinetic energy is at most e_max (the cheap path of the simulator's checks)."""
+    for k in range(k0, k1):
+        for i in range(TAU.shape[1]):
+            if not math.isfinite(TAU[k, i]):
+                return False
+    for i in range(S.shape[1]):
+        q, v = S[_Q, i], S[_DQ, i]
+        if not (math.isfinite(q) and math.isfinite(v)) or q < lo[i] or q > hi[i]:
+            return False
+    return kinetic_energy(B, S[_DQ]) <= e_max
+
+
+@njit(cache=True)
+def add_friction(tau, dq, F):
+    """tau += F_v dq + F_c sign(dq) in place, F = [F_v; F_c] (2, nv): friction compensation."""
+    for i in range(tau.size):
+        tau[i] = tau[i] + F[0, i] * dq[i] + F[1, i] * sign(dq[i])
+
+
+# ---------------------------------------------------------------------------------------------
+# Controllers
+# ---------------------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def robust_accel(k, q, dq, R, G, W, w_norm, rho, eps):
+    """y = ddq_d + [KP KD] xi + w(z), z = D^T Q xi, xi = [e, de], e = q_d - q; |w| in w_norm[k].
+
+    R[k] = [q_d, dq_d, ddq_d]; G = [D^T Q; KP KD] (2 n, 2 n); W = [xi, z, y] (workspace).
+    """
+    n = q.size
+    for i in range(n):
+        W[i] = R[k, i] - q[i]
+        W[n + i] = R[k, n + i] - dq[i]
+    nz2 = 0.0
+    for i in range(n):
+        s = 0.0
+        for j in range(2 * n):
+            s += G[i, j] * W[j]
+        W[2 * n + i] = s
+        nz2 += s * s
+    nz = math.sqrt(nz2)
+    w_norm[k] = rho * min(1.0, nz / eps)
+    gain = rho / (nz if nz >= eps else eps)
+    for i in range(n):
+        s = 0.0
+        for j in range(2 * n):
+            s += G[n + i, j] * W[j]
+        W[3 * n + i] = R[k, 2 * n + i] + s + W[2 * n + i] * gain
+
+
+#: Rows of the Slotine-Li workspace W (nv columns).
+SLOTINE_LI_ROWS = ("dq_r", "ddq_r", "sigma", "v_plus", "v_minus", "lambda", "kd")
+
+
+@njit(cache=True)
+def slotine_li_references(k, q, dq, R, W):
+    """Rows of W: dq_r = dq_d + Lambda e, ddq_r = ddq_d + Lambda de, sigma = dq_r - dq,
+    dq + dq_r and dq - dq_r; R[k] = [q_d, dq_d, ddq_d]."""
+    n = q.size
+    for i in range(n):
+        lam = W[5, i]
+        e = R[k, i] - q[i]
+        de = R[k, n + i] - dq[i]
+        W[0, i] = R[k, n + i] + lam * e
+        W[1, i] = R[k, 2 * n + i] + lam * de
+        W[2, i] = W[0, i] - dq[i]
+        W[3, i] = dq[i] + W[0, i]
+        W[4, i] = dq[i] - W[0, i]
+
+
+@njit(cache=True)
+def polarised_regressor(Y0, Yp, Ym, dq_r, ddq_r, Y):
+    """Y = [Y0 + (Yp - Ym) / 4, diag(ddq_r), diag(dq_r)] (see :func:`scara.dynamics.regressor`)."""
+    nv, n_in = Y0.shape
+    for i in range(nv):
+        for j in range(n_in):
+            Y[i, j] = Y0[i, j] + 0.25 * (Yp[i, j] - Ym[i, j])
+        Y[i, n_in + i] = ddq_r[i]
+        Y[i, n_in + nv + i] = dq_r[i]
+
+
+@njit(cache=True)
+def slotine_li_update(k, Y0, Yp, Ym, W, Y, P, pi_log, u):
+    """Regressor Y from its three terms, u = Y pi^ + KD sigma, pi^ += dt K_pi^-1 Y^T sigma.
+
+    P = [pi^; dt K_pi^-1] (2, n_par), pi^ updated in place and logged (before) in pi_log[k].
+    """
+    polarised_regressor(Y0, Yp, Ym, W[0], W[1], Y)
+    nv, npar = Y.shape
+    for i in range(nv):
+        s = 0.0
+        for j in range(npar):
+            s += Y[i, j] * P[0, j]
+        u[i] = s + W[6, i] * W[2, i]
+    for j in range(npar):
+        pi_log[k, j] = P[0, j]
+        s = 0.0
+        for i in range(nv):
+            s += Y[i, j] * W[2, i]
+        P[0, j] = P[0, j] + P[1, j] * s
+
+
+@njit(cache=True)
+def pose_from_homogeneous(H, q, coeff, x):
+    """SCARA pose [x, y, z, phi] from the end-effector placement H (4 x 4) at q, into x.
+
+    phi follows th1, th2, th4 linearly (``coeff`` = phi0, sign1, sign2, sign4) and is
+    corrected by the wrapped heading of H, as :func:`scara.kinematics.pose_from_placement`.
+    """
+    phi_lin = coeff[0] + coeff[1] * q[0] + coeff[2] * q[1] + coeff[3] * q[3]
+    x[0] = H[0, 3]
+    x[1] = H[1, 3]
+    x[2] = H[2, 3]
+    x[3] = phi_lin + wrap(math.atan2(H[1, 0], H[0, 0]) - phi_lin)
+
+
+ROWS = tuple(kin.ROWS)  # rows of a 6-D frame Jacobian that form the analytic Jacobian
+
+
+@njit(cache=True)
+def operational_space_accel(k, q, dq, J6, Jdot6, H, R, K, C, W, integral_log):
+    """Joint acceleration y = J_A^-1 (xddot_d + KD edot + KP e + KI int(e) - Jdot_A dq).
+
+    R[k] = [x_d, xdot_d, xddot_d]; K = [KP; KD; KI] (3, 4); C = [phi0, sign1, sign2,
+    sign4, a1 a2, sin_min, dt]; W = [J_A (4 rows); x; y; int(e)] (7, 4), written in place.
+    Logs int(e) in integral_log[k] and advances it by dt e. Returns |sin th2| (from the 2 x 2
+    planar block of J_A); below sin_min it stops there, y and the integral untouched.
+    """
+    for r in range(4):
+        for j in range(4):
+            W[r, j] = J6[ROWS[r], j]
+    pose_from_homogeneous(H, q, C[:4], W[4])
+    s = abs(W[0, 0] * W[1, 1] - W[0, 1] * W[1, 0]) / C[4]
+    if s < C[5]:
+        return s
+    a = np.empty(4)
+    for i in range(4):
+        e = R[k, i] - W[4, i]
+        if i == 3:
+            e = wrap(e)
+        jdq = 0.0
+        jddq = 0.0
+        for j in range(4):
+            jdq += W[i, j] * dq[j]
+            jddq += Jdot6[ROWS[i], j] * dq[j]
+        edot = R[k, 4 + i] - jdq
+        a[i] = R[k, 8 + i] + K[1, i] * edot + K[0, i] * e + K[2, i] * W[6, i] - jddq
+        integral_log[k, i] = W[6, i]
+        W[6, i] = W[6, i] + C[6] * e
+    W[5] = np.linalg.solve(W[:4], a)
+    return s
