@@ -282,3 +282,190 @@ def operational_space_accel(k, q, dq, J6, Jdot6, H, R, K, C, W, integral_log):
         W[6, i] = W[6, i] + C[6] * e
     W[5] = np.linalg.solve(W[:4], a)
     return s
+
+
+# ---------------------------------------------------------------------------------------------
+# CLIK (scara.clik.solve): one call per step after the Pinocchio calls
+# ---------------------------------------------------------------------------------------------
+
+#: Scheme numbers of :func:`clik_step`, in the order of scara.clik.SCHEMES.
+CLIK_SCHEMES = ("inverse", "transpose", "pseudoinverse", "second_order")
+#: Entries of the constants vector C of :func:`clik_step`.
+CLIK_CONSTANTS = ("dt", "sin_min", "damping", "a1", "a2", "phi0", "sign1", "sign2", "sign4", "k0")
+
+
+@njit(cache=True)
+def _matvec(A, x, out):
+    for i in range(out.size):
+        s = 0.0
+        for j in range(x.size):
+            s += A[i, j] * x[j]
+        out[i] = s
+
+
+@njit(cache=True)
+def _damped_solve(J, lam2, v, out):
+    """out = J^T (J J^T + lam2 I)^-1 v (damped least squares)."""
+    m, n = J.shape
+    A = J @ J.T
+    for i in range(m):
+        A[i, i] += lam2
+    w = np.linalg.solve(A, v)
+    for j in range(n):
+        s = 0.0
+        for i in range(m):
+            s += J[i, j] * w[i]
+        out[j] = s
+
+
+@njit(cache=True)
+def _damping2(s, sin_min, damping):
+    """lambda^2 of the damped inverse at closeness s; -1 when undamped and singular."""
+    if s >= sin_min:
+        return 0.0
+    if damping < 0.0:
+        return -1.0
+    return damping * damping * (1.0 - (s / sin_min) ** 2)
+
+
+@njit(cache=True)
+def _det3(A):
+    a, b, c = A[0, 0], A[0, 1], A[0, 2]
+    d, e, f = A[1, 0], A[1, 1], A[1, 2]
+    g, h, i = A[2, 0], A[2, 1], A[2, 2]
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+
+
+@njit(cache=True)
+def reduced_manipulability_gradient(Jr, A, w, D1, D2, moving, g):
+    """g = dw/dq for w = sqrt(det(Jr Jr^T)), A = Jr Jr^T (see scara.clik, same name).
+
+    dw/dq_i = w tr(J^+ dJ/dq_i), the sum of the entries of (A^-1 Jr) * dJ_i; D1, D2 are the
+    6-D partials dJ/dq_i for the (at most two) joints i in ``moving``; the others are 0.
+    """
+    AinvJ = np.linalg.solve(A, Jr)  # (J J^T)^-1 J = (J^+)^T
+    for i in range(g.size):
+        g[i] = 0.0
+    for m in range(moving.size):
+        Dm = D1 if m == 0 else D2
+        s = 0.0
+        for r in range(3):
+            for j in range(4):
+                s += AinvJ[r, j] * Dm[ROWS[r + 1], j]
+        g[moving[m]] = w * s
+
+
+@njit(cache=True)
+def clik_step(k, scheme, J6, H, D1, D2, moving, S, R, K, C, Q, DQ, DDQ, X, JH):
+    """One CLIK step at t_k (see :mod:`scara.clik` for the schemes and the integration rule).
+
+    J6: frame Jacobian at q; H: end-effector placement; D1, D2: for ``second_order`` D1 is
+    dJ/dt at (q, dq), for ``pseudoinverse`` the partials dJ/dq_i for i in ``moving``.
+    S = [q; dq] (state, advanced in place); R[k] = [x_d, xdot_d, xddot_d]; K = [K or KP; KD]
+    (2, 4, 4), the pseudoinverse's K in the top-left 3 x 3; C: :data:`CLIK_CONSTANTS`
+    (damping < 0: none). Logs q, dq, ddq, the pose and J_A in row k.
+
+    Returns -1, or the closeness to the singularity when it stops there (no damping): the
+    step is then not taken.
+    """
+    dt, sin_min, damping = C[0], C[1], C[2]
+    q = S[0]
+    dq = S[1]
+    J = np.empty((4, 4))
+    for r in range(4):
+        for j in range(4):
+            J[r, j] = J6[ROWS[r], j]
+    x = np.empty(4)
+    pose_from_homogeneous(H, q, C[5:9], x)
+    e = np.empty(4)
+    for i in range(4):
+        e[i] = R[k, i] - x[i]
+    e[3] = wrap(e[3])
+    ddq = np.zeros(4)
+    dq_new = np.empty(4)
+    v = np.empty(4)
+    if scheme == 2:  # pseudoinverse on the rows y, z, phi
+        Jr = J[1:].copy()
+        A = Jr @ Jr.T
+        w = math.sqrt(max(0.0, _det3(A)))
+        lam2 = _damping2(w / (C[3] + C[4]), sin_min, damping)
+        if lam2 < 0.0:
+            return w / (C[3] + C[4])
+        v3 = np.empty(3)
+        Ke = np.empty(3)
+        _matvec(K[0, :3, :3], e[1:].copy(), Ke)
+        for i in range(3):
+            v3[i] = R[k, 5 + i] + Ke[i]
+        k0 = C[9]
+        if k0 > 0.0:
+            g = np.empty(4)
+            reduced_manipulability_gradient(Jr, A, w, D1, D2, moving, g)
+            for i in range(4):
+                g[i] = k0 * g[i]
+            Jg = np.empty(3)
+            _matvec(Jr, g, Jg)
+            for i in range(3):
+                v3[i] = v3[i] - Jg[i]
+        else:
+            g = np.zeros(4)
+        if lam2 > 0.0:
+            for i in range(3):
+                A[i, i] += lam2
+        y = np.linalg.solve(A, v3)
+        for j in range(4):
+            s = 0.0
+            for i in range(3):
+                s += Jr[i, j] * y[i]
+            dq_new[j] = s + g[j] if k0 > 0.0 else s
+    else:
+        closeness = abs(J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]) / (C[3] * C[4])
+        Ke = np.empty(4)
+        _matvec(K[0], e, Ke)
+        if scheme == 1:  # transpose
+            for j in range(4):
+                s = 0.0
+                for i in range(4):
+                    s += J[i, j] * Ke[i]
+                dq_new[j] = s
+        else:
+            lam2 = _damping2(closeness, sin_min, damping)
+            if lam2 < 0.0:
+                return closeness
+            if scheme == 0:  # inverse
+                for i in range(4):
+                    v[i] = R[k, 4 + i] + Ke[i]
+            else:  # second order: xddot_d + KD edot + KP e - Jdot dq, edot = xdot_d - J dq
+                Jdq = np.empty(4)
+                _matvec(J, dq, Jdq)
+                edot = np.empty(4)
+                for i in range(4):
+                    edot[i] = R[k, 4 + i] - Jdq[i]
+                KDe = np.empty(4)
+                _matvec(K[1], edot, KDe)
+                for i in range(4):
+                    jd = 0.0
+                    for j in range(4):
+                        jd += D1[ROWS[i], j] * dq[j]
+                    v[i] = R[k, 8 + i] + KDe[i] + Ke[i] - jd
+            out = ddq if scheme == 3 else dq_new
+            if lam2 == 0.0:
+                out[:] = np.linalg.solve(J, v)
+            else:
+                _damped_solve(J, lam2, v, out)
+    for i in range(4):
+        Q[k, i] = q[i]
+        X[k, i] = x[i]
+        DDQ[k, i] = ddq[i]
+        for j in range(4):
+            JH[k, i, j] = J[i, j]
+    if scheme == 3:
+        for i in range(4):
+            DQ[k, i] = dq[i]
+            q[i] = q[i] + dt * dq[i] + (0.5 * dt * dt) * ddq[i]
+            dq[i] = dq[i] + dt * ddq[i]
+    else:
+        for i in range(4):
+            DQ[k, i] = dq_new[i]
+            dq[i] = dq_new[i]
+            q[i] = q[i] + dt * dq_new[i]
+    return -1.0

@@ -27,13 +27,12 @@ damped least-squares inverse ``J^T (J J^T + lambda^2 I)^-1`` with the variable d
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import lapack
 
+from scara import _kernels
 from scara import kinematics as kin
 from scara.errors import GainError, ScaraError, SingularityError
 from scara.gains import as_gain_matrix, check_first_order_bound, check_second_order_bound
@@ -199,48 +198,58 @@ def solve(
         else np.array(q0, float)
     )
     q = kin._check_q(robot, q, "q0")
-    stepper = _Stepper(robot, scheme, mats, k0, damping, sin_min)
+    # the per-step arithmetic runs in one compiled call (scara._kernels.clik_step) after
+    # the Pinocchio calls
+    model, data, fid = robot.model, robot.model.createData(), robot.ee_frame_id
+    placement = data.oMf[fid]  # a live view of the frame placement in data
     Q, DQ, DDQ, X = (np.zeros((n, 4)) for _ in range(4))
     JH = np.zeros((n, 4, 4))  # J_A along the run: manipulability is computed from it afterwards
-    dq = np.zeros(4)
-    zero = np.zeros(4)
-    xr, xdr, xddr = ref.x, ref.xdot, ref.xddot
+    S = np.zeros((2, 4))
+    S[0] = q
+    q, dq = S[0], S[1]  # the state, advanced in place by the kernel
+    R = np.hstack([ref.x, ref.xdot, ref.xddot])
+    K = np.zeros((2, 4, 4))
+    K[0, :m, :m] = mats["KP" if scheme == "second_order" else "K"]
+    if scheme == "second_order":
+        K[1] = mats["KD"]
+    C = np.zeros(len(_kernels.CLIK_CONSTANTS))
+    C[:5] = dt, sin_min, -1.0 if damping is None else damping, geo.a1, geo.a2
+    C[5:] = *kin.heading_coefficients(robot), k0
+    code = _kernels.CLIK_SCHEMES.index(scheme)
+    moving = np.array(_moving_partials(robot) if scheme == "pseudoinverse" else (), dtype=np.int64)
+    if moving.size > 2:
+        raise ScaraError(f"the manipulability gradient supports 2 moving joints, got {moving}")
+    D1, D2 = np.zeros((6, 4)), np.zeros((6, 4))
     steps = range(n)
     if progress:
         from tqdm import tqdm
 
         steps = tqdm(steps, desc=f"CLIK {scheme}", unit="step", mininterval=0.5)
-    K = KP = KD = stepper.gain("K" if "K" in mats else "KP")
-    if scheme == "second_order":
-        KP, KD = stepper.gain("KP"), stepper.gain("KD")
-    DT, HALF_DT2 = np.full(4, dt), np.full(4, 0.5 * dt * dt)  # arrays: faster than floats
+    jac, jac_dot, jac_variation = (
+        pin.computeFrameJacobian,
+        pin.computeJointJacobiansTimeVariation,
+        pin.getFrameJacobianTimeVariation,
+    )
+    step = _kernels.clik_step
     for k in steps:
-        x, J = stepper.kinematics(q)
-        e = xr[k] - x
-        e[3] = kin.wrap_float(e[3])
-        if scheme == "inverse":
-            dq = stepper.solve(J, t[k], q, xdr[k] + K(e))
-            ddq = zero
-        elif scheme == "transpose":
-            dq = J.T @ K(e)
-            ddq = zero
-        elif scheme == "pseudoinverse":
-            dq = stepper.pseudoinverse_step(q, J, t[k], xdr[k], e, K)
-            ddq = zero
-        else:
-            Jdot = stepper.jacobian_dot(q, dq)
-            edot = xdr[k] - J @ dq
-            ddq = stepper.solve(J, t[k], q, xddr[k] + KD(edot) + KP(e) - Jdot @ dq)
-        Q[k] = q
-        DQ[k] = dq
-        DDQ[k] = ddq
-        X[k] = x
-        JH[k] = J
-        if scheme == "second_order":
-            q = q + DT * dq + HALF_DT2 * ddq
-            dq = dq + DT * ddq
-        else:
-            q = q + DT * dq
+        J6 = jac(model, data, q, fid, LWA)
+        if code == 3:
+            jac_dot(model, data, q, dq)
+            D1 = jac_variation(model, data, fid, LWA)
+        elif code == 2:
+            for i, j in enumerate(moving):
+                jac_dot(model, data, q, _BASIS[j])
+                if i:
+                    D2 = jac_variation(model, data, fid, LWA)
+                else:
+                    D1 = jac_variation(model, data, fid, LWA)
+        c = step(k, code, J6, placement.homogeneous, D1, D2, moving, S, R, K, C, Q, DQ, DDQ, X, JH)
+        if c >= 0.0:
+            raise SingularityError(
+                f"{scheme} CLIK: J_A is singular at t = {t[k]:.3f} s, "
+                f"q = {np.round(q, 6).tolist()} (closeness {c:.2e} < sin_min = {sin_min:g}); "
+                "pass damping=... for a damped least-squares inverse"
+            )
     if scheme != "second_order":  # the velocity held over [t_k, t_k+1): its difference is ddq
         DDQ[:-1] = np.diff(DQ, axis=0) / dt
     W = np.abs(np.linalg.det(JH[:, :2, :2]))
@@ -259,93 +268,6 @@ def solve(
         tracked=(1, 2, 3) if scheme == "pseudoinverse" else (0, 1, 2, 3),
         gains={k: (np.asarray(v).tolist()) for k, v in g.items()},
     )
-
-
-def _det3(A: np.ndarray) -> float:
-    """Determinant of a 3 x 3 matrix (rule of Sarrus, on Python floats)."""
-    (a, b, c), (d, e, f), (g, h, i) = A.tolist()
-    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-
-
-class _Stepper:
-    """Per-step kinematics and inverses for :func:`solve` (own Pinocchio data, no checks).
-
-    Written for few NumPy calls per step: the 4 x 4 systems go to LAPACK's dgesv directly,
-    the singularity measure and the heading use Python floats.
-    """
-
-    def __init__(self, robot, scheme, mats, k0, damping, sin_min) -> None:
-        self.robot, self.model, self.data = robot, robot.model, robot.model.createData()
-        self.fid = robot.ee_frame_id
-        self.geo = kin.geometry(robot)
-        self.phi_coeff = kin.heading_coefficients(robot)
-        self.scheme, self.mats, self.k0 = scheme, mats, k0
-        self.damping, self.sin_min = damping, sin_min
-        self.rows = np.array(kin.ROWS)
-        self.eye4 = np.eye(4)
-
-    def gain(self, name: str) -> Callable[[np.ndarray], np.ndarray]:
-        """``e -> K e`` as an elementwise product when K is diagonal."""
-        K = self.mats[name]
-        if np.count_nonzero(K - np.diag(np.diag(K))) == 0:
-            d = np.diag(K).copy()
-            return lambda e: d * e
-        return lambda e: K @ e
-
-    def kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Pose and analytic Jacobian at q (same conventions as :mod:`scara.kinematics`)."""
-        J = pin.computeFrameJacobian(self.model, self.data, q, self.fid, LWA).take(
-            self.rows, axis=0
-        )
-        return kin.pose_from_placement(self.phi_coeff, q, self.data.oMf[self.fid]), J
-
-    def jacobian_dot(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        pin.computeJointJacobiansTimeVariation(self.model, self.data, q, dq)
-        dJ = pin.getFrameJacobianTimeVariation(self.model, self.data, self.fid, LWA)
-        return dJ.take(self.rows, axis=0)
-
-    def closeness(self, J: np.ndarray) -> float:
-        """|sin th2| = |det J_A| / (a1 a2) (for the pseudoinverse: w_r / (a1 + a2), below)."""
-        # x and y rows do not depend on d3, th4 (vertical axes): det J_A = +-det of the 2 x 2 block
-        return abs(J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]) / (self.geo.a1 * self.geo.a2)
-
-    def _damping2(self, s: float, t: float, q: np.ndarray) -> float:
-        """lambda^2 of the damped inverse for the closeness s (0 away from singularities)."""
-        if s >= self.sin_min:
-            return 0.0
-        if self.damping is None:
-            raise SingularityError(
-                f"{self.scheme} CLIK: J_A is singular at t = {t:.3f} s, "
-                f"q = {np.round(q, 6).tolist()} "
-                f"(closeness {s:.2e} < sin_min = {self.sin_min:g}); "
-                "pass damping=... for a damped least-squares inverse"
-            )
-        return self.damping**2 * (1.0 - (s / self.sin_min) ** 2)
-
-    def solve(self, J: np.ndarray, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """J_A^-1 v, or the damped least-squares J^T (J J^T + lambda^2 I)^-1 v near singularities."""
-        lam2 = self._damping2(self.closeness(J), t, q)
-        if lam2 == 0.0:
-            return lapack.dgesv(J, v)[2]
-        return J.T @ lapack.dgesv(J @ J.T + lam2 * self.eye4, v)[2]
-
-    def pseudoinverse_step(self, q, J, t, xdot_d, e, K) -> np.ndarray:
-        """dq = J^+ (xdot_d + K e) + (I - J^+ J) dq0 on the rows y, z, phi."""
-        Jr = J[1:]
-        A = Jr @ Jr.T
-        w = math.sqrt(max(0.0, _det3(A)))
-        lam2 = self._damping2(w / (self.geo.a1 + self.geo.a2), t, q)
-        v = xdot_d[1:] + K(e[1:])
-        g = (
-            self.k0 * reduced_manipulability_gradient(self.robot, q, self.data, Jr, A, w)
-            if self.k0 > 0.0
-            else None
-        )
-        if lam2:
-            A = A + lam2 * np.eye(3)
-        if g is not None:
-            return Jr.T @ lapack.dgesv(A, v - Jr @ g)[2] + g
-        return Jr.T @ lapack.dgesv(A, v)[2]
 
 
 def reduced_manipulability(robot: Robot, q: np.ndarray) -> float:
@@ -381,33 +303,24 @@ def _moving_partials(robot: Robot) -> tuple[int, ...]:
     return robot._moving_partials  # type: ignore[attr-defined]
 
 
-def reduced_manipulability_gradient(
-    robot: Robot,
-    q: np.ndarray,
-    data: pin.Data | None = None,
-    Jr: np.ndarray | None = None,
-    A: np.ndarray | None = None,
-    w: float | None = None,
-) -> np.ndarray:
+def reduced_manipulability_gradient(robot: Robot, q: np.ndarray) -> np.ndarray:
     """(4,) analytic gradient dw/dq of :func:`reduced_manipulability`.
 
     dw/dq_i = w tr(J^+ dJ/dq_i) with J^+ = J^T (J J^T)^-1, so tr(J^+ dJ_i) is the sum of
     the entries of ((J J^T)^-1 J) * dJ_i; dJ/dq_i comes from Pinocchio's Jacobian time
-    variation along the unit velocity e_i. ``Jr``, ``A = Jr Jr^T`` and ``w`` may be passed
-    when known.
+    variation along the unit velocity e_i (the pseudoinverse scheme's kernel uses the same
+    compiled function).
     """
-    m, d, fid = robot.model, (data if data is not None else robot.data), robot.ee_frame_id
-    if Jr is None:
-        Jr = pin.computeFrameJacobian(m, d, q, fid, LWA)[kin.ROWS][1:]
-    if A is None:
-        A = Jr @ Jr.T
-    if w is None:
-        w = math.sqrt(max(0.0, _det3(A)))
-    AinvJ = lapack.dgesv(A, Jr)[2]  # (J J^T)^-1 J = (J^+)^T
-    rows = np.array(kin.ROWS[1:])
+    m, d, fid = robot.model, robot.model.createData(), robot.ee_frame_id
+    q = np.ascontiguousarray(q, dtype=float)
+    Jr = np.ascontiguousarray(pin.computeFrameJacobian(m, d, q, fid, LWA)[kin.ROWS][1:])
+    A = Jr @ Jr.T
+    w = math.sqrt(max(0.0, float(np.linalg.det(A))))
+    moving = np.array(_moving_partials(robot), dtype=np.int64)
+    D = [np.zeros((6, 4)), np.zeros((6, 4))]
+    for i, j in enumerate(moving):
+        pin.computeJointJacobiansTimeVariation(m, d, q, _BASIS[j])
+        D[i] = pin.getFrameJacobianTimeVariation(m, d, fid, LWA)
     grad = np.zeros(4)
-    for i in _moving_partials(robot):
-        pin.computeJointJacobiansTimeVariation(m, d, q, _BASIS[i])
-        dJ = pin.getFrameJacobianTimeVariation(m, d, fid, LWA).take(rows, axis=0)
-        grad[i] = w * float(np.vdot(AinvJ, dJ))
+    _kernels.reduced_manipulability_gradient(Jr, A, w, D[0], D[1], moving, grad)
     return grad
