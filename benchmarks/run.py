@@ -57,10 +57,12 @@ def floor_loop(robot: scara.Robot, plant: scara.Robot, calls: str, n: int) -> fl
     v = np.full(4, 0.1)
     a = np.full(4, 0.2)
     e = [np.ascontiguousarray(x) for x in np.eye(4)]
+    placement, plant_placement = d.oMf[fid], pd.oMf[fid]
     t0 = time.perf_counter()
     for _ in range(n):
-        if "J" in calls:
+        if "J" in calls:  # the Jacobian, and the end-effector placement it computes
             pin.computeFrameJacobian(m, d, q, fid, LWA)
+            placement.homogeneous
         if "D" in calls:
             pin.computeJointJacobiansTimeVariation(m, d, q, v)
             pin.getFrameJacobianTimeVariation(m, d, fid, LWA)
@@ -78,6 +80,7 @@ def floor_loop(robot: scara.Robot, plant: scara.Robot, calls: str, n: int) -> fl
                 pin.aba(pm, pd, q, v, a)
             pin.forwardKinematics(pm, pd, q)
             pin.updateFramePlacement(pm, pd, fid)
+            plant_placement.homogeneous
     return time.perf_counter() - t0
 
 

@@ -182,49 +182,51 @@ def robust_accel(k, q, dq, R, G, W, w_norm, rho, eps):
 
 
 #: Rows of the Slotine-Li workspace W (nv columns).
-SLOTINE_LI_ROWS = ("dq_r", "ddq_r", "sigma", "v_plus", "v_minus", "lambda", "kd")
+SLOTINE_LI_ROWS = ("dq_r", "ddq_r", "sigma", "v_plus", "v_minus", "half_ddq_r", "lambda", "kd")
 
 
 @njit(cache=True)
-def slotine_li_references(k, q, dq, R, W):
-    """Rows of W: dq_r = dq_d + Lambda e, ddq_r = ddq_d + Lambda de, sigma = dq_r - dq,
-    dq + dq_r and dq - dq_r; R[k] = [q_d, dq_d, ddq_d]."""
+def slotine_li_references(k, q, dq, R, W, c):
+    """Rows of W: dq_r = dq_d + Lambda e, ddq_r = ddq_d + Lambda de, sigma = dq_r - dq, and
+    the regressors' arguments c (dq + dq_r), (dq - dq_r) / 2, ddq_r / 2; R[k] = [q_d, dq_d,
+    ddq_d] (see :func:`scara.dynamics.regressor`)."""
     n = q.size
     for i in range(n):
-        lam = W[5, i]
+        lam = W[6, i]
         e = R[k, i] - q[i]
         de = R[k, n + i] - dq[i]
         W[0, i] = R[k, n + i] + lam * e
         W[1, i] = R[k, 2 * n + i] + lam * de
         W[2, i] = W[0, i] - dq[i]
-        W[3, i] = dq[i] + W[0, i]
-        W[4, i] = dq[i] - W[0, i]
+        W[3, i] = c * (dq[i] + W[0, i])
+        W[4, i] = 0.5 * (dq[i] - W[0, i])
+        W[5, i] = 0.5 * W[1, i]
 
 
 @njit(cache=True)
-def polarised_regressor(Y0, Yp, Ym, dq_r, ddq_r, Y):
-    """Y = [Y0 + (Yp - Ym) / 4, diag(ddq_r), diag(dq_r)] (see :func:`scara.dynamics.regressor`)."""
-    nv, n_in = Y0.shape
+def polarised_regressor(Yp, Ym, dq_r, ddq_r, Y):
+    """Y = [2 Yp - Ym, diag(ddq_r), diag(dq_r)] (see :func:`scara.dynamics.regressor`)."""
+    nv, n_in = Yp.shape
     for i in range(nv):
         for j in range(n_in):
-            Y[i, j] = Y0[i, j] + 0.25 * (Yp[i, j] - Ym[i, j])
+            Y[i, j] = 2.0 * Yp[i, j] - Ym[i, j]
         Y[i, n_in + i] = ddq_r[i]
         Y[i, n_in + nv + i] = dq_r[i]
 
 
 @njit(cache=True)
-def slotine_li_update(k, Y0, Yp, Ym, W, Y, P, pi_log, u):
-    """Regressor Y from its three terms, u = Y pi^ + KD sigma, pi^ += dt K_pi^-1 Y^T sigma.
+def slotine_li_update(k, Yp, Ym, W, Y, P, pi_log, u):
+    """Regressor Y from its two terms, u = Y pi^ + KD sigma, pi^ += dt K_pi^-1 Y^T sigma.
 
     P = [pi^; dt K_pi^-1] (2, n_par), pi^ updated in place and logged (before) in pi_log[k].
     """
-    polarised_regressor(Y0, Yp, Ym, W[0], W[1], Y)
+    polarised_regressor(Yp, Ym, W[0], W[1], Y)
     nv, npar = Y.shape
     for i in range(nv):
         s = 0.0
         for j in range(npar):
             s += Y[i, j] * P[0, j]
-        u[i] = s + W[6, i] * W[2, i]
+        u[i] = s + W[7, i] * W[2, i]
     for j in range(npar):
         pi_log[k, j] = P[0, j]
         s = 0.0

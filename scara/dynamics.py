@@ -102,8 +102,11 @@ def regressor(
     ``Y_0 pi_inertial = rnea(q, v, a)`` without armature). The Christoffel term
     ``C(q, a) b`` is a symmetric bilinear form Gamma(a, b), so it is polarised from
     regressors at single velocities: ``Gamma(a, b) = (h(a + b) - h(a - b)) / 4`` with
-    ``h(v) = C(q, v) v``. Hence
-    ``Y_inertial = Y_0(q, 0, ddq_r) + (Y_0(q, dq + dq_r, 0) - Y_0(q, dq - dq_r, 0)) / 4``.
+    ``h(v) = C(q, v) v``. As h is quadratic (h(c v) = c^2 h(v)) and every Y_0 carries
+    gravity once, two regressors suffice:
+    ``Y_inertial = 2 Y_0(q, c (dq + dq_r), ddq_r / 2) - Y_0(q, (dq - dq_r) / 2, 0)`` with
+    c = 1 / (2 sqrt 2): B ddq_r, then 2 c^2 h(a + b) - h(a - b) / 4 = Gamma(a, b), then
+    (2 - 1) g.
 
     ``out``, an (nv, 10 nb + 2 nv) array of zeros, is filled and returned (no allocation).
     """
@@ -119,18 +122,20 @@ def regressor(
             f"regressor: dq_r and ddq_r must be ({nv},) and out a float array {shape}, got "
             f"{dq_r.shape}, {ddq_r.shape} and {Y.shape}"
         )
-    Y0, Yp, Ym = regressor_terms(m, d, q, dq + dq_r, dq - dq_r, ddq_r, zero)
-    _kernels.polarised_regressor(Y0, Yp, Ym, dq_r, ddq_r, Y)
+    Yp, Ym = regressor_terms(m, d, q, POLAR_C * (dq + dq_r), 0.5 * (dq - dq_r), 0.5 * ddq_r, zero)
+    _kernels.polarised_regressor(Yp, Ym, dq_r, ddq_r, Y)
     return Y
 
 
-def regressor_terms(m, d, q, v_plus, v_minus, ddq_r, zero):
-    """Pinocchio's regressors Y_0(q, 0, ddq_r), Y_0(q, dq + dq_r, 0), Y_0(q, dq - dq_r, 0)
-    (v_plus, v_minus = dq +- dq_r) that :func:`regressor` combines; no checks, for hot loops.
-    Each is a new array."""
-    Y0 = pin.computeJointTorqueRegressor(m, d, q, zero, ddq_r)
-    Yp = pin.computeJointTorqueRegressor(m, d, q, v_plus, zero)
-    return Y0, Yp, pin.computeJointTorqueRegressor(m, d, q, v_minus, zero)
+POLAR_C = 0.5 / np.sqrt(2.0)  # c of the two-regressor polarisation (see regressor)
+
+
+def regressor_terms(m, d, q, v_plus, v_minus, half_ddq_r, zero):
+    """The two Pinocchio regressors that :func:`regressor` combines, Y_0(q, v_plus,
+    half_ddq_r) and Y_0(q, v_minus, 0), with v_plus = c (dq + dq_r), v_minus = (dq - dq_r) / 2,
+    half_ddq_r = ddq_r / 2; no checks, for hot loops. Each is a new array."""
+    Yp = pin.computeJointTorqueRegressor(m, d, q, v_plus, half_ddq_r)
+    return Yp, pin.computeJointTorqueRegressor(m, d, q, v_minus, zero)
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,7 @@ from scara.simulation import simulate
 from scara.trajectory import load as load_trajectory
 
 _CTX: dict[str, Any] = {}
+_WARM = False  # the kernels are loaded in this process (see _warm_up)
 
 
 def _init(path_file: str, payload: float, dt: float, ref: clik.ClikResult | None) -> None:
@@ -59,6 +60,23 @@ def _control(name: str, kind: str, kwargs: dict[str, Any]):
     return run
 
 
+def _warm_up(path_file: str, payload: float, dt: float, ref: clik.ClikResult | None) -> None:
+    """Load the compiled kernels (scara._kernels) here, before forking: the workers inherit
+    them instead of each loading Numba's cache (a few tenths of a second per process)."""
+    global _WARM
+    model, plant, traj = load_robot(), load_robot(payload=payload), load_trajectory(path_file)
+    for scheme in clik.SCHEMES:
+        short = clik.solve(model, traj, scheme, dt=dt, duration=3 * dt)
+    runs: list[tuple[Controller, object]] = [
+        (RobustController(model), short),
+        (AdaptiveController(model), short),
+        (OperationalSpaceController(model), traj),
+    ]
+    for ctrl, reference in runs:
+        simulate(plant, ctrl, reference, dt=dt, duration=2 * dt, progress=False)
+    _WARM = True
+
+
 def default_jobs() -> int:
     """Worker processes: the cores this process may use."""
     try:
@@ -81,6 +99,8 @@ def run_all(
             _CTX.clear()
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    if ctx.get_start_method() == "fork" and not _WARM:
+        _warm_up(*init_args)
     with ProcessPoolExecutor(
         min(jobs, len(tasks)), mp_context=ctx, initializer=_init, initargs=init_args
     ) as pool:

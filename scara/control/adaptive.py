@@ -20,7 +20,7 @@ import numpy as np
 
 from scara import _kernels
 from scara.control.base import STABILITY_MARGIN, JointSpaceController, diagonal_gain
-from scara.dynamics import mass_matrix, parameters, regressor_terms
+from scara.dynamics import POLAR_C, mass_matrix, parameters, regressor_terms
 from scara.errors import GainError
 from scara.robot import Robot
 
@@ -79,21 +79,21 @@ class AdaptiveController(JointSpaceController):
         # workspace W (rows SLOTINE_LI_ROWS), P = [pi^; dt K_pi^-1], regressor Y
         self._R = np.hstack([self.q_d, self.dq_d, self.ddq_d])
         self._W = np.zeros((len(_kernels.SLOTINE_LI_ROWS), n))
-        self._W[5], self._W[6] = self.lam, self.kd
+        self._W[6], self._W[7] = self.lam, self.kd
         self._P = np.vstack([self.pi0, self.dt * self.gamma])
         self.pi_hat = self._P[0]  # the current estimate (a view, updated in place)
         self.pi_log = np.zeros((len(self.t), n_par))
         self._Y = np.zeros((n, n_par))
         self._zero = np.zeros(n)
-        self._vp, self._vm, self._ddq_r = self._W[3], self._W[4], self._W[1]
+        self._vp, self._vm, self._half_ddq_r = self._W[3], self._W[4], self._W[5]
 
     def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         W = self._W
-        _kernels.slotine_li_references(k, q, dq, self._R, W)
+        _kernels.slotine_li_references(k, q, dq, self._R, W, POLAR_C)
         m, d = self.model.model, self.data
-        Y0, Yp, Ym = regressor_terms(m, d, q, self._vp, self._vm, self._ddq_r, self._zero)
+        Yp, Ym = regressor_terms(m, d, q, self._vp, self._vm, self._half_ddq_r, self._zero)
         u = np.empty(len(dq))
-        _kernels.slotine_li_update(k, Y0, Yp, Ym, W, self._Y, self._P, self.pi_log, u)
+        _kernels.slotine_li_update(k, Yp, Ym, W, self._Y, self._P, self.pi_log, u)
         return u
 
     def logs(self) -> dict[str, np.ndarray]:

@@ -21,6 +21,8 @@ from scara.trajectory.primitives import Primitive
 
 
 class TimingLaw(Protocol):
+    """Path parameter u(t) of one primitive: u = 0 before t0; u = 1, du = ddu = 0 from t1 on."""
+
     t0: float
     t1: float
 
@@ -95,21 +97,30 @@ class Trajectory:
         tt = np.atleast_1d(np.asarray(t, dtype=float))
         if not np.all(np.isfinite(tt)):
             raise ScaraError("sample times must be finite")
+        order = None
+        if tt.size > 1 and np.any(tt[1:] < tt[:-1]):  # work on sorted times, undo at the end
+            order = np.argsort(tt, kind="stable")
+            tt = tt[order]
         x = np.broadcast_to(self.start, (tt.shape[0], 4)).copy()
         xd = np.zeros_like(x)
         xdd = np.zeros_like(x)
         for prim, law, p0 in zip(self.primitives, self.laws, self._p0):
-            u, du, ddu = law.evaluate(tt)
+            # the law moves only on [t0, t1): evaluate it there; from t1 on the primitive is done
+            i0, i1 = np.searchsorted(tt, (law.t0, law.t1), side="left")
+            x[i1:] += prim.end - p0
+            if i1 == i0:
+                continue
+            u, du, ddu = law.evaluate(tt[i0:i1])
             moving = (u > 0.0) | (du != 0.0)
-            done = ~moving & (u >= 1.0)
-            if np.any(done):
-                x[done] += prim.end - p0
+            xw, xdw, xddw = x[i0:i1], xd[i0:i1], xdd[i0:i1]
             if np.any(moving):
                 p, dp, ddp = prim.evaluate(u[moving])
                 dum, ddum = du[moving, None], ddu[moving, None]
-                x[moving] += p - p0
-                xd[moving] += dp * dum
-                xdd[moving] += ddp * dum**2 + dp * ddum
+                xw[moving] += p - p0
+                xdw[moving] += dp * dum
+                xddw[moving] += ddp * dum**2 + dp * ddum
+        if order is not None:
+            x[order], xd[order], xdd[order] = x.copy(), xd.copy(), xdd.copy()
         if scalar:
             return TrajectorySample(x[0], xd[0], xdd[0])
         return TrajectorySample(x, xd, xdd)
