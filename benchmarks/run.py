@@ -4,7 +4,9 @@ Run: python benchmarks/run.py [--repeats N] [--no-rtb]
 
 Every figure is the median of N repeats after one warm-up, all in this one process, so the
 ratios (real-time factor, overhead against the floor, speed-up over the toolbox) compare
-runs on the same machine at the same time. No numbers here are asserted by the tests.
+runs on the same machine at the same time. Each repeat times every run once and, back to
+back with it, its floor, so that a slow spell of a shared machine falls on a run and its
+floor alike. No numbers here are asserted by the tests.
 """
 
 from __future__ import annotations
@@ -15,10 +17,12 @@ import sys
 import tempfile
 import time
 import tracemalloc
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from tqdm import tqdm
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -26,7 +30,12 @@ sys.path.insert(0, str(ROOT))
 import scara  # noqa: E402
 from scara import clik  # noqa: E402
 from scara import kinematics as kin  # noqa: E402
-from scara.control import AdaptiveController, OperationalSpaceController, RobustController  # noqa: E402
+from scara.control import (  # noqa: E402
+    AdaptiveController,
+    Controller,
+    OperationalSpaceController,
+    RobustController,
+)
 from scara.simulation import simulate  # noqa: E402
 from scara.study import run_study  # noqa: E402
 
@@ -44,43 +53,48 @@ def median_time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
+#: The Pinocchio calls one step makes, by run kind (see floor_loop): CLIK schemes use J
+#: (Jacobian and the placement it computes), D (joint Jacobians and their time variation,
+#: then the frame's J and dJ/dt) and G (dJ/dq_1, dJ/dq_2 for the manipulability gradient);
+#: controllers R (RNEA), Y (two joint torque regressors), D; the plant P (four ABA for RK4,
+#: then the logged pose).
+FLOOR_CALLS = {
+    "J": ["jac(m, d, q, fid, LWA)", "placement.homogeneous"],
+    "D": ["jac_dot(m, d, q, v)", "frame_jac(m, d, fid, LWA)", "placement.homogeneous"]
+    + ["jac_var(m, d, fid, LWA)"],
+    "G": ["jac_dot(m, d, q, e0)", "jac_var(m, d, fid, LWA)"]
+    + ["jac_dot(m, d, q, e1)", "jac_var(m, d, fid, LWA)"],
+    "R": ["rnea(m, d, q, v, a)"],
+    "Y": ["regressor(m, d, q, v, a)", "regressor(m, d, q, v, zero)"],
+    "P": ["aba(pm, pd, q, v, a)"] * 4
+    + ["fk(pm, pd, q)", "place(pm, pd, fid)", "plant_placement.homogeneous"],
+}
+
+
 def floor_loop(robot: scara.Robot, plant: scara.Robot, calls: str, n: int) -> float:
-    """One pass of n steps of the Pinocchio calls a step needs, in a bare loop (seconds)."""
-    m, d, pm, pd, fid = (
-        robot.model,
-        robot.model.createData(),
-        plant.model,
-        plant.model.createData(),
-        robot.ee_frame_id,
-    )
-    q = np.array([0.3, 1.0, 0.7, 0.2])
-    v = np.full(4, 0.1)
-    a = np.full(4, 0.2)
-    e = [np.ascontiguousarray(x) for x in np.eye(4)]
-    placement, plant_placement = d.oMf[fid], pd.oMf[fid]
+    """Seconds for n steps of the Pinocchio calls a step needs (FLOOR_CALLS), in a bare loop.
+
+    The loop is generated as source, one line per call with nothing around them, so the
+    floor carries no Python structure beyond the calls themselves.
+    """
+    m, pm = robot.model, plant.model
+    d, pd = m.createData(), pm.createData()
+    fid = robot.ee_frame_id
+    env = dict(
+        m=m, d=d, pm=pm, pd=pd, fid=fid, LWA=LWA,
+        q=np.array([0.3, 1.0, 0.7, 0.2]), v=np.full(4, 0.1), a=np.full(4, 0.2), zero=np.zeros(4),
+        e0=np.array([1.0, 0, 0, 0]), e1=np.array([0, 1.0, 0, 0]),
+        placement=d.oMf[fid], plant_placement=pd.oMf[fid],
+        jac=pin.computeFrameJacobian, jac_dot=pin.computeJointJacobiansTimeVariation,
+        jac_var=pin.getFrameJacobianTimeVariation, frame_jac=pin.getFrameJacobian,
+        rnea=pin.rnea, aba=pin.aba,
+        regressor=pin.computeJointTorqueRegressor, fk=pin.forwardKinematics,
+        place=pin.updateFramePlacement,
+    )  # fmt: skip
+    body = "".join(f"        {line}\n" for key in calls for line in FLOOR_CALLS[key])
+    exec(f"def loop(n):\n    for _ in range(n):\n{body}", env)
     t0 = time.perf_counter()
-    for _ in range(n):
-        if "J" in calls:  # the Jacobian, and the end-effector placement it computes
-            pin.computeFrameJacobian(m, d, q, fid, LWA)
-            placement.homogeneous
-        if "D" in calls:
-            pin.computeJointJacobiansTimeVariation(m, d, q, v)
-            pin.getFrameJacobianTimeVariation(m, d, fid, LWA)
-        if "G" in calls:  # two partial derivatives of J (the manipulability gradient)
-            for i in (0, 1):
-                pin.computeJointJacobiansTimeVariation(m, d, q, e[i])
-                pin.getFrameJacobianTimeVariation(m, d, fid, LWA)
-        if "R" in calls:
-            pin.rnea(m, d, q, v, a)
-        if "Y" in calls:
-            for _k in range(3):
-                pin.computeJointTorqueRegressor(m, d, q, v, a)
-        if "P" in calls:  # RK4 plant step and the logged pose
-            for _k in range(4):
-                pin.aba(pm, pd, q, v, a)
-            pin.forwardKinematics(pm, pd, q)
-            pin.updateFramePlacement(pm, pd, fid)
-            plant_placement.homogeneous
+    env["loop"](n)  # type: ignore[operator]
     return time.perf_counter() - t0
 
 
@@ -148,58 +162,64 @@ def main() -> None:
     traj = scara.trajectory.load(SEED_PATH)
     dt, T = 1e-3, traj.duration
     n = int(round(T / dt)) + 1
-    rows: list[tuple[str, float, float | None]] = []
-
     grid = np.arange(n) * dt
-    rows.append(
-        ("sample seed trajectory at 1 kHz", median_time(lambda: traj.sample(grid), R), None)
-    )
-    floors = {"inverse": "J", "transpose": "J", "pseudoinverse": "JG", "second_order": "JD"}
-    for scheme in clik.SCHEMES:
-        t = median_time(lambda s=scheme: clik.solve(model, traj, s, dt=dt), R)
-        rows.append(
-            (
-                f"CLIK {scheme}",
-                t,
-                statistics.median(floor_loop(model, plant, floors[scheme], n) for _ in range(3)),
-            )
-        )
     ref = clik.solve(model, traj, "second_order", dt=dt)
-    runs = [
+    # (name, run, floor calls or None): each repeat times every run and, back to back, its
+    # floor, so a slow spell of this shared machine hits a run and its floor alike
+    cases: list[tuple[str, Callable[[], object], str | None]] = [
+        ("sample seed trajectory at 1 kHz", lambda: traj.sample(grid), None)
+    ]
+    floors = {"inverse": "J", "transpose": "J", "pseudoinverse": "JG", "second_order": "D"}
+    for scheme in clik.SCHEMES:
+        cases.append(
+            (f"CLIK {scheme}", lambda s=scheme: clik.solve(model, traj, s, dt=dt), floors[scheme])
+        )
+    controllers: list[tuple[str, Callable[[], Controller], object, str]] = [
         (f"robust eps={e:g}", lambda e=e: RobustController(model, eps=e), ref, "RP")
         for e in (0.005, 0.001, 0.01)
     ]
-    runs += [("adaptive", lambda: AdaptiveController(model), ref, "YP")]
-    runs += [
-        (
-            f"operational space ki={ki:g}",
-            lambda ki=ki: OperationalSpaceController(model, ki=ki),
-            traj,
-            "JDRP",
-        )
-        for ki in (1000.0, 0.0)
-    ]
-    for name, make, reference, calls in runs:
-        t = median_time(
-            lambda mk=make, r=reference: simulate(plant, mk(), r, dt=dt, progress=False), R
-        )
-        rows.append(
-            (name, t, statistics.median(floor_loop(model, plant, calls, n) for _ in range(3)))
-        )
+    controllers.append(("adaptive", lambda: AdaptiveController(model), ref, "YP"))
+    for ki in (1000.0, 0.0):
+        make = lambda ki=ki: OperationalSpaceController(model, ki=ki)  # noqa: E731
+        controllers.append((f"operational space ki={ki:g}", make, traj, "DRP"))
+    for name, make, reference, calls in controllers:
+        run = lambda mk=make, r=reference: simulate(plant, mk(), r, dt=dt, progress=False)  # noqa: E731
+        cases.append((name, run, calls))
+
+    times: dict[str, list[float]] = {name: [] for name, _, _ in cases}
+    ratios: dict[str, list[float]] = {name: [] for name, _, _ in cases}
+    floor_times: dict[str, list[float]] = {name: [] for name, _, _ in cases}
+    for _, fn, _ in cases:
+        fn()  # warm-up
+    for _ in tqdm(range(R), desc="repeats", leave=False, disable=not sys.stderr.isatty()):
+        for name, fn, calls in cases:
+            t0 = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - t0)
+            if calls:
+                floor_times[name].append(floor_loop(model, plant, calls, n))
+                ratios[name].append(times[name][-1] / floor_times[name][-1])
     with tempfile.TemporaryDirectory() as tmp:
         counter = iter(range(1000))
-        t = median_time(
+        t_study = median_time(
             lambda: run_study(out=Path(tmp) / f"s{next(counter)}", figures=False, progress=False),
             max(1, R // 2),
         )
-    rows.append(("scara study --no-figures (all of it)", t, None))
 
-    print(f"\nseed path {T:g} s at {1 / dt:g} Hz; median of {R} repeats after a warm-up\n")
-    print(f"{'run':40s} {'wall [s]':>9s} {'x real time':>12s} {'floor [s]':>10s} {'overhead':>9s}")
-    for name, t, floor in rows:
-        rtf = T / t
-        extra = f"{floor:10.3f} {t / floor:9.2f}" if floor else f"{'':10s} {'':9s}"
-        print(f"{name:40s} {t:9.3f} {rtf:12.1f} {extra}")
+    med = statistics.median
+    print(f"\nseed path {T:g} s at {1 / dt:g} Hz; medians of {R} repeats after a warm-up")
+    print(
+        "(overhead: median over the repeats of run time / floor time, each pair timed together)\n"
+    )
+    head = f"{'run':36s} {'wall [s]':>9s} {'range [s]':>13s} {'x real time':>11s}"
+    print(f"{head} {'floor [s]':>9s} {'overhead':>8s}")
+    for name, _, calls in cases:
+        ts = times[name]
+        line = f"{name:36s} {med(ts):9.3f} {min(ts):6.3f}-{max(ts):6.3f} {T / med(ts):11.1f}"
+        if calls:
+            line += f" {med(floor_times[name]):9.3f} {med(ratios[name]):8.2f}"
+        print(line)
+    print(f"{'scara study --no-figures (all of it)':36s} {t_study:9.3f}")
 
     # scaling with simulated duration and control rate (robust, eps = 0.005)
     print("\nscaling (robust, eps = 0.005):")

@@ -225,18 +225,21 @@ def solve(
         from tqdm import tqdm
 
         steps = tqdm(steps, desc=f"CLIK {scheme}", unit="step", mininterval=0.5)
-    jac, jac_dot, jac_variation = (
+    jac, jac_dot, frame_jac, jac_variation = (
         pin.computeFrameJacobian,
         pin.computeJointJacobiansTimeVariation,
+        pin.getFrameJacobian,
         pin.getFrameJacobianTimeVariation,
     )
     step = _kernels.clik_step
     for k in steps:
-        J6 = jac(model, data, q, fid, LWA)
-        if code == 3:
+        if code == 3:  # joint Jacobians and their time variation in one pass, then the frame's
             jac_dot(model, data, q, dq)
+            J6 = frame_jac(model, data, fid, LWA)  # also places the frame
             D1 = jac_variation(model, data, fid, LWA)
-        elif code == 2:
+        else:
+            J6 = jac(model, data, q, fid, LWA)  # also places the frame
+        if code == 2:
             for i, j in enumerate(moving):
                 jac_dot(model, data, q, _BASIS[j])
                 if i:

@@ -94,8 +94,8 @@ class OperationalSpaceController(Controller):
 
     def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         m, d, fid = self.model.model, self.data, self.model.ee_frame_id
-        J6 = pin.computeFrameJacobian(m, d, q, fid, LWA)  # also places the frame
-        pin.computeJointJacobiansTimeVariation(m, d, q, dq)
+        pin.computeJointJacobiansTimeVariation(m, d, q, dq)  # joint J and dJ/dt in one pass
+        J6 = pin.getFrameJacobian(m, d, fid, LWA)  # also places the frame
         Jdot6 = pin.getFrameJacobianTimeVariation(m, d, fid, LWA)
         H = self._placement.homogeneous
         s = _kernels.operational_space_accel(
