@@ -9,6 +9,7 @@ import pytest
 
 import scara
 from scara import clik
+from scara import dynamics as dyn
 from scara import kinematics as kin
 from scara.control import (
     AdaptiveController,
@@ -150,3 +151,71 @@ def test_controllers_follow_the_protocol(model, seed_ref) -> None:
         RobustController(model).prepare(traj, np.arange(3) * 1e-3)
     with pytest.raises(ScaraError, match="tracks a Trajectory"):
         OperationalSpaceController(model).prepare(seed_ref, np.arange(3) * 1e-3)
+
+
+def test_compiled_robust_law_matches_the_textbook_formula(model, seed_ref) -> None:
+    """u = B y + n + F_v dq with y = ddq_d + KD de + KP e + w(z), written out in NumPy (1e-9)."""
+    robot = model
+    ctrl = RobustController(robot, eps=0.005)
+    ctrl.prepare(seed_ref, seed_ref.t)
+    rng = np.random.default_rng(3)
+    for k in (0, 500, 20000):
+        q = seed_ref.q[k] + rng.normal(scale=1e-3, size=4)
+        dq = seed_ref.dq[k] + rng.normal(scale=1e-2, size=4)
+        e, de = seed_ref.q[k] - q, seed_ref.dq[k] - dq
+        z = ctrl.Q[4:, :4] @ e + ctrl.Q[4:, 4:] @ de
+        nz = np.linalg.norm(z)
+        w = ctrl.rho * z / max(nz, ctrl.eps)
+        y = seed_ref.ddq[k] + ctrl.kd * de + ctrl.kp * e + w
+        expected = dyn.mass_matrix(robot, q) @ y + dyn.inverse_dynamics(robot, q, dq, np.zeros(4))
+        assert np.abs(ctrl.torque(k, q, dq) - expected).max() < 1e-9
+        assert ctrl.w_norm[k] == pytest.approx(min(ctrl.rho, ctrl.rho * nz / ctrl.eps), rel=1e-12)
+
+
+def test_compiled_adaptive_law_matches_the_textbook_formula(model, seed_ref) -> None:
+    """u = B ddq_r + C dq_r + F_v dq_r + g + KD sigma at the true parameters, and the update
+    pi^+ - pi^ = dt gamma Y^T sigma (1e-9)."""
+    ctrl = AdaptiveController(model)
+    ctrl.prepare(seed_ref, seed_ref.t)
+    rng = np.random.default_rng(4)
+    k = 0  # pi^ = pi0, the model's parameters
+    q = seed_ref.q[k] + rng.normal(scale=1e-3, size=4)
+    dq = seed_ref.dq[k] + rng.normal(scale=1e-2, size=4)
+    dq_r = seed_ref.dq[k] + ctrl.lam * (seed_ref.q[k] - q)
+    ddq_r = seed_ref.ddq[k] + ctrl.lam * (seed_ref.dq[k] - dq)
+    sigma = dq_r - dq
+    expected = (
+        dyn.mass_matrix(model, q) @ ddq_r
+        + dyn.coriolis_matrix(model, q, dq) @ dq_r
+        + model.viscous_friction * dq_r
+        + dyn.gravity(model, q)
+        + ctrl.kd * sigma
+    )
+    pi_before = ctrl.pi_hat.copy()
+    assert np.abs(ctrl.torque(k, q, dq) - expected).max() < 1e-9
+    step = ctrl.dt * ctrl.gamma * (dyn.regressor(model, q, dq, dq_r, ddq_r).T @ sigma)
+    assert np.abs(ctrl.pi_hat - pi_before - step).max() < 1e-12
+    assert np.array_equal(ctrl.pi_log[k], pi_before)
+
+
+def test_compiled_operational_space_law_matches_the_textbook_formula(model) -> None:
+    """u = B y + n + F_v dq, y = J_A^-1 (xddot_d + KD edot + KP e + KI int e - dJ_A dq), from
+    the kinematics module's J_A, dJ_A/dt and pose (1e-8); the integral advances by dt e."""
+    traj = scara.trajectory.load(SEED)
+    ctrl = OperationalSpaceController(model)
+    t = np.arange(0.0, 2.0, 1e-3)
+    ctrl.prepare(traj, t)
+    ctrl.integral[:] = [1e-4, -2e-4, 3e-4, 1e-3]
+    rng = np.random.default_rng(5)
+    k = 700
+    q = kin.inverse_kinematics(model, ctrl.x_d[k], traj.elbow) + rng.normal(scale=1e-3, size=4)
+    dq = rng.normal(scale=0.1, size=4)
+    J, dJ = kin.analytic_jacobian(model, q), kin.analytic_jacobian_dot(model, q, dq)
+    e = kin.pose_error(ctrl.x_d[k], kin.pose(model, q))
+    edot = ctrl.xdot_d[k] - J @ dq
+    integral = ctrl.integral.copy()
+    a = ctrl.xddot_d[k] + ctrl.kd * edot + ctrl.kp * e + ctrl.ki * integral - dJ @ dq
+    y = np.linalg.solve(J, a)
+    expected = dyn.mass_matrix(model, q) @ y + dyn.inverse_dynamics(model, q, dq, np.zeros(4))
+    assert np.abs(ctrl.torque(k, q, dq) - expected).max() < 1e-8
+    assert np.abs(ctrl.integral - (integral + ctrl.dt * e)).max() < 1e-15

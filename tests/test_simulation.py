@@ -11,7 +11,7 @@ import scara
 from scara import clik, simulation
 from scara import dynamics as dyn
 from scara.control import ConstantTorque, RobustController
-from scara.errors import RunFileError, SimulationError
+from scara.errors import RunFileError, ScaraError, SimulationError
 from scara.urdf import write_variant
 
 SEED = Path(__file__).resolve().parent.parent / "scenarios" / "seed_path.toml"
@@ -115,3 +115,68 @@ def test_result_round_trips_through_npz(robot, tmp_path) -> None:
     np.savez(tmp_path / "other.npz", a=np.zeros(3))
     with pytest.raises(RunFileError, match="not a run of this package, missing arrays"):
         simulation.SimResult.load(tmp_path / "other.npz")
+
+
+def _derivative(robot, x, tau, fc):
+    """d[q, dq]/dt = [dq, ABA(q, dq, tau - F_v dq - F_c sign(dq))]."""
+    import pinocchio as pin
+
+    q, v = x[:4], x[4:]
+    t = tau - robot.viscous_friction * v - fc * np.sign(v)
+    return np.concatenate([v, pin.aba(robot.model, robot.model.createData(), q, v, t)])
+
+
+def _textbook_rk4(robot, q, dq, tau, h, fc):
+    """One classical RK4 step, written out in NumPy."""
+    x = np.concatenate([q, dq])
+    k1 = _derivative(robot, x, tau, fc)
+    k2 = _derivative(robot, x + h / 2 * k1, tau, fc)
+    k3 = _derivative(robot, x + h / 2 * k2, tau, fc)
+    k4 = _derivative(robot, x + h * k3, tau, fc)
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def test_plant_steps_match_a_textbook_rk4_with_coulomb_friction_and_a_disturbance(robot) -> None:
+    """The compiled stage kernels against RK4 written out in NumPy: 1e-13 on q and dq.
+
+    Covers what the seed study does not: Coulomb friction (sign of the stage velocity), a
+    constant external torque and two RK4 substeps per control step.
+    """
+    plant = robot.copy()
+    plant.coulomb_friction = np.array([0.5, 0.3, 2.0, 0.1])
+    tau = np.array([3.0, -1.0, 40.0, 0.2])
+    d_ext = np.array([0.4, 0.0, -5.0, 0.05])
+    dq0 = np.array([0.2, -0.3, 0.05, 0.0])  # th4 at rest: sign(0) = 0 in the first stage
+    dt, substeps, steps = 2e-3, 2, 6
+    run = simulation.simulate(
+        plant, ConstantTorque(plant, tau, Q0, dq0), None, dt=dt, duration=steps * dt,
+        substeps=substeps, disturbance=d_ext,
+    )  # fmt: skip
+    q, dq = Q0.copy(), dq0.copy()
+    for k in range(steps):
+        for _ in range(substeps):
+            x = _textbook_rk4(plant, q, dq, tau + d_ext, dt / substeps, plant.coulomb_friction)
+            q, dq = x[:4], x[4:]
+        assert np.abs(run.q[k + 1] - q).max() < 1e-13, k
+        assert np.abs(run.dq[k + 1] - dq).max() < 1e-13, k
+    assert np.array_equal(run.tau, np.tile(tau, (steps + 1, 1)))
+    a0 = _derivative(plant, np.concatenate([Q0, dq0]), tau + d_ext, plant.coulomb_friction)[4:]
+    assert np.abs(run.ddq[0] - a0).max() < 1e-13
+
+
+def test_controller_returning_a_wrong_shape_is_refused(robot) -> None:
+    class Bad(ConstantTorque):
+        def torque(self, k, q, dq):
+            return np.zeros(3) if k == 2 else self.tau
+
+    with pytest.raises(SimulationError, match=r"shape \(3,\)"):
+        simulation.simulate(robot, Bad(robot, q0=Q0), None, dt=1e-3, duration=0.01)
+
+
+def test_bad_initial_state_is_refused(robot) -> None:
+    with pytest.raises(ScaraError, match="initial state"):
+        simulation.simulate(robot, ConstantTorque(robot), None, duration=0.01, q0=np.zeros(3))
+    with pytest.raises(ScaraError, match="initial state"):
+        simulation.simulate(
+            robot, ConstantTorque(robot), None, duration=0.01, dq0=np.array([0, np.nan, 0, 0])
+        )

@@ -221,3 +221,12 @@ def test_parse_angle_reads_fractions_of_pi() -> None:
     assert parse_angle("-pi/4", "t") == pytest.approx(-np.pi / 4, abs=1e-15)
     assert parse_angle("pi", "t") == pytest.approx(np.pi, abs=1e-15)
     assert parse_angle(0.25, "t") == 0.25
+
+
+def test_unsorted_times_sample_as_the_sorted_grid(seed, rng) -> None:
+    """Sampling works on sorted times internally; any order gives the same rows, exactly."""
+    t = np.linspace(-1.0, seed.duration + 1.0, 2001)
+    perm = rng.permutation(t.size)
+    a, b = seed.sample(t), seed.sample(t[perm])
+    for u, v in zip(a, b):
+        assert np.array_equal(u[perm], v)
