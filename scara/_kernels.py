@@ -15,13 +15,29 @@ fresh install compiles it once, in a few seconds.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
+import numba
 import numpy as np
 from numba import njit
 
 from scara import kinematics as kin
 
 TWO_PI = 2.0 * math.pi
+
+
+def cached() -> bool:
+    """Whether Numba's cache holds compiled code of this module (else first calls compile it).
+
+    Looks where Numba writes it: ``__pycache__`` beside this file, ``NUMBA_CACHE_DIR``, or the
+    user-wide cache for a read-only install.
+    """
+    here = Path(__file__)
+    dirs = [here.parent / "__pycache__", Path.home() / ".cache" / "numba"]
+    cache_dir = getattr(numba.config, "CACHE_DIR", "")  # NUMBA_CACHE_DIR
+    if cache_dir:
+        dirs.append(Path(cache_dir))
+    return any(any(d.rglob(f"{here.stem}.*.nbi")) for d in dirs if d.is_dir())
 
 
 @njit(cache=True)

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from scara import dynamics, plots, study_runs
+from scara import _kernels, dynamics, plots, study_runs
 from scara import kinematics as kin
 from scara.errors import ScaraError
 from scara.io import write_json
@@ -124,6 +124,9 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
 
     init = (str(cfg.path_file), cfg.payload, cfg.dt, None)
     step(f"CLIK: inverse, transpose, pseudoinverse, second order ({jobs} processes)")
+    if show and not _kernels.cached():
+        note = "compiling the hot loops once (Numba; about 20 s, cached for later runs)"
+        print(f"      {note}", file=sys.stderr, flush=True)
     runs = study_runs.run_all(study_runs.clik_tasks(cfg), init, jobs)
     for scheme, res in runs.items():
         res.save(out / "clik" / f"{scheme}.npz")
