@@ -6,10 +6,10 @@ control law needs dozens of them. Each kernel here fuses the arithmetic between 
 Pinocchio calls into one compiled call (about 0.4 us), writing into buffers the caller owns.
 The rigid-body algorithms stay in Pinocchio.
 
-The kernels evaluate the same expressions in the same order as the NumPy code they replace,
-so results agree to rounding (matrix-vector products are summed in index order rather than
-by BLAS). Compiled code is cached next to this file (``cache=True``): the first run of a
-fresh install compiles it once, in a few seconds.
+Each kernel writes out its textbook formula; the tests hold them against the same formulas
+in NumPy (tests/test_simulation.py, tests/test_control.py) and the seed study's numbers are
+those of the former NumPy loops to 1e-12. Compiled code is cached next to this file
+(``cache=True``): the first run of a fresh install compiles it once, in about 20 s.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ def cached() -> bool:
 
 @njit(cache=True)
 def sign(v: float) -> float:
-    """np.sign of one float (0 at 0)."""
+    """np.sign of one float (0 at 0; NaN gives 0, the simulator's checks catch NaN states)."""
     if v > 0.0:
         return 1.0
     if v < 0.0:
@@ -81,7 +81,9 @@ PLANT_ROWS = (
     "a2",
     "a3",
 )
-_Q, _DQ, _TE, _FV, _FC, _DEXT, _TN, _Q2, _A1 = 0, 1, 2, 3, 4, 5, 6, 7, 13
+_Q, _DQ, _TE, _FV, _FC, _DEXT, _TN, _Q2, _A1 = (
+    PLANT_ROWS.index(r) for r in ("q", "dq", "te", "fv", "fc", "d_ext", "tau_net", "q2", "a1")
+)
 
 
 @njit(cache=True)
