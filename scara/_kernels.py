@@ -56,6 +56,46 @@ def wrap(a: float) -> float:
     return math.pi - (math.pi - a) % TWO_PI
 
 
+@njit(cache=True)
+def solve(A, B):
+    """X with A X = B (A n x n, B n x m): Gaussian elimination with partial pivoting.
+
+    The algorithm of LAPACK's dgesv, written out for the 3 x 3 and 4 x 4 systems of the hot
+    loops, where a call to np.linalg.solve costs ten times the arithmetic. A is not checked
+    for singularity: callers solve only away from singularities (or damped).
+    """
+    n, m = B.shape
+    M = np.empty((n, n + m))
+    M[:, :n] = A
+    M[:, n:] = B
+    for c in range(n):
+        p = c
+        for r in range(c + 1, n):
+            if abs(M[r, c]) > abs(M[p, c]):
+                p = r
+        if p != c:
+            for j in range(n + m):
+                M[c, j], M[p, j] = M[p, j], M[c, j]
+        for r in range(c + 1, n):
+            f = M[r, c] / M[c, c]
+            for j in range(c + 1, n + m):
+                M[r, j] -= f * M[c, j]
+    X = np.empty((n, m))
+    for i in range(n - 1, -1, -1):
+        for col in range(m):
+            s = M[i, n + col]
+            for j in range(i + 1, n):
+                s -= M[i, j] * X[j, col]
+            X[i, col] = s / M[i, i]
+    return X
+
+
+@njit(cache=True)
+def solve_vector(A, b):
+    """x with A x = b (see :func:`solve`)."""
+    return solve(A, b.reshape((b.size, 1)))[:, 0]
+
+
 # ---------------------------------------------------------------------------------------------
 # Plant: RK4 on ddq = ABA(q, dq, tau - F_v dq - F_c sign(dq)), torque held over the step.
 # Numba's dispatch costs about 70 ns per array argument, so the plant's vectors are rows of
@@ -300,7 +340,7 @@ def operational_space_accel(k, q, dq, J6, Jdot6, H, R, K, C, W, integral_log):
         a[i] = R[k, 8 + i] + K[1, i] * edot + K[0, i] * e + K[2, i] * W[6, i] - jddq
         integral_log[k, i] = W[6, i]
         W[6, i] = W[6, i] + C[6] * e
-    W[5] = np.linalg.solve(W[:4], a)
+    W[5] = solve_vector(W[:4], a)
     return s
 
 
@@ -330,7 +370,7 @@ def _damped_solve(J, lam2, v, out):
     A = J @ J.T
     for i in range(m):
         A[i, i] += lam2
-    w = np.linalg.solve(A, v)
+    w = solve_vector(A, v)
     for j in range(n):
         s = 0.0
         for i in range(m):
@@ -363,7 +403,7 @@ def reduced_manipulability_gradient(Jr, A, w, D1, D2, moving, g):
     dw/dq_i = w tr(J^+ dJ/dq_i), the sum of the entries of (A^-1 Jr) * dJ_i; D1, D2 are the
     6-D partials dJ/dq_i for the (at most two) joints i in ``moving``; the others are 0.
     """
-    AinvJ = np.linalg.solve(A, Jr)  # (J J^T)^-1 J = (J^+)^T
+    AinvJ = solve(A, Jr)  # (J J^T)^-1 J = (J^+)^T
     for i in range(g.size):
         g[i] = 0.0
     for m in range(moving.size):
@@ -431,7 +471,7 @@ def clik_step(k, scheme, J6, H, D1, D2, moving, S, R, K, C, Q, DQ, DDQ, X, JH):
         if lam2 > 0.0:
             for i in range(3):
                 A[i, i] += lam2
-        y = np.linalg.solve(A, v3)
+        y = solve_vector(A, v3)
         for j in range(4):
             s = 0.0
             for i in range(3):
@@ -469,7 +509,7 @@ def clik_step(k, scheme, J6, H, D1, D2, moving, S, R, K, C, Q, DQ, DDQ, X, JH):
                     v[i] = R[k, 8 + i] + KDe[i] + Ke[i] - jd
             out = ddq if scheme == 3 else dq_new
             if lam2 == 0.0:
-                out[:] = np.linalg.solve(J, v)
+                out[:] = solve_vector(J, v)
             else:
                 _damped_solve(J, lam2, v, out)
     for i in range(4):
