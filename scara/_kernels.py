@@ -364,10 +364,24 @@ def _matvec(A, x, out):
 
 
 @njit(cache=True)
+def _gram(J):
+    """J J^T."""
+    m, n = J.shape
+    A = np.empty((m, m))
+    for i in range(m):
+        for j in range(m):
+            s = 0.0
+            for c in range(n):
+                s += J[i, c] * J[j, c]
+            A[i, j] = s
+    return A
+
+
+@njit(cache=True)
 def _damped_solve(J, lam2, v, out):
     """out = J^T (J J^T + lam2 I)^-1 v (damped least squares)."""
     m, n = J.shape
-    A = J @ J.T
+    A = _gram(J)
     for i in range(m):
         A[i, i] += lam2
     w = solve_vector(A, v)
@@ -445,15 +459,15 @@ def clik_step(k, scheme, J6, H, D1, D2, moving, S, R, K, C, Q, DQ, DDQ, X, JH):
     dq_new = np.empty(4)
     v = np.empty(4)
     if scheme == 2:  # pseudoinverse on the rows y, z, phi
-        Jr = J[1:].copy()
-        A = Jr @ Jr.T
+        Jr = J[1:]
+        A = _gram(Jr)
         w = math.sqrt(max(0.0, _det3(A)))
         lam2 = _damping2(w / (C[3] + C[4]), sin_min, damping)
         if lam2 < 0.0:
             return w / (C[3] + C[4])
         v3 = np.empty(3)
         Ke = np.empty(3)
-        _matvec(K[0, :3, :3], e[1:].copy(), Ke)
+        _matvec(K[0, :3, :3], e[1:], Ke)
         for i in range(3):
             v3[i] = R[k, 5 + i] + Ke[i]
         k0 = C[9]

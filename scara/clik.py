@@ -220,6 +220,7 @@ def solve(
     if moving.size > 2:
         raise ScaraError(f"the manipulability gradient supports 2 moving joints, got {moving}")
     D1, D2 = np.zeros((6, 4)), np.zeros((6, 4))
+    moving_joints = tuple(int(j) for j in moving)
     steps = range(n)
     if progress:
         from tqdm import tqdm
@@ -240,7 +241,7 @@ def solve(
         else:
             J6 = jac(model, data, q, fid, LWA)  # also places the frame
         if code == 2:
-            for i, j in enumerate(moving):
+            for i, j in enumerate(moving_joints):
                 jac_dot(model, data, q, _BASIS[j])
                 if i:
                     D2 = jac_variation(model, data, fid, LWA)
