@@ -219,7 +219,8 @@ def main() -> None:
         if calls:
             line += f" {med(floor_times[name]):9.3f} {med(ratios[name]):8.2f}"
         print(line)
-    print(f"{'scara study --no-figures (all of it)':36s} {t_study:9.3f}")
+    name = "scara study --no-figures (all of it)"
+    print(f"{name:36s} {t_study:9.3f} {'':13s} {T / t_study:11.1f}  (60 s path / wall time)")
 
     # scaling with simulated duration and control rate (robust, eps = 0.005)
     print("\nscaling (robust, eps = 0.005):")
