@@ -79,7 +79,10 @@ class OperationalSpaceController(Controller):
         self._y = self._W[5]
         self.integral = self._W[6]  # the integral of the error (a view, updated in place)
         self._F = np.vstack([self.model.viscous_friction, self.model.coulomb_friction])
-        self._placement = self.data.oMf[self.model.ee_frame_id]  # a live view into self.data
+        placement = self.data.oMf[self.model.ee_frame_id]  # a live view into self.data
+        # what a step touches, in one tuple: one attribute lookup per step
+        self._hot = (self.model.model, self.data, self.model.ee_frame_id, placement, self._R,
+                     self._K, self._C, self._W, self.integral_log, self._y, self._F)  # fmt: skip
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
         q0 = kin.inverse_kinematics(self.model, self.x_d[0], self.traj.elbow)
@@ -93,21 +96,19 @@ class OperationalSpaceController(Controller):
         return self.x_d, None
 
     def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        m, d, fid = self.model.model, self.data, self.model.ee_frame_id
+        m, d, fid, placement, R, K, C, W, log, y, F = self._hot
         pin.computeJointJacobiansTimeVariation(m, d, q, dq)  # joint J and dJ/dt in one pass
         J6 = pin.getFrameJacobian(m, d, fid, LWA)  # also places the frame
         Jdot6 = pin.getFrameJacobianTimeVariation(m, d, fid, LWA)
-        H = self._placement.homogeneous
-        s = _kernels.operational_space_accel(
-            k, q, dq, J6, Jdot6, H, self._R, self._K, self._C, self._W, self.integral_log
-        )
+        H = placement.homogeneous
+        s = _kernels.operational_space_accel(k, q, dq, J6, Jdot6, H, R, K, C, W, log)
         if s < SIN_MIN:
             raise SingularityError(
                 f"operational-space controller: J_A singular at t = {self.t[k]:.3f} s, "
                 f"q = {np.round(q, 6).tolist()} (|sin th2| = {s:.2e})"
             )
-        tau = pin.rnea(m, d, q, dq, self._y)
-        _kernels.add_friction(tau, dq, self._F)
+        tau = pin.rnea(m, d, q, dq, y)
+        _kernels.add_friction(tau, dq, F)
         return tau
 
     def logs(self) -> dict[str, np.ndarray]:

@@ -78,11 +78,15 @@ class RobustController(JointSpaceController):
         self._W = np.zeros(4 * n)
         self._y = self._W[3 * n :]
         self._F = np.vstack([self.model.viscous_friction, self.model.coulomb_friction])
+        # what a step touches, in one tuple: one attribute lookup per step
+        self._hot = (self.model.model, self.data, self._R, self._G, self._W, self.w_norm,
+                     self.rho, self.eps, self._y, self._F)  # fmt: skip
 
     def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        _kernels.robust_accel(k, q, dq, self._R, self._G, self._W, self.w_norm, self.rho, self.eps)
-        tau = pin.rnea(self.model.model, self.data, q, dq, self._y)
-        _kernels.add_friction(tau, dq, self._F)
+        m, d, R, G, W, w_norm, rho, eps, y, F = self._hot
+        _kernels.robust_accel(k, q, dq, R, G, W, w_norm, rho, eps)
+        tau = pin.rnea(m, d, q, dq, y)
+        _kernels.add_friction(tau, dq, F)
         return tau
 
     def logs(self) -> dict[str, np.ndarray]:
