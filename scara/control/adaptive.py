@@ -85,15 +85,18 @@ class AdaptiveController(JointSpaceController):
         self.pi_log = np.zeros((len(self.t), n_par))
         self._Y = np.zeros((n, n_par))
         self._zero = np.zeros(n)
-        self._vp, self._vm, self._half_ddq_r = self._W[3], self._W[4], self._W[5]
+        W = self._W
+        # what a step touches, in one tuple: one attribute lookup per step (v_plus, v_minus
+        # and ddq_r / 2 are rows of W, the regressors' arguments)
+        self._hot = (self.model.model, self.data, self._R, W, W[3], W[4], W[5], self._zero,
+                     self._Y, self._P, self.pi_log)  # fmt: skip
 
     def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        W = self._W
-        _kernels.slotine_li_references(k, q, dq, self._R, W, POLAR_C)
-        m, d = self.model.model, self.data
-        Yp, Ym = regressor_terms(m, d, q, self._vp, self._vm, self._half_ddq_r, self._zero)
+        m, d, R, W, v_plus, v_minus, half_ddq_r, zero, Y, P, pi_log = self._hot
+        _kernels.slotine_li_references(k, q, dq, R, W, POLAR_C)
+        Yp, Ym = regressor_terms(m, d, q, v_plus, v_minus, half_ddq_r, zero)
         u = np.empty(len(dq))
-        _kernels.slotine_li_update(k, Yp, Ym, W, self._Y, self._P, self.pi_log, u)
+        _kernels.slotine_li_update(k, Yp, Ym, W, Y, P, pi_log, u)
         return u
 
     def logs(self) -> dict[str, np.ndarray]:
