@@ -57,7 +57,7 @@ def median_time(fn, repeats: int) -> float:
 #: (Jacobian and the placement it computes), D (joint Jacobians and their time variation,
 #: then the frame's J and dJ/dt) and G (dJ/dq_1, dJ/dq_2 for the manipulability gradient);
 #: controllers R (RNEA), Y (two joint torque regressors), D; the plant P (four ABA for RK4,
-#: then the logged pose).
+#: in the WORLD convention, which leaves the joint placements for the logged pose).
 FLOOR_CALLS = {
     "J": ["jac(m, d, q, fid, LWA)", "placement.homogeneous"],
     "D": ["jac_dot(m, d, q, v)", "frame_jac(m, d, fid, LWA)", "placement.homogeneous"]
@@ -66,8 +66,8 @@ FLOOR_CALLS = {
     + ["jac_dot(m, d, q, e1)", "jac_var(m, d, fid, LWA)"],
     "R": ["rnea(m, d, q, v, a)"],
     "Y": ["regressor(m, d, q, v, a)", "regressor(m, d, q, v, zero)"],
-    "P": ["aba(pm, pd, q, v, a)"] * 4
-    + ["fk(pm, pd, q)", "place(pm, pd, fid)", "plant_placement.homogeneous"],
+    "P": ["aba(pm, pd, q, v, a, WORLD)"] * 4
+    + ["place(pm, pd, fid)", "plant_placement.homogeneous"],
 }
 
 
@@ -81,14 +81,14 @@ def floor_loop(robot: scara.Robot, plant: scara.Robot, calls: str, n: int) -> fl
     d, pd = m.createData(), pm.createData()
     fid = robot.ee_frame_id
     env = dict(
-        m=m, d=d, pm=pm, pd=pd, fid=fid, LWA=LWA,
+        m=m, d=d, pm=pm, pd=pd, fid=fid, LWA=LWA, WORLD=pin.Convention.WORLD,
         q=np.array([0.3, 1.0, 0.7, 0.2]), v=np.full(4, 0.1), a=np.full(4, 0.2), zero=np.zeros(4),
         e0=np.array([1.0, 0, 0, 0]), e1=np.array([0, 1.0, 0, 0]),
         placement=d.oMf[fid], plant_placement=pd.oMf[fid],
         jac=pin.computeFrameJacobian, jac_dot=pin.computeJointJacobiansTimeVariation,
         jac_var=pin.getFrameJacobianTimeVariation, frame_jac=pin.getFrameJacobian,
         rnea=pin.rnea, aba=pin.aba,
-        regressor=pin.computeJointTorqueRegressor, fk=pin.forwardKinematics,
+        regressor=pin.computeJointTorqueRegressor,
         place=pin.updateFramePlacement,
     )  # fmt: skip
     body = "".join(f"        {line}\n" for key in calls for line in FLOOR_CALLS[key])

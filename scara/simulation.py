@@ -208,7 +208,16 @@ def simulate(
     q, dq, tau_net, q2, v2, q3, v3, q4, v4 = (
         rows[r] for r in ("q", "dq", "tau_net", "q2", "v2", "q3", "v3", "q4", "v4")
     )
-    aba, torque = pin.aba, controller.torque
+    # ABA in Pinocchio's WORLD convention also leaves the joint placements in data (and was
+    # a little faster than LOCAL here): the logged pose then costs one frame placement
+    aba, world, place, torque = (
+        pin.aba,
+        pin.Convention.WORLD,
+        pin.updateFramePlacement,
+        controller.torque,
+    )
+    fid = plant.ee_frame_id
+    placement, H = data.oMf[fid], np.empty((n, 4, 4))  # a live view; the placements at Q[k]
     hold, net, stage, update = (
         _kernels.plant_hold,
         _kernels.net_torque,
@@ -232,20 +241,22 @@ def simulate(
             if type(tau) is not np.ndarray or tau.dtype != f64 or tau.shape != shape:
                 tau = _as_torque(tau, nv, controller.name)
         hold(S, tau, TAU, k)
-        a1 = aba(model, data, q, dq, tau_net)
+        a1 = aba(model, data, q, dq, tau_net, world)
+        place(model, data, fid)
+        H[k] = placement.homogeneous
         if k == n - 1:
             DDQ[k] = a1
             break
         for sub in range(substeps):
             if sub:
                 net(S, 1)
-                a1 = aba(model, data, q, dq, tau_net)
+                a1 = aba(model, data, q, dq, tau_net, world)
             stage(S, a1, hh, 2, DDQ, -1 if sub else k)
-            a2 = aba(model, data, q2, v2, tau_net)
+            a2 = aba(model, data, q2, v2, tau_net, world)
             stage(S, a2, hh, 3, DDQ, -1)
-            a3 = aba(model, data, q3, v3, tau_net)
+            a3 = aba(model, data, q3, v3, tau_net, world)
             stage(S, a3, h, 4, DDQ, -1)
-            update(S, aba(model, data, q4, v4, tau_net), h6, Q, DQ, k + 1)
+            update(S, aba(model, data, q4, v4, tau_net, world), h6, Q, DQ, k + 1)
         if k % CHECK_EVERY == CHECK_EVERY - 1:
             if not _kernels.state_ok(
                 TAU, k + 1 - CHECK_EVERY, k + 1, S, *bounds, pin.crba(model, data, q), e_max
@@ -253,7 +264,7 @@ def simulate(
                 _check_state(plant, t, k + 1, q, dq, TAU, Q, bounds, e_max, model, data, ctrl)
     _check_state(plant, t, n - 1, q, dq, TAU, Q, bounds, e_max, model, data, ctrl)
 
-    X = poses(plant, Q)
+    X = poses_from_placements(plant, Q, H)
     x_ref, q_ref = controller.reference_arrays()
     return SimResult(
         t=t,
@@ -284,10 +295,6 @@ def _as_torque(tau: object, nv: int, name: str) -> np.ndarray:
 
 def poses(robot: Robot, Q: np.ndarray) -> np.ndarray:
     """(N, 4) poses [x, y, z, phi] of a SCARA along the configurations Q (NaN for other arms)."""
-    try:
-        g = kin.geometry(robot)
-    except ScaraError:
-        return np.full((len(Q), 4), np.nan)
     model, data, fid = robot.model, robot.model.createData(), robot.ee_frame_id
     placement = data.oMf[fid]  # a live view of the frame's placement in data
     H = np.empty((len(Q), 4, 4))
@@ -296,6 +303,19 @@ def poses(robot: Robot, Q: np.ndarray) -> np.ndarray:
         fk(model, data, Q[k])
         update(model, data, fid)
         H[k] = placement.homogeneous
+    return poses_from_placements(robot, Q, H)
+
+
+def poses_from_placements(robot: Robot, Q: np.ndarray, H: np.ndarray) -> np.ndarray:
+    """(N, 4) poses from the end-effector placements H (N, 4, 4) at Q (NaN for other arms).
+
+    phi follows th1, th2, th4 linearly and is corrected by the wrapped heading of H, as in
+    :func:`scara.kinematics.pose`.
+    """
+    try:
+        g = kin.geometry(robot)
+    except ScaraError:
+        return np.full((len(Q), 4), np.nan)
     X = np.empty((len(Q), 4))
     X[:, :3] = H[:, :3, 3]
     phi_lin = g.phi0 + g.signs[0] * Q[:, 0] + g.signs[1] * Q[:, 1] + g.signs[3] * Q[:, 3]

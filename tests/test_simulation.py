@@ -162,6 +162,8 @@ def test_plant_steps_match_a_textbook_rk4_with_coulomb_friction_and_a_disturbanc
     assert np.array_equal(run.tau, np.tile(tau, (steps + 1, 1)))
     a0 = _derivative(plant, np.concatenate([Q0, dq0]), tau + d_ext, plant.coulomb_friction)[4:]
     assert np.abs(run.ddq[0] - a0).max() < 1e-13
+    # the logged poses, taken from the plant step's own ABA pass, are those of the states
+    assert np.abs(run.x - simulation.poses(plant, run.q)).max() < 1e-14
 
 
 def test_controller_returning_a_wrong_shape_is_refused(robot) -> None:
