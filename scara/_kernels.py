@@ -262,35 +262,51 @@ def slotine_li_references(k, q, dq, R, W, c):
 
 
 @njit(cache=True)
+def _polar(yp, ym):
+    """One inertial entry of the Slotine-Li regressor from its two Pinocchio terms."""
+    return 2.0 * yp - ym
+
+
+@njit(cache=True)
 def polarised_regressor(Yp, Ym, dq_r, ddq_r, Y):
     """Y = [2 Yp - Ym, diag(ddq_r), diag(dq_r)] (see :func:`scara.dynamics.regressor`)."""
     nv, n_in = Yp.shape
     for i in range(nv):
         for j in range(n_in):
-            Y[i, j] = 2.0 * Yp[i, j] - Ym[i, j]
+            Y[i, j] = _polar(Yp[i, j], Ym[i, j])
         Y[i, n_in + i] = ddq_r[i]
         Y[i, n_in + nv + i] = dq_r[i]
 
 
 @njit(cache=True)
-def slotine_li_update(k, Yp, Ym, W, Y, P, pi_log, u):
-    """Regressor Y from its two terms, u = Y pi^ + KD sigma, pi^ += dt K_pi^-1 Y^T sigma.
+def slotine_li_update(k, Yp, Ym, W, P, pi_log):
+    """u = Y pi^ + KD sigma (returned); pi^ += dt K_pi^-1 Y^T sigma, Y from its two terms.
 
-    P = [pi^; dt K_pi^-1] (2, n_par), pi^ updated in place and logged (before) in pi_log[k].
+    One pass over the regressor, which is not stored. P = [pi^; dt K_pi^-1] (2, n_par),
+    pi^ updated in place and logged (before) in pi_log[k]; W: :data:`SLOTINE_LI_ROWS`.
     """
-    polarised_regressor(Yp, Ym, W[0], W[1], Y)
-    nv, npar = Y.shape
-    for i in range(nv):
-        s = 0.0
-        for j in range(npar):
-            s += Y[i, j] * P[0, j]
-        u[i] = s + W[7, i] * W[2, i]
+    nv, n_in = Yp.shape
+    npar = P.shape[1]
+    dq_r, ddq_r, sigma, kd = W[0], W[1], W[2], W[7]
     for j in range(npar):
         pi_log[k, j] = P[0, j]
+    u = np.empty(nv)
+    g = np.zeros(npar)  # Y^T sigma
+    for i in range(nv):
         s = 0.0
-        for i in range(nv):
-            s += Y[i, j] * W[2, i]
-        P[0, j] = P[0, j] + P[1, j] * s
+        for j in range(n_in):
+            y = _polar(Yp[i, j], Ym[i, j])
+            s += y * P[0, j]
+            g[j] += y * sigma[i]
+        # the armature and friction columns: Y[i, n_in + i] = ddq_r, Y[i, n_in + nv + i] = dq_r
+        s += ddq_r[i] * P[0, n_in + i]
+        s += dq_r[i] * P[0, n_in + nv + i]
+        g[n_in + i] += ddq_r[i] * sigma[i]
+        g[n_in + nv + i] += dq_r[i] * sigma[i]
+        u[i] = s + kd[i] * sigma[i]
+    for j in range(npar):
+        P[0, j] = P[0, j] + P[1, j] * g[j]
+    return u
 
 
 @njit(cache=True)

@@ -76,28 +76,25 @@ class AdaptiveController(JointSpaceController):
             )
         n, n_par = self.model.model.nv, len(self.pi0)
         # data of the compiled law (scara._kernels): references R = [q_d, dq_d, ddq_d],
-        # workspace W (rows SLOTINE_LI_ROWS), P = [pi^; dt K_pi^-1], regressor Y
+        # workspace W (rows SLOTINE_LI_ROWS), P = [pi^; dt K_pi^-1]
         self._R = np.hstack([self.q_d, self.dq_d, self.ddq_d])
         self._W = np.zeros((len(_kernels.SLOTINE_LI_ROWS), n))
         self._W[6], self._W[7] = self.lam, self.kd
         self._P = np.vstack([self.pi0, self.dt * self.gamma])
         self.pi_hat = self._P[0]  # the current estimate (a view, updated in place)
         self.pi_log = np.zeros((len(self.t), n_par))
-        self._Y = np.zeros((n, n_par))
         self._zero = np.zeros(n)
         W = self._W
         # what a step touches, in one tuple: one attribute lookup per step (v_plus, v_minus
         # and ddq_r / 2 are rows of W, the regressors' arguments)
         self._hot = (self.model.model, self.data, self._R, W, W[3], W[4], W[5], self._zero,
-                     self._Y, self._P, self.pi_log)  # fmt: skip
+                     self._P, self.pi_log)  # fmt: skip
 
     def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        m, d, R, W, v_plus, v_minus, half_ddq_r, zero, Y, P, pi_log = self._hot
+        m, d, R, W, v_plus, v_minus, half_ddq_r, zero, P, pi_log = self._hot
         _kernels.slotine_li_references(k, q, dq, R, W, POLAR_C)
         Yp, Ym = regressor_terms(m, d, q, v_plus, v_minus, half_ddq_r, zero)
-        u = np.empty(len(dq))
-        _kernels.slotine_li_update(k, Yp, Ym, W, Y, P, pi_log, u)
-        return u
+        return _kernels.slotine_li_update(k, Yp, Ym, W, P, pi_log)
 
     def logs(self) -> dict[str, np.ndarray]:
         return {"pi_hat": self.pi_log}
