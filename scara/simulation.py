@@ -232,14 +232,14 @@ def simulate(
 
         steps = tqdm(steps, desc=name or controller.name, unit="step", mininterval=0.5, leave=False)
     f64, shape, ctrl = np.dtype(np.float64), (nv,), controller.name
-    tau = _as_torque(torque(0, Q[0], DQ[0]), nv, controller.name)
+    tau = _as_torque(torque(0, Q[0], DQ[0]), nv, ctrl)
     # Hot loop: the controller sees the logged rows Q[k], DQ[k]; the plant state lives in q, dq.
     # No per-step checks beyond the logs (see _check_state, every CHECK_EVERY steps).
     for k in steps:
         if k:
             tau = torque(k, Q[k], DQ[k])
             if type(tau) is not np.ndarray or tau.dtype != f64 or tau.shape != shape:
-                tau = _as_torque(tau, nv, controller.name)
+                tau = _as_torque(tau, nv, ctrl)
         hold(S, tau, TAU, k)
         a1 = aba(model, data, q, dq, tau_net, world)
         place(model, data, fid)
