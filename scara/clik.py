@@ -216,11 +216,9 @@ def solve(
     C[:5] = dt, sin_min, -1.0 if damping is None else damping, geo.a1, geo.a2
     C[5:] = *kin.heading_coefficients(robot), k0
     code = _kernels.CLIK_SCHEMES.index(scheme)
-    moving = np.array(_moving_partials(robot) if scheme == "pseudoinverse" else (), dtype=np.int64)
-    if moving.size > 2:
-        raise ScaraError(f"the manipulability gradient supports 2 moving joints, got {moving}")
+    moving_joints = _gradient_joints(robot) if scheme == "pseudoinverse" else ()
+    moving = np.array(moving_joints, dtype=np.int64)
     D1, D2 = np.zeros((6, 4)), np.zeros((6, 4))
-    moving_joints = tuple(int(j) for j in moving)
     steps = range(n)
     if progress:
         from tqdm import tqdm
@@ -241,12 +239,7 @@ def solve(
         else:
             J6 = jac(model, data, q, fid, LWA)  # also places the frame
         if code == 2:
-            for i, j in enumerate(moving_joints):
-                jac_dot(model, data, q, _BASIS[j])
-                if i:
-                    D2 = jac_variation(model, data, fid, LWA)
-                else:
-                    D1 = jac_variation(model, data, fid, LWA)
+            D1, D2 = _jacobian_partials(model, data, q, fid, moving_joints)
         c = step(k, code, J6, placement.homogeneous, D1, D2, moving, S, R, K, C, Q, DQ, DDQ, X, JH)
         if c >= 0.0:
             raise SingularityError(
@@ -307,6 +300,26 @@ def _moving_partials(robot: Robot) -> tuple[int, ...]:
     return robot._moving_partials  # type: ignore[attr-defined]
 
 
+_NO_PARTIAL = np.zeros((6, 4))
+
+
+def _gradient_joints(robot: Robot) -> tuple[int, ...]:
+    """The (at most two) joints whose Jacobian partials the manipulability gradient needs."""
+    joints = _moving_partials(robot)
+    if len(joints) > 2:
+        raise ScaraError(f"the manipulability gradient supports 2 moving joints, got {joints}")
+    return joints
+
+
+def _jacobian_partials(m, d, q, fid, joints) -> tuple[np.ndarray, np.ndarray]:
+    """The 6-D frame Jacobian partials dJ/dq_i for the joints i (zeros for a missing one)."""
+    out = [_NO_PARTIAL, _NO_PARTIAL]
+    for i, j in enumerate(joints):
+        pin.computeJointJacobiansTimeVariation(m, d, q, _BASIS[j])
+        out[i] = pin.getFrameJacobianTimeVariation(m, d, fid, LWA)
+    return out[0], out[1]
+
+
 def reduced_manipulability_gradient(robot: Robot, q: np.ndarray) -> np.ndarray:
     """(4,) analytic gradient dw/dq of :func:`reduced_manipulability`.
 
@@ -320,11 +333,9 @@ def reduced_manipulability_gradient(robot: Robot, q: np.ndarray) -> np.ndarray:
     Jr = np.ascontiguousarray(pin.computeFrameJacobian(m, d, q, fid, LWA)[kin.ROWS][1:])
     A = Jr @ Jr.T
     w = math.sqrt(max(0.0, float(np.linalg.det(A))))
-    moving = np.array(_moving_partials(robot), dtype=np.int64)
-    D = [np.zeros((6, 4)), np.zeros((6, 4))]
-    for i, j in enumerate(moving):
-        pin.computeJointJacobiansTimeVariation(m, d, q, _BASIS[j])
-        D[i] = pin.getFrameJacobianTimeVariation(m, d, fid, LWA)
+    joints = _gradient_joints(robot)
+    D1, D2 = _jacobian_partials(m, d, q, fid, joints)
     grad = np.zeros(4)
-    _kernels.reduced_manipulability_gradient(Jr, A, w, D[0], D[1], moving, grad)
+    moving = np.array(joints, dtype=np.int64)
+    _kernels.reduced_manipulability_gradient(Jr, A, w, D1, D2, moving, grad)
     return grad
