@@ -54,3 +54,15 @@ class SimulationError(ScaraError):
 
 class RunFileError(ScaraError):
     """A file is not a saved run of this package."""
+
+
+class InputError(ScaraError):
+    """An argument of a public function has the wrong type, shape, or a non-finite value."""
+
+
+class OutputError(ScaraError):
+    """An output folder is refused, locked by another run, or could not be written."""
+
+
+class ResourceError(ScaraError):
+    """A run would need more memory (or disk) than this toolkit allows; says how much."""
