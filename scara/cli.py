@@ -1,12 +1,26 @@
-"""The ``scara`` command: ``info``, ``study`` and ``replay``."""
+"""The ``scara`` command: ``info``, ``study`` and ``replay``.
+
+Every failure is one line on stderr: exit status 2 for bad input, refused or unwritable
+output and resource limits, 3 for an internal error (``SCARA_DEBUG=1`` shows its
+traceback), 130 after Ctrl-C and 128 + the signal number after SIGTERM or SIGHUP (the
+study's workers are stopped and its temporary folder removed first).
+"""
 
 from __future__ import annotations
 
 import argparse
+import os
+import re
+import signal
 import sys
+import threading
+import warnings
 from collections.abc import Sequence
+from typing import Any, NoReturn
 
 from scara.errors import ScaraError
+
+EXIT_ERROR, EXIT_INTERNAL = 2, 3
 
 
 def _info(args: argparse.Namespace) -> int:
@@ -37,12 +51,40 @@ def _study(args: argparse.Namespace) -> int:
 def _replay(args: argparse.Namespace) -> int:
     from scara.replay import replay_file
 
-    replay_file(args.run, html=args.html, speed=args.speed, urdf=args.urdf, ghost=not args.no_ghost)
+    replay_file(
+        args.run,
+        html=args.html,
+        speed=args.speed,
+        urdf=args.urdf,
+        ghost=not args.no_ghost,
+        host=args.host,
+    )
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: ``scara study: error: argument --jobs: ...``."""
+
+    def error(self, message: str) -> NoReturn:
+        hint = "" if message.startswith("argument ") else f" (see '{self.prog} --help')"
+        self.exit(EXIT_ERROR, f"{self.prog}: error: {_one_line(message)}{hint}\n")
+
+
+def _jobs(text: str) -> int:
+    """``--jobs``: a whole number >= 1 (more than the usable cores is capped by the study)."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"must be a whole number of worker processes >= 1, got {text!r}"
+        ) from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {n}")
+    return n
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="scara", description=__doc__)
+    parser = _Parser(prog="scara", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("info", help="print joints, limits, masses, motor data and the DH table")
@@ -56,11 +98,22 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("study", help="run the whole seed study and write its report")
     p.add_argument("--scenario", default=None, help="study scenario TOML (default: the seed study)")
-    p.add_argument("--out", default="results/seed-study", help="output folder")
+    p.add_argument(
+        "--out",
+        default="results/seed-study",
+        help="output folder: new, empty, or a previous result (never the current folder, a "
+        "parent of it, or the home folder)",
+    )
     p.add_argument("--no-figures", action="store_true", help="skip figures, replays and report")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing output folder")
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace a previous result (a folder marked .scara-output) atomically",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress display")
-    p.add_argument("--jobs", type=int, default=None, help="worker processes (default: all cores)")
+    p.add_argument(
+        "--jobs", type=_jobs, default=None, help="worker processes (default and most: all cores)"
+    )
     p.set_defaults(func=_study)
 
     p = sub.add_parser("replay", help="replay a saved run in Meshcat (live or standalone HTML)")
@@ -69,21 +122,123 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", type=float, default=1.0, help="playback speed factor")
     p.add_argument("--urdf", default=None, help="URDF of the arm (default: the reference SCARA)")
     p.add_argument("--no-ghost", action="store_true", help="do not draw the reference ghost")
+    p.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address the live viewer listens on (default 127.0.0.1; others warn)",
+    )
     p.set_defaults(func=_replay)
     return parser
 
 
+class Terminated(BaseException):
+    """Raised in the main thread by SIGTERM or SIGHUP, so that ``finally`` blocks clean up."""
+
+    def __init__(self, signum: int) -> None:
+        self.signum = signum
+        super().__init__(signal.Signals(signum).name)
+
+
+def _on_signal(signum: int, frame: object) -> None:
+    if os.getpid() != _MAIN_PID:  # a worker forked before it reset its handlers: just end
+        os._exit(128 + signum)
+    for s in _SIGNALS:  # the cleanup that follows runs undisturbed by a second signal
+        signal.signal(s, signal.SIG_IGN)
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
+    raise Terminated(signum)
+
+
+_MAIN_PID = os.getpid()
+_SIGNALS = [signal.SIGINT, signal.SIGTERM] + ([signal.SIGHUP] if hasattr(signal, "SIGHUP") else [])
+
+
+class _Warnings:
+    """Python warnings (NumPy's and ours) as one line each; held back until success if asked."""
+
+    def __init__(self, hold: bool) -> None:
+        self.hold, self.pid = hold, os.getpid()
+        self.held: list[str] = []
+
+    def show(self, message: Any, category: type, *args: Any, **kwargs: Any) -> None:
+        kind = "" if category is UserWarning else f"{category.__name__}: "
+        text = f"scara: warning: {kind}{_one_line(str(message))}"
+        if self.hold and os.getpid() == self.pid:  # forked workers print at once
+            if text not in self.held:
+                self.held.append(text)
+        else:
+            print(text, file=sys.stderr, flush=True)
+
+    def flush(self) -> None:
+        for text in self.held:
+            print(text, file=sys.stderr)
+        self.held.clear()
+
+
+def _one_line(text: str) -> str:
+    return re.sub(r"\s*\n\s*", " ", text.strip())
+
+
+def _describe_os_error(exc: OSError) -> str:
+    if exc.filename is None:
+        return _one_line(str(exc))
+    names = f"{exc.filename}" + (f" -> {exc.filename2}" if exc.filename2 is not None else "")
+    return f"{names}: {exc.strerror or exc}"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit status (0 ok, 2 bad input)."""
-    args = build_parser().parse_args(argv)
+    """Entry point; returns the exit status (0 ok, 2 bad input, 3 internal error)."""
     try:
-        return int(args.func(args))
-    except ScaraError as exc:
-        print(f"scara: error: {exc}", file=sys.stderr)
-        return 2
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:  # --help, or a usage error already printed on one line
+        return exc.code if isinstance(exc.code, int) else EXIT_ERROR
+    debug = os.environ.get("SCARA_DEBUG", "") not in ("", "0")
+    # batch commands hold warnings back: an error is then the only line on stderr
+    shown = _Warnings(hold=args.command != "replay")
+    old_show = warnings.showwarning
+    old_handlers: dict[signal.Signals, Any] = {}
+    if threading.current_thread() is threading.main_thread():
+        global _MAIN_PID
+        _MAIN_PID = os.getpid()
+        for s in _SIGNALS:
+            old_handlers[s] = signal.signal(s, _on_signal)
+    if not debug:
+        warnings.showwarning = shown.show
+    try:
+        status = int(args.func(args))
+        shown.flush()
+        return status
     except KeyboardInterrupt:
         print("scara: interrupted", file=sys.stderr)
         return 130
+    except Terminated as exc:
+        print(f"scara: stopped by {exc}", file=sys.stderr)
+        return 128 + exc.signum
+    except Exception as exc:
+        if debug:
+            raise
+        line, status = _error_line(exc)
+        print(line, file=sys.stderr)
+        return status
+    finally:
+        warnings.showwarning = old_show
+        for sig, handler in old_handlers.items():
+            signal.signal(sig, handler)
+
+
+def _error_line(exc: Exception) -> tuple[str, int]:
+    if isinstance(exc, ScaraError):
+        return f"scara: error: {_one_line(str(exc))}", EXIT_ERROR
+    if isinstance(exc, MemoryError):
+        detail = f" ({_one_line(str(exc))})" if str(exc) else ""
+        return f"scara: error: out of memory{detail}", EXIT_ERROR
+    if isinstance(exc, OSError):
+        return f"scara: error: {_describe_os_error(exc)}", EXIT_ERROR
+    return (
+        f"scara: internal error: {type(exc).__name__}: {_one_line(str(exc))} "
+        "(set SCARA_DEBUG=1 for the traceback)",
+        EXIT_INTERNAL,
+    )
 
 
 if __name__ == "__main__":

@@ -34,11 +34,17 @@ import pinocchio as pin
 
 from scara import _kernels
 from scara import kinematics as kin
-from scara.errors import GainError, ScaraError, SingularityError
-from scara.gains import as_gain_matrix, check_first_order_bound, check_second_order_bound
+from scara.errors import GainError, InputError, ScaraError, SimulationError, SingularityError
+from scara.gains import (
+    as_gain_matrix,
+    check_first_order_bound,
+    check_second_order_bound,
+    gain_scalar,
+)
 from scara.io import load_npz, save_npz
 from scara.robot import Robot
 from scara.trajectory import Trajectory
+from scara.validate import as_robot, as_scalar, check_memory
 
 SCHEMES = ("inverse", "transpose", "pseudoinverse", "second_order")
 DEFAULT_GAINS: dict[str, dict[str, float]] = {
@@ -50,6 +56,10 @@ DEFAULT_GAINS: dict[str, dict[str, float]] = {
 SIN_MIN = 1e-3  # |sin th2| below which J_A counts as singular (th2 within 0.057 deg of 0, pi)
 RUN_KEYS = ("t", "q", "dq", "ddq", "x", "x_ref", "manipulability")
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+#: float64 values per step that a run allocates at its peak: Q, DQ, DDQ, X (16), the
+#: Jacobians JH (16), the sampled reference and its stack R (24), t, and the temporaries of
+#: the sampler and of the manipulability (about 14); tracemalloc measured 68 on the seed path
+CLIK_COLUMNS = 16 + 16 + 24 + 1 + 14
 
 
 @dataclass
@@ -81,7 +91,7 @@ class ClikResult:
 
     def error(self) -> np.ndarray:
         """(N, 4) pose error x_ref - x, orientation wrapped to (-pi, pi]."""
-        return kin.pose_error(self.x_ref, self.x)
+        return kin._pose_error(self.x_ref, self.x)
 
     def position_error(self) -> np.ndarray:
         """(N,) norm of the tracked position components of the error [m]."""
@@ -115,9 +125,23 @@ class ClikResult:
 
     @classmethod
     def load(cls, path) -> ClikResult:
+        """Read a run written by :meth:`save`, checked (scara.io.RUN_SCHEMA).
+
+        Raises:
+            RunFileError: the file is missing, corrupt or not a sound run (names the array).
+        """
         import json
 
-        a = load_npz(path, RUN_KEYS + ("scheme",))
+        from scara.errors import RunFileError
+
+        a = load_npz(path, RUN_KEYS + ("scheme",), nv=4)
+        if str(a["scheme"]) not in SCHEMES:
+            raise RunFileError(
+                f"{path}: array 'scheme' is {str(a['scheme'])[:40]!r}, not one of {SCHEMES}"
+            )
+        tracked = a.get("tracked", np.arange(4))
+        if len(set(tracked.tolist())) != len(tracked):
+            raise RunFileError(f"{path}: array 'tracked' repeats a component: {tracked.tolist()}")
         return cls(
             scheme=str(a["scheme"]),
             t=a["t"],
@@ -128,7 +152,7 @@ class ClikResult:
             x_ref=a["x_ref"],
             manipulability=a["manipulability"],
             manipulability_reduced=a.get("manipulability_reduced", np.zeros_like(a["t"])),
-            tracked=tuple(int(i) for i in a.get("tracked", np.arange(4))),
+            tracked=tuple(int(i) for i in tracked),
             gains=json.loads(str(a["gains"])) if "gains" in a else {},
         )
 
@@ -159,24 +183,46 @@ def solve(
         duration: run only the first ``duration`` seconds [s] (default: the whole trajectory).
         gains: ``K`` (and ``k0`` for the pseudoinverse), or ``KP`` and ``KD``; scalars mean a
             multiple of the identity. Missing gains take :data:`DEFAULT_GAINS`.
+
+    Raises:
+        InputError: a wrong argument (type, shape, non-finite; an unknown scheme).
+        GainError: a wrong gain or damping, or gains beyond the discrete stability bound.
+        NotScaraError: ``robot`` is not an R R P R SCARA.
+        ResourceError: the run's arrays would not fit in memory.
+        SingularityError, SimulationError: the run met a singularity or diverged (naming
+            the scheme, the time and the configuration).
     """
-    if scheme not in SCHEMES:
-        raise ScaraError(f"unknown CLIK scheme {scheme!r}; choose one of {', '.join(SCHEMES)}")
-    if not (np.isfinite(dt) and dt > 0):
-        raise GainError(f"dt must be a finite step > 0 s, got {dt!r}")
+    if not isinstance(scheme, str) or scheme not in SCHEMES:
+        raise InputError(
+            f"unknown CLIK scheme {scheme!r}; choose one of {', '.join(SCHEMES)} (argument scheme)"
+        )
+    robot = as_robot(robot)
+    if not isinstance(trajectory, Trajectory):
+        raise InputError(
+            "trajectory must be a scara.trajectory.Trajectory (scara.trajectory.load), "
+            f"got {type(trajectory).__name__}"
+        )
+    dt = as_scalar(dt, "dt", positive=True, unit="s")
+    sin_min = as_scalar(sin_min, "sin_min", positive=True)
+    if sin_min >= 1.0:
+        raise InputError(f"sin_min must be in (0, 1) (a bound on |sin th2|), got {sin_min:g}")
+    if progress is not None and not isinstance(progress, bool | np.bool_):
+        raise InputError(f"progress must be True or False, got {progress!r}")
     unknown = set(gains) - set(DEFAULT_GAINS[scheme])
     if unknown:
         raise GainError(
             f"{scheme} takes gains {sorted(DEFAULT_GAINS[scheme])}, not {sorted(unknown)}"
         )
-    if damping is not None and not (np.isfinite(damping) and damping > 0):
-        raise GainError(f"damping must be > 0 m (or None), got {damping!r}")
+    if damping is not None:
+        damping = gain_scalar(damping, "damping", unit="m")
+        if damping <= 0:
+            raise GainError(f"damping must be > 0 m (or None), got {damping!r}")
     g = {**DEFAULT_GAINS[scheme], **gains}
     geo = kin.geometry(robot)
     m = 3 if scheme == "pseudoinverse" else 4
-    mats = {k: as_gain_matrix(v, m if k != "k0" else 1, k) for k, v in g.items() if k != "k0"}
-    k0 = float(g.get("k0", 0.0))
-    if not np.isfinite(k0) or k0 < 0:
+    mats = {k: as_gain_matrix(v, m, k) for k, v in g.items() if k != "k0"}
+    k0 = gain_scalar(g.get("k0", 0.0), "k0")
+    if k0 < 0:
         raise GainError(f"k0 must be >= 0, got {k0!r}")
     if scheme in ("inverse", "pseudoinverse"):
         check_first_order_bound(mats["K"], dt, "K")
@@ -186,18 +232,19 @@ def solve(
     else:
         check_second_order_bound(mats["KP"], mats["KD"], dt)
 
-    span = trajectory.duration if duration is None else float(duration)
-    if not (np.isfinite(span) and span > 0):
-        raise ScaraError(f"duration must be > 0 s, got {duration!r}")
-    n = int(round(min(span, trajectory.duration) / dt)) + 1
+    span = trajectory.duration
+    if duration is not None:
+        span = min(span, as_scalar(duration, "duration", positive=True, unit="s"))
+    steps_f = span / dt
+    check_memory(
+        8.0 * (steps_f + 1) * CLIK_COLUMNS,
+        f"{scheme} CLIK ({span:g} s at dt = {dt:g} s, {steps_f + 1:.3g} steps)",
+    )
+    q_start = None if q0 is None else kin._check_q(robot, q0, "q0")
+    n = int(round(steps_f)) + 1
     t = np.arange(n) * dt
     ref = trajectory.sample(t)
-    q = (
-        kin.inverse_kinematics(robot, ref.x[0], trajectory.elbow)
-        if q0 is None
-        else np.array(q0, float)
-    )
-    q = kin._check_q(robot, q, "q0")
+    q = kin.inverse_kinematics(robot, ref.x[0], trajectory.elbow) if q_start is None else q_start
     # the per-step arithmetic runs in one compiled call (scara._kernels.clik_step) after
     # the Pinocchio calls
     model, data, fid = robot.model, robot.model.createData(), robot.ee_frame_id
@@ -242,11 +289,15 @@ def solve(
             D1, D2 = _jacobian_partials(model, data, q, fid, moving_joints)
         c = step(k, code, J6, placement.homogeneous, D1, D2, moving, S, R, K, C, Q, DQ, DDQ, X, JH)
         if c >= 0.0:
+            # a state that blew up is a divergence, not a singularity
+            _check_finite(scheme, t[: k + 1], Q[: k + 1], DQ[: k + 1], robot)
+            _check_finite(scheme, t[k : k + 1], q[None], dq[None], robot)
             raise SingularityError(
                 f"{scheme} CLIK: J_A is singular at t = {t[k]:.3f} s, "
-                f"q = {np.round(q, 6).tolist()} (closeness {c:.2e} < sin_min = {sin_min:g}); "
+                f"q = {_fmt(q)} (closeness {c:.2e} < sin_min = {sin_min:g}); "
                 "pass damping=... for a damped least-squares inverse"
             )
+    _check_finite(scheme, t, Q, DQ, robot)
     if scheme != "second_order":  # the velocity held over [t_k, t_k+1): its difference is ddq
         DDQ[:-1] = np.diff(DQ, axis=0) / dt
     W = np.abs(np.linalg.det(JH[:, :2, :2]))
@@ -265,6 +316,24 @@ def solve(
         tracked=(1, 2, 3) if scheme == "pseudoinverse" else (0, 1, 2, 3),
         gains={k: (np.asarray(v).tolist()) for k, v in g.items()},
     )
+
+
+def _check_finite(scheme: str, t: np.ndarray, Q: np.ndarray, DQ: np.ndarray, robot: Robot) -> None:
+    """A SimulationError naming the scheme, the first time and joint where q or dq is not finite."""
+    if np.isfinite(Q).all() and np.isfinite(DQ).all():
+        return
+    bad = ~(np.isfinite(Q) & np.isfinite(DQ))
+    k, i = (int(v) for v in np.argwhere(bad)[0])
+    raise SimulationError(
+        f"{scheme} CLIK diverged at t = {t[k]:.3f} s: joint {robot.joint_names[i]!r} is not "
+        f"finite (q = {_fmt(Q[k])}, dq = {_fmt(DQ[k])}); "
+        "likely cause: gains or damping too large for dt, or a reference out of reach"
+    )
+
+
+def _fmt(v: np.ndarray) -> str:
+    """A vector in 6 significant digits (np.round overflows to inf near 1e303)."""
+    return "[" + ", ".join(f"{float(x):.6g}" for x in v) + "]"
 
 
 def reduced_manipulability(robot: Robot, q: np.ndarray) -> float:
@@ -328,8 +397,8 @@ def reduced_manipulability_gradient(robot: Robot, q: np.ndarray) -> np.ndarray:
     variation along the unit velocity e_i (the pseudoinverse scheme's kernel uses the same
     compiled function).
     """
+    q = np.ascontiguousarray(kin._check_q(robot, q))
     m, d, fid = robot.model, robot.model.createData(), robot.ee_frame_id
-    q = np.ascontiguousarray(q, dtype=float)
     Jr = np.ascontiguousarray(pin.computeFrameJacobian(m, d, q, fid, LWA)[kin.ROWS][1:])
     A = Jr @ Jr.T
     w = math.sqrt(max(0.0, float(np.linalg.det(A))))

@@ -9,10 +9,15 @@ Parameter vector ``pi`` (:func:`parameters`): the 10 inertial parameters of each
 Pinocchio's order ``[m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz]`` (about the
 joint frame), then the armature of each joint, then the viscous friction of each joint.
 Coulomb friction, when the URDF gives one, is a known term outside ``pi``.
+
+Every public function checks its arguments (a :class:`~scara.Robot`, finite float vectors of
+the robot's size; :mod:`scara.validate`, about a microsecond each) and refuses a result that
+overflows to a non-finite value; the hot loops call Pinocchio directly instead.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,30 +25,59 @@ import pinocchio as pin
 from scipy.linalg import qr
 
 from scara import _kernels
-from scara.errors import ScaraError
+from scara.errors import InputError
 from scara.robot import Robot
+from scara.validate import as_int, as_numbers, as_robot, as_scalar, check_memory
 
 N_INERTIAL = 10  # inertial parameters per body
 
 
+def _vec(robot: Robot, x: object, name: str) -> np.ndarray:
+    """``x`` as a finite float vector (nv,) of ``robot`` (an InputError naming ``name``)."""
+    return as_numbers(x, (as_robot(robot).model.nv,), name)
+
+
+def _finite(out: np.ndarray, what: str, args: str) -> np.ndarray:
+    """``out`` if finite; else the finite inputs overflowed: an InputError naming them."""
+    if not math.isfinite(sum(np.ravel(out).tolist())) and not np.isfinite(out).all():
+        raise InputError(
+            f"{what} is not finite ({np.round(out, 6).tolist()}) although {args} are: "
+            "the inputs are too large for this model"
+        )
+    return out
+
+
 def mass_matrix(robot: Robot, q: np.ndarray) -> np.ndarray:
     """B(q) (nv, nv), symmetric, armature included [kg m^2, kg]."""
+    q = _vec(robot, q, "q")
     B = pin.crba(robot.model, robot.data, q)
     return np.triu(B) + np.triu(B, 1).T
 
 
 def coriolis_matrix(robot: Robot, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
     """C(q, dq) from Christoffel symbols: dB/dt - 2C is skew-symmetric."""
-    return np.array(pin.computeCoriolisMatrix(robot.model, robot.data, q, dq))
+    q, dq = _vec(robot, q, "q"), _vec(robot, dq, "dq")
+    C = np.array(pin.computeCoriolisMatrix(robot.model, robot.data, q, dq))
+    return _finite(C, "C(q, dq)", "q and dq")
 
 
 def gravity(robot: Robot, q: np.ndarray) -> np.ndarray:
     """g(q) (nv,) [N m, N]."""
+    q = _vec(robot, q, "q")
     return np.array(pin.computeGeneralizedGravity(robot.model, robot.data, q))
 
 
 def friction(robot: Robot, dq: np.ndarray) -> np.ndarray:
-    """Joint friction F_v dq + F_c sign(dq) (viscous, and Coulomb where the URDF gives it)."""
+    """Joint friction F_v dq + F_c sign(dq) (viscous, and Coulomb where the URDF gives it).
+
+    ``dq`` is one velocity (nv,) or a sequence of them (N, nv).
+    """
+    nv = as_robot(robot).model.nv
+    dq = as_numbers(dq, (nv,) if np.ndim(dq) <= 1 else (None, nv), "dq")
+    return _friction(robot, dq)
+
+
+def _friction(robot: Robot, dq: np.ndarray) -> np.ndarray:
     out = robot.viscous_friction * dq
     if np.any(robot.coulomb_friction):
         out = out + robot.coulomb_friction * np.sign(dq)
@@ -52,33 +86,41 @@ def friction(robot: Robot, dq: np.ndarray) -> np.ndarray:
 
 def inverse_dynamics(robot: Robot, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
     """tau = B ddq + C dq + g + friction (RNEA, armature included)."""
-    return np.array(pin.rnea(robot.model, robot.data, q, dq, ddq)) + friction(robot, dq)
+    q, dq, ddq = _vec(robot, q, "q"), _vec(robot, dq, "dq"), _vec(robot, ddq, "ddq")
+    tau = np.array(pin.rnea(robot.model, robot.data, q, dq, ddq)) + _friction(robot, dq)
+    return _finite(tau, "tau", "q, dq and ddq")
 
 
 def forward_dynamics(robot: Robot, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
     """ddq from tau (ABA, armature included, friction subtracted)."""
-    return np.array(pin.aba(robot.model, robot.data, q, dq, tau - friction(robot, dq)))
+    q, dq, tau = _vec(robot, q, "q"), _vec(robot, dq, "dq"), _vec(robot, tau, "tau")
+    ddq = np.array(pin.aba(robot.model, robot.data, q, dq, tau - _friction(robot, dq)))
+    return _finite(ddq, "ddq", "q, dq and tau")
 
 
 def kinetic_energy(robot: Robot, q: np.ndarray, dq: np.ndarray) -> float:
     """1/2 dq^T B(q) dq, rotor energy (armature) included [J]."""
-    return 0.5 * float(dq @ mass_matrix(robot, q) @ dq)
+    dq = _vec(robot, dq, "dq")
+    e = 0.5 * float(dq @ mass_matrix(robot, q) @ dq)
+    return float(_finite(np.array(e), "the kinetic energy", "q and dq"))
 
 
 def potential_energy(robot: Robot, q: np.ndarray) -> float:
     """Gravitational potential energy [J] (zero at the base frame)."""
+    q = _vec(robot, q, "q")
     return float(pin.computePotentialEnergy(robot.model, robot.data, q))
 
 
 def parameters(robot: Robot) -> np.ndarray:
     """pi: 10 inertial parameters per body, then armature, then viscous friction per joint."""
-    m = robot.model
+    m = as_robot(robot).model
     inertial = [m.inertias[j].toDynamicParameters() for j in range(1, m.njoints)]
     return np.concatenate(inertial + [np.asarray(m.armature), robot.viscous_friction])
 
 
 def parameter_names(robot: Robot) -> list[str]:
     """Names of the entries of :func:`parameters`."""
+    as_robot(robot)
     fields = ["m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz"]
     names = [f"{j}.{f}" for j in robot.joint_names for f in fields]
     return (
@@ -110,18 +152,24 @@ def regressor(
 
     ``out``, an (nv, 10 nb + 2 nv) array of zeros, is filled and returned (no allocation).
     """
-    m, d = robot.model, robot.data
+    m, d = as_robot(robot).model, robot.data
     nv = m.nv
     zero = np.zeros(nv)
     shape = (nv, N_INERTIAL * (m.njoints - 1) + 2 * nv)
-    Y = np.zeros(shape) if out is None else out
-    dq_r = np.ascontiguousarray(dq_r, dtype=float)
-    ddq_r = np.ascontiguousarray(ddq_r, dtype=float)
-    if Y.shape != shape or Y.dtype != np.float64 or dq_r.shape != (nv,) or ddq_r.shape != (nv,):
-        raise ScaraError(
-            f"regressor: dq_r and ddq_r must be ({nv},) and out a float array {shape}, got "
-            f"{dq_r.shape}, {ddq_r.shape} and {Y.shape}"
+    q, dq = _vec(robot, q, "q"), _vec(robot, dq, "dq")
+    dq_r = np.ascontiguousarray(_vec(robot, dq_r, "dq_r"))
+    ddq_r = np.ascontiguousarray(_vec(robot, ddq_r, "ddq_r"))
+    if out is None:
+        Y = np.zeros(shape)
+    elif type(out) is not np.ndarray or out.dtype != np.float64 or out.shape != shape:
+        raise InputError(
+            f"regressor: out must be a float64 array of shape {shape}, got "
+            f"{getattr(out, 'shape', type(out).__name__)} of {getattr(out, 'dtype', 'no dtype')}"
         )
+    elif not out.flags.c_contiguous or not out.flags.writeable:
+        raise InputError("regressor: out must be a writeable C-contiguous array")
+    else:
+        Y = out
     Yp, Ym = regressor_terms(m, d, q, POLAR_C * (dq + dq_r), 0.5 * (dq - dq_r), 0.5 * ddq_r, zero)
     _kernels.polarised_regressor(Yp, Ym, dq_r, ddq_r, Y)
     return Y
@@ -160,6 +208,7 @@ class BaseParameters:
 
     def reduce(self, pi: np.ndarray) -> np.ndarray:
         """pi_base from a full parameter vector."""
+        pi = as_numbers(pi, (len(self.independent) + len(self.dependent),), "pi")
         return pi[self.independent] + self.beta @ pi[self.dependent]
 
 
@@ -167,8 +216,15 @@ def base_parameters(
     robot: Robot, n_samples: int = 60, seed: int = 0, tol: float = 1e-8
 ) -> BaseParameters:
     """Identifiable parameters of ``robot`` from regressors stacked over random states."""
+    nv = as_robot(robot).model.nv
+    n_samples = as_int(n_samples, "n_samples", minimum=1)
+    seed = as_int(seed, "seed", minimum=0)
+    tol = as_scalar(tol, "tol", positive=True)
+    if tol >= 1.0:
+        raise InputError(f"tol must be in (0, 1) (relative to the largest pivot), got {tol:g}")
+    n_par = N_INERTIAL * (robot.model.njoints - 1) + 2 * nv
+    check_memory(8.0 * 3 * n_samples * nv * n_par, f"base_parameters with {n_samples} samples")
     rng = np.random.default_rng(seed)
-    nv = robot.model.nv
     lo = np.where(np.isfinite(robot.q_lower), robot.q_lower, -np.pi)
     hi = np.where(np.isfinite(robot.q_upper), robot.q_upper, np.pi)
     rows = [
@@ -192,8 +248,11 @@ def perturbed(robot: Robot, relative: float, seed: int = 0) -> Robot:
     The rotational inertia about the centre of mass is scaled as a whole, so it stays
     physical for ``relative < 1``.
     """
+    as_robot(robot)
+    relative = as_scalar(relative, "relative")
     if not 0.0 <= relative < 1.0:
-        raise ScaraError(f"relative perturbation must be in [0, 1), got {relative!r}")
+        raise InputError(f"relative perturbation must be in [0, 1), got {relative!r}")
+    seed = as_int(seed, "seed", minimum=0)
     rng = np.random.default_rng(seed)
     other = robot.copy()
     for j in range(1, other.model.njoints):

@@ -1,10 +1,35 @@
-"""Gain matrices: conversion, positive definiteness and discrete-time stability bounds."""
+"""Gain matrices: conversion, positive definiteness and discrete-time stability bounds.
+
+A gain is a real number or an array of real numbers: a string, a boolean, None, a ragged list
+or a non-finite entry is a :class:`~scara.errors.GainError` naming the gain.
+"""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from scara.errors import GainError
+from scara.errors import GainError, InputError
+from scara.validate import as_numbers, as_scalar
+
+
+def gain_values(value: object, name: str) -> np.ndarray:
+    """``value`` as a finite float array of any shape, or a GainError naming gain ``name``."""
+    try:
+        return as_numbers(value, None, f"gain {name}")
+    except InputError as exc:
+        raise GainError(str(exc)) from None
+
+
+def gain_scalar(
+    value: object, name: str, positive: bool = False, nonnegative: bool = False, unit: str = ""
+) -> float:
+    """``value`` as one finite float (``positive``: > 0, ``nonnegative``: >= 0), else GainError."""
+    try:
+        return as_scalar(value, name, positive=positive, nonnegative=nonnegative, unit=unit)
+    except InputError as exc:
+        raise GainError(f"gain {exc}") from None
 
 
 def as_gain_matrix(
@@ -16,7 +41,7 @@ def as_gain_matrix(
         GainError: wrong shape, non-finite, not symmetric, or not positive definite
             (positive semi-definite with ``allow_zero``).
     """
-    a = np.asarray(value, dtype=float)
+    a = gain_values(value, name)
     if a.ndim == 0:
         K = float(a) * np.eye(n)
     elif a.shape == (n,):
@@ -25,8 +50,6 @@ def as_gain_matrix(
         K = a.copy()
     else:
         raise GainError(f"gain {name} must be a scalar, ({n},) or ({n}, {n}); got shape {a.shape}")
-    if not np.all(np.isfinite(K)):
-        raise GainError(f"gain {name} has non-finite entries: {K.tolist()}")
     if not np.allclose(K, K.T, atol=1e-12):
         raise GainError(f"gain {name} must be symmetric, got {K.tolist()}")
     lo = float(np.linalg.eigvalsh(K).min())
@@ -48,8 +71,13 @@ def check_first_order_bound(K: np.ndarray, dt: float, name: str, note: str = "")
 
 
 def second_order_spectral_radius(kp: float, kd: float, dt: float) -> float:
-    """Spectral radius of e'' = -kd e' - kp e with ddq held over dt and integrated exactly."""
+    """Spectral radius of e'' = -kd e' - kp e with ddq held over dt and integrated exactly.
+
+    inf when the gains are so large that the map overflows (unstable, not an error here).
+    """
     A = np.array([[1 - kp * dt * dt / 2, dt - kd * dt * dt / 2], [-kp * dt, 1 - kd * dt]])
+    if not np.isfinite(A).all():
+        return math.inf
     return float(np.max(np.abs(np.linalg.eigvals(A))))
 
 
@@ -57,7 +85,7 @@ def check_second_order_bound(KP: np.ndarray, KD: np.ndarray, dt: float) -> None:
     """Each axis of the discretised e'' + KD e' + KP e = 0 must be stable (radius < 1)."""
     for kp, kd in zip(np.linalg.eigvalsh(KP), np.linalg.eigvalsh(KD)):
         rho = second_order_spectral_radius(float(kp), float(kd), dt)
-        if rho >= 1.0:
+        if not rho < 1.0:  # NaN-safe
             raise GainError(
                 f"gains KP = {kp:g}, KD = {kd:g} are beyond the discrete stability bound for "
                 f"dt = {dt:g} s (spectral radius {rho:.4g} >= 1; KD dt = {kd * dt:g} must stay "

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from scara import kinematics as kin
-from scara.errors import NotScaraError
+from scara.errors import NotScaraError, ScaraError
 from scara.robot import Robot
 
 
@@ -80,6 +80,8 @@ def describe(robot: Robot) -> str:
         dh = dh_table(robot)
     except NotScaraError as exc:
         parts += ["", f"DH table: not a SCARA ({exc})"]
+    except ScaraError as exc:  # a SCARA whose geometry the DH table cannot express
+        parts += ["", f"DH table: unavailable ({exc})"]
     else:
         rows = [[r["link"], r["a"], r["alpha"], r["d"], r["theta"]] for r in dh]
         parts += [

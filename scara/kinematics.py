@@ -17,8 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from scara.errors import NotScaraError, ScaraError, UnreachablePoseError
+from scara.errors import InputError, NotScaraError, UnreachablePoseError
 from scara.robot import Robot
+from scara.validate import as_numbers, as_robot
 
 __all__ = [
     "Ellipsoid",
@@ -73,6 +74,7 @@ def geometry(robot: Robot) -> ScaraGeometry:
     cached = getattr(robot, "_scara_geometry", None)
     if cached is not None:
         return cached
+    as_robot(robot)
     model = robot.model
     kinds = "".join(robot.joint_kind(i) for i in range(robot.nq))
     if kinds != "RRPR":
@@ -113,16 +115,17 @@ def geometry(robot: Robot) -> ScaraGeometry:
 
 
 def _check_q(robot: Robot, q: np.ndarray, name: str = "q") -> np.ndarray:
-    q = np.asarray(q, dtype=float)
-    if q.shape != (robot.nq,):
-        raise ScaraError(f"{name} must have shape ({robot.nq},), got {q.shape}")
-    if not np.all(np.isfinite(q)):
-        raise ScaraError(f"{name} has non-finite entries: {q.tolist()}")
-    return q
+    """``q`` as a finite float vector (nq,) of ``robot``, or an InputError naming ``name``."""
+    return as_numbers(q, (as_robot(robot).model.nq,), name)
 
 
 def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
-    """Wrap angles to (-pi, pi]."""
+    """Wrap angles [rad] (any shape, finite) to (-pi, pi]."""
+    return _wrap(as_numbers(a, None, "angle"))
+
+
+def _wrap(a: np.ndarray | float) -> np.ndarray | float:
+    """:func:`wrap_angle` without checks (NaN stays NaN), for arrays the package built."""
     return np.pi - np.mod(np.pi - np.asarray(a), 2 * np.pi)
 
 
@@ -171,14 +174,29 @@ def wrap_float(a: float) -> float:
 
 def pose_error(x_ref: np.ndarray, x: np.ndarray) -> np.ndarray:
     """x_ref - x for poses (..., 4), the orientation component wrapped to (-pi, pi]."""
+    a, b = _poses(x_ref, "x_ref"), _poses(x, "x")
+    if a.shape != b.shape:
+        raise InputError(f"x_ref and x must have the same shape, got {a.shape} and {b.shape}")
+    return _pose_error(a, b)
+
+
+def _pose_error(x_ref: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """:func:`pose_error` without checks, for arrays the package built (NaN stays NaN)."""
     e = np.array(x_ref, dtype=float) - x
-    e[..., 3] = wrap_angle(e[..., 3])
+    e[..., 3] = _wrap(e[..., 3])
     return e
+
+
+def _poses(x: object, name: str) -> np.ndarray:
+    a = as_numbers(x, None, name)
+    if a.ndim == 0 or a.shape[-1] != 4:
+        raise InputError(f"{name} must be poses [x, y, z, phi] of shape (..., 4), got {a.shape}")
+    return a
 
 
 def unwrap_phi(x: np.ndarray) -> np.ndarray:
     """Copy of an (N, 4) pose sequence with phi unwrapped along the sequence."""
-    x = np.array(x, dtype=float)
+    x = np.array(as_numbers(x, (None, 4), "x"))
     x[:, 3] = np.unwrap(x[:, 3])
     return x
 
@@ -220,9 +238,7 @@ def inverse_kinematics(robot: Robot, x: np.ndarray, elbow: str = "positive") -> 
         UnreachablePoseError: the point is outside the annulus the arm reaches, or a joint
             would leave its limits.
     """
-    x = np.asarray(x, dtype=float)
-    if x.shape != (4,) or not np.all(np.isfinite(x)):
-        raise ScaraError(f"pose must be 4 finite numbers [x, y, z, phi], got {x!r}")
+    x = as_numbers(x, (4,), "x (pose [x, y, z, phi])")
     return inverse_kinematics_many(robot, x[None, :], elbow)[0]
 
 
@@ -232,11 +248,9 @@ def inverse_kinematics_many(robot: Robot, X: np.ndarray, elbow: str = "positive"
     Raises:
         UnreachablePoseError: for the first unreachable row, naming it.
     """
-    if elbow not in ("positive", "negative"):
-        raise ScaraError(f"elbow must be 'positive' or 'negative', got {elbow!r}")
-    X = np.asarray(X, dtype=float)
-    if X.ndim != 2 or X.shape[1] != 4 or not np.all(np.isfinite(X)):
-        raise ScaraError(f"poses must be an (N, 4) array of finite numbers, got shape {X.shape}")
+    if not isinstance(elbow, str) or elbow not in ("positive", "negative"):
+        raise InputError(f"elbow must be 'positive' or 'negative', got {elbow!r}")
+    X = as_numbers(X, (None, 4), "X (poses [x, y, z, phi])")
     geo = geometry(robot)
     a1, a2 = geo.a1, geo.a2
     px, py = X[:, 0] - geo.base_xy[0], X[:, 1] - geo.base_xy[1]
@@ -276,7 +290,7 @@ def inverse_kinematics_many(robot: Robot, X: np.ndarray, elbow: str = "positive"
 
 def _shift_into(a: np.ndarray, lo: float, hi: float) -> np.ndarray:
     """Shift angles by whole turns into [lo, hi] where one fits (else leave them wrapped)."""
-    a = np.asarray(wrap_angle(a), dtype=float)
+    a = np.asarray(_wrap(a), dtype=float)
     out = a.copy()
     placed = (a >= lo) & (a <= hi)
     for k in (1, -1, 2, -2):

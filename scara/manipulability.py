@@ -13,6 +13,7 @@ import numpy as np
 
 from scara import kinematics as kin
 from scara.robot import Robot
+from scara.validate import as_int, as_scalar, check_memory
 
 SINGULAR_RTOL = 1e-12  # sigma_i / sigma_max below which a force semi-axis is infinite
 
@@ -37,6 +38,9 @@ class Ellipsoid:
 
     def outline(self, n: int = 200, scale: float = 1.0) -> np.ndarray:
         """(n, 2) points on the ellipse, centred at ``center`` and scaled by ``scale``."""
+        n = as_int(n, "n", minimum=2)
+        scale = as_scalar(scale, "scale", nonnegative=True)
+        check_memory(8.0 * n * 8, f"an ellipse outline of {n} points")
         t = np.linspace(0.0, 2 * np.pi, n)
         circle = np.stack([np.cos(t), np.sin(t)])
         return (
@@ -63,6 +67,7 @@ def singularity_distance(robot: Robot, q: np.ndarray) -> float:
 
 def is_singular(robot: Robot, q: np.ndarray, tol: float = 1e-6) -> bool:
     """True when :func:`singularity_distance` is below ``tol`` [m/rad]."""
+    tol = as_scalar(tol, "tol", nonnegative=True, unit="m/rad")
     return singularity_distance(robot, q) < tol
 
 

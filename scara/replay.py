@@ -3,27 +3,35 @@
 The arm is drawn from the URDF's visual geometry (boxes and cylinders, read with yourdfpy)
 and moved with Pinocchio's frame placements; a scrubbable Meshcat animation carries the
 motion. The desired path is a line, the actual end-effector trail a second line, and an
-optional translucent ghost shows the reference configuration. This is the only module
-that imports meshcat.
+optional translucent ghost shows the reference configuration. A standalone HTML is built
+in-process (``scara._meshcat_static``, no server); the live viewer's server listens on
+127.0.0.1 and ends with this process (``scara._meshcat_server``). These three modules are the
+only ones that import meshcat.
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
+import signal
 import sys
+import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import yourdfpy
 
+from scara import _meshcat_server
 from scara import kinematics as kin
-from scara.errors import ScaraError, UnreachablePoseError
+from scara.errors import RunFileError, ScaraError, UnreachablePoseError
 from scara.io import load_npz, write_text
 from scara.robot import Robot, load_robot
 
 FPS = 25  # animation frames per second of playback
+MAX_FRAMES = 30_000  # 20 min of playback; a frame (arm and ghost) is ~2 kB of HTML, ~1 ms to build
 RX90 = np.array(
     [[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]]
 )  # Meshcat cylinders lie along y
@@ -96,9 +104,8 @@ def build_scene(
     """Fill ``vis`` with the arm, the paths and the animation of ``run``; returns the frame count."""
     mc = _meshcat()
     g = mc.geometry
-    if not (np.isfinite(speed) and speed > 0):
-        raise ScaraError(f"speed must be > 0, got {speed!r}")
     t, q = run["t"], run["q"]
+    n_frames = frame_count(t, speed)
     if q.ndim != 2 or q.shape[1] != robot.nq:
         raise ScaraError(f"the run has q of shape {q.shape}; the robot has {robot.nq} joints")
     visuals = _visuals(robot)
@@ -135,8 +142,6 @@ def build_scene(
         "position", [1.4 * reach, 1.0 * geo.d0, 1.8 * reach]
     )
 
-    duration = float(t[-1] - t[0])
-    n_frames = max(2, int(duration / speed * FPS) + 1)
     frame_times = np.linspace(t[0], t[-1], n_frames)
     idx = np.clip(np.searchsorted(t, frame_times), 0, len(t) - 1)
     anim = mc.animation.Animation(default_framerate=FPS)
@@ -153,6 +158,37 @@ def build_scene(
             vis[f"ghost/{link}"].set_transform(T)
     vis.set_animation(anim, play=True, repetitions=1)
     return n_frames
+
+
+def frame_count(t: np.ndarray, speed: float = 1.0, source: str = "the run") -> int:
+    """Animation frames for the span of ``t`` [s] played ``speed`` times faster, at :data:`FPS`.
+
+    Raises:
+        ScaraError: ``speed`` is not a finite positive number.
+        RunFileError: ``t`` has no finite span, or the replay would need more than
+            :data:`MAX_FRAMES` frames (checked before any frame is built).
+    """
+    try:
+        ok = bool(np.isfinite(speed) and speed > 0)
+    except TypeError:
+        ok = False
+    if not ok:
+        raise ScaraError(f"speed must be a finite number > 0, got {speed!r}")
+    if np.ndim(t) != 1 or len(t) == 0:
+        raise RunFileError(f"{source}: t must be a non-empty 1-D array, got shape {np.shape(t)}")
+    t0, t1 = float(t[0]), float(t[-1])
+    duration = t1 - t0  # [s]
+    if not (np.isfinite(duration) and duration >= 0):
+        raise RunFileError(f"{source}: t runs from {t0:g} to {t1:g} s, not a finite span")
+    n = duration / speed * FPS + 1
+    if n > MAX_FRAMES:
+        frames = f"{int(n):,}" if n < 1e15 else f"{n:.3g}"
+        raise RunFileError(
+            f"{source}: replaying {duration:g} s at speed {speed:g} needs {frames} animation"
+            f" frames ({FPS} per second of playback), more than the limit of {MAX_FRAMES:,}"
+            f" ({(MAX_FRAMES - 1) / FPS:g} s of playback); raise --speed or replay a shorter run"
+        )
+    return max(2, int(n))
 
 
 def _ghost_configurations(robot: Robot, run: Mapping[str, np.ndarray]) -> np.ndarray | None:
@@ -176,36 +212,55 @@ def _ghost_configurations(robot: Robot, run: Mapping[str, np.ndarray]) -> np.nda
 def write_replays(
     runs: Mapping[str, Path], out_dir: Path, robot: Robot | None = None
 ) -> list[Path]:
-    """One standalone HTML replay per run file (one Meshcat server for all)."""
+    """One standalone HTML replay per run file, built in-process (no server, no socket)."""
     robot = robot or load_robot()
-    vis = _visualizer()
     paths = []
-    try:
-        for name, npz in runs.items():
-            run = load_npz(npz, ("t", "q"))
-            build_scene(vis, robot, run)
-            paths.append(write_text(Path(out_dir) / f"{name}.html", vis.static_html()))
-    finally:
-        _close(vis)
+    for name, npz in runs.items():
+        run = load_npz(npz, ("t", "q"))
+        frame_count(run["t"], source=str(npz))  # as build_scene does, with the file's name
+        vis = _static_visualizer()
+        build_scene(vis, robot, run)
+        paths.append(write_text(Path(out_dir) / f"{name}.html", vis.static_html()))
     return paths
 
 
-def _visualizer():
-    """A Meshcat visualizer with its server on 127.0.0.1 (its start-up banner silenced)."""
-    import contextlib
-    import io
+def _static_visualizer():
+    """A Meshcat visualizer that records its scene for ``static_html()``; it starts no server."""
+    from scara._meshcat_static import RecordingWindow
 
-    mc = _meshcat()
+    return _meshcat().Visualizer(window=RecordingWindow())
+
+
+def _live_visualizer(zmq_url: str):
+    """A Meshcat visualizer connected to the server at ``zmq_url`` (its banner silenced)."""
+    import zmq
+
     with contextlib.redirect_stdout(io.StringIO()):
-        return mc.Visualizer()
+        vis = _meshcat().Visualizer(zmq_url=zmq_url)
+    vis.window.zmq_socket.setsockopt(zmq.LINGER, 0)  # exit without waiting on a dead server
+    return vis
 
 
-def _close(vis) -> None:
+@contextlib.contextmanager
+def _sigterm_as_exit() -> Iterator[None]:
+    """Turn SIGTERM into ``SystemExit(143)`` so that ``finally`` blocks run and stop the server.
+
+    Only where SIGTERM still has its default action: the ``scara`` command installs its own
+    handler (which raises ``scara.cli.Terminated``) and that one is kept.
+    """
+
+    def handler(signum: int, frame: object) -> None:
+        raise SystemExit(128 + signum)
+
+    main_thread = threading.current_thread() is threading.main_thread()
+    if not main_thread or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, handler)
     try:
-        vis.window.server_proc.kill()
-        vis.window.server_proc.wait(timeout=5)
-    except Exception:  # the server may already be gone
-        pass
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def replay_file(
@@ -214,22 +269,44 @@ def replay_file(
     speed: float = 1.0,
     urdf: str | Path | None = None,
     ghost: bool = True,
+    host: str = "127.0.0.1",
 ) -> None:
-    """``scara replay``: a run file in Meshcat, live on 127.0.0.1 or as a standalone HTML."""
+    """``scara replay``: a run file as a standalone HTML (no server), or live in the browser.
+
+    The live viewer's web server listens on ``host`` (127.0.0.1 unless the user widens it,
+    with a warning); its ZeroMQ port is always on 127.0.0.1. The server stops when this
+    function returns, on Ctrl-C and on SIGTERM, and by itself if this process is killed.
+    """
     data = load_npz(run, ("t", "q"))
+    n = frame_count(data["t"], speed, source=str(run))
+    loopback = _meshcat_server.is_loopback(host)
     robot = load_robot(urdf)
-    vis = _visualizer()
-    try:
-        n = build_scene(vis, robot, data, speed=speed, ghost=ghost)
-        if html is not None:
-            write_text(Path(html), vis.static_html())
-            print(f"wrote {html} ({n} frames; open it in a browser, works offline)")
-            return
-        print(f"Meshcat replay of {run} at {vis.url()}  ({n} frames) - press Ctrl-C to stop")
-        sys.stdout.flush()
-        while True:
-            time.sleep(1.0)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        _close(vis)
+    if html is not None:
+        vis = _static_visualizer()
+        build_scene(vis, robot, data, speed=speed, ghost=ghost)
+        write_text(Path(html), vis.static_html())
+        print(f"wrote {html} ({n} frames; open it in a browser, works offline)")
+        return
+    with _sigterm_as_exit():
+        server = _meshcat_server.start_server(host)
+        vis = None
+        try:
+            if not loopback:
+                print(
+                    f"scara: warning: the Meshcat viewer at {server.web_url} is open beyond"
+                    " loopback",
+                    file=sys.stderr,
+                )
+            vis = _live_visualizer(server.zmq_url)
+            build_scene(vis, robot, data, speed=speed, ghost=ghost)
+            print(f"Meshcat replay of {run} at {server.web_url}  ({n} frames) - Ctrl-C to stop")
+            sys.stdout.flush()
+            while server.proc.poll() is None:
+                time.sleep(0.5)
+            raise ScaraError(f"the Meshcat server exited with status {server.proc.returncode}")
+        except KeyboardInterrupt:
+            pass
+        finally:
+            if vis is not None:
+                vis.window.zmq_socket.close(linger=0)
+            server.stop()

@@ -1,14 +1,20 @@
 """Load a robot from its URDF: Pinocchio model, motor data and end-effector frame.
 
-The URDF is read twice, for two different purposes: yourdfpy parses and validates the
-kinematic tree and the inertial blocks, and lxml reads the ``<transmission>`` blocks with
-their extension elements (``<rotorInertia>``, ``<viscousFriction>``), which yourdfpy does
-not keep. Pinocchio then builds the model from the same XML text.
+The file is read once; every parser sees the same bytes. lxml checks the raw XML first
+(:mod:`scara.urdf_check`: no DTD, size limits, one tree, finite plain numbers, sane joint
+limits); yourdfpy parses the kinematic tree and the inertial blocks; lxml reads the
+``<transmission>`` blocks with their extension elements (``<rotorInertia>``,
+``<viscousFriction>``), which yourdfpy does not keep. Pinocchio then builds the model from
+the same text, with urdfdom's stderr captured, and the model is cross-checked against what
+yourdfpy read (:mod:`scara.urdf_build`).
 """
 
 from __future__ import annotations
 
 import copy
+import math
+import numbers
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -16,8 +22,10 @@ import numpy as np
 import pinocchio as pin
 from lxml import etree
 
-from scara.errors import FrameNotFoundError, MotorDataError, ScaraError, UrdfError
+from scara.errors import FrameNotFoundError, InputError, MotorDataError, UrdfError
 from scara.urdf import check_inertials, parse_urdf
+from scara.urdf_build import build_model, cross_check
+from scara.urdf_check import MAX_MAGNITUDE, parse_numbers
 
 #: The reference SCARA shipped with the project.
 DEFAULT_URDF = Path(__file__).resolve().parent.parent / "robots" / "scara" / "scara.urdf"
@@ -101,7 +109,7 @@ def load_robot(
 
     Args:
         urdf: path of the URDF; ``None`` loads the reference SCARA.
-        payload: point mass added at ``ee_frame`` [kg], >= 0.
+        payload: point mass added at ``ee_frame`` [kg], 0 <= payload <= 1e9.
         ee_frame: name of the end-effector frame (a link or joint name).
         strict: if True (the SCARA's own URDFs), every movable joint needs a
             ``<transmission>`` with gear ratio, rotor inertia and viscous friction, and every
@@ -110,24 +118,20 @@ def load_robot(
             links (mass 0 and a zero tensor) are accepted.
 
     Raises:
-        UrdfError: missing file, malformed XML, not a URDF, non-physical inertial data.
+        UrdfError: missing or unreadable file, malformed XML, a DTD, not a URDF, more links,
+            joints or depth than :mod:`scara.urdf_check` allows, a non-finite or malformed
+            number, reversed or zero limits, a zero axis, non-physical inertial data, a
+            model that differs from the file (the message names the element).
         MotorDataError: missing, negative or contradictory motor data.
         FrameNotFoundError: ``ee_frame`` is not a frame of the model.
-        ScaraError: negative payload.
+        InputError: a wrong type for an argument, or a negative or non-finite payload.
     """
-    path = Path(urdf) if urdf is not None else DEFAULT_URDF
-    if not np.isfinite(payload) or payload < 0.0:
-        raise ScaraError(f"payload must be a finite mass >= 0 kg, got {payload!r}")
-    xml, doc = parse_urdf(path)
+    path, payload = _check_arguments(urdf, payload, ee_frame, strict)
+    xml, doc = parse_urdf(path, strict)
     check_inertials(doc, path, allow_massless=not strict)
-    try:
-        model = pin.buildModelFromXML(xml)
-    except (RuntimeError, ValueError) as exc:
-        raise UrdfError(f"Pinocchio cannot build a model: {exc}", path) from exc
-    if model.nq != model.nv or model.nq == 0:
-        raise UrdfError(
-            f"expected a fixed-base arm with 1-DOF joints, got nq={model.nq}, nv={model.nv}", path
-        )
+    model, note = build_model(xml, path)
+    _check_joint_kinds(model, doc, path, note)
+    cross_check(model, doc, path, note)
 
     names = [model.names[i] for i in range(1, model.njoints)]
     joints = {j.name: j for j in doc.joints}
@@ -178,6 +182,54 @@ def load_robot(
     )
 
 
+def _check_joint_kinds(model: pin.Model, doc: object, path: Path, note: str) -> None:
+    """A fixed-base arm of 1-DOF joints: name the first joint that is not one."""
+    said = f" (urdfdom: {note})" if note else ""
+    kinds = {j.name: j.type for j in getattr(doc, "joints", [])}
+    for i in range(1, model.njoints):
+        joint = model.joints[i]
+        if joint.nq != 1 or joint.nv != 1:
+            name = model.names[i]
+            raise UrdfError(
+                f"joint {name!r} ({kinds.get(name, joint.shortname())}) has nq={joint.nq}, "
+                f"nv={joint.nv}: expected a fixed-base arm with 1-DOF joints (revolute or "
+                f"prismatic){said}",
+                path,
+            )
+    if model.nq == 0:
+        raise UrdfError(
+            f"expected a fixed-base arm with 1-DOF joints, got no movable joint{said}", path
+        )
+
+
+def _check_arguments(
+    urdf: object, payload: object, ee_frame: object, strict: object
+) -> tuple[Path, float]:
+    """The URDF path and the payload, or :class:`InputError` for a wrong type or value."""
+    if urdf is None:
+        path = DEFAULT_URDF
+    elif isinstance(urdf, str | os.PathLike) and not isinstance(urdf, bytes):
+        path = Path(urdf)
+    else:
+        raise InputError(f"urdf must be a path (str or pathlib.Path) or None, got {_brief(urdf)}")
+    if isinstance(payload, bool) or not isinstance(payload, numbers.Real):
+        raise InputError(f"payload must be a finite mass >= 0 kg, got {_brief(payload)}")
+    if not math.isfinite(float(payload)) or float(payload) < 0.0:
+        raise InputError(f"payload must be a finite mass >= 0 kg, got {float(payload)!r}")
+    if float(payload) > MAX_MAGNITUDE:
+        raise InputError(f"payload must be at most {MAX_MAGNITUDE:g} kg, got {float(payload):g}")
+    if not isinstance(ee_frame, str) or not ee_frame:
+        raise InputError(f"ee_frame must be a frame name (a non-empty str), got {_brief(ee_frame)}")
+    if not isinstance(strict, bool | np.bool_):
+        raise InputError(f"strict must be True or False, got {_brief(strict)}")
+    return path, float(payload)
+
+
+def _brief(x: object) -> str:
+    text = repr(x)
+    return f"{type(x).__name__} {text[:60]}{'...' if len(text) > 60 else ''}"
+
+
 def _attr_float(obj: object, name: str) -> float | None:
     value = getattr(obj, name, None) if obj is not None else None
     return None if value is None else float(value)
@@ -187,7 +239,7 @@ def _read_motors(
     xml: str, path: Path, names: list[str], joints: dict, required: bool
 ) -> dict[str, tuple[float, float, float]]:
     """Gear ratio, rotor inertia and motor friction per joint from ``<transmission>``."""
-    root = etree.fromstring(xml.encode())
+    root = etree.fromstring(xml.encode(), etree.XMLParser(resolve_entities=False, no_network=True))
     found: dict[str, tuple[float, float, float]] = {}
     for tr in root.findall("transmission"):
         joint_el = tr.find("joint")
@@ -200,6 +252,12 @@ def _read_motors(
         if jname not in joints:
             raise MotorDataError(
                 f"transmission {tr.get('name')!r} names unknown joint {jname!r}", path
+            )
+        if required and jname not in names:
+            raise MotorDataError(
+                f"transmission {tr.get('name')!r} drives joint {jname!r}, which is "
+                f"{joints[jname].type}: motors belong to revolute or prismatic joints",
+                path,
             )
         if jname in found:
             raise MotorDataError(f"joint {jname!r} has two transmissions", path)
@@ -218,12 +276,11 @@ def _read_motors(
                     f"transmission {tr.get('name')!r} (joint {jname!r}): <actuator> has no <{tag}>",
                     path,
                 )
+            what = f"transmission {tr.get('name')!r} (joint {jname!r}) <{tag}>"
             try:
-                v = float(el.text)
-            except ValueError:
-                raise MotorDataError(
-                    f"joint {jname!r}: <{tag}> is not a number: {el.text!r}", path
-                ) from None
+                (v,) = parse_numbers((el.text or "").strip(), what, path)
+            except UrdfError as exc:
+                raise MotorDataError(str(exc).removeprefix(f"{path}: "), path) from None
             if not np.isfinite(v) or v < 0 or (tag == "mechanicalReduction" and v == 0):
                 allowed = "> 0" if tag == "mechanicalReduction" else ">= 0"
                 raise MotorDataError(f"joint {jname!r}: <{tag}> = {v:g}, must be {allowed}", path)

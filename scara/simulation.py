@@ -24,13 +24,21 @@ import pinocchio as pin
 from scara import _kernels
 from scara import kinematics as kin
 from scara.control.base import Controller
-from scara.errors import ScaraError, SimulationError
+from scara.errors import InputError, ScaraError, SimulationError, SingularityError
 from scara.io import load_npz, save_npz
 from scara.robot import Robot
+from scara.validate import as_int, as_numbers, as_robot, as_scalar, check_memory
 
 RUN_KEYS = ("t", "q", "dq", "ddq", "tau", "x", "x_ref")
 ENERGY_FACTOR = 100.0
 CHECK_EVERY = 10  # control steps between divergence checks (10 ms at 1 kHz)
+#: float64 values per control step that simulate allocates besides the controller's:
+#: Q, DQ, DDQ, TAU and q_ref (nv each) are counted apart; the placements H (16), t (1),
+#: the poses X and their temporaries (8)
+SIM_COLUMNS = 16 + 1 + 8
+#: RK4 substeps per control step at most: dt / 1000 is far below where RK4's error
+#: (h^4) meets double precision at any sensible dt
+MAX_SUBSTEPS = 1000
 
 
 @dataclass
@@ -67,7 +75,7 @@ class SimResult:
 
     def error(self) -> np.ndarray:
         """(N, 4) pose error x_ref - x (orientation wrapped)."""
-        return kin.pose_error(self.x_ref, self.x)
+        return kin._pose_error(self.x_ref, self.x)
 
     def metrics(self) -> dict[str, object]:
         """Tracking errors, joint error, peak torque against the limit, chattering."""
@@ -109,10 +117,20 @@ class SimResult:
 
     @classmethod
     def load(cls, path) -> SimResult:
+        """Read a run written by :meth:`save`, checked (scara.io.RUN_SCHEMA).
+
+        Raises:
+            RunFileError: the file is missing, corrupt or not a sound run (names the array).
+        """
         import json
 
+        from scara.errors import RunFileError
+
         a = load_npz(path, RUN_KEYS + ("tau", "meta"))
-        meta = json.loads(str(a["meta"]))
+        meta = json.loads(str(a["meta"]))  # a JSON object: checked by load_npz
+        for key, kind in (("name", str), ("controller", str), ("gains", dict)):
+            if key in meta and not isinstance(meta[key], kind):
+                raise RunFileError(f"{path}: array 'meta': {key!r} must be a {kind.__name__}")
         nv = a["q"].shape[1]
         return cls(
             t=a["t"],
@@ -157,34 +175,35 @@ def simulate(
         progress: show a tqdm bar; default only when stderr is a terminal.
         disturbance: constant external joint torque (nv,) acting on the plant, unknown to the
             controller [N m, N].
+        name: the run's name, in the progress bar, the result and every error message.
+
+    Raises:
+        InputError: a wrong argument (type, shape, non-finite), a plant with other joints
+            than the controller's model, or a reference of the wrong type.
+        NotScaraError: a pose-based controller (or one built for a SCARA) on another arm.
+        ResourceError: the run's arrays would not fit in memory.
+        GainError: gains the sampled loop cannot keep stable at this ``dt``.
+        SimulationError, SingularityError: the run diverged (naming the run, time, state).
     """
-    if not (np.isfinite(dt) and dt > 0):
-        raise ScaraError(f"dt must be a finite step > 0 s, got {dt!r}")
-    if not isinstance(substeps, int) or substeps < 1:
-        raise ScaraError(f"substeps must be an integer >= 1, got {substeps!r}")
-    if duration is None:
-        duration = getattr(reference, "duration", None)
-        if duration is None and hasattr(reference, "t"):
-            duration = float(reference.t[-1])
-    if duration is None or not (np.isfinite(duration) and duration > 0):
-        raise ScaraError(f"duration must be > 0 s (or given by the reference), got {duration!r}")
-    n = int(round(duration / dt)) + 1
+    plant = as_robot(plant, "plant")
+    label, dt, substeps, n, q_start, dq_start, d_ext = _checked_arguments(
+        plant, controller, reference, dt, duration, substeps, q0, dq0, progress, name, disturbance
+    )
+    nv = plant.model.nv
     t = np.arange(n) * dt
     controller.prepare(reference, t)
     q_init, dq_init = controller.initial_state()
-    q = np.array(q_init if q0 is None else q0, dtype=float)
-    dq = np.array(dq_init if dq0 is None else dq0, dtype=float)
-
+    q = np.array(q_init if q_start is None else q_start, dtype=float)
+    dq = np.array(dq_init if dq_start is None else dq_start, dtype=float)
     model, data = plant.model, plant.model.createData()
-    nv = model.nv
     if (
         q.shape != (nv,)
         or dq.shape != (nv,)
         or not (np.isfinite(q).all() and np.isfinite(dq).all())
     ):
-        raise ScaraError(
-            f"the initial state must be {nv} finite positions and velocities, got q0 = "
-            f"{q.tolist()}, dq0 = {dq.tolist()}"
+        raise InputError(
+            f"run {label!r}: the initial state must be {nv} finite positions and velocities, "
+            f"got q0 = {q.tolist()}, dq0 = {dq.tolist()}"
         )
     lo, hi = plant.q_lower, plant.q_upper
     span = np.where(np.isfinite(hi - lo), hi - lo, np.inf)
@@ -192,9 +211,6 @@ def simulate(
     B0 = np.diag(pin.crba(model, data, q))
     vlim = np.where(np.isfinite(plant.velocity_limit), plant.velocity_limit, 10.0)
     e_max = ENERGY_FACTOR * 0.5 * float(np.sum(B0 * vlim**2))
-    d_ext = np.zeros(nv) if disturbance is None else np.asarray(disturbance, dtype=float)
-    if d_ext.shape != (nv,) or not np.all(np.isfinite(d_ext)):
-        raise ScaraError(f"disturbance must be {nv} finite joint torques, got {disturbance!r}")
 
     Q, DQ, DDQ, TAU = (np.zeros((n, nv)) for _ in range(4))
     Q[0], DQ[0] = q, dq
@@ -230,39 +246,46 @@ def simulate(
     if progress:
         from tqdm import tqdm
 
-        steps = tqdm(steps, desc=name or controller.name, unit="step", mininterval=0.5, leave=False)
+        steps = tqdm(steps, desc=label, unit="step", mininterval=0.5, leave=False)
     f64, shape, ctrl = np.dtype(np.float64), (nv,), controller.name
-    tau = _as_torque(torque(0, Q[0], DQ[0]), nv, ctrl)
+    who = (label, ctrl)  # the run and the controller, for messages
     # Hot loop: the controller sees the logged rows Q[k], DQ[k]; the plant state lives in q, dq.
-    # No per-step checks beyond the logs (see _check_state, every CHECK_EVERY steps).
-    for k in steps:
-        if k:
-            tau = torque(k, Q[k], DQ[k])
-            if type(tau) is not np.ndarray or tau.dtype != f64 or tau.shape != shape:
-                tau = _as_torque(tau, nv, ctrl)
-        hold(S, tau, TAU, k)
-        a1 = aba(model, data, q, dq, tau_net, world)
-        place(model, data, fid)
-        H[k] = placement.homogeneous
-        if k == n - 1:
-            DDQ[k] = a1
-            break
-        for sub in range(substeps):
-            if sub:
-                net(S, 1)
-                a1 = aba(model, data, q, dq, tau_net, world)
-            stage(S, a1, hh, 2, DDQ, -1 if sub else k)
-            a2 = aba(model, data, q2, v2, tau_net, world)
-            stage(S, a2, hh, 3, DDQ, -1)
-            a3 = aba(model, data, q3, v3, tau_net, world)
-            stage(S, a3, h, 4, DDQ, -1)
-            update(S, aba(model, data, q4, v4, tau_net, world), h6, Q, DQ, k + 1)
-        if k % CHECK_EVERY == CHECK_EVERY - 1:
-            if not _kernels.state_ok(
-                TAU, k + 1 - CHECK_EVERY, k + 1, S, *bounds, pin.crba(model, data, q), e_max
-            ):
-                _check_state(plant, t, k + 1, q, dq, TAU, Q, bounds, e_max, model, data, ctrl)
-    _check_state(plant, t, n - 1, q, dq, TAU, Q, bounds, e_max, model, data, ctrl)
+    # No per-step checks beyond the logs (see _check_state, every CHECK_EVERY steps). The try
+    # costs nothing per step; it puts the run's name into a divergence raised inside.
+    try:
+        tau = _as_torque(torque(0, Q[0], DQ[0]), nv, who)
+        for k in steps:
+            if k:
+                tau = torque(k, Q[k], DQ[k])
+                if type(tau) is not np.ndarray or tau.dtype != f64 or tau.shape != shape:
+                    tau = _as_torque(tau, nv, who)
+            hold(S, tau, TAU, k)
+            a1 = aba(model, data, q, dq, tau_net, world)
+            place(model, data, fid)
+            H[k] = placement.homogeneous
+            if k == n - 1:
+                DDQ[k] = a1
+                break
+            for sub in range(substeps):
+                if sub:
+                    net(S, 1)
+                    a1 = aba(model, data, q, dq, tau_net, world)
+                stage(S, a1, hh, 2, DDQ, -1 if sub else k)
+                a2 = aba(model, data, q2, v2, tau_net, world)
+                stage(S, a2, hh, 3, DDQ, -1)
+                a3 = aba(model, data, q3, v3, tau_net, world)
+                stage(S, a3, h, 4, DDQ, -1)
+                update(S, aba(model, data, q4, v4, tau_net, world), h6, Q, DQ, k + 1)
+            if k % CHECK_EVERY == CHECK_EVERY - 1:
+                if not _kernels.state_ok(
+                    TAU, k + 1 - CHECK_EVERY, k + 1, S, *bounds, pin.crba(model, data, q), e_max
+                ):
+                    _check_state(plant, t, k + 1, q, dq, TAU, Q, bounds, e_max, model, data, who)
+    except (SimulationError, SingularityError) as exc:  # e.g. a controller's singularity
+        if str(exc).startswith(f"run {label!r}"):
+            raise
+        raise type(exc)(f"run {label!r}: {exc}") from exc
+    _check_state(plant, t, n - 1, q, dq, TAU, Q, bounds, e_max, model, data, who)
 
     X = poses_from_placements(plant, Q, H)
     x_ref, q_ref = controller.reference_arrays()
@@ -285,16 +308,98 @@ def simulate(
     )
 
 
-def _as_torque(tau: object, nv: int, name: str) -> np.ndarray:
-    """A controller's torque as a contiguous float array (nv,), or a SimulationError."""
-    out = np.ascontiguousarray(tau, dtype=float)
-    if out.shape != (nv,):
-        raise SimulationError(f"{name} returned a torque of shape {out.shape}; expected ({nv},)")
-    return out
+def _checked_arguments(
+    plant: Robot,
+    controller: object,
+    reference: object,
+    dt: object,
+    duration: object,
+    substeps: object,
+    q0: object,
+    dq0: object,
+    progress: object,
+    name: object,
+    disturbance: object,
+) -> tuple[str, float, int, int, np.ndarray | None, np.ndarray | None, np.ndarray]:
+    """:func:`simulate`'s arguments checked before any work, and the plant against the
+    controller's model; the run's memory estimated and refused above the limit.
+
+    Returns:
+        (label, dt, substeps, n steps, q0 or None, dq0 or None, disturbance).
+    """
+    if not isinstance(controller, Controller):
+        raise InputError(
+            "controller must be a scara.control.Controller (e.g. RobustController(model)), "
+            f"got {type(controller).__name__}"
+        )
+    if not isinstance(name, str):
+        raise InputError(f"name must be a string, got {type(name).__name__}")
+    if progress is not None and not isinstance(progress, bool | np.bool_):
+        raise InputError(f"progress must be True, False or None, got {progress!r}")
+    label = name or controller.name
+    dt = as_scalar(dt, "dt", positive=True, unit="s")
+    substeps = as_int(substeps, "substeps", minimum=1)
+    if substeps > MAX_SUBSTEPS:
+        raise InputError(f"substeps must be at most {MAX_SUBSTEPS}, got {substeps}")
+    if duration is None:
+        duration = _reference_duration(reference)
+        if duration is None:
+            raise InputError(
+                "duration must be given: the reference "
+                f"({type(reference).__name__}) has no duration"
+            )
+    duration = as_scalar(duration, "duration", positive=True, unit="s")
+    steps_f = duration / dt
+    if steps_f < 0.5:
+        raise InputError(f"duration {duration:g} s is shorter than one step dt = {dt:g} s")
+    nv = plant.model.nv
+    controller.check_plant(plant)  # before any work: the arm the controller was built for
+    columns = 5 * nv + SIM_COLUMNS + controller.columns_per_step()
+    check_memory(
+        8.0 * (steps_f + 1) * columns,
+        f"run {label!r} ({duration:g} s at dt = {dt:g} s, {steps_f + 1:.3g} steps)",
+    )
+    n = int(round(steps_f)) + 1
+    try:
+        q_start = None if q0 is None else as_numbers(q0, (nv,), "q0")
+        dq_start = None if dq0 is None else as_numbers(dq0, (nv,), "dq0")
+    except InputError as exc:
+        raise InputError(f"initial state: {exc}") from None
+    d_ext = np.zeros(nv) if disturbance is None else as_numbers(disturbance, (nv,), "disturbance")
+    return label, dt, substeps, n, q_start, dq_start, d_ext
+
+
+def _reference_duration(reference: object) -> float | None:
+    """The reference's duration [s]: a Trajectory's, or the last time of a ClikResult."""
+    duration = getattr(reference, "duration", None)
+    if duration is None and hasattr(reference, "t"):
+        t = np.asarray(reference.t)
+        duration = float(t[-1]) if t.ndim == 1 and t.size and t.dtype.kind in "iuf" else None
+    return duration
+
+
+def _as_torque(tau: object, nv: int, who: tuple[str, str]) -> np.ndarray:
+    """A controller's torque as a contiguous float array (nv,), or a SimulationError.
+
+    Non-finite values pass: the divergence checks report them with the time and state.
+    """
+    label, ctrl = who
+    try:
+        a = np.asarray(tau)
+    except (TypeError, ValueError):  # a ragged list
+        a = np.asarray(None)
+    if a.dtype.kind not in "iuf" or a.shape != (nv,):
+        got = f"shape {a.shape}" if a.dtype.kind in "iuf" else f"{type(tau).__name__} {tau!r:.40}"
+        raise SimulationError(
+            f"run {label!r}: {ctrl} returned a torque of {got}; expected ({nv},) numbers"
+        )
+    return np.ascontiguousarray(a, dtype=float)
 
 
 def poses(robot: Robot, Q: np.ndarray) -> np.ndarray:
     """(N, 4) poses [x, y, z, phi] of a SCARA along the configurations Q (NaN for other arms)."""
+    Q = as_numbers(Q, (None, as_robot(robot).nq), "Q")
+    check_memory(8.0 * len(Q) * 30, f"poses of {len(Q)} configurations")
     model, data, fid = robot.model, robot.model.createData(), robot.ee_frame_id
     placement = data.oMf[fid]  # a live view of the frame's placement in data
     H = np.empty((len(Q), 4, 4))
@@ -319,22 +424,24 @@ def poses_from_placements(robot: Robot, Q: np.ndarray, H: np.ndarray) -> np.ndar
     X = np.empty((len(Q), 4))
     X[:, :3] = H[:, :3, 3]
     phi_lin = g.phi0 + g.signs[0] * Q[:, 0] + g.signs[1] * Q[:, 1] + g.signs[3] * Q[:, 3]
-    X[:, 3] = phi_lin + kin.wrap_angle(np.arctan2(H[:, 1, 0], H[:, 0, 0]) - phi_lin)
+    X[:, 3] = phi_lin + kin._wrap(np.arctan2(H[:, 1, 0], H[:, 0, 0]) - phi_lin)
     return X
 
 
-def _check_state(robot, t, k, q, dq, TAU, Q, bounds, e_max, model, data, ctrl_name) -> None:
+def _check_state(robot, t, k, q, dq, TAU, Q, bounds, e_max, model, data, who) -> None:
     """Divergence checks with their messages: torques, finiteness, joint range, energy.
 
     The simulator calls it every CHECK_EVERY steps where the compiled ``state_ok`` fails,
-    and at the end of the run.
+    and at the end of the run. ``who`` = (run name, controller name), named in each message.
     """
+    label, ctrl_name = who
+    run = f"run {label!r}: "
     window = TAU[max(0, k + 1 - CHECK_EVERY - 1) : k + 1]
     if not np.isfinite(window).all():
         bad = ~np.isfinite(TAU[: k + 1]).all(axis=1)
         j = int(np.argmax(bad))
         raise SimulationError(
-            f"t = {t[j]:.3f} s: {ctrl_name} returned torque {TAU[j].tolist()}; expected finite "
+            f"{run}t = {t[j]:.3f} s: {ctrl_name} returned torque {TAU[j].tolist()}; expected finite "
             f"values (state q = {np.round(Q[j], 4).tolist()}); likely cause: a singular or "
             "unstable controller"
         )
@@ -344,21 +451,21 @@ def _check_state(robot, t, k, q, dq, TAU, Q, bounds, e_max, model, data, ctrl_na
 
     if not (np.isfinite(q).all() and np.isfinite(dq).all()):
         raise SimulationError(
-            f"t = {t[k]:.3f} s: the state is not finite ({state()}); likely cause: an unstable gain "
+            f"{run}t = {t[k]:.3f} s: the state is not finite ({state()}); likely cause: an unstable gain "
             "for this control step, or a too-large dt"
         )
     far = np.flatnonzero((q < bounds[0]) | (q > bounds[1]))
     if far.size:
         i = int(far[0])
         raise SimulationError(
-            f"t = {t[k]:.3f} s: joint {robot.joint_names[i]!r} at {q[i]:.4g}, far beyond its limits "
+            f"{run}t = {t[k]:.3f} s: joint {robot.joint_names[i]!r} at {q[i]:.4g}, far beyond its limits "
             f"[{robot.q_lower[i]:.4g}, {robot.q_upper[i]:.4g}] ({state()}); likely cause: the "
             "controller diverged or the reference leaves the workspace"
         )
     energy = _kernels.kinetic_energy(pin.crba(model, data, q), dq)
     if energy > e_max:
         raise SimulationError(
-            f"t = {t[k]:.3f} s: kinetic energy {energy:.4g} J exceeds {e_max:.4g} J "
+            f"{run}t = {t[k]:.3f} s: kinetic energy {energy:.4g} J exceeds {e_max:.4g} J "
             f"({ENERGY_FACTOR:g}x the energy at the velocity limits; {state()}); likely cause: an "
             "unstable loop (gains too high for dt) or a model far from the plant"
         )

@@ -1,29 +1,27 @@
 """The whole seed study in one call: kinematics, trajectory, CLIK, dynamics, control, report.
 
-The output folder is built beside its final place and moved there only when every file is
-written, so a crash leaves no half-written study and an existing folder is never mixed
-with a new run (it is replaced only with ``overwrite=True``).
+The output folder is built beside its final place and swapped in only when every file is
+written (see :mod:`scara.outdir`): a crash or a kill leaves the complete old or the complete
+new study, never a mix, and a folder that holds anything but a previous result is refused.
 """
 
 from __future__ import annotations
 
-import shutil
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from scara import _kernels, dynamics, plots, study_runs
+from scara import _kernels, dynamics, outdir, plots, study_runs
 from scara import kinematics as kin
-from scara.errors import ScaraError
 from scara.io import write_json
 from scara.robot import load_robot
 from scara.simulation import SimResult
 from scara.study_config import StudyConfig, load_study
 from scara.trajectory import load as load_trajectory
+from scara.validate import as_int
 
 
 class Progress:
@@ -56,28 +54,17 @@ def run_study(
     ``jobs`` worker processes share the independent runs (default: the usable cores); the
     results do not depend on it.
     """
-    if jobs is not None and (not isinstance(jobs, int) or jobs < 1):
-        raise ScaraError(f"jobs must be an integer >= 1, got {jobs!r}")
-    cfg = load_study(scenario)
-    out = Path(out)
-    if out.exists() and (not out.is_dir() or any(out.iterdir())) and not overwrite:
-        raise ScaraError(
-            f"output folder {out} exists and is not empty; pass --overwrite to replace it, "
-            "or choose another --out"
-        )
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        work = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    except OSError as exc:
-        raise ScaraError(f"cannot write the output folder {out}: {exc.strerror or exc}") from None
-    try:
-        summary = _run(cfg, work, figures, progress, jobs or study_runs.default_jobs())
-        if out.exists():
-            shutil.rmtree(out) if out.is_dir() else out.unlink()
-        work.rename(out)
-    finally:
-        if work.exists():
-            shutil.rmtree(work, ignore_errors=True)
+    cores = study_runs.default_jobs()
+    requested = None if jobs is None else as_int(jobs, "jobs", minimum=1)
+    jobs = cores if requested is None else min(requested, cores)
+    cfg = load_study(scenario, jobs=jobs)  # every value checked before any work or output
+    with outdir.replacing(out, overwrite=overwrite, kind="study") as work:
+        if progress and requested is not None and requested > cores:
+            print(
+                f"      --jobs {requested}: only {cores} usable cores, using {cores}",
+                file=sys.stderr,
+            )
+        summary = _run(cfg, work, figures, progress, jobs)
     if progress:
         print(f"study written to {out}", file=sys.stderr)
     return summary

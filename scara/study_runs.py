@@ -8,10 +8,18 @@ method where available) and send back the result objects.
 
 from __future__ import annotations
 
+import ctypes
+import importlib
 import multiprocessing
 import os
+import pickle
+import signal
+import sys
+import threading
+import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from scara import clik
@@ -22,12 +30,14 @@ from scara.control import (
     OperationalSpaceController,
     RobustController,
 )
+from scara.errors import ScaraError
 from scara.robot import load_robot
 from scara.simulation import simulate
 from scara.trajectory import load as load_trajectory
 
 _CTX: dict[str, Any] = {}
 _WARM = False  # the kernels are loaded in this process (see _warm_up)
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 def _init(path_file: str, payload: float, dt: float, ref: clik.ClikResult | None) -> None:
@@ -90,22 +100,158 @@ def run_all(
     init_args: tuple,
     jobs: int,
 ) -> dict[str, Any]:
-    """Run ``{name: (function, args)}`` on ``jobs`` processes (in this process for 1)."""
+    """Run ``{name: (function, args)}`` on ``jobs`` processes (in this process for 1).
+
+    An error in a run is raised here with the run's name in front of its message (same
+    exception class); the other runs are cancelled and the workers stopped. Workers ignore
+    SIGINT (the parent handles it and stops them) and die with their parent.
+    """
     if jobs <= 1 or len(tasks) <= 1:
         _init(*init_args)
         try:
-            return {name: fn(*args) for name, (fn, args) in tasks.items()}
+            results = {}
+            for name, (fn, args) in tasks.items():
+                try:
+                    results[name] = fn(*args)
+                except Exception as exc:
+                    raise _named(name, exc) from exc
+            return results
         finally:
             _CTX.clear()
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     if ctx.get_start_method() == "fork" and not _WARM:
         _warm_up(*init_args)
-    with ProcessPoolExecutor(
-        min(jobs, len(tasks)), mp_context=ctx, initializer=_init, initargs=init_args
-    ) as pool:
-        futures = {name: pool.submit(fn, *args) for name, (fn, args) in tasks.items()}
-        return {name: f.result() for name, f in futures.items()}
+    pool = ProcessPoolExecutor(
+        min(jobs, len(tasks)),
+        mp_context=ctx,
+        initializer=_worker_init,
+        initargs=(os.getpid(), *init_args),
+    )
+    ok = False
+    try:
+        futures = {pool.submit(_call, fn, args): name for name, (fn, args) in tasks.items()}
+        done = {}
+        for future in as_completed(futures):  # the first error stops everything at once
+            name = futures[future]
+            try:
+                done[name] = future.result()
+            except BrokenProcessPool:
+                raise ScaraError(
+                    f"run {name!r}: a worker process died (killed by the system, for example "
+                    "for lack of memory, or crashed); try again with --jobs 1"
+                ) from None
+            except Exception as exc:
+                raise _named(name, exc) from exc
+        ok = True
+        return {name: done[name] for name in tasks}
+    finally:
+        _stop(pool, ok)
+
+
+class _Carried(Exception):
+    """A worker's exception that pickle could not rebuild (its ``__init__`` takes other
+    arguments than its message): carried as class name, message and attributes."""
+
+    def rebuild(self) -> Exception:
+        module, qualname, message, state = self.args
+        try:
+            cls = getattr(importlib.import_module(module), qualname)
+            exc = cls.__new__(cls)
+            exc.args = (message,)
+            exc.__dict__.update(state)
+            return exc
+        except Exception:  # pragma: no cover - the class is gone
+            return ScaraError(f"{qualname}: {message}")
+
+
+def _call(fn: Callable, args: tuple) -> Any:
+    """Run one task in a worker; an exception goes back to the parent intact."""
+    try:
+        return fn(*args)
+    except Exception as exc:
+        try:
+            pickle.loads(pickle.dumps(exc))
+        except Exception:
+            state = {k: v for k, v in getattr(exc, "__dict__", {}).items() if _picklable(v)}
+            raise _Carried(type(exc).__module__, type(exc).__qualname__, str(exc), state) from None
+        raise
+
+
+def _picklable(value: object) -> bool:
+    try:
+        pickle.dumps(value)
+    except Exception:
+        return False
+    return True
+
+
+def _named(name: str, exc: Exception) -> Exception:
+    """``exc`` with ``run '<name>': `` in front of its message, of the same class if possible."""
+    if isinstance(exc, _Carried):
+        exc = exc.rebuild()
+    prefix = f"run {name!r}"
+    text = str(exc)
+    if prefix in text or isinstance(exc, OSError):
+        return exc
+    try:
+        new = type(exc).__new__(type(exc))  # no __init__: subclasses take other arguments
+        new.args = (f"{prefix}: {text}",)
+        new.__dict__.update(getattr(exc, "__dict__", {}))
+        if str(new) == f"{prefix}: {text}":
+            return new
+    except Exception:  # pragma: no cover - an exception class that cannot be copied
+        pass
+    return ScaraError(f"{prefix}: {type(exc).__name__}: {text}")
+
+
+def _stop(pool: ProcessPoolExecutor, ok: bool) -> None:
+    """Shut the pool down; after an error or an interrupt, cancel and terminate the workers."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    if ok:
+        pool.shutdown(wait=True)
+        return
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    deadline = time.monotonic() + 2.0
+    for p in procs:
+        p.join(max(0.0, deadline - time.monotonic()))
+        if p.is_alive():
+            p.kill()
+            p.join(1.0)
+
+
+def _worker_init(parent: int, *init_args: Any) -> None:
+    """Pool initializer: die with the parent, leave SIGINT to it, then load the robot."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if hasattr(signal, "SIGHUP"):
+        signal.signal(signal.SIGHUP, signal.SIG_DFL)
+    _die_with_parent(parent)
+    _init(*init_args)
+
+
+def _die_with_parent(parent: int) -> None:
+    """SIGKILL this process when its parent dies (Linux prctl), and a watchdog thread as well
+    (portable; tests switch prctl off with ``SCARA_TEST_NO_PDEATHSIG=1`` to check it alone)."""
+    if sys.platform.startswith("linux") and not os.environ.get("SCARA_TEST_NO_PDEATHSIG"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, ctypes.c_ulong(signal.SIGKILL), 0, 0, 0)
+        except (OSError, AttributeError):  # pragma: no cover
+            pass
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
+
+
+def _watch_parent(parent: int) -> None:
+    while True:
+        time.sleep(0.5)
+        if os.getppid() != parent:
+            os._exit(1)
 
 
 def clik_tasks(cfg) -> dict[str, tuple[Callable, tuple]]:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import importlib.metadata
+import io
+import logging
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -11,28 +13,107 @@ import yourdfpy
 from lxml import etree
 
 from scara.errors import UrdfError
+from scara.urdf_check import MAX_FILE_BYTES, check_xml, one_line
 
 INERTIA_TOL = 1e-12  # [kg m^2] slack on positive definiteness and the triangle inequality
 
 
-def parse_urdf(path: Path) -> tuple[str, yourdfpy.Robot]:
-    """Read ``path`` and return its XML text and the yourdfpy robot description."""
-    if not path.is_file():
-        raise UrdfError("file not found", path)
-    xml = path.read_text(encoding="utf-8", errors="replace")
+def parse_urdf(path: Path, strict: bool = True) -> tuple[str, yourdfpy.Robot]:
+    """Read and check ``path``; return its XML text and the yourdfpy robot description.
+
+    The checks of :mod:`scara.urdf_check` (size, DTD, tree, numbers, joint limits) run on
+    the raw XML before yourdfpy reads it; yourdfpy parses the same bytes (not the file
+    again), so every parser of the loader sees one text. ``strict`` as in
+    :func:`scara.urdf_check.check_xml`.
+    """
+    data = read_urdf(path)
     try:
-        root = etree.fromstring(xml.encode())
+        xml = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise UrdfError(f"not UTF-8 text (invalid byte at offset {exc.start})", path) from None
+    root = parse_xml(data, path)
+    encoding = (root.getroottree().docinfo.encoding or "UTF-8").upper()
+    if encoding not in ("UTF-8", "UTF8", "ASCII", "US-ASCII"):
+        raise UrdfError(f"the XML declares encoding {encoding}; URDFs must be UTF-8", path)
+    check_xml(root, path, strict)
+    return xml, _read_yourdfpy(data, path)
+
+
+def read_urdf(path: Path) -> bytes:
+    """The bytes of ``path``, refused (:class:`UrdfError`) if missing, a folder or too big."""
+    try:
+        if path.is_dir():
+            raise UrdfError("is a folder, not a URDF file", path)
+        if not path.is_file():
+            raise UrdfError("file not found", path)
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise UrdfError(
+                f"file of {size / 2**20:.1f} MiB; this toolkit reads URDFs of at most "
+                f"{MAX_FILE_BYTES / 2**20:.0f} MiB",
+                path,
+            )
+        return path.read_bytes()
+    except (OSError, ValueError) as exc:  # permissions, a NUL in the name, a name too long
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise UrdfError(f"cannot read the file: {one_line(reason)}", path) from None
+
+
+def parse_xml(data: bytes, path: Path) -> etree._Element:
+    """The XML root of ``data``, parsed without DTD, entities or network, checked for size."""
+    if len(data) > MAX_FILE_BYTES:
+        raise UrdfError(
+            f"file of {len(data) / 2**20:.1f} MiB; this toolkit reads URDFs of at most "
+            f"{MAX_FILE_BYTES / 2**20:.0f} MiB",
+            path,
+        )
+    parser = etree.XMLParser(
+        resolve_entities=False, load_dtd=False, no_network=True, huge_tree=False
+    )
+    try:
+        root = etree.fromstring(data, parser)
     except etree.XMLSyntaxError as exc:
-        raise UrdfError(f"malformed XML: {exc}", path) from None
+        raise UrdfError(f"malformed XML: {one_line(str(exc))}", path) from None
+    docinfo = root.getroottree().docinfo
+    if docinfo.doctype or docinfo.internalDTD is not None or docinfo.system_url:
+        raise UrdfError(
+            "the document has a DOCTYPE declaration (a DTD, perhaps with entities); URDFs "
+            "with DTDs or entities are refused (the parsers in the loader expand them "
+            "differently)",
+            path,
+        )
     if root.tag != "robot":
         raise UrdfError(f"not a URDF: the root element is <{root.tag}>, expected <robot>", path)
+    if not root.get("name"):
+        raise UrdfError("<robot> has no name attribute", path)
+    return root
+
+
+def _read_yourdfpy(data: bytes, path: Path) -> yourdfpy.Robot:
+    """yourdfpy's description of ``data``; its log messages are kept out of stderr."""
+    logger = logging.getLogger("yourdfpy")
+    records: list[str] = []
+    handler = logging.Handler(logging.WARNING)
+    handler.emit = lambda record: records.append(one_line(record.getMessage()))  # type: ignore[method-assign]
+    saved = logger.propagate
+    logger.addHandler(handler)
+    logger.propagate = False
     try:
         urdf = yourdfpy.URDF.load(
-            str(path), build_scene_graph=False, load_meshes=False, build_collision_scene_graph=False
+            io.BytesIO(data),
+            build_scene_graph=False,
+            load_meshes=False,
+            build_collision_scene_graph=False,
         )
     except Exception as exc:  # yourdfpy raises many kinds; report them as ours
-        raise UrdfError(f"invalid URDF: {exc}", path) from None
-    return xml, urdf.robot
+        said = f" ({'; '.join(records)[:200]})" if records else ""
+        raise UrdfError(
+            f"invalid URDF: {type(exc).__name__}: {one_line(str(exc))}{said}", path
+        ) from None
+    finally:
+        logger.removeHandler(handler)
+        logger.propagate = saved
+    return urdf.robot
 
 
 def check_inertials(doc: yourdfpy.Robot, path: Path, allow_massless: bool = False) -> None:

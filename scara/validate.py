@@ -124,3 +124,78 @@ def _shape_text(shape: tuple[int | None, ...]) -> str:
         + ("," if len(shape) == 1 else "")
         + ")"
     )
+
+
+from typing import TYPE_CHECKING, cast  # noqa: E402  (with the helpers below that use it)
+
+_F64 = np.dtype(np.float64)
+_NOT_NUMBERS = (str, bytes, bool, np.bool_, dict, set, frozenset)
+
+
+def as_numbers(x: object, shape: tuple[int | None, ...] | None, name: str) -> np.ndarray:
+    """``x`` as a finite float64 array of ``shape`` (``None`` entries: any length; ``shape``
+    ``None``: any shape), strict about types.
+
+    Unlike :func:`as_array`, it refuses what NumPy would quietly convert: booleans, strings
+    (also numeric ones such as ``"0.5"``), complex numbers and objects (``None`` in a list, a
+    ragged list). A float64 array is checked without a copy; a small one costs about a
+    microsecond, so public functions on hot-ish paths can afford it.
+    """
+    if type(x) is np.ndarray and x.dtype == _F64:
+        a = x
+    else:
+        if x is None or isinstance(x, _NOT_NUMBERS):
+            raise InputError(f"{name} must be numbers{_of_shape(shape)}, got {_describe(x)}")
+        try:
+            a = np.asarray(x)
+        except (TypeError, ValueError):  # a ragged list, an object NumPy cannot take
+            raise InputError(
+                f"{name} must be numbers{_of_shape(shape)}, got {_describe(x)}"
+            ) from None
+        if a.dtype.kind not in "iuf":
+            what = {"b": "booleans", "U": "strings", "S": "bytes", "c": "complex numbers"}.get(
+                a.dtype.kind, "objects that are not numbers"
+            )
+            raise InputError(f"{name} must be real numbers{_of_shape(shape)}, got {what}")
+        a = np.asarray(a, dtype=_F64)
+    if shape is not None and (
+        a.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, a.shape))
+    ):
+        raise InputError(f"{name} must have shape {_shape_text(shape)}, got {a.shape}")
+    # a sum of finite numbers is finite unless it overflows: then look entry by entry
+    finite = math.isfinite(sum(a.ravel().tolist())) if a.size <= 64 else False
+    if not finite and not np.isfinite(a).all():
+        bad = np.argwhere(~np.isfinite(a))[0]
+        where = f"[{', '.join(map(str, bad))}]" if a.ndim else ""
+        raise InputError(
+            f"{name}{where} is {a[tuple(bad)]}: non-finite entries are refused, "
+            "expected finite numbers"
+        )
+    return a
+
+
+def as_robot(x: object, name: str = "robot") -> Robot:
+    """``x`` if it is a :class:`scara.Robot`, else an :class:`InputError` naming ``name``."""
+    if not isinstance(x, _robot_class()):
+        raise InputError(
+            f"{name} must be a scara.Robot (from scara.load_robot), got {_describe(x)}"
+        )
+    return cast("Robot", x)
+
+
+# scara.robot.Robot, imported on first use (scara.robot may import this module)
+_ROBOT: list[type] = []
+if TYPE_CHECKING:
+    from scara.robot import Robot
+
+
+def _robot_class() -> type:
+    if not _ROBOT:
+        from scara.robot import Robot
+
+        _ROBOT.append(Robot)
+    return _ROBOT[0]
+
+
+def _of_shape(shape: tuple[int | None, ...] | None) -> str:
+    return "" if shape is None else f" of shape {_shape_text(shape)}"

@@ -1,4 +1,4 @@
-"""The `scara` command line: `info` and its error paths."""
+"""The `scara` command line: `info`, and every failure as one line on stderr."""
 
 from __future__ import annotations
 
@@ -48,3 +48,159 @@ def test_info_errors_are_one_line_with_nonzero_status(argv, message, capsys) -> 
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1 and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "argv, line",
+    [
+        (
+            ["study", "--jobs", "abc"],
+            "scara study: error: argument --jobs: must be a whole number of worker processes "
+            ">= 1, got 'abc'",
+        ),
+        (
+            ["study", "--jobs", "0"],
+            "scara study: error: argument --jobs: must be a whole number >= 1, got 0",
+        ),
+        (
+            ["study", "--jobs", "-3"],
+            "scara study: error: argument --jobs: must be a whole number >= 1, got -3",
+        ),
+        (
+            ["info", "--payload", "heavy"],
+            "scara info: error: argument --payload: invalid float value: 'heavy'",
+        ),
+        (
+            ["study", "--bogus"],
+            "scara: error: unrecognized arguments: --bogus (see 'scara --help')",
+        ),
+        ([], "scara: error: the following arguments are required: command (see 'scara --help')"),
+    ],
+)
+def test_usage_errors_are_one_line_with_status_2(argv, line, capsys) -> None:
+    assert main(argv) == 2
+    assert capsys.readouterr().err.splitlines() == [line]
+
+
+@pytest.fixture()
+def short_scenario(tmp_path: Path) -> Path:
+    from tests.conftest import SHORT_PATH
+
+    path = tmp_path / "short.toml"
+    path.write_text(SHORT_PATH)
+    return path
+
+
+@pytest.mark.parametrize(
+    "out, message",
+    [
+        ("", "the output folder is an empty name"),
+        ("/proc/x", "cannot write the output folder /proc/x: "),
+        ("{file}", "is a file, not a folder"),
+    ],
+)
+def test_bad_output_folders_are_one_line_errors(
+    short_scenario: Path, out: str, message: str, capsys
+) -> None:
+    blocker = short_scenario.parent / "a-file"
+    blocker.write_text("mine\n")
+    out = out.format(file=blocker)
+    argv = ["study", "--scenario", str(short_scenario), "--out", out, "--quiet"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and message in err[0]
+    assert blocker.read_text() == "mine\n"
+
+
+def test_more_jobs_than_cores_are_capped_with_a_note(short_scenario: Path, capsys) -> None:
+    from scara.study_runs import default_jobs
+
+    out = short_scenario.parent / "out"
+    argv = ["study", "--scenario", str(short_scenario), "--out", str(out), "--no-figures"]
+    assert main(argv + ["--jobs", "10000"]) == 0
+    n = default_jobs()
+    err = capsys.readouterr().err
+    assert f"--jobs 10000: only {n} usable cores, using {n}" in err
+    assert f"({n} processes)" in err and "(10000 processes)" not in err
+
+
+def _raise(exc: BaseException):
+    def describe(robot) -> str:
+        raise exc
+
+    return describe
+
+
+@pytest.mark.parametrize(
+    "exc, status, line",
+    [
+        (
+            ZeroDivisionError("float division by zero"),
+            3,
+            "scara: internal error: ZeroDivisionError: float division by zero "
+            "(set SCARA_DEBUG=1 for the traceback)",
+        ),
+        (
+            PermissionError(13, "Permission denied", "/root/x"),
+            2,
+            "scara: error: /root/x: Permission denied",
+        ),
+        (MemoryError(), 2, "scara: error: out of memory"),
+        (KeyboardInterrupt(), 130, "scara: interrupted"),
+    ],
+)
+def test_unexpected_failures_are_one_line_too(monkeypatch, capsys, exc, status, line) -> None:
+    monkeypatch.setattr("scara.info.describe", _raise(exc))
+    assert main(["info"]) == status
+    captured = capsys.readouterr()
+    assert captured.err.splitlines() == [line] and "Traceback" not in captured.err
+
+
+def test_scara_debug_shows_the_traceback_of_an_internal_error(monkeypatch) -> None:
+    monkeypatch.setattr("scara.info.describe", _raise(ZeroDivisionError("boom")))
+    monkeypatch.setenv("SCARA_DEBUG", "1")
+    with pytest.raises(ZeroDivisionError, match="boom"):
+        main(["info"])
+
+
+def test_warnings_add_no_line_to_an_error_and_one_line_each_on_success(monkeypatch, capsys) -> None:
+    import warnings
+
+    from scara.errors import ScaraError
+
+    def failing(robot) -> str:
+        warnings.warn("overflow encountered in multiply", RuntimeWarning, stacklevel=1)
+        raise ScaraError("payload too heavy")
+
+    monkeypatch.setattr("scara.info.describe", failing)
+    assert main(["info"]) == 2
+    assert capsys.readouterr().err.splitlines() == ["scara: error: payload too heavy"]
+
+    def warning(robot) -> str:
+        warnings.warn("overflow encountered in multiply", RuntimeWarning, stacklevel=1)
+        return "table"
+
+    monkeypatch.setattr("scara.info.describe", warning)
+    assert main(["info"]) == 0
+    captured = capsys.readouterr()
+    assert captured.out == "table\n"
+    assert captured.err.splitlines() == [
+        "scara: warning: RuntimeWarning: overflow encountered in multiply"
+    ]
+
+
+def test_sigterm_ends_a_command_with_one_line_and_restores_the_handlers(
+    monkeypatch, capsys
+) -> None:
+    import os
+    import signal
+
+    def terminated(robot) -> str:
+        os.kill(os.getpid(), signal.SIGTERM)
+        return "not reached"
+
+    before = signal.getsignal(signal.SIGTERM)
+    monkeypatch.setattr("scara.info.describe", terminated)
+    assert main(["info"]) == 128 + signal.SIGTERM
+    assert capsys.readouterr().err.splitlines() == ["scara: stopped by SIGTERM"]
+    assert signal.getsignal(signal.SIGTERM) is before

@@ -21,8 +21,9 @@ import numpy as np
 from scara import _kernels
 from scara.control.base import STABILITY_MARGIN, JointSpaceController, diagonal_gain
 from scara.dynamics import POLAR_C, mass_matrix, parameters, regressor_terms
-from scara.errors import GainError
+from scara.errors import GainError, InputError
 from scara.robot import Robot
+from scara.validate import as_numbers
 
 DEFAULT_GAMMA = 10.0
 
@@ -50,16 +51,18 @@ class AdaptiveController(JointSpaceController):
     ) -> None:
         super().__init__(model)
         n = model.model.nv
-        self.lam = diagonal_gain(lam, n, "Lambda")
-        self.kd = diagonal_gain(kd, n, "KD")
+        self.lam = diagonal_gain(lam, n, "Lambda", arg="lam")
+        self.kd = diagonal_gain(kd, n, "KD", arg="kd")
         n_par = len(parameters(model))
-        self.pi0 = parameters(model) if pi0 is None else np.array(pi0, dtype=float)
-        if self.pi0.shape != (n_par,) or not np.all(np.isfinite(self.pi0)):
-            raise GainError(
-                f"pi0 must be {n_par} finite parameters (scara.dynamics.parameters), "
-                f"got shape {self.pi0.shape}"
+        try:
+            self.pi0 = (
+                parameters(model)
+                if pi0 is None
+                else as_numbers(pi0, (n_par,), "pi0 (scara.dynamics.parameters)").copy()
             )
-        self.gamma = diagonal_gain(gamma, len(self.pi0), "K_pi^-1")
+        except InputError as exc:
+            raise GainError(str(exc)) from None
+        self.gamma = diagonal_gain(gamma, len(self.pi0), "K_pi^-1", arg="gamma")
         self.b_min = smallest_diagonal_inertia(model)
 
     def _after_prepare(self) -> None:
@@ -98,6 +101,9 @@ class AdaptiveController(JointSpaceController):
 
     def logs(self) -> dict[str, np.ndarray]:
         return {"pi_hat": self.pi_log}
+
+    def columns_per_step(self) -> int:
+        return super().columns_per_step() + len(self.pi0)  # pi_log
 
     def gains(self) -> dict[str, object]:
         return {

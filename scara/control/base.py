@@ -10,6 +10,9 @@ one torque per control step, in order (state in, torque out)::
     ctrl.reference_arrays()               # the same on the whole grid: (N, 4), (N, 4) or None
     ctrl.logs()                           # extra arrays to keep in the result
 
+Before a run the simulator asks ``ctrl.check_plant(plant)`` (is the plant the arm the
+controller was built for?) and ``ctrl.columns_per_step()`` (for its memory estimate).
+
 Joint-space controllers take a :class:`~scara.clik.ClikResult` as reference, the
 operational-space one a :class:`~scara.trajectory.Trajectory`.
 """
@@ -20,9 +23,11 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from scara.errors import GainError, ScaraError
-from scara.gains import second_order_spectral_radius
+from scara import kinematics as kin
+from scara.errors import GainError, InputError, NotScaraError
+from scara.gains import gain_values, second_order_spectral_radius
 from scara.robot import Robot
+from scara.validate import as_numbers
 
 #: Gains are refused unless the sampled loop stays stable with every gain 25 % larger.
 STABILITY_MARGIN = 1.25
@@ -35,7 +40,9 @@ class Controller(ABC):
 
     def __init__(self, model: Robot) -> None:
         if not isinstance(model, Robot):
-            raise ScaraError(f"a controller needs a Robot as its model, got {type(model).__name__}")
+            raise InputError(
+                f"a controller needs a scara.Robot as its model, got {type(model).__name__}"
+            )
         self.model = model
         self.data = model.model.createData()
         self.t = np.zeros(0)
@@ -72,10 +79,38 @@ class Controller(ABC):
         """The gains, for reports."""
         return {}
 
+    def columns_per_step(self) -> int:
+        """Float64 values per control step that :meth:`prepare` and the run allocate
+        (references on the grid, logs), for the simulator's memory estimate."""
+        return 0
+
+    def check_plant(self, plant: Robot) -> None:
+        """Refuse a plant that is not the arm this controller was built for.
+
+        The plant must have the model's joints (number and kinds, R or P); when the model
+        is a SCARA, the plant must be one too (the run logs and compares poses).
+
+        Raises:
+            InputError: a different number or kind of joints.
+            NotScaraError: the model is a SCARA and the plant is not.
+        """
+        model = self.model
+        if plant.nq != model.nq or _kinds(plant) != _kinds(model):
+            raise InputError(
+                f"the plant {_arm(plant)} is not the arm the {self.name} controller was built "
+                f"for ({_arm(model)}): the joints differ"
+            )
+        problem = _not_scara(plant)
+        if problem and not _not_scara(model):
+            raise NotScaraError(
+                f"the plant {_arm(plant)} is not an R R P R SCARA with vertical axes ({problem}), "
+                f"but the {self.name} controller was built for the SCARA {_arm(model)}"
+            )
+
     def _set_grid(self, t: np.ndarray) -> None:
-        t = np.asarray(t, dtype=float)
-        if t.ndim != 1 or t.size < 2 or not np.all(np.diff(t) > 0):
-            raise ScaraError("the control grid must be an increasing array of at least 2 times")
+        t = as_numbers(t, (None,), "t (the control grid)")
+        if t.size < 2 or not np.all(np.diff(t) > 0):
+            raise InputError("the control grid must be an increasing array of at least 2 times")
         self.t = t
         self.dt = float(t[1] - t[0])
 
@@ -87,10 +122,11 @@ class JointSpaceController(Controller):
         from scara.clik import ClikResult
 
         if not isinstance(reference, ClikResult):
-            raise ScaraError(
+            raise InputError(
                 f"{self.name} is a joint-space controller: its reference must be a ClikResult "
                 f"(from scara.clik.solve), got {type(reference).__name__}"
             )
+        self._check_reference(reference)
         self._set_grid(t)
         tr = reference.t
 
@@ -107,6 +143,21 @@ class JointSpaceController(Controller):
 
     def _after_prepare(self) -> None:
         """Hook for subclasses (allocate logs, check gains against dt)."""
+
+    def _check_reference(self, ref: object) -> None:
+        """The ClikResult's arrays: finite, one row per time, times increasing."""
+        nv = self.model.nq
+        what = f"the {self.name} controller's reference"
+        t = as_numbers(getattr(ref, "t", None), (None,), f"{what} t")
+        n = len(t)
+        for key, width in (("q", nv), ("dq", nv), ("ddq", nv), ("x_ref", 4)):
+            as_numbers(getattr(ref, key, None), (n, width), f"{what} {key}")
+        if n < 1 or not np.all(np.diff(t) > 0):
+            raise InputError(f"{what} t must be increasing times, got {n} samples")
+
+    def columns_per_step(self) -> int:
+        nv = self.model.nq
+        return 6 * nv + 4  # q_d, dq_d, ddq_d, x_d, and their stack R
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
         return self.q_d[0].copy(), self.dq_d[0].copy()
@@ -126,9 +177,9 @@ class ConstantTorque(Controller):
     def __init__(self, model: Robot, tau: np.ndarray | None = None, q0=None, dq0=None) -> None:
         super().__init__(model)
         nv = model.model.nv
-        self.tau = np.zeros(nv) if tau is None else np.asarray(tau, dtype=float)
-        self.q0 = np.zeros(nv) if q0 is None else np.asarray(q0, dtype=float)
-        self.dq0 = np.zeros(nv) if dq0 is None else np.asarray(dq0, dtype=float)
+        self.tau = np.zeros(nv) if tau is None else as_numbers(tau, (nv,), "tau").copy()
+        self.q0 = np.zeros(nv) if q0 is None else as_numbers(q0, (nv,), "q0").copy()
+        self.dq0 = np.zeros(nv) if dq0 is None else as_numbers(dq0, (nv,), "dq0").copy()
 
     def prepare(self, reference: object, t: np.ndarray) -> None:
         self._set_grid(t)
@@ -142,6 +193,30 @@ class ConstantTorque(Controller):
     def reference(self, k: int) -> tuple[np.ndarray, np.ndarray | None]:
         return np.full(4, np.nan), None
 
+    def reference_arrays(self) -> tuple[np.ndarray, np.ndarray | None]:
+        return np.full((len(self.t), 4), np.nan), None
+
+    def columns_per_step(self) -> int:
+        return 4  # the (NaN) pose reference
+
+
+def _kinds(robot: Robot) -> str:
+    return "".join(robot.joint_kind(i) for i in range(robot.nq))
+
+
+def _not_scara(robot: Robot) -> str:
+    """Why ``robot`` is not a SCARA (:func:`scara.kinematics.geometry`'s reason), or ""."""
+    try:
+        kin.geometry(robot)
+    except NotScaraError as exc:
+        return str(exc)
+    return ""
+
+
+def _arm(robot: Robot) -> str:
+    """``scara.urdf (4 joints R R P R)``: which arm, for messages."""
+    return f"{robot.urdf_path.name} ({robot.nq} joints {' '.join(_kinds(robot))})"
+
 
 def check_acceleration_gains(kp: np.ndarray, kd: np.ndarray, dt: float, what: str) -> None:
     """Refuse acceleration-level gains whose sampled loop (ZOH, dt) lacks the margin.
@@ -151,7 +226,7 @@ def check_acceleration_gains(kp: np.ndarray, kd: np.ndarray, dt: float, what: st
     multiplied by :data:`STABILITY_MARGIN`.
     """
     for i, (p, d) in enumerate(zip(np.atleast_1d(kp), np.atleast_1d(kd))):
-        if second_order_spectral_radius(STABILITY_MARGIN * p, STABILITY_MARGIN * d, dt) >= 1.0:
+        if not second_order_spectral_radius(STABILITY_MARGIN * p, STABILITY_MARGIN * d, dt) < 1.0:
             kd_max = _largest_stable_kd(float(p), dt)
             raise GainError(
                 f"{what}: on axis {i + 1} the gains KP = {p:g}, KD = {d:g} are beyond the sampled-"
@@ -170,14 +245,27 @@ def _largest_stable_kd(kp: float, dt: float) -> float:
 
 
 def diagonal_gain(
-    value: float | np.ndarray, n: int, name: str, allow_zero: bool = False
+    value: float | np.ndarray,
+    n: int,
+    name: str,
+    allow_zero: bool = False,
+    arg: str | None = None,
 ) -> np.ndarray:
-    """(n,) positive gains from a scalar or a vector (diagonal gain matrices)."""
-    a = np.asarray(value, dtype=float)
-    a = np.full(n, float(a)) if a.ndim == 0 else a
-    if a.shape != (n,) or not np.all(np.isfinite(a)):
-        raise GainError(f"gain {name} must be a finite scalar or ({n},), got {value!r}")
-    if np.any(a < 0) or (not allow_zero and np.any(a == 0)):
-        rule = ">= 0" if allow_zero else "> 0"
-        raise GainError(f"gain {name} must be {rule} on every joint, got {a.tolist()}")
+    """(n,) positive gains from a scalar or a vector (diagonal gain matrices).
+
+    ``arg``: the keyword the caller took the gain as, named in the message too.
+    """
+    try:
+        a = gain_values(value, name)
+        a = np.full(n, float(a)) if a.ndim == 0 else a
+        if a.shape != (n,):
+            raise GainError(f"gain {name} must be a finite scalar or ({n},), got {value!r}")
+        if np.any(a < 0) or (not allow_zero and np.any(a == 0)):
+            rule = ">= 0" if allow_zero else "> 0"
+            got = f"{a[0]:g} on all {n}" if np.all(a == a[0]) else a.tolist()
+            raise GainError(f"gain {name} must be {rule} on every joint, got {got}")
+    except GainError as exc:
+        if arg is None or arg == name:
+            raise
+        raise GainError(f"{exc} (keyword argument {arg!r})") from None
     return a

@@ -22,7 +22,7 @@ import pinocchio as pin
 from scara import _kernels, clik
 from scara import kinematics as kin
 from scara.control.base import Controller, check_acceleration_gains, diagonal_gain
-from scara.errors import ScaraError, SingularityError
+from scara.errors import InputError, SingularityError
 from scara.robot import Robot
 
 OMEGA = 10.0  # [rad/s]
@@ -44,9 +44,9 @@ class OperationalSpaceController(Controller):
         ki: float | np.ndarray = DEFAULT_GAINS["ki"],
     ) -> None:
         super().__init__(model)
-        self.kp = diagonal_gain(kp, 4, "KP")
-        self.kd = diagonal_gain(kd, 4, "KD")
-        self.ki = diagonal_gain(ki, 4, "KI", allow_zero=True)
+        self.kp = diagonal_gain(kp, 4, "KP", arg="kp")
+        self.kd = diagonal_gain(kd, 4, "KD", arg="kd")
+        self.ki = diagonal_gain(ki, 4, "KI", allow_zero=True, arg="ki")
         self.geo = kin.geometry(model)
         if np.any(self.ki > 0) and np.any(self.ki >= self.kp * self.kd):
             from scara.errors import GainError
@@ -60,7 +60,7 @@ class OperationalSpaceController(Controller):
         from scara.trajectory import Trajectory
 
         if not isinstance(reference, Trajectory):
-            raise ScaraError(
+            raise InputError(
                 "the operational-space controller tracks a Trajectory "
                 f"(scara.trajectory.load), got {type(reference).__name__}"
             )
@@ -113,6 +113,11 @@ class OperationalSpaceController(Controller):
 
     def logs(self) -> dict[str, np.ndarray]:
         return {"error_integral": self.integral_log}
+
+    def columns_per_step(self) -> int:
+        # x_d, xdot_d, xddot_d, their stack R, the error integral log and a margin (the
+        # sampler's temporaries are freed before the simulator allocates its arrays)
+        return 12 + 12 + 4 + 2
 
     def gains(self) -> dict[str, object]:
         return {"KP": self.kp.tolist(), "KD": self.kd.tolist(), "KI": self.ki.tolist()}

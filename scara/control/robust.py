@@ -22,6 +22,7 @@ from scipy.linalg import solve_continuous_lyapunov
 from scara import _kernels
 from scara.control.base import JointSpaceController, check_acceleration_gains, diagonal_gain
 from scara.errors import GainError
+from scara.gains import gain_scalar
 from scara.robot import Robot
 
 DEFAULT_P = 20.0
@@ -43,21 +44,26 @@ class RobustController(JointSpaceController):
     ) -> None:
         super().__init__(model)
         n = model.model.nv
-        self.kp = diagonal_gain(kp, n, "KP")
-        self.kd = diagonal_gain(kd, n, "KD")
-        if not (np.isfinite(rho) and rho >= 0):
+        self.kp = diagonal_gain(kp, n, "KP", arg="kp")
+        self.kd = diagonal_gain(kd, n, "KD", arg="kd")
+        self.rho = gain_scalar(rho, "rho", unit="[rad/s^2 or m/s^2]")
+        if self.rho < 0:
             raise GainError(f"rho must be >= 0 [rad/s^2 or m/s^2], got {rho!r}")
-        if not (np.isfinite(eps) and eps > 0):
+        self.eps = gain_scalar(eps, "eps (boundary layer)")
+        if self.eps <= 0:
             raise GainError(f"eps (boundary layer) must be > 0, got {eps!r}")
-        self.rho, self.eps = float(rho), float(eps)
-        pv = diagonal_gain(p, 2 * n, "P") if np.ndim(p) else np.full(2 * n, float(p))
-        if np.any(pv <= 0):
-            raise GainError(f"P must be positive definite, got p = {p!r}")
+        pv = diagonal_gain(p, 2 * n, "P", arg="p")  # p I, or the diagonal of P: > 0
         self.P = np.diag(pv)
         I, Z = np.eye(n), np.zeros((n, n))
         self.H = np.block([[Z, I], [-np.diag(self.kp), -np.diag(self.kd)]])
         self.Q = solve_continuous_lyapunov(self.H.T, -self.P)
         self.Q = 0.5 * (self.Q + self.Q.T)
+        if not (np.isfinite(self.Q).all() and np.linalg.eigvalsh(self.Q).min() > 0):
+            raise GainError(
+                f"robust controller: no positive definite Lyapunov solution Q for KP = "
+                f"{self.kp.tolist()}, KD = {self.kd.tolist()} and p = {p!r} (gains too small "
+                "or too far apart for double precision)"
+            )
         self.DtQ = self.Q[n:, :]  # D^T Q: z = D^T Q [e; de]
         self.Q21, self.Q22 = self.DtQ[:, :n].copy(), self.DtQ[:, n:].copy()
 
@@ -91,6 +97,9 @@ class RobustController(JointSpaceController):
 
     def logs(self) -> dict[str, np.ndarray]:
         return {"w_norm": self.w_norm}
+
+    def columns_per_step(self) -> int:
+        return super().columns_per_step() + 1  # w_norm
 
     def gains(self) -> dict[str, object]:
         return {

@@ -69,11 +69,22 @@ class Arc:
                 f"{self.name}: direction must be 'ccw' or 'cw', got {self.direction!r}"
             )
         n = np.asarray(self.normal, dtype=float)
-        if np.linalg.norm(n) == 0:
-            raise ScenarioError(f"{self.name}: the plane normal is the zero vector")
-        n = n / np.linalg.norm(n)
+        with np.errstate(over="ignore", invalid="ignore"):  # huge coordinates: refused below
+            return self._setup(n)
+
+    def _setup(self, n: np.ndarray) -> None:
+        norm = float(np.linalg.norm(n))
+        if norm == 0 or not np.isfinite(norm):
+            raise ScenarioError(
+                f"{self.name}: the plane normal {n.tolist()} must be a finite non-zero vector"
+            )
+        n = n / norm
         a, b = self.start[:3] - self.center, self.end[:3] - self.center
         ra, rb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
+        if not (np.isfinite(ra) and np.isfinite(rb)):
+            raise ScenarioError(
+                f"{self.name}: the radii from the centre {self.center.tolist()} are not finite"
+            )
         if abs(ra - rb) > ARC_RADIUS_TOL or ra == 0.0:
             raise ScenarioError(
                 f"{self.name}: start and end are not equidistant from the centre "

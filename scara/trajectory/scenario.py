@@ -55,54 +55,118 @@ SEGMENT_KEYS = {
     "arc": {"type", "from", "to", "center", "normal", "direction"},
 }
 BLEND_KEYS = {"at", "dt"}
-PI_FRACTION = re.compile(r"^\s*([-+]?\d*\.?\d*)\s*\*?\s*pi\s*(?:/\s*(\d+\.?\d*))?\s*$")
+_UNSIGNED = r"(?:\d+(?:\.\d*)?|\.\d+)"  # 2, 2., 2.5, .5 (no exponent, no inf/nan)
+PI_FRACTION = re.compile(rf"^([-+]?(?:{_UNSIGNED})?)\s*\*?\s*pi(?:\s*/\s*({_UNSIGNED}))?$")
+DECIMAL = re.compile(rf"^[-+]?{_UNSIGNED}$")
+MAX_FILE_BYTES = 4 * 2**20  # a scenario is a few kB; refuse anything larger than 4 MiB
+MAX_WAYPOINTS = 10_000
+
+
+def read_toml(path: str | Path, what: str = "scenario") -> dict:
+    """Parse a TOML file; every failure is a one-line :class:`ScenarioError` naming the file.
+
+    Refused: a missing path, a directory, an unreadable file, a file larger than
+    :data:`MAX_FILE_BYTES`, an empty file, bytes that are not UTF-8, and invalid TOML.
+    """
+    path = Path(path)
+    try:
+        if not path.exists():
+            raise ScenarioError(f"{path}: {what} file not found")
+        if path.is_dir():
+            raise ScenarioError(f"{path}: is a directory, not a {what} file")
+        if not path.is_file():
+            raise ScenarioError(f"{path}: not a regular file")
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise ScenarioError(
+                f"{path}: {size} bytes is too large for a {what} file (at most {MAX_FILE_BYTES})"
+            )
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read the {what} file: {exc.strerror or exc}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            f"{path}: not a UTF-8 text file (byte {exc.start}: {raw[exc.start : exc.start + 1]!r})"
+        ) from None
+    if not text.strip():
+        raise ScenarioError(f"{path}: the {what} file is empty")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {one_line(str(exc))}") from None
+    except RecursionError:
+        raise ScenarioError(f"{path}: not valid TOML: nested too deeply") from None
+    return data
+
+
+def show(value: Any, limit: int = 60) -> str:
+    """A short one-line ``repr`` of a value for error messages."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def one_line(text: str, limit: int = 300) -> str:
+    """``text`` on one line, at most ``limit`` characters."""
+    flat = " ".join(str(text).split())
+    return flat if len(flat) <= limit else flat[: limit - 3] + "..."
 
 
 def load(path: str | Path) -> Trajectory:
     """Read a scenario TOML and build its trajectory (see the module docstring for the schema)."""
     path = Path(path)
-    if not path.is_file():
-        raise ScenarioError(f"{path}: scenario file not found")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    data = read_toml(path)
     try:
         return build(data, source=str(path))
     except ScenarioError as exc:
-        msg = str(exc)
+        msg = one_line(str(exc))
         raise ScenarioError(msg if msg.startswith(str(path)) else f"{path}: {msg}") from None
 
 
 def parse_angle(value: Any, where: str) -> float:
-    """A number, or a string ``"pi"``, ``"pi/12"``, ``"2pi/3"``, ``"-pi/4"``."""
-    if isinstance(value, bool):
-        raise ScenarioError(f"{where}: expected an angle, got {value!r}")
-    if isinstance(value, int | float):
-        v = float(value)
-    elif isinstance(value, str):
-        m = PI_FRACTION.match(value)
-        if value.strip() in ("0", "0.0"):
-            v = 0.0
+    """A number, or a string: a decimal number (``"0.5"``) or ``"pi"``, ``"pi/12"``,
+    ``"2pi/3"``, ``"-pi/4"``, ``"0.5*pi"``, ``"3 pi / 2.5"``.
+
+    Raises:
+        ScenarioError: anything else (``"pi/0"``, ``".pi"``, ``"pi/"``, ``"1e400pi"``, ``"nan"``,
+            booleans, lists), or an angle that is not finite.
+    """
+    if isinstance(value, bool) or not isinstance(value, int | float | str):
+        raise ScenarioError(
+            f"{where}: expected an angle (a number or 'k pi / n'), got {show(value)}"
+        )
+    if isinstance(value, str):
+        text = value.strip()
+        m = PI_FRACTION.match(text)
+        if DECIMAL.match(text):
+            v = float(text)
         elif m is None:
             raise ScenarioError(
-                f"{where}: cannot read angle {value!r} (use a number or 'k pi / n')"
+                f"{where}: cannot read angle {show(value)} (use a number or 'k pi / n', "
+                "e.g. '2pi/3')"
             )
         else:
-            k = m.group(1)
+            k, n = m.group(1), m.group(2)
             factor = -1.0 if k == "-" else 1.0 if k in ("", "+") else float(k)
-            v = factor * math.pi / (float(m.group(2)) if m.group(2) else 1.0)
+            denominator = float(n) if n else 1.0
+            if denominator == 0.0:
+                raise ScenarioError(f"{where}: angle {show(value)} divides by zero")
+            v = factor * math.pi / denominator
     else:
-        raise ScenarioError(f"{where}: expected an angle, got {value!r}")
+        try:
+            v = float(value)
+        except OverflowError:
+            raise ScenarioError(f"{where}: angle {show(value)} is too large") from None
     if not math.isfinite(v):
-        raise ScenarioError(f"{where}: angle is not finite")
+        raise ScenarioError(f"{where}: angle {show(value)} is not finite")
     return v
 
 
 def _vector(value: Any, size: int, where: str) -> np.ndarray:
     if not isinstance(value, list) or len(value) != size:
-        n = len(value) if isinstance(value, list) else type(value).__name__
-        raise ScenarioError(f"{where}: expected {size} numbers, got {n}")
+        got = str(len(value)) if isinstance(value, list) else show(value)
+        raise ScenarioError(f"{where}: expected {size} numbers, got {got}")
     if size == 4:
         out = [_number(v, f"{where}[{i}]") for i, v in enumerate(value[:3])]
         out.append(parse_angle(value[3], f"{where} phi"))
@@ -113,8 +177,11 @@ def _vector(value: Any, size: int, where: str) -> np.ndarray:
 
 def _number(value: Any, where: str, positive: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ScenarioError(f"{where}: expected a number, got {value!r}")
-    v = float(value)
+        raise ScenarioError(f"{where}: expected a number, got {show(value)}")
+    try:
+        v = float(value)
+    except OverflowError:
+        raise ScenarioError(f"{where}: {show(value)} is too large") from None
     if not math.isfinite(v):
         raise ScenarioError(f"{where}: {v} is not finite")
     if positive and v <= 0.0:
@@ -124,7 +191,7 @@ def _number(value: Any, where: str, positive: bool = False) -> float:
 
 def _check_keys(table: Any, allowed: set[str], where: str) -> dict:
     if not isinstance(table, dict):
-        raise ScenarioError(f"{where}: expected a table, got {table!r}")
+        raise ScenarioError(f"{where}: expected a table, got {show(table)}")
     unknown = sorted(set(table) - allowed)
     if unknown:
         raise ScenarioError(f"{where}: unknown keys {unknown}; allowed: {sorted(allowed)}")
@@ -139,14 +206,20 @@ def build(data: dict, source: str = "scenario") -> Trajectory:
     if ell < 0:
         raise ScenarioError(f"orientation_length must be >= 0 m/rad, got {ell:g}")
     timing = data.get("timing", "per_segment")
-    if timing not in ("per_segment", "global"):
-        raise ScenarioError(f"timing must be 'per_segment' or 'global', got {timing!r}")
+    if not isinstance(timing, str) or timing not in ("per_segment", "global"):
+        raise ScenarioError(f"timing must be 'per_segment' or 'global', got {show(timing)}")
     elbow = data.get("elbow", "positive")
-    if elbow not in ("positive", "negative"):
-        raise ScenarioError(f"elbow must be 'positive' or 'negative', got {elbow!r}")
+    if not isinstance(elbow, str) or elbow not in ("positive", "negative"):
+        raise ScenarioError(f"elbow must be 'positive' or 'negative', got {show(elbow)}")
+    name = data.get("name", source)
+    if not isinstance(name, str):
+        raise ScenarioError(f"name must be a string, got {show(name)}")
     raw = data.get("waypoints")
     if not isinstance(raw, list) or len(raw) < 2:
-        raise ScenarioError("waypoints: need a list of at least two [x, y, z, phi]")
+        got = f"{len(raw)} waypoint(s)" if isinstance(raw, list) else show(raw)
+        raise ScenarioError(f"waypoints: need a list of at least two [x, y, z, phi], got {got}")
+    if len(raw) > MAX_WAYPOINTS:
+        raise ScenarioError(f"waypoints: {len(raw)} waypoints, at most {MAX_WAYPOINTS} allowed")
     wps = [_vector(w, 4, f"waypoint {k + 1}") for k, w in enumerate(raw)]
     for k in range(len(wps) - 1):
         if np.allclose(wps[k], wps[k + 1], atol=1e-12, rtol=0.0):
@@ -160,8 +233,20 @@ def build(data: dict, source: str = "scenario") -> Trajectory:
     measures = np.array(
         [math.hypot(p.length, ell * (p.end[3] - p.start[3])) for p in prims], dtype=float
     )
+    bad = np.flatnonzero(~np.isfinite(measures) | (measures <= 0.0))
+    if bad.size:
+        i = int(bad[0])
+        raise ScenarioError(
+            f"{prims[i].name}: its length measure is {measures[i]:g}; it must be finite and > 0 "
+            "(coordinates too large, or no motion)"
+        )
     total = duration + sum(blends.values())
     T = total * measures / measures.sum()
+    if not np.all(np.isfinite(T)) or not np.all(T > 0.0):
+        raise ScenarioError(
+            f"duration = {duration:g} s cannot be split over the segments (the time of a segment "
+            "is not a finite positive number)"
+        )
     for k, dt in blends.items():  # blend at waypoint index k joins segments k-1 and k
         allowed = 0.5 * min(T[k - 1], T[k])
         if dt >= allowed:
@@ -179,9 +264,7 @@ def build(data: dict, source: str = "scenario") -> Trajectory:
         laws: list = global_spline_laws(knots, measures)
     else:
         laws = [RestToRest(float(a), float(b)) for a, b in zip(starts, np.minimum(ends, duration))]
-    return Trajectory(
-        prims, laws, knots, blended=sorted(blends), name=str(data.get("name", source)), elbow=elbow
-    )
+    return Trajectory(prims, laws, knots, blended=sorted(blends), name=name, elbow=elbow)
 
 
 def _segments(raw: Any, wps: list[np.ndarray]) -> list[Primitive]:
@@ -189,20 +272,23 @@ def _segments(raw: Any, wps: list[np.ndarray]) -> list[Primitive]:
     if raw is None:  # lines between consecutive waypoints
         raw = [{"type": "line", "from": k + 1, "to": k + 2} for k in range(n - 1)]
     if not isinstance(raw, list) or not raw:
-        raise ScenarioError("segments: expected a list of tables")
+        raise ScenarioError(f"segments: expected a non-empty list of tables, got {show(raw)}")
     prims: list[Primitive] = []
     expected_from = 1
     for i, seg in enumerate(raw):
         where = f"segment {i + 1}"
         kind = seg.get("type") if isinstance(seg, dict) else None
-        if kind not in SEGMENT_KEYS:
+        if not isinstance(kind, str) or kind not in SEGMENT_KEYS:
             raise ScenarioError(
-                f"{where}: type must be one of {sorted(SEGMENT_KEYS)}, got {kind!r}"
+                f"{where}: type must be one of {sorted(SEGMENT_KEYS)}, got {show(kind)}"
             )
         _check_keys(seg, SEGMENT_KEYS[kind], where)
         a, b = seg.get("from"), seg.get("to")
         if not all(isinstance(v, int) and not isinstance(v, bool) for v in (a, b)):
-            raise ScenarioError(f"{where}: 'from' and 'to' must be waypoint numbers (1..{n})")
+            raise ScenarioError(
+                f"{where}: 'from' and 'to' must be waypoint numbers (1..{n}), got "
+                f"from = {show(a)}, to = {show(b)}"
+            )
         if a != expected_from or b != a + 1:
             raise ScenarioError(
                 f"{where}: goes from waypoint {a} to {b}; expected {expected_from} -> "
@@ -234,14 +320,16 @@ def _segments(raw: Any, wps: list[np.ndarray]) -> list[Primitive]:
 
 def _blends(raw: Any, n: int) -> dict[int, float]:
     if not isinstance(raw, list):
-        raise ScenarioError("blends: expected a list of tables {at = k, dt = seconds}")
+        raise ScenarioError(
+            f"blends: expected a list of tables {{at = k, dt = seconds}}, got {show(raw)}"
+        )
     out: dict[int, float] = {}
     for i, b in enumerate(raw):
         where = f"blend {i + 1}"
         _check_keys(b, BLEND_KEYS, where)
         at = b.get("at")
         if not isinstance(at, int) or isinstance(at, bool) or not 1 <= at <= n:
-            raise ScenarioError(f"{where}: 'at' must be a waypoint number 1..{n}, got {at!r}")
+            raise ScenarioError(f"{where}: 'at' must be a waypoint number 1..{n}, got {show(at)}")
         if at in (1, n):
             raise ScenarioError(
                 f"{where}: cannot blend at the {'first' if at == 1 else 'last'} waypoint ({at}); "

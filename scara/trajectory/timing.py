@@ -78,6 +78,12 @@ def global_spline_laws(knot_times: np.ndarray, measures: np.ndarray) -> list[Glo
         ScenarioError: the spline is not monotone (the arm would move backwards on the path).
     """
     s = np.concatenate([[0.0], np.cumsum(measures)])
+    if not np.all(np.diff(knot_times) > 0) or not np.all(np.diff(s) > 0):
+        i = int(np.argmax(~(np.diff(knot_times) > 0) | ~(np.diff(s) > 0)))
+        raise ScenarioError(
+            f"segment {i + 1} is too short against the others: its time window "
+            f"[{knot_times[i]:.17g}, {knot_times[i + 1]:.17g}] s is empty in floating point"
+        )
     spline = CubicSpline(knot_times, s, bc_type="clamped")
     fine = np.linspace(knot_times[0], knot_times[-1], 20 * len(knot_times) + 1)
     if np.any(spline(fine, 1) < -1e-12):

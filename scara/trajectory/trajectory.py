@@ -18,6 +18,11 @@ import numpy as np
 
 from scara.errors import ScaraError, ScenarioError, UnreachablePoseError
 from scara.trajectory.primitives import Primitive
+from scara.validate import as_scalar, check_memory
+
+# [bytes] held per sample by check_feasible: times, x/xdot/xddot and their working copies,
+# the inverse-kinematics solutions and their intermediates, the singularity distances
+FEASIBILITY_BYTES_PER_SAMPLE = 50 * 8
 
 
 class TimingLaw(Protocol):
@@ -144,9 +149,17 @@ class Trajectory:
 
         Raises:
             ScenarioError: names the first offending time and segment.
+            InputError: ``dt`` is not a finite number > 0.
+            ResourceError: the samples would not fit in memory (checked before any work).
         """
         from scara import kinematics as kin
 
+        dt = as_scalar(dt, "dt", positive=True, unit="s")
+        n_float = self.duration / dt + 1.0
+        check_memory(
+            n_float * FEASIBILITY_BYTES_PER_SAMPLE,
+            f"the feasibility check of {self.name} ({n_float:.3g} samples of {dt:g} s)",
+        )
         n = int(np.ceil(self.duration / dt)) + 1
         times = np.linspace(0.0, self.duration, n)
         xs = self.sample(times).x
