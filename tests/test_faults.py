@@ -1,0 +1,1885 @@
+"""Fault injection: every bad input is a one-line ScaraError that names what was wrong.
+
+Three sources of faults, one section each :
+
+URDF:
+    Fault injection on the URDF loader: every bad file is a UrdfError naming the element.
+
+    Each case mutates the reference URDF (one exact text replacement) and asserts the exception
+    type and that the message names the element (link or joint, tag) and the attribute. The
+    property test mutates numeric attributes at random: the loader either builds a model that
+    agrees with the file (checked here independently of the loader's own cross-check) or raises
+    UrdfError, never anything else.
+
+scenario, study and run files, strict JSON:
+    Fault injection on the data the toolkit reads and writes (items 8, 9 and 11).
+
+    Every case mutates a real input: the seed study (scenarios/seed_study.toml), the seed path
+    (scenarios/seed_path.toml), or a run file written by ``ClikResult.save`` / ``SimResult.save``.
+    Each asserts the exception type and that the message names the offending key or array;
+    the CLI cases assert exit status 2, exactly one line on stderr and no traceback.
+
+public API:
+    Fault injection on the public API: every bad argument is a ScaraError naming it.
+
+    Each case calls one public function with one wrong argument (a wrong shape, a wrong type,
+    a non-finite number, an out-of-range gain, a run too large for memory) and asserts the
+    exception type, that it is a :class:`~scara.errors.ScaraError` and no bare builtin or
+    NumPy error, and that the message names the argument. Then the faults that used to pass
+    silently: NaN through the dynamics, a plant that is not the controller's arm, and
+    divergence messages that did not say which run failed.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import pickle
+import re
+import shutil
+import struct
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import scara
+from scara import clik, simulation
+from scara import dynamics as dyn
+from scara import kinematics as kin
+from scara.cli import main
+from scara.control import (
+    AdaptiveController,
+    ConstantTorque,
+    OperationalSpaceController,
+    RobustController,
+)
+from scara.errors import (
+    GainError,
+    InputError,
+    MotorDataError,
+    NotScaraError,
+    ResourceError,
+    RunFileError,
+    ScaraError,
+    ScenarioError,
+    SimulationError,
+    SingularityError,
+    UrdfError,
+)
+from scara.io import check_replay_frames, check_run_arrays, json_safe, write_json
+from scara.robot import DEFAULT_URDF
+from scara.study_config import load_study, memory_estimate
+from scara.trajectory import Trajectory, build, load
+from scara.urdf import example_robot_urdf, parse_urdf
+from scara.urdf_build import build_model, captured_output, cross_check
+from scara.urdf_check import MAX_DEPTH, MAX_JOINTS, MAX_LINKS
+from tests.utils import edited_urdf
+
+# =============================================================================================
+# URDF
+# =============================================================================================
+
+TEXT = DEFAULT_URDF.read_text()
+LINK2_ORIGIN = '<origin xyz="0.25 0 0"/>\n      <mass value="15.0"/>'
+J3_LIMIT = 'lower="0.5" upper="1.05" effort="300" velocity="1.0"'
+J1_LIMIT = 'lower="-2.9670597284" upper="2.9670597284" effort="200" velocity="3.0"'
+J3_ORIGIN = '<origin xyz="0.5 0 0" rpy="3.141592653589793 0 0"/>'
+
+
+def _inertial_origin(xyz: str) -> str:
+    return LINK2_ORIGIN.replace('xyz="0.25 0 0"', f'xyz="{xyz}"')
+
+
+# (id, old text, new text, exception type, regex the message must match)
+NON_FINITE = [
+    (
+        "inertial_origin_nan",
+        LINK2_ORIGIN,
+        _inertial_origin("nan 0 0"),
+        UrdfError,
+        r"link 'link2' <inertial><origin> xyz='nan 0 0': nan is not a finite",
+    ),
+    (
+        "joint_origin_inf",
+        J3_ORIGIN,
+        J3_ORIGIN.replace('xyz="0.5', 'xyz="inf'),
+        UrdfError,
+        r"joint 'joint3' <origin> xyz='inf 0 0': inf is not a finite",
+    ),
+    (
+        "joint_rpy_nan",
+        J3_ORIGIN,
+        J3_ORIGIN.replace('rpy="3.141592653589793', 'rpy="nan'),
+        UrdfError,
+        r"joint 'joint3' <origin> rpy='nan 0 0'",
+    ),
+    (
+        "mass_nan",
+        '<mass value="15.0"/>',
+        '<mass value="nan"/>',
+        UrdfError,
+        r"link 'link2' <inertial><mass> value='nan'",
+    ),
+    (
+        "inertia_neg_inf",
+        'ixx="0.0205"',
+        'ixx="-inf"',
+        UrdfError,
+        r"link 'link2' <inertial><inertia> ixx='-inf'",
+    ),
+    (
+        "limit_lower_nan",
+        'lower="0.5"',
+        'lower="NaN"',
+        UrdfError,
+        r"joint 'joint3' <limit> lower='NaN'",
+    ),
+    (
+        "limit_effort_inf",
+        'effort="200"',
+        'effort="inf"',
+        UrdfError,
+        r"joint 'joint1' <limit> effort='inf'",
+    ),
+    (
+        "limit_velocity_infinity",
+        'velocity="1.0"',
+        'velocity="Infinity"',
+        UrdfError,
+        r"joint 'joint3' <limit> velocity='Infinity'",
+    ),
+    (
+        "axis_nan",
+        '<axis xyz="0 0 1"/>',
+        '<axis xyz="0 nan 1"/>',
+        UrdfError,
+        r"joint 'joint1' <axis> xyz='0 nan 1'",
+    ),
+    (
+        "gear_ratio_nan",
+        "<mechanicalReduction>80<",
+        "<mechanicalReduction>nan<",
+        MotorDataError,
+        r"transmission 'transmission2' \(joint 'joint2'\) <mechanicalReduction>: nan",
+    ),
+    (
+        "rotor_inertia_inf",
+        "<rotorInertia>2.0e-5<",
+        "<rotorInertia>inf<",
+        MotorDataError,
+        r"joint 'joint3'\) <rotorInertia>: inf is not a finite",
+    ),
+    (
+        "color_nan",
+        "0.55 0.57 0.60 1.0",
+        "nan 0.57 0.60 1.0",
+        UrdfError,
+        r"material 'grey' <color> rgba='nan",
+    ),
+    (
+        "visual_box_inf",
+        '<box size="0.5 0.12 0.10"/>',
+        '<box size="inf 0.12 0.10"/>',
+        UrdfError,
+        r"link 'link1' <visual>\[1\]<geometry><box> size='inf",
+    ),
+    (
+        "overflow_1e309",
+        'effort="100"',
+        'effort="1e309"',
+        UrdfError,
+        r"joint 'joint2' <limit> effort='1e309': 1e309 overflows a double",
+    ),
+]
+NOT_A_NUMBER = [
+    (
+        "effort_word",
+        'effort="100"',
+        'effort="abc"',
+        UrdfError,
+        r"joint 'joint2' <limit> effort='abc': 'abc' is not a number",
+    ),
+    (
+        "mass_hex",
+        '<mass value="15.0"/>',
+        '<mass value="0x0F"/>',
+        UrdfError,
+        r"link 'link2' <inertial><mass> value='0x0F': '0x0F' is not a number",
+    ),
+    (
+        "gear_ratio_underscore",
+        "<mechanicalReduction>80<",
+        "<mechanicalReduction>8_0<",
+        MotorDataError,
+        r"joint 'joint2'\) <mechanicalReduction>: '8_0' is not a number",
+    ),
+    (
+        "xyz_two_values",
+        J3_ORIGIN,
+        J3_ORIGIN.replace('xyz="0.5 0 0"', 'xyz="0.5 0"'),
+        UrdfError,
+        r"joint 'joint3' <origin> xyz='0.5 0': expected 3 numbers, found 2",
+    ),
+]
+PARSER_DISAGREEMENT = [  # values Python reads and urdfdom silently drops
+    (
+        "mass_spaces",
+        '<mass value="15.0"/>',
+        '<mass value=" 15.0 "/>',
+        UrdfError,
+        r"link 'link2' <inertial><mass> value=' 15.0 ': spaces around a number",
+    ),
+    (
+        "mass_underflow",
+        '<mass value="15.0"/>',
+        '<mass value="1e-400"/>',
+        UrdfError,
+        r"link 'link2' <inertial><mass> value='1e-400': .*below the smallest normal double",
+    ),
+    (
+        "inertia_subnormal",
+        'ixy="0" ixz="0" iyy="0.3205"',
+        'ixy="1e-310" ixz="0" iyy="0.3205"',
+        UrdfError,
+        r"link 'link2' <inertial><inertia> ixy='1e-310'",
+    ),
+    (
+        "tab_in_vector",
+        LINK2_ORIGIN,
+        _inertial_origin("0.25\t0 0"),
+        UrdfError,
+        r"link 'link2' <inertial>: the model ignored it .*3 kg where the file gives 18 kg",
+    ),
+]
+LIMITS = [
+    (
+        "lower_above_upper",
+        J3_LIMIT,
+        J3_LIMIT.replace('lower="0.5" upper="1.05"', 'lower="1.05" upper="0.5"'),
+        UrdfError,
+        r"joint 'joint3' <limit>: lower 1.05 >= upper 0.5",
+    ),
+    (
+        "lower_equals_upper",
+        J1_LIMIT,
+        J1_LIMIT.replace('lower="-2.9670597284"', 'lower="2.9670597284"'),
+        UrdfError,
+        r"joint 'joint1' <limit>: lower 2.96706 >= upper",
+    ),
+    (
+        "velocity_zero",
+        J1_LIMIT,
+        J1_LIMIT.replace('velocity="3.0"', 'velocity="0"'),
+        UrdfError,
+        r"joint 'joint1' <limit> velocity='0': must be > 0",
+    ),
+    (
+        "velocity_negative",
+        'velocity="6.0"',
+        'velocity="-6.0"',
+        UrdfError,
+        r"joint 'joint4' <limit> velocity='-6.0': must be > 0",
+    ),
+    (
+        "effort_zero",
+        'effort="300"',
+        'effort="0"',
+        UrdfError,
+        r"joint 'joint3' <limit> effort='0': must be > 0",
+    ),
+    (
+        "effort_negative",
+        'effort="20"',
+        'effort="-20"',
+        UrdfError,
+        r"joint 'joint4' <limit> effort='-20': must be > 0",
+    ),
+    (
+        "limit_missing",
+        f"<limit {J3_LIMIT}/>",
+        "",
+        UrdfError,
+        r"joint 'joint3' \(prismatic\) has no <limit>",
+    ),
+    (
+        "effort_missing",
+        'effort="100" velocity="3.0"',
+        'velocity="3.0"',
+        UrdfError,
+        r"joint 'joint2' <limit> has no effort attribute",
+    ),
+    (
+        "axis_zero",
+        '<axis xyz="0 0 1"/>',
+        '<axis xyz="0 0 0"/>',
+        UrdfError,
+        r"joint 'joint1' <axis> xyz='0 0 0': zero-length axis",
+    ),
+    (
+        "axis_tiny",
+        '<axis xyz="0 0 1"/>',
+        '<axis xyz="0 0 1e-12"/>',
+        UrdfError,
+        r"joint 'joint1' <axis> xyz='0 0 1e-12': zero-length axis",
+    ),
+]
+INERTIAL = [
+    (
+        "mass_negative",
+        '<mass value="25.0"/>',
+        '<mass value="-25.0"/>',
+        UrdfError,
+        r"link 'link1': mass must be > 0 kg, got -25.0",
+    ),
+    (
+        "mass_huge",
+        '<mass value="25.0"/>',
+        '<mass value="1e300"/>',
+        UrdfError,
+        r"link 'link1' <inertial><mass> value='1e300': .*plausible range",
+    ),
+    (
+        "inertia_not_pd",
+        'izz="0.001"',
+        'izz="-0.001"',
+        UrdfError,
+        r"link 'link3': inertia is not positive definite",
+    ),
+    (
+        "inertia_triangle",
+        'ixx="0.0004333333"',
+        'ixx="0.01"',
+        UrdfError,
+        r"link 'flange'.*triangle inequality",
+    ),
+    (
+        "mass_value_missing",
+        '<mass value="5.0"/>',
+        "<mass/>",
+        UrdfError,
+        r"link 'link3' <inertial> has no <mass value=...>",
+    ),
+    (
+        "inertia_component_missing",
+        'iyz="0" izz="0.0008"',
+        'iyz="0"',
+        UrdfError,
+        r"link 'flange' <inertial><inertia> lacks izz",
+    ),
+    (
+        "damping_negative",
+        f"<limit {J1_LIMIT}/>",
+        f'<dynamics damping="-1"/><limit {J1_LIMIT}/>',
+        UrdfError,
+        r"joint 'joint1' <dynamics> damping='-1': must be >= 0",
+    ),
+    (
+        "cylinder_negative",
+        '<cylinder radius="0.02" length="1.0"/>',
+        '<cylinder radius="-0.02" length="1.0"/>',
+        UrdfError,
+        r"link 'link3' <visual><geometry><cylinder> radius='-0.02': must be >= 0",
+    ),
+]
+XML_AND_TREE = [
+    (
+        "doctype_entity",
+        '<robot name="scara">',
+        '<!DOCTYPE robot [<!ENTITY a "0.5">]>\n<robot name="scara">',
+        UrdfError,
+        r"DOCTYPE declaration .* refused",
+    ),
+    (
+        "external_entity",
+        '<robot name="scara">',
+        '<!DOCTYPE robot [<!ENTITY x SYSTEM "file:///etc/passwd">]>\n<robot name="scara">',
+        UrdfError,
+        r"DOCTYPE declaration .* entities",
+    ),
+    (
+        "unknown_parent",
+        '<parent link="link1"/>',
+        '<parent link="linkX"/>',
+        UrdfError,
+        r"joint 'motor2_mount' <parent>: no link named 'linkX'",
+    ),
+    (
+        "cycle",
+        '<parent link="base_link"/>',
+        '<parent link="flange"/>',
+        UrdfError,
+        r"cycle: links (\w+) -> .*flange.* -> \1$",
+    ),
+    (
+        "duplicate_link",
+        '<link name="motor3">',
+        '<link name="motor2">',
+        UrdfError,
+        r"two links are named 'motor2'",
+    ),
+    (
+        "duplicate_joint",
+        '<joint name="motor4_mount"',
+        '<joint name="motor3_mount"',
+        UrdfError,
+        r"two joints are named 'motor3_mount'",
+    ),
+    (
+        "joint_type",
+        'type="prismatic"',
+        'type="screw"',
+        UrdfError,
+        r"joint 'joint3': type 'screw' is not one of",
+    ),
+    (
+        "self_joint",
+        '<child link="link3"/>',
+        '<child link="link2"/>',
+        UrdfError,
+        r"link 'link2' is the child of two joints|joins link 'link2' to itself",
+    ),
+    (
+        "robot_unnamed",
+        '<robot name="scara">',
+        "<robot>",
+        UrdfError,
+        r"<robot> has no name attribute",
+    ),
+]
+J4_TYPE = 'type="revolute">\n    <parent link="link3"/>'
+BOX1 = '<geometry><box size="0.5 0.12 0.10"/></geometry>'
+ELSEWHERE = [  # geometry, joint kinds, motors on the wrong joint, extension elements
+    (
+        "visual_without_geometry",
+        BOX1,
+        "",
+        UrdfError,
+        r"link 'link1' <visual>\[1\] needs a <geometry> with one of <box>.*found 0",
+    ),
+    (
+        "cylinder_without_radius",
+        '<cylinder radius="0.02" length="1.0"/>',
+        '<cylinder length="1.0"/>',
+        UrdfError,
+        r"link 'link3' <visual><geometry><cylinder> has no radius attribute",
+    ),
+    (
+        "mesh_without_filename",
+        '<box size="0.5 0.12 0.10"/>',
+        "<mesh/>",
+        UrdfError,
+        r"link 'link1' <visual>\[1\]<geometry><mesh> has no filename attribute",
+    ),
+    (
+        "continuous_joint",
+        J4_TYPE,
+        J4_TYPE.replace("revolute", "continuous"),
+        UrdfError,
+        r"joint 'joint4' \(continuous\) has nq=2, nv=1: expected a fixed-base arm",
+    ),
+    (
+        "floating_joint",
+        J4_TYPE,
+        J4_TYPE.replace("revolute", "floating"),
+        UrdfError,
+        r"joint 'joint4' \(floating\) has nq=7, nv=6",
+    ),
+    (
+        "motor_on_fixed_joint",
+        'type="prismatic"',
+        'type="fixed"',
+        MotorDataError,
+        r"transmission 'transmission3' drives joint 'joint3', which is fixed",
+    ),
+    (
+        "friction_nan",
+        f"<limit {J1_LIMIT}/>",
+        f'<dynamics friction="nan"/><limit {J1_LIMIT}/>',
+        UrdfError,
+        r"joint 'joint1' <dynamics> friction='nan': nan is not a finite",
+    ),
+    (
+        "safety_controller_inf",
+        f"<limit {J1_LIMIT}/>",
+        f'<safety_controller soft_upper_limit="inf" k_velocity="1"/><limit {J1_LIMIT}/>',
+        UrdfError,
+        r"joint 'joint1' <safety_controller> soft_upper_limit='inf'",
+    ),
+    (
+        "mimic_nan",
+        f"<limit {J1_LIMIT}/>",
+        f'<mimic joint="joint2" multiplier="nan"/><limit {J1_LIMIT}/>',
+        UrdfError,
+        r"joint 'joint1' <mimic> multiplier='nan'",
+    ),
+    (
+        "gazebo_text_nan",
+        "</robot>",
+        '<gazebo reference="link1"><mu1>nan</mu1></gazebo></robot>',
+        UrdfError,
+        r"<gazebo reference='link1'> <mu1> = 'nan': nan is not a finite",
+    ),
+    (
+        "xml_too_deep",
+        "</robot>",
+        "<a>" * 300 + "</a>" * 300 + "</robot>",
+        UrdfError,
+        r"malformed XML: Excessive depth",
+    ),
+]
+URDF_CASES = NON_FINITE + NOT_A_NUMBER + PARSER_DISAGREEMENT + LIMITS + INERTIAL + XML_AND_TREE
+URDF_CASES += ELSEWHERE
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "error", "pattern"), [c[1:] for c in URDF_CASES], ids=[c[0] for c in URDF_CASES]
+)
+def test_bad_urdf_is_a_urdf_error_naming_the_element(
+    tmp_path: Path, old: str, new: str, error: type, pattern: str
+) -> None:
+    path = edited_urdf(tmp_path, old, new)
+    with pytest.raises(error, match=pattern) as info:
+        scara.load_robot(path)
+    assert isinstance(info.value, UrdfError)
+    assert "\n" not in str(info.value), "the message must be one line"
+
+
+CLI_CASES = ["inertial_origin_nan", "tab_in_vector", "doctype_entity", "lower_above_upper"]
+CLI_CASES += ["mass_underflow", "continuous_joint", "cycle", "xml_too_deep", "gear_ratio_nan"]
+
+
+@pytest.mark.parametrize("case", CLI_CASES)
+def test_info_on_a_bad_urdf_exits_2_with_one_line(tmp_path: Path, capfd, case: str) -> None:
+    _, old, new, _, pattern = next(c for c in URDF_CASES if c[0] == case)
+    path = edited_urdf(tmp_path, old, new)
+    assert main(["info", "--urdf", str(path)]) == 2
+    out, err = capfd.readouterr()
+    assert len(err.strip().splitlines()) == 1, err
+    assert "Traceback" not in err and "at line" not in err, err
+    assert err.startswith("scara: error: ") and out == ""
+    assert re.search(pattern, err), err
+
+
+def _chain(n: int, kind: str = "revolute", star: bool = False) -> str:
+    """A robot of ``n`` unit-mass links, in a chain (or all on the root with ``star``)."""
+    inertial = (
+        '<inertial><mass value="1"/>'
+        '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>'
+    )
+    parts = ['<robot name="big">', f'<link name="l0">{inertial}</link>']
+    for i in range(1, n):
+        parent = "l0" if star else f"l{i - 1}"
+        parts.append(f'<link name="l{i}">{inertial}</link>')
+        parts.append(
+            f'<joint name="j{i}" type="{kind}"><parent link="{parent}"/><child link="l{i}"/>'
+            '<origin xyz="0.1 0 0"/><axis xyz="0 0 1"/>'
+            '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+        )
+    return "\n".join(parts + ["</robot>"])
+
+
+@pytest.mark.parametrize(
+    ("n", "kind", "star", "pattern"),
+    [
+        (5000, "revolute", False, rf"5000 links and 4999 joints; .* at most {MAX_LINKS} links"),
+        (3000, "fixed", False, rf"3000 links and 2999 joints; .*{MAX_JOINTS} joints"),
+        (MAX_LINKS + 1, "fixed", True, rf"{MAX_LINKS + 1} links and {MAX_LINKS} joints"),
+        (MAX_DEPTH + 2, "revolute", False, rf"chain of {MAX_DEPTH + 1} joints.* {MAX_DEPTH}"),
+    ],
+    ids=["chain_5000", "fixed_chain_3000", "star_257", "chain_too_deep"],
+)
+def test_oversized_robot_is_refused_with_the_numbers(
+    tmp_path: Path, n: int, kind: str, star: bool, pattern: str
+) -> None:
+    path = tmp_path / "big.urdf"
+    path.write_text(_chain(n, kind, star))
+    with pytest.raises(UrdfError, match=pattern):
+        scara.load_robot(path, strict=False, ee_frame="universe")
+
+
+def test_robot_at_the_depth_limit_loads(tmp_path: Path) -> None:
+    path = tmp_path / "deep.urdf"
+    path.write_text(_chain(MAX_DEPTH + 1))
+    robot = scara.load_robot(path, strict=False, ee_frame="universe")
+    assert robot.nq == MAX_DEPTH
+    assert sum(Y.mass for Y in robot.model.inertias) == pytest.approx(MAX_DEPTH + 1)
+
+
+@pytest.mark.parametrize(
+    ("relative", "ee_frame", "nq"),
+    [
+        ("ur_description/urdf/ur5_robot.urdf", "tool0", 6),
+        ("so_arm_description/urdf/so100.urdf", "universe", 6),
+        ("centauro_description/urdf/centauro.urdf", "universe", 39),  # wheels: no lower/upper
+        ("romeo_description/urdf/romeo.urdf", "universe", 55),  # fingers: effort 0 ("unknown")
+    ],
+)
+def test_example_robots_still_load_leniently(relative: str, ee_frame: str, nq: int) -> None:
+    """The checks let published arms through with ``strict=False`` and refuse them strictly."""
+    path = example_robot_urdf(relative)
+    robot = scara.load_robot(path, ee_frame=ee_frame, strict=False)
+    assert robot.nq == nq
+    with pytest.raises(UrdfError, match=r"joint '\w+'|link '\w+'|transmission"):
+        scara.load_robot(path, ee_frame=ee_frame)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "pattern"),
+    [
+        ({"payload": float("nan")}, r"payload must be a finite mass >= 0 kg, got nan"),
+        ({"payload": float("inf")}, r"payload must be a finite mass >= 0 kg, got inf"),
+        ({"payload": -1.0}, r"payload must be a finite mass >= 0 kg, got -1.0"),
+        ({"payload": "3"}, r"payload must be .* got str '3'"),
+        ({"payload": True}, r"payload must be .* got bool True"),
+        ({"payload": [3.0]}, r"payload must be .* got list"),
+        ({"payload": 1e12}, r"payload must be at most 1e\+09 kg, got 1e\+12"),
+        ({"urdf": 3}, r"urdf must be a path .* got int 3"),
+        ({"urdf": b"robots/scara/scara.urdf"}, r"urdf must be a path .* got bytes"),
+        ({"ee_frame": 5}, r"ee_frame must be a frame name .* got int 5"),
+        ({"ee_frame": None}, r"ee_frame must be a frame name .* got NoneType"),
+        ({"strict": "yes"}, r"strict must be True or False, got str 'yes'"),
+    ],
+    ids=lambda v: str(v)[:30],
+)
+def test_wrong_arguments_are_an_input_error(kwargs: dict, pattern: str) -> None:
+    with pytest.raises(InputError, match=pattern):
+        scara.load_robot(**kwargs)
+
+
+@pytest.mark.parametrize(
+    ("name", "content", "pattern"),
+    [
+        ("folder", None, r"folder: is a folder, not a URDF file"),
+        ("nul\0byte.urdf", None, r"file not found"),
+        ("latin1.urdf", TEXT.replace("grey", "gr\xe9y").encode("latin-1"), r"not UTF-8 text"),
+        ("utf16.urdf", TEXT.encode("utf-16"), r"not UTF-8 text"),
+        ("empty.urdf", b"", r"malformed XML: Document is empty"),
+        ("svg.urdf", b"<svg><rect/></svg>", r"not a URDF: the root element is <svg>"),
+    ],
+    ids=["folder", "nul_in_name", "latin1", "utf16", "empty", "svg"],
+)
+def test_unreadable_files_are_a_urdf_error(
+    tmp_path: Path, name: str, content: bytes | None, pattern: str
+) -> None:
+    (tmp_path / "folder").mkdir()
+    if content is not None:
+        (tmp_path / name).write_bytes(content)
+    with pytest.raises(UrdfError, match=pattern):
+        scara.load_robot(tmp_path / name)
+
+
+def test_cross_check_names_a_link_whose_inertia_urdfdom_dropped(tmp_path: Path) -> None:
+    """Bypass the text checks: urdfdom ignores link2's <inertial> (nan origin), yourdfpy not."""
+    _, doc = parse_urdf(DEFAULT_URDF)
+    model, note = build_model(TEXT.replace(LINK2_ORIGIN, _inertial_origin("nan 0 0")), tmp_path)
+    assert model.inertias[2].mass == pytest.approx(3.0)  # 15 kg link dropped, motors remain
+    with pytest.raises(UrdfError, match=r"link 'link2' <inertial>: the model ignored it") as e:
+        cross_check(model, doc, tmp_path, note)
+    assert "Could not parse inertial element for Link [link2]" in str(e.value)
+
+
+def test_cross_check_names_a_limit_the_model_got_wrong(tmp_path: Path) -> None:
+    _, doc = parse_urdf(DEFAULT_URDF)
+    model, _ = build_model(TEXT.replace('effort="300"', 'effort="30"'), tmp_path)
+    with pytest.raises(UrdfError, match=r"joint 'joint3' <limit> effort: the model has 30"):
+        cross_check(model, doc, tmp_path)
+
+
+def test_cross_check_names_a_misplaced_joint(tmp_path: Path) -> None:
+    _, doc = parse_urdf(DEFAULT_URDF)
+    model, _ = build_model(TEXT.replace(J3_ORIGIN, J3_ORIGIN.replace("0.5", "0.6")), tmp_path)
+    with pytest.raises(UrdfError, match=r"joint 'joint3' <origin>: the model places it at"):
+        cross_check(model, doc, tmp_path)
+
+
+def test_stderr_is_captured_and_restored_even_on_error(capfd) -> None:
+    before = os.fstat(2)
+    with pytest.raises(RuntimeError, match="inside"):
+        with captured_output() as captured:
+            os.write(2, b"from C++\n")
+            raise RuntimeError("inside")
+    after = os.fstat(2)
+    assert (before.st_dev, before.st_ino) == (after.st_dev, after.st_ino)
+    assert captured == ["from C++\n"]
+    os.write(2, b"visible again\n")
+    assert capfd.readouterr().err == "visible again\n"
+
+
+def test_urdfdom_noise_is_dropped_when_the_load_succeeds(tmp_path: Path, capfd) -> None:
+    path = edited_urdf(tmp_path, '<material name="orange"/>', '<material name="undefined"/>')
+    assert scara.load_robot(path).nq == 4
+    assert capfd.readouterr().err == ""
+
+
+# --- property: random numeric mutations load a model that agrees with the file, or fail ---
+
+URDF_ROOT = ET.fromstring(TEXT)
+NUMERIC = {
+    "origin": ("xyz", "rpy"),
+    "mass": ("value",),
+    "inertia": ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"),
+    "axis": ("xyz",),
+    "limit": ("lower", "upper", "effort", "velocity"),
+    "box": ("size",),
+    "cylinder": ("radius", "length"),
+    "color": ("rgba",),
+}
+SITES = [  # (element index in document order, attribute or None for text, token index)
+    (i, attr, k)
+    for i, el in enumerate(URDF_ROOT.iter())
+    for attr in NUMERIC.get(el.tag, ())
+    if el.get(attr) is not None
+    for k in range(len(el.get(attr, "").split()))
+] + [
+    (i, None, 0)
+    for i, el in enumerate(URDF_ROOT.iter())
+    if el.tag in ("mechanicalReduction", "rotorInertia", "viscousFriction")
+]
+SPECIAL = ["nan", "inf", "-inf", "0", "-0.0", "-1", "1e300", "-1e300", "1e-300", "1e-400"]
+SPECIAL += ["1e309", "0.5", "2", "1e6", "-0.25", "3.0", "1e-12", "100"]
+VALUES = st.one_of(
+    st.sampled_from(SPECIAL),
+    st.floats(min_value=-10.0, max_value=10.0).map(repr),
+    st.floats().map(repr),  # anything a double can be, nan and inf included
+)
+
+
+def _original(site: tuple[int, str | None, int]) -> float:
+    i, attr, k = site
+    el = list(URDF_ROOT.iter())[i]
+    return float(el.text if attr is None else el.get(attr, "").split()[k])
+
+
+@st.composite
+def edit(draw: st.DrawFn) -> tuple[tuple[int, str | None, int], str]:
+    """One site and its new value: a special one, any double, or the old one scaled."""
+    site = draw(st.sampled_from(SITES))
+    scaled = st.floats(min_value=0.5, max_value=2.0).map(lambda f: repr(f * _original(site)))
+    return site, draw(st.one_of(VALUES, scaled, scaled))
+
+
+def _urdf_mutated(edits: list[tuple[tuple[int, str | None, int], str]]) -> ET.Element:
+    root = ET.fromstring(TEXT)
+    elements = list(root.iter())
+    for (i, attr, k), value in edits:
+        el = elements[i]
+        if attr is None:
+            el.text = value
+        else:
+            tokens = el.get(attr, "").split()
+            tokens[k] = value
+            el.set(attr, " ".join(tokens))
+    return root
+
+
+def _T(el: ET.Element | None) -> np.ndarray:
+    """Homogeneous transform of an <origin> read from the file (xyz, rpy)."""
+    T = np.eye(4)
+    if el is not None:
+        T[:3, :3] = pin.rpy.rpyToMatrix(*map(float, el.get("rpy", "0 0 0").split()))
+        T[:3, 3] = list(map(float, el.get("xyz", "0 0 0").split()))
+    return T
+
+
+def _assert_agrees_with_file(robot: scara.Robot, root: ET.Element) -> None:
+    """Masses and centres of mass per body, joint placements, limits and motors vs the file."""
+    links = {ln.get("name"): ln for ln in root.findall("link")}
+    joints = {j.get("name"): j for j in root.findall("joint")}
+    bodies = {
+        "universe": ["base_link"],
+        "joint1": ["link1", "motor2"],
+        "joint2": ["link2", "motor3", "motor4"],
+        "joint3": ["link3"],
+        "joint4": ["flange"],
+    }
+    mounts = {"motor2": "motor2_mount", "motor3": "motor3_mount", "motor4": "motor4_mount"}
+    m = robot.model
+    for jid, (body, names) in enumerate(bodies.items()):
+        mass, moment = 0.0, np.zeros(3)
+        for name in names:
+            inertial = links[name].find("inertial")
+            mi = float(inertial.find("mass").get("value"))
+            T = _T(joints[mounts[name]].find("origin")) if name in mounts else np.eye(4)
+            com = (T @ _T(inertial.find("origin")))[:3, 3]
+            mass, moment = mass + mi, moment + mi * com
+        assert m.inertias[jid].mass == pytest.approx(mass, rel=1e-9), body
+        np.testing.assert_allclose(m.inertias[jid].lever, moment / mass, rtol=1e-7, atol=1e-9)
+    for q, name in enumerate(robot.joint_names):
+        joint = joints[name]
+        np.testing.assert_allclose(
+            m.jointPlacements[q + 1].homogeneous, _T(joint.find("origin")), atol=1e-9
+        )
+        limit = joint.find("limit")
+        got = [robot.q_lower[q], robot.q_upper[q], robot.effort_limit[q], robot.velocity_limit[q]]
+        want = [float(limit.get(a)) for a in ("lower", "upper", "effort", "velocity")]
+        np.testing.assert_allclose(got, want, rtol=1e-12)
+    for tr in root.findall("transmission"):
+        q = robot.joint_names.index(tr.find("joint").get("name"))
+        k_r = float(tr.find("actuator/mechanicalReduction").text)
+        I_m = float(tr.find("actuator/rotorInertia").text)
+        assert robot.gear_ratio[q] == pytest.approx(k_r, rel=1e-12)
+        assert robot.armature[q] == pytest.approx(k_r**2 * I_m, rel=1e-12)
+
+
+@settings(
+    max_examples=50,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+@given(st.lists(edit(), min_size=1, max_size=3))
+def test_random_numeric_mutations_load_faithfully_or_raise_urdf_error(edits) -> None:
+    root = _urdf_mutated(edits)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "mutated.urdf"
+        path.write_bytes(ET.tostring(root))
+        try:
+            robot = scara.load_robot(path)
+        except UrdfError as exc:
+            assert "\n" not in str(exc) and str(path) in str(exc)
+            return
+        except ScaraError as exc:  # pragma: no cover - a failure of the property
+            pytest.fail(f"{type(exc).__name__} instead of UrdfError: {exc}")
+    _assert_agrees_with_file(robot, root)
+
+
+# =============================================================================================
+# scenario, study and run files, strict JSON
+# =============================================================================================
+
+DATA_ROOT = Path(__file__).resolve().parent.parent
+SEED_PATH = DATA_ROOT / "scenarios" / "seed_path.toml"
+SEED_STUDY = DATA_ROOT / "scenarios" / "seed_study.toml"
+Q0 = np.array([0.3, 0.8, 0.8, 0.1])
+SHORT_PATH = """
+name = "short"
+duration = 0.5
+waypoints = [[0.30, 0.20, 0.0, "0"], [0.35, 0.20, 0.0, "pi/12"], [0.40, 0.20, 0.1, "pi/10"]]
+"""
+
+
+# --- fixtures: a folder with the seed files, and two real run files ----------------------------
+
+
+@pytest.fixture(scope="module")
+def seed_dir(tmp_path_factory) -> Path:
+    """A folder holding copies of the seed path and the seed study (path relative to it)."""
+    d = tmp_path_factory.mktemp("seed")
+    shutil.copy(SEED_PATH, d / "seed_path.toml")
+    shutil.copy(SEED_STUDY, d / "seed_study.toml")
+    return d
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory) -> dict[str, Path]:
+    """A CLIK run (0.5 s at 10 ms) and a simulation run (50 ms) saved by the package."""
+    d = tmp_path_factory.mktemp("runs")
+    robot = scara.load_robot()
+    short = d / "short.toml"
+    short.write_text(SHORT_PATH)
+    res = clik.solve(robot, load(short), "inverse", dt=1e-2, duration=0.5)
+    res.save(d / "clik.npz")
+    ctrl = ConstantTorque(robot, dyn.gravity(robot, Q0), q0=Q0)
+    run = simulation.simulate(robot, ctrl, None, duration=0.05, progress=False)
+    run.logs["w_norm"] = np.zeros(len(run.t))  # a per-step log, as the robust controller's
+    run.save(d / "sim.npz")
+    return {"clik": d / "clik.npz", "sim": d / "sim.npz", "dir": d}
+
+
+def _arrays(path: Path) -> dict[str, np.ndarray]:
+    with np.load(path, allow_pickle=False) as npz:
+        return {k: npz[k] for k in npz.files}
+
+
+def _save_raw(path: Path, arrays: dict[str, object], allow_pickle: bool = False) -> Path:
+    """Write arrays with NumPy directly (no checks), as a foreign tool would."""
+    with zipfile.ZipFile(path, "w") as zf:
+        for k, v in arrays.items():
+            with zf.open(f"{k}.npy", "w") as fh:
+                np.lib.format.write_array(fh, np.asanyarray(v), allow_pickle=allow_pickle)
+    return path
+
+
+def _one_line_cli(argv: list[str], capfd) -> str:
+    rc = main(argv)
+    out, err = capfd.readouterr()
+    assert rc == 2, f"exit status {rc}, stderr {err!r}"
+    assert len(err.strip().splitlines()) == 1, err
+    assert "Traceback" not in err
+    return err
+
+
+# --- item 8: the study file ----------------------------------------------------------------------
+
+STUDY_CASES = [
+    # (TOML text of the study file, key the message must name)
+    ('[control.robust]\nkp = "50"', "control.robust.kp"),
+    ("[control.robust]\nkp = [50, 60]", "control.robust.kp"),
+    ("[control.robust]\nkp = { value = 50 }", "control.robust.kp"),
+    ("[control.robust]\nkp = true", "control.robust.kp"),
+    ("[control.robust]\neps = 0.005", "control.robust.eps"),
+    ('[control.robust]\neps = [0.005, "0.001"]', r"control.robust.eps\[1\]"),
+    ("[control.robust]\neps = [0.005, [0.001]]", r"control.robust.eps\[1\]"),
+    ("[control.robust]\neps = []", "control.robust.eps"),
+    ("[control.robust]\neps = [0.005, 0.005]", "control.robust.eps"),
+    ("[control.robust]\nrho = -1.0", "control.robust.rho"),
+    ("[control.robust]\nkq = 1.0", "control.robust.kq"),
+    ("[control]\nrobust = 3", "control.robust"),
+    ('[control]\nreference = "euler"', "control.reference"),
+    ("[control]\nreference = 2", "control.reference"),
+    ("[control.adaptive]\nkd = 1979-05-27", "control.adaptive.kd"),
+    ("[control.adaptive]\ngamma = 0.0", "control.adaptive.gamma"),
+    ("[control.operational_space]\nki = 1e9", "control.operational_space"),
+    ("[control.operational_space]\nkd = 1e6", r"control.operational_space \(run"),
+    ("[control.robust]\neps = [1e-9]", r"control.robust \(run robust_eps_1e-09\)"),
+    ("[control.adaptive]\nkd = 1e7", r"control.adaptive \(run adaptive\)"),
+    ("[clik.inverse]\nK = { a = 1 }", "clik.inverse.K"),
+    ("[clik.inverse]\nK = 1e6", "clik.inverse.K"),
+    ("[clik.inverse]\nK = " + "9" * 400, "clik.inverse.K"),
+    ("[clik.second_order]\nKD = 1e5", "clik.second_order"),
+    ("[clik.pseudoinverse]\nk0 = -1.0", "clik.pseudoinverse.k0"),
+    ("[clik]\ninverse = [1, 2]", "clik.inverse"),
+    ("[clik.euler]\nK = 1.0", "clik.euler"),
+    ("[kinematics]\nellipsoid_th2_deg = 90.0", "kinematics.ellipsoid_th2_deg"),
+    ('[kinematics]\nellipsoid_th2_deg = [90.0, "x"]', r"kinematics.ellipsoid_th2_deg\[1\]"),
+    ("[kinematics]\nellipsoid_th2_deg = [90.0, nan]", r"kinematics.ellipsoid_th2_deg\[1\]"),
+    ("[study]\ndt = true", "study.dt"),
+    ("[study]\ndt = nan", "study.dt"),
+    ("[study]\ndt = inf", "study.dt"),
+    ("[study]\ndt = -0.001", "study.dt"),
+    ("[study]\ndt = 0", "study.dt"),
+    ("[study]\ndt = 1e-12", "study.dt"),
+    ("[study]\ndt = 100.0", "study.dt"),
+    ('[study]\ndt = "1 ms"', "study.dt"),
+    ("[study]\npayload = -3.0", "study.payload"),
+    ("[study]\npayload = 1e7", "study.payload"),
+    ("[study]\nname = 5", "study.name"),
+    ("[study]\npath = 3", "study.path"),
+    ('[study]\npath = "missing.toml"', "study.path"),
+    ("[bogus]\nx = 1", "bogus"),
+    ("study = 3", "study"),
+    ("[control.robust.kp]\nx = [1, { y = 2 }]", "control.robust.kp"),
+]
+
+
+@pytest.mark.parametrize("text, key", STUDY_CASES, ids=[k for _, k in STUDY_CASES])
+def test_study_file_fault_names_the_key(seed_dir: Path, tmp_path: Path, text: str, key: str):
+    bad = seed_dir / f"bad_{abs(hash(text))}.toml"
+    bad.write_text(text + "\n")
+    with pytest.raises(ScenarioError, match=key) as info:
+        load_study(bad)
+    assert str(bad) in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_unknown_key_lists_the_allowed_ones(seed_dir: Path) -> None:
+    bad = seed_dir / "unknown.toml"
+    bad.write_text("[control.robust]\nkq = 1.0\n")
+    with pytest.raises(ScenarioError, match=r"allowed here: eps, kd, kp, p, p_sweep, rho"):
+        load_study(bad)
+
+
+@pytest.mark.parametrize("duration", ["1e9", "1e5"])
+def test_huge_duration_is_refused_up_front_with_estimate_and_limit(seed_dir, duration) -> None:
+    path = seed_dir / f"path_{duration}.toml"
+    path.write_text(SEED_PATH.read_text().replace("duration = 60.0", f"duration = {duration}"))
+    study = seed_dir / f"study_{duration}.toml"
+    study.write_text(f'[study]\npath = "{path.name}"\n')
+    with pytest.raises(ResourceError, match=r"would need about .* of memory; the limit here is"):
+        load_study(study)
+
+
+def test_tiny_step_is_refused_by_the_memory_estimate(seed_dir: Path) -> None:
+    study = seed_dir / "tiny_dt.toml"
+    study.write_text("[study]\ndt = 2e-6\n")  # above MIN_DT: 3e7 samples per run
+    with pytest.raises(ResourceError, match=r"3e\+07 samples per run"):
+        load_study(study)
+
+
+def test_memory_estimate_is_counted_per_sample_and_per_job() -> None:
+    cfg = load_study()  # the seed: 60 s at 1 ms
+    assert cfg.n_samples == 60001
+    one, two = memory_estimate(cfg, 1), memory_estimate(cfg, 2)
+    # at least the floats the study keeps: 4 CLIK results of 23 columns, 8 control runs of 29
+    assert one >= 8 * cfg.n_samples * (4 * 23 + 8 * 29)
+    assert two > one
+    assert one < 1e9  # the seed study itself fits anywhere
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        (b"\xff\xfe[study]\n", "not a UTF-8 text file"),
+        (b"", "the scenario file is empty"),
+        (b"   \n\n", "the scenario file is empty"),
+        (b"[study\ndt = 1", "not valid TOML"),
+        (b"a = " + b"[" * 50000, "not valid TOML"),
+        (b"x" * (5 * 2**20), "too large"),
+    ],
+    ids=["non-utf8", "empty", "blank", "bad-toml", "too-deep", "too-large"],
+)
+def test_unreadable_study_files_are_one_line_errors(tmp_path: Path, content: bytes, message: str):
+    bad = tmp_path / "bad.toml"
+    bad.write_bytes(content)
+    with pytest.raises(ScenarioError, match=message) as info:
+        load_study(bad)
+    assert "\n" not in str(info.value)
+
+
+def test_directory_and_unreadable_file_are_one_line_errors(tmp_path: Path, monkeypatch) -> None:
+    with pytest.raises(ScenarioError, match="is a directory"):
+        load_study(tmp_path)
+    path = tmp_path / "locked.toml"
+    path.write_text("[study]\n")
+
+    def denied(self: Path) -> bytes:
+        raise PermissionError(13, "Permission denied", str(self))
+
+    monkeypatch.setattr(Path, "read_bytes", denied)
+    with pytest.raises(ScenarioError, match="cannot read the scenario file: Permission denied"):
+        load_study(path)
+
+
+# --- item 8: the path scenario --------------------------------------------------------------------
+
+ANGLES = ['"pi/0"', '".pi"', '"pi/"', '"2pi/0.0"', '"1e400pi"', '"nan"', "nan", "inf", "true"]
+
+
+@pytest.mark.parametrize("angle", ANGLES)
+def test_bad_angle_expression_is_a_one_line_scenario_error(tmp_path: Path, angle: str) -> None:
+    text = SEED_PATH.read_text().replace(
+        '[0.35, 0.20, 0.0, "pi/12"]', f"[0.35, 0.20, 0.0, {angle}]"
+    )
+    bad = tmp_path / "angle.toml"
+    bad.write_text(text)
+    with pytest.raises(ScenarioError, match=r"angle.toml: waypoint 2 phi") as info:
+        load(bad)
+    assert "\n" not in str(info.value)
+
+
+def test_angle_expressions_that_are_numbers_still_read() -> None:
+    from scara.trajectory import parse_angle
+
+    assert parse_angle("0.5*pi", "t") == pytest.approx(math.pi / 2, abs=1e-15)
+    assert parse_angle(" 3pi / 4 ", "t") == pytest.approx(3 * math.pi / 4, abs=1e-15)
+    assert parse_angle("+.5pi", "t") == pytest.approx(math.pi / 2, abs=1e-15)
+    assert parse_angle("-0.25", "t") == -0.25
+
+
+PATH_CASES = [
+    ('[0.35, 0.20, 0.0, "pi/12"]', '["0.35", 0.20, 0.0, "pi/12"]', r"waypoint 2\[0\]"),
+    ('[0.35, 0.20, 0.0, "pi/12"]', "[0.35, 0.20, 0.0]", "waypoint 2: expected 4 numbers"),
+    ('[0.35, 0.20, 0.0, "pi/12"]', "[0.35, 0.20, [0.0], 0.1]", r"waypoint 2\[2\]"),
+    ("duration = 60.0", 'duration = "60"', "duration"),
+    ("duration = 60.0", "duration = nan", "duration"),
+    ("duration = 60.0", "duration = -60.0", "duration"),
+    ('name = "seed"', "name = 5", "name"),
+    ('timing = "per_segment"', 'timing = ["global"]', "timing"),
+    ('elbow = "positive"', "elbow = { up = true }", "elbow"),
+    ('{ type = "line", from = 1, to = 2 }', '{ type = ["line"], from = 1, to = 2 }', "segment 1"),
+    ('{ type = "line", from = 1, to = 2 }', '{ type = "line", from = 1.0, to = 2 }', "segment 1"),
+    ("center = [0.46, 0.175, 0.4]", "center = [1e200, 0.175, 0.4]", "segment 6"),
+    ("normal = [0.0, 0.0, 1.0]", "normal = [0.0, 0.0, 0.0]", "segment 6"),
+    ('direction = "ccw"', 'direction = ["ccw"]', "segment 6"),
+    ("{ at = 4, dt = 0.3 }", '{ at = 4, dt = "0.3" }', "blend 1 dt"),
+    ("{ at = 4, dt = 0.3 }", "{ at = true, dt = 0.3 }", "blend 1"),
+    ("orientation_length = 0.1", "orientation_length = [0.1]", "orientation_length"),
+]
+
+
+@pytest.mark.parametrize("old, new, key", PATH_CASES, ids=[k for *_, k in PATH_CASES])
+def test_path_scenario_fault_names_the_key(tmp_path: Path, old: str, new: str, key: str) -> None:
+    text = SEED_PATH.read_text()
+    assert old in text
+    bad = tmp_path / "path.toml"
+    bad.write_text(text.replace(old, new, 1))
+    with pytest.raises(ScenarioError, match=key) as info:
+        load(bad)
+    assert "\n" not in str(info.value)
+
+
+def test_feasibility_check_refuses_a_sampling_that_does_not_fit(robot) -> None:
+    traj = build(
+        {"duration": 1e9, "waypoints": [[0.5, 0.2, 0.1, 0.0], [0.6, 0.2, 0.1, 0.0]], "name": "long"}
+    )
+    with pytest.raises(ResourceError, match=r"feasibility check of long .*limit here is"):
+        traj.check_feasible(robot)
+
+
+# --- item 9: run files ----------------------------------------------------------------------------
+
+
+def _data_mutated(runs, kind: str, tmp_path: Path, **changes) -> Path:
+    a = _arrays(runs[kind])
+    for k, v in changes.items():
+        if v is None:
+            a.pop(k)
+        else:
+            a[k] = v(a) if callable(v) else v
+    return _save_raw(tmp_path / f"{kind}_data_mutated.npz", a)
+
+
+def _load(kind: str, path: Path):
+    return (clik.ClikResult if kind == "clik" else simulation.SimResult).load(path)
+
+
+def _swap_first_times(a):
+    t = a["t"].copy()
+    t[[1, 2]] = t[[2, 1]]
+    return t
+
+
+def _with(key: str, index: tuple, value: float):
+    def change(a):
+        out = a[key].astype(float)  # a copy
+        out[index] = value
+        return out
+
+    return change
+
+
+ARRAY_CASES = [
+    # (run kind, array, replacement (value or function of the arrays), message pattern)
+    ("clik", "q", lambda a: a["q"][:-1], r"'q' must have shape \(51, 4\), got \(50, 4\)"),
+    ("clik", "q", lambda a: a["q"][:, :3], r"'q' must have shape \(N, 4\), got \(51, 3\)"),
+    ("clik", "q", lambda a: a["q"][..., None], r"'q' must have shape \(N, 4\), got \(51, 4, 1\)"),
+    ("clik", "x", lambda a: a["x"][:, :3], r"'x' must have shape \(51, 4\)"),
+    ("clik", "t", lambda a: a["t"][:, None], r"'t' must have shape \(N,\)"),
+    ("clik", "t", _swap_first_times, r"'t' must be strictly increasing"),
+    ("clik", "t", lambda a: np.zeros_like(a["t"]), r"'t' must be strictly increasing"),
+    ("clik", "t", _with("t", (3,), np.nan), r"'t'\[3\] is nan"),
+    ("clik", "q", _with("q", (5, 1), np.inf), r"'q'\[5, 1\] is inf"),
+    ("clik", "dq", _with("dq", (0, 0), np.nan), r"'dq'\[0, 0\] is nan"),
+    ("clik", "x_ref", _with("x_ref", (2, 3), -np.inf), r"'x_ref'\[2, 3\] is -inf"),
+    ("clik", "manipulability", lambda a: -a["manipulability"], "'manipulability' holds -"),
+    ("clik", "q", lambda a: a["q"].astype(complex), "'q' must hold real numbers"),
+    ("clik", "q", lambda a: a["q"].astype(str), "'q' must hold real numbers"),
+    ("clik", "q", lambda a: a["q"] > 0, "'q' must hold real numbers"),
+    ("clik", "scheme", np.array("euler"), "'scheme' is 'euler'"),
+    ("clik", "scheme", np.array([1.0, 2.0]), "'scheme'"),
+    ("clik", "gains", np.array("{not json"), "'gains' is not valid JSON"),
+    ("clik", "gains", np.array("[1, 2]"), "'gains' must hold a JSON object"),
+    ("clik", "tracked", np.array([0, 1, 7]), "'tracked' holds 7, above its maximum 3"),
+    ("clik", "tracked", np.array([1, 1]), "'tracked' repeats"),
+    ("clik", "q", None, r"missing arrays \['q'\]"),
+    ("sim", "tau", lambda a: a["tau"][:, :2], r"'tau' must have shape \(51, 4\)"),
+    ("sim", "q_ref", _with("q_ref", (0, 0), np.inf), r"'q_ref'\[0, 0\] is inf"),
+    ("sim", "effort_limit", lambda a: -a["effort_limit"], "'effort_limit' holds -"),
+    ("sim", "joint_limit_steps", np.zeros(4), "'joint_limit_steps' must hold integers"),
+    ("sim", "torque_limit_steps", np.array([0, -1, 0, 0]), "'torque_limit_steps' holds -1"),
+    ("sim", "meta", np.array('{"name": 3}'), "'meta': 'name' must be a str"),
+    ("sim", "meta", np.array("null"), "'meta' must hold a JSON object"),
+    ("sim", "log_w_norm", lambda a: a["log_w_norm"][:-2], r"'log_w_norm' must have shape \(51,\)"),
+    ("sim", "t", lambda a: a["t"] * 1e9, r"'t' spans .* would need about .* the limit here is"),
+]
+
+
+@pytest.mark.parametrize(
+    "kind, key, change, message",
+    ARRAY_CASES,
+    ids=[f"{k}-{a}-{i}" for i, (k, a, _, _) in enumerate(ARRAY_CASES)],
+)
+def test_run_file_fault_names_the_array(runs, tmp_path, kind, key, change, message) -> None:
+    bad = _data_mutated(runs, kind, tmp_path, **{key: change})
+    with pytest.raises(RunFileError, match=message) as info:
+        _load(kind, bad)
+    assert str(bad) in str(info.value) and "\n" not in str(info.value)
+
+
+def test_sound_run_files_load_and_legitimate_variants_are_accepted(runs, tmp_path) -> None:
+    back = clik.ClikResult.load(runs["clik"])
+    assert back.q.shape == (51, 4) and back.scheme == "inverse"
+    sim = simulation.SimResult.load(runs["sim"])
+    assert np.isnan(sim.x_ref).all()  # a controller without a pose reference: NaN by design
+    assert sim.logs["w_norm"].shape == (51,)
+    # integer times are numbers: converted to float64 (documented in check_run_arrays)
+    ints = _data_mutated(runs, "clik", tmp_path, t=lambda a: np.arange(len(a["t"])))
+    assert clik.ClikResult.load(ints).t.dtype == np.float64
+    # float32 arrays are converted too
+    f32 = _data_mutated(runs, "clik", tmp_path, q=lambda a: a["q"].astype(np.float32))
+    assert clik.ClikResult.load(f32).q.dtype == np.float64
+
+
+def _truncated(src: Path, dst: Path) -> Path:
+    data = src.read_bytes()
+    dst.write_bytes(data[: len(data) // 2])
+    return dst
+
+
+def _corrupted(src: Path, dst: Path) -> Path:
+    data = bytearray(src.read_bytes())
+    i = data.index(b"\x93NUMPY", data.index(b"q.npy")) + 200  # inside the data of q
+    data[i : i + 8] = b"\x00\x01\x02\x03\x04\x05\x06\x07"
+    dst.write_bytes(bytes(data))
+    return dst
+
+
+def _header_bomb(src: Path, dst: Path) -> Path:
+    """A member whose .npy header declares 10^12 samples (8 TB) in a few bytes."""
+    with zipfile.ZipFile(dst, "w") as zf:
+        with zf.open("t.npy", "w") as fh:
+            np.lib.format.write_array_header_1_0(
+                fh, {"descr": "<f8", "fortran_order": False, "shape": (10**12,)}
+            )
+            fh.write(b"\x00" * 64)
+    return dst
+
+
+def _size_bomb(src: Path, dst: Path) -> Path:
+    """Members whose zip directory declares 4 GB each once expanded (a zip bomb's header)."""
+    with zipfile.ZipFile(dst, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for k in ("t", "q", "dq", "ddq"):
+            zf.writestr(f"{k}.npy", b"\x00" * 1000)
+    data = bytearray(dst.read_bytes())
+    at = 0
+    while (at := data.find(b"PK\x01\x02", at)) >= 0:  # central directory: uncompressed size
+        data[at + 24 : at + 28] = struct.pack("<I", 0xFFFFFFF0)
+        at += 4
+    dst.write_bytes(bytes(data))
+    return dst
+
+
+def _pickled(src: Path, dst: Path) -> Path:
+    a = _arrays(src)
+    a["q"] = np.array([{"evil": 1}, None], dtype=object)
+    return _save_raw(dst, a, allow_pickle=True)
+
+
+def _bare_pickle(src: Path, dst: Path) -> Path:
+    dst.write_bytes(pickle.dumps(_arrays(src)))
+    return dst
+
+
+def _npy(src: Path, dst: Path) -> Path:
+    with open(dst, "wb") as fh:
+        np.save(fh, _arrays(src)["q"])
+    return dst
+
+
+def _foreign_member(src: Path, dst: Path) -> Path:
+    shutil.copy(src, dst)
+    with zipfile.ZipFile(dst, "a") as zf:
+        zf.writestr("evil.txt", "hello")
+    return dst
+
+
+def _empty(src: Path, dst: Path) -> Path:
+    dst.write_bytes(b"")
+    return dst
+
+
+FILE_CASES = [
+    (_truncated, "not a .npz run file"),
+    (_corrupted, "corrupt"),
+    (_header_bomb, r"'t' declares shape \(1000000000000,\)"),
+    (_size_bomb, "more than the memory limit .*zip bomb"),
+    (_pickled, "'q' holds Python objects"),
+    (_bare_pickle, "not a .npz run file"),
+    (_npy, "not a .npz run file"),
+    (_foreign_member, "member 'evil.txt' is not an array"),
+    (_empty, "not a .npz run file"),
+]
+
+
+@pytest.mark.parametrize("make, message", FILE_CASES, ids=[m.__name__[1:] for m, _ in FILE_CASES])
+@pytest.mark.parametrize("kind", ["clik", "sim"])
+def test_broken_run_file_is_a_run_file_error(runs, tmp_path, make, message, kind) -> None:
+    bad = make(runs[kind], tmp_path / "bad.npz")
+    with pytest.raises(RunFileError, match=message) as info:
+        _load(kind, bad)
+    assert str(bad) in str(info.value) and "\n" not in str(info.value)
+
+
+def test_missing_path_and_directory_are_run_file_errors(tmp_path: Path) -> None:
+    with pytest.raises(RunFileError, match="file not found"):
+        simulation.SimResult.load(tmp_path / "none.npz")
+    with pytest.raises(RunFileError, match="is a directory"):
+        clik.ClikResult.load(tmp_path)
+
+
+def test_replay_frame_check_refuses_a_huge_span_before_any_frame() -> None:
+    assert check_replay_frames(np.linspace(0.0, 2.0, 11)) == 51  # 2 s at 25 frames/s, + 1
+    with pytest.raises(ResourceError, match=r"spans 1e\+09 s.*limit here is"):
+        check_replay_frames(np.array([0.0, 1e9]), what="run.npz: array 't' spans")
+    with pytest.raises(ResourceError, match="at speed 1e-06"):
+        check_replay_frames(np.array([0.0, 1e4]), speed=1e-6)
+
+
+def test_check_run_arrays_is_usable_on_arrays_in_memory() -> None:
+    t = np.linspace(0, 1, 5)
+    ok = check_run_arrays({"t": t, "q": np.zeros((5, 4))}, "mine")
+    assert ok["q"].dtype == np.float64
+    with pytest.raises(
+        RunFileError, match=r"mine: array 'q' must have shape \(5, 4\), got \(4, 4\)"
+    ):
+        check_run_arrays({"t": t, "q": np.zeros((4, 4))}, "mine")
+
+
+# --- item 11: strict JSON ------------------------------------------------------------------------
+
+
+def _strict(text: str):
+    def refuse(token: str):
+        raise AssertionError(f"non-strict JSON constant {token}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_write_json_turns_non_finite_values_into_null_with_a_reason(tmp_path: Path) -> None:
+    summary = {
+        "mean": float("nan"),
+        "peak": np.float32("inf"),
+        "peak_torque": [1.0, float("-inf"), 2.0, np.nan],
+        "axes": np.array([[1.0, np.inf], [2.0, 3.0]]),
+        "runs": [{"rms": np.float64("nan"), "ok": np.bool_(True), "n": np.int64(3)}],
+        "fine": 0.5,
+        "path": Path("/a/b"),
+    }
+    data = _strict(write_json(tmp_path / "s.json", summary).read_text())
+    assert data["mean"] is None and data["mean_null_reason"] == "not finite (nan)"
+    assert data["peak"] is None and data["peak_null_reason"] == "not finite (inf)"
+    assert data["peak_torque"] == [1.0, None, 2.0, None]
+    assert data["peak_torque_null_reason"] == "[1] not finite (-inf); [3] not finite (nan)"
+    assert data["axes"] == [[1.0, None], [2.0, 3.0]]
+    assert data["axes_null_reason"] == "[0][1] not finite (inf)"
+    assert data["runs"][0] == {
+        "rms": None,
+        "rms_null_reason": "not finite (nan)",
+        "ok": True,
+        "n": 3,
+    }
+    assert data["fine"] == 0.5 and "fine_null_reason" not in data
+    assert data["path"] == "/a/b"
+
+
+def test_metrics_of_a_run_without_pose_reference_write_as_strict_json(runs, tmp_path) -> None:
+    run = simulation.SimResult.load(runs["sim"])  # x_ref is NaN: errors have no finite value
+    metrics = run.metrics()
+    assert math.isnan(metrics["max_position_error_m"])
+    data = _strict(write_json(tmp_path / "m.json", {"control": {"c": metrics}}).read_text())
+    entry = data["control"]["c"]
+    assert entry["max_position_error_m"] is None
+    assert entry["max_position_error_m_null_reason"] == "not finite (nan)"
+    assert "NaN" not in (tmp_path / "m.json").read_text()
+
+
+def test_write_json_refuses_what_is_not_json_data(tmp_path: Path) -> None:
+    with pytest.raises(ScaraError, match="object is not JSON data"):
+        write_json(tmp_path / "x.json", {"a": [object()]})
+    with pytest.raises(ScaraError, match="dtype <U1 is not JSON data"):
+        json_safe({"a": np.array(["x"])})
+    assert not (tmp_path / "x.json").exists()
+
+
+# --- the CLI: exit status 2, one line, no traceback -----------------------------------------------
+
+CLI_STUDY = [
+    ('[control.robust]\nkp = "50"', "control.robust.kp"),
+    ("[study]\ndt = 1e-12", "study.dt"),
+    ('[study]\npath = "huge.toml"', "would need about"),
+    ('[study]\npath = "pi0.toml"', "divides by zero"),
+    (b"\xff\xfe\x00", "not a UTF-8"),
+    ("", "empty"),
+]
+
+
+@pytest.mark.parametrize("text, message", CLI_STUDY, ids=[m for _, m in CLI_STUDY])
+def test_cli_study_with_a_bad_scenario_fails_before_any_work(
+    seed_dir, tmp_path, capfd, text, message
+):
+    (seed_dir / "huge.toml").write_text(
+        SEED_PATH.read_text().replace("duration = 60.0", "duration = 1e9")
+    )
+    (seed_dir / "pi0.toml").write_text(SEED_PATH.read_text().replace('"pi/12"', '"pi/0"'))
+    bad = seed_dir / "cli_bad.toml"
+    bad.write_bytes(text if isinstance(text, bytes) else text.encode())
+    out = tmp_path / "out"
+    err = _one_line_cli(["study", "--scenario", str(bad), "--out", str(out)], capfd)
+    assert re.search(message, err), err
+    assert "[1/" not in err  # refused before the first progress line
+    assert not out.exists()
+
+
+CLI_REPLAY = [_truncated, _header_bomb, _pickled, _empty]
+
+
+@pytest.mark.parametrize("make", CLI_REPLAY, ids=[m.__name__[1:] for m in CLI_REPLAY])
+def test_cli_replay_of_a_bad_run_file_is_one_line(runs, tmp_path, capfd, make) -> None:
+    bad = make(runs["sim"], tmp_path / "bad.npz")
+    html = tmp_path / "out.html"
+    err = _one_line_cli(["replay", str(bad), "--html", str(html)], capfd)
+    assert "bad.npz" in err and not html.exists()
+
+
+@pytest.mark.parametrize(
+    "key, change, message",
+    [
+        ("t", _swap_first_times, "strictly increasing"),
+        ("t", lambda a: a["t"] * 1e9, "'t' spans"),
+        ("q", lambda a: a["q"].astype(complex), "'q' must hold real numbers"),
+    ],
+    ids=["t-order", "t-span", "q-dtype"],
+)
+def test_cli_replay_of_a_run_with_bad_arrays_is_one_line(
+    runs, tmp_path, capfd, key, change, message
+):
+    bad = _data_mutated(runs, "sim", tmp_path, **{key: change})
+    err = _one_line_cli(["replay", str(bad), "--html", str(tmp_path / "o.html")], capfd)
+    assert message in err
+
+
+# =============================================================================================
+# public API
+# =============================================================================================
+
+Q = np.array([0.3, 1.2, 0.7, 0.1])  # a regular configuration of the reference arm
+Z = np.zeros(4)
+pytestmark = pytest.mark.filterwarnings("ignore:Input .a. has an eigenvalue pair:RuntimeWarning")
+BUILTINS = (ValueError, TypeError, IndexError, KeyError, AttributeError, np.linalg.LinAlgError)
+
+
+@pytest.fixture(scope="module")
+def arm() -> scara.Robot:
+    return scara.load_robot()
+
+
+@pytest.fixture(scope="module")
+def line() -> Trajectory:
+    return build({"duration": 0.3, "waypoints": [[0.45, 0.25, 0.2, 0.3], [0.45, 0.27, 0.2, 0.3]]})
+
+
+@pytest.fixture(scope="module")
+def ref(arm, line) -> clik.ClikResult:
+    return clik.solve(arm, line, "second_order")
+
+
+@pytest.fixture(scope="module")
+def ur5() -> scara.Robot:
+    return scara.load_robot(
+        example_robot_urdf("ur_description/urdf/ur5_robot.urdf"), ee_frame="tool0", strict=False
+    )
+
+
+def _expect(call: Callable[[], object], error: type[ScaraError], names: str) -> ScaraError:
+    """Run ``call``; it must raise ``error`` (a ScaraError, no builtin) whose message names
+    ``names``."""
+    with pytest.raises(ScaraError) as info:
+        call()
+    exc = info.value
+    assert isinstance(exc, error), f"{type(exc).__name__}: {exc}"
+    assert not isinstance(exc, BUILTINS), f"{type(exc).__mro__} is a builtin error"
+    assert re.search(names, str(exc)), f"message does not name {names!r}: {exc}"
+    return exc
+
+
+# (id, call(arm, line, ref), error, pattern the message must contain)
+Case = tuple[str, Callable[..., object], type[ScaraError], str]
+
+KINEMATICS: list[Case] = [
+    ("pose q string", lambda a, t, r: kin.pose(a, "0 0 0.5 0"), InputError, r"\bq\b"),
+    ("pose q None", lambda a, t, r: kin.pose(a, None), InputError, r"\bq\b"),
+    ("pose q dict", lambda a, t, r: kin.pose(a, {"q": Q}), InputError, r"\bq\b"),
+    ("pose q ragged", lambda a, t, r: kin.pose(a, [[0.1, 0.2], [0.3]]), InputError, r"\bq\b"),
+    ("pose q booleans", lambda a, t, r: kin.pose(a, [True, False, True, True]), InputError, "q"),
+    (
+        "pose q numeric strings",
+        lambda a, t, r: kin.pose(a, ["0", "1", "0.6", "0"]),
+        InputError,
+        "q",
+    ),
+    ("pose q complex", lambda a, t, r: kin.pose(a, Q + 1j), InputError, r"\bq\b"),
+    ("pose q shape 3", lambda a, t, r: kin.pose(a, Q[:3]), InputError, r"q must have shape \(4,\)"),
+    ("pose q column", lambda a, t, r: kin.pose(a, Q[:, None]), InputError, r"q .*\(4, 1\)"),
+    ("pose robot swapped", lambda a, t, r: kin.pose(Q, a), InputError, "robot"),
+    (
+        "transform q inf",
+        lambda a, t, r: kin.transform(a, [0, np.inf, 0.6, 0]),
+        InputError,
+        r"q\[1\]",
+    ),
+    (
+        "jacobian q NaN",
+        lambda a, t, r: kin.analytic_jacobian(a, [0, np.nan, 0.6, 0]),
+        InputError,
+        "q",
+    ),
+    ("jacobian dot dq", lambda a, t, r: kin.analytic_jacobian_dot(a, Q, "fast"), InputError, "dq"),
+    (
+        "ik pose shape",
+        lambda a, t, r: kin.inverse_kinematics(a, [0.5, 0.2, 0.6]),
+        InputError,
+        r"\bx\b",
+    ),
+    (
+        "ik pose NaN",
+        lambda a, t, r: kin.inverse_kinematics(a, [0.5, np.nan, 0.6, 0]),
+        InputError,
+        "x",
+    ),
+    (
+        "ik elbow",
+        lambda a, t, r: kin.inverse_kinematics(a, [0.5, 0.2, 0.6, 0], 1),
+        InputError,
+        "elbow",
+    ),
+    (
+        "ik many shape",
+        lambda a, t, r: kin.inverse_kinematics_many(a, np.zeros((3, 3))),
+        InputError,
+        "X",
+    ),
+    ("wrap angle string", lambda a, t, r: kin.wrap_angle("pi"), InputError, "angle"),
+    ("pose error shapes", lambda a, t, r: kin.pose_error(Z, Z[:3]), InputError, r"\bx\b"),
+    ("unwrap phi 1-D", lambda a, t, r: kin.unwrap_phi(Z), InputError, r"\bx\b"),
+    ("manipulability q", lambda a, t, r: kin.manipulability(a, [0, 0]), InputError, r"\bq\b"),
+    ("is_singular tol", lambda a, t, r: kin.is_singular(a, Q, tol="1e-6"), InputError, "tol"),
+    ("ellipse q NaN", lambda a, t, r: kin.velocity_ellipsoid(a, Q * np.nan), InputError, r"q\[0\]"),
+    ("outline n", lambda a, t, r: kin.force_ellipsoid(a, Q).outline(n=2.5), InputError, r"\bn\b"),
+    ("geometry not a robot", lambda a, t, r: kin.geometry("scara.urdf"), InputError, "robot"),
+]
+
+DYNAMICS: list[Case] = [
+    ("mass matrix q short", lambda a, t, r: dyn.mass_matrix(a, Z[:3]), InputError, r"\bq\b"),
+    ("mass matrix robot None", lambda a, t, r: dyn.mass_matrix(None, Q), InputError, "robot"),
+    ("coriolis dq string", lambda a, t, r: dyn.coriolis_matrix(a, Q, "0"), InputError, r"\bdq\b"),
+    ("gravity q list of None", lambda a, t, r: dyn.gravity(a, [None] * 4), InputError, r"\bq\b"),
+    ("gravity q a Robot", lambda a, t, r: dyn.gravity(a, a), InputError, r"\bq\b"),
+    ("friction dq NaN", lambda a, t, r: dyn.friction(a, [0, np.nan, 0, 0]), InputError, "dq"),
+    ("friction batch width", lambda a, t, r: dyn.friction(a, np.zeros((5, 3))), InputError, "dq"),
+    (
+        "inverse dynamics ddq",
+        lambda a, t, r: dyn.inverse_dynamics(a, Q, Z, Z[:2]),
+        InputError,
+        "ddq",
+    ),
+    (
+        "forward dynamics tau dict",
+        lambda a, t, r: dyn.forward_dynamics(a, Q, Z, {}),
+        InputError,
+        "tau",
+    ),
+    (
+        "forward dynamics bool",
+        lambda a, t, r: dyn.forward_dynamics(a, Q, Z, True),
+        InputError,
+        "tau",
+    ),
+    (
+        "kinetic energy dq inf",
+        lambda a, t, r: dyn.kinetic_energy(a, Q, [np.inf] * 4),
+        InputError,
+        "dq",
+    ),
+    ("potential energy q", lambda a, t, r: dyn.potential_energy(a, "up"), InputError, r"\bq\b"),
+    ("regressor dq_r", lambda a, t, r: dyn.regressor(a, Q, Z, Z[:3], Z), InputError, "dq_r"),
+    (
+        "regressor out",
+        lambda a, t, r: dyn.regressor(a, Q, Z, Z, Z, out=np.zeros(3)),
+        InputError,
+        "out",
+    ),
+    (
+        "base parameters n",
+        lambda a, t, r: dyn.base_parameters(a, n_samples=0),
+        InputError,
+        "n_samples",
+    ),
+    ("base parameters tol", lambda a, t, r: dyn.base_parameters(a, tol=np.nan), InputError, "tol"),
+    ("perturbed relative", lambda a, t, r: dyn.perturbed(a, "0.1"), InputError, "relative"),
+    ("perturbed range", lambda a, t, r: dyn.perturbed(a, 1.5), InputError, "relative"),
+    ("parameters not a robot", lambda a, t, r: dyn.parameters([1.0]), InputError, "robot"),
+]
+
+GAINS: list[Case] = [
+    ("robust kp string", lambda a, t, r: RobustController(a, kp="50"), GainError, "KP.*'kp'"),
+    ("robust kd length", lambda a, t, r: RobustController(a, kd=[1, 2, 3]), GainError, "KD.*'kd'"),
+    ("robust kp NaN", lambda a, t, r: RobustController(a, kp=np.nan), GainError, "KP"),
+    ("robust kp negative", lambda a, t, r: RobustController(a, kp=-5.0), GainError, "KP"),
+    ("robust rho string", lambda a, t, r: RobustController(a, rho="ten"), GainError, "rho"),
+    ("robust rho negative", lambda a, t, r: RobustController(a, rho=-1.0), GainError, "rho"),
+    ("robust eps None", lambda a, t, r: RobustController(a, eps=None), GainError, "eps"),
+    ("robust p bool", lambda a, t, r: RobustController(a, p=True), GainError, r"\bP\b.*'p'"),
+    (
+        "robust gains underflow",
+        lambda a, t, r: RobustController(a, kp=1e-300, kd=1e-300),
+        GainError,
+        "Lyapunov.*KP",
+    ),
+    (
+        "robust rho overflow",
+        lambda a, t, r: simulation.simulate(a, RobustController(a, rho=1e308), r),
+        GainError,
+        "robust controller",
+    ),
+    ("adaptive lam zero", lambda a, t, r: AdaptiveController(a, lam=0.0), GainError, "'lam'"),
+    (
+        "adaptive gamma list",
+        lambda a, t, r: AdaptiveController(a, gamma=[1, 2]),
+        GainError,
+        "gamma",
+    ),
+    (
+        "adaptive pi0 length",
+        lambda a, t, r: AdaptiveController(a, pi0=np.ones(3)),
+        GainError,
+        "pi0",
+    ),
+    (
+        "opspace ki dict",
+        lambda a, t, r: OperationalSpaceController(a, ki={"x": 1}),
+        GainError,
+        "KI",
+    ),
+    ("opspace kd inf", lambda a, t, r: OperationalSpaceController(a, kd=np.inf), GainError, "KD"),
+    (
+        "opspace ki nested",
+        lambda a, t, r: OperationalSpaceController(a, ki=[[1], [2, 3]]),
+        GainError,
+        "KI",
+    ),
+    ("controller model array", lambda a, t, r: RobustController(np.eye(4)), InputError, "model"),
+    ("constant torque tau", lambda a, t, r: ConstantTorque(a, tau="zero"), InputError, "tau"),
+    (
+        "prepare grid string",
+        lambda a, t, r: RobustController(a).prepare(r, "0 to 1 s"),
+        InputError,
+        "control grid",
+    ),
+    ("clik K string", lambda a, t, r: clik.solve(a, t, "inverse", K="100"), GainError, r"\bK\b"),
+    (
+        "clik K shape",
+        lambda a, t, r: clik.solve(a, t, "inverse", K=np.ones(3)),
+        GainError,
+        r"\bK\b",
+    ),
+    (
+        "clik KP negative",
+        lambda a, t, r: clik.solve(a, t, "second_order", KP=-1.0),
+        GainError,
+        "KP",
+    ),
+    ("clik k0 string", lambda a, t, r: clik.solve(a, t, "pseudoinverse", k0="1"), GainError, "k0"),
+    (
+        "clik damping NaN",
+        lambda a, t, r: clik.solve(a, t, "inverse", damping=np.nan),
+        GainError,
+        "damping",
+    ),
+]
+
+
+def _sim(**kw: object) -> Callable[..., object]:
+    """A robust-controller run on the reference with one keyword changed."""
+    return lambda a, t, r: simulation.simulate(a, RobustController(a), r, **kw)
+
+
+def _solve(scheme: object = "inverse", **kw: object) -> Callable[..., object]:
+    return lambda a, t, r: clik.solve(a, t, scheme, **kw)  # type: ignore[arg-type]
+
+
+RUNS: list[Case] = [
+    ("simulate dt zero", _sim(dt=0.0), InputError, r"\bdt\b"),
+    ("simulate dt string", _sim(dt="1ms"), InputError, r"\bdt\b"),
+    ("simulate dt inf", _sim(dt=np.inf), InputError, r"\bdt\b"),
+    ("simulate duration NaN", _sim(duration=np.nan), InputError, "duration"),
+    ("simulate duration < dt", _sim(duration=1e-5), InputError, "duration"),
+    ("simulate substeps float", _sim(substeps=2.5), InputError, "substeps"),
+    ("simulate substeps bool", _sim(substeps=True), InputError, "substeps"),
+    ("simulate q0 shape", _sim(q0=Z[:3]), InputError, "q0"),
+    ("simulate dq0 NaN", _sim(dq0=[0, np.nan, 0, 0]), InputError, "dq0"),
+    ("simulate disturbance", _sim(disturbance="wind"), InputError, "disturbance"),
+    ("simulate name", _sim(name=3), InputError, "name"),
+    ("simulate progress", _sim(progress="yes"), InputError, "progress"),
+    ("simulate substeps huge", _sim(substeps=10**9), InputError, "substeps"),
+    ("simulate dt beyond duration", _sim(dt=10.0), InputError, "duration"),
+    (
+        "simulate reference NaN",
+        lambda a, t, r: simulation.simulate(a, RobustController(a), replace(r, q=r.q * np.nan)),
+        InputError,
+        "reference q",
+    ),
+    (
+        "simulate plant array",
+        lambda a, t, r: simulation.simulate(Q, RobustController(a), r),
+        InputError,
+        "plant",
+    ),
+    (
+        "simulate controller class",
+        lambda a, t, r: simulation.simulate(a, RobustController, r),
+        InputError,
+        "controller",
+    ),
+    (
+        "simulate reference type",
+        lambda a, t, r: simulation.simulate(a, RobustController(a), t),
+        InputError,
+        "reference must be a ClikResult",
+    ),
+    (
+        "simulate reference None",
+        lambda a, t, r: simulation.simulate(a, OperationalSpaceController(a), None, duration=0.1),
+        InputError,
+        "Trajectory",
+    ),
+    (
+        "simulate memory",
+        lambda a, t, r: simulation.simulate(a, ConstantTorque(a, q0=Q), None, duration=1e9),
+        ResourceError,
+        "run 'constant_torque'.*memory",
+    ),
+    ("clik scheme", _solve("newton"), InputError, "scheme"),
+    ("clik scheme list", _solve(["inverse"]), InputError, "scheme"),
+    (
+        "clik trajectory",
+        lambda a, t, r: clik.solve(a, "seed_path.toml", "inverse"),  # type: ignore[arg-type]
+        InputError,
+        "trajectory",
+    ),
+    ("clik robot", lambda a, t, r: clik.solve(None, t, "inverse"), InputError, "robot"),
+    ("clik dt negative", _solve(dt=-1e-3), InputError, r"\bdt\b"),
+    ("clik duration string", _solve(duration="1"), InputError, "duration"),
+    ("clik q0 shape", _solve(q0=[0, 1]), InputError, "q0"),
+    ("clik sin_min", _solve(sin_min=2.0), InputError, "sin_min"),
+    ("clik memory", _solve(dt=1e-12), ResourceError, "inverse CLIK.*memory"),
+]
+
+API_CASES = KINEMATICS + DYNAMICS + GAINS + RUNS
+
+
+@pytest.mark.parametrize(
+    "call, error, names", [c[1:] for c in API_CASES], ids=[c[0] for c in API_CASES]
+)
+def test_bad_argument_is_a_scara_error_naming_it(arm, line, ref, call, error, names) -> None:
+    _expect(lambda: call(arm, line, ref), error, names)
+
+
+def test_gravity_with_a_nan_configuration_raises(arm) -> None:
+    _expect(lambda: dyn.gravity(arm, np.array([0.0, np.nan, 0.6, 0.0])), InputError, r"q\[1\]")
+
+
+def test_forward_dynamics_with_an_infinite_torque_raises(arm) -> None:
+    tau = np.array([0.0, 0.0, np.inf, 0.0])
+    _expect(lambda: dyn.forward_dynamics(arm, Q, Z, tau), InputError, r"tau\[2\]")
+
+
+def test_dynamics_refuse_finite_inputs_that_overflow_to_nan(arm) -> None:
+    _expect(lambda: dyn.inverse_dynamics(arm, Q, np.full(4, 1e200), Z), InputError, "tau is not")
+
+
+def test_batched_and_plain_inputs_still_work(arm) -> None:
+    """The checks keep what the functions accept: (N, 4) where supported, ints, lists."""
+    rng = np.random.default_rng(0)
+    dQ = rng.normal(size=(5, 4))
+    np.testing.assert_allclose(
+        dyn.friction(arm, dQ), np.stack([dyn.friction(arm, v) for v in dQ]), rtol=1e-15
+    )
+    X = np.stack([kin.pose(arm, Q), kin.pose(arm, Q + 0.01)])
+    np.testing.assert_allclose(
+        kin.pose(arm, kin.inverse_kinematics_many(arm, X)[1]), X[1], atol=1e-12
+    )
+    assert kin.pose_error(X, X[::-1]).shape == (2, 4)
+    assert kin.unwrap_phi(X).shape == (2, 4)
+    np.testing.assert_allclose(kin.pose(arm, Q.tolist()), kin.pose(arm, Q), rtol=0, atol=0)
+    np.testing.assert_array_equal(
+        dyn.gravity(arm, [0, 1, 1, 0]), dyn.gravity(arm, [0.0, 1.0, 1.0, 0.0])
+    )
+
+
+def _variant(tmp_path: Path, name: str, pattern: str, replacement: str) -> scara.Robot:
+    text, n = re.subn(pattern, replacement, DEFAULT_URDF.read_text(), count=1, flags=re.S)
+    assert n == 1, pattern
+    path = tmp_path / name
+    path.write_text(text)
+    return scara.load_robot(path)
+
+
+class _NoPrepare(RobustController):
+    """Fails the test if the run gets as far as preparing the controller."""
+
+    def prepare(self, reference, t):  # type: ignore[override]
+        raise AssertionError("the mismatch was not refused before the run")
+
+
+def test_plant_with_other_joint_count_is_refused_at_start(arm, ur5, ref) -> None:
+    exc = _expect(
+        lambda: simulation.simulate(ur5, _NoPrepare(arm), ref, duration=0.1),
+        InputError,
+        "plant ur5_robot.urdf",
+    )
+    assert "scara.urdf (4 joints R R P R)" in str(exc) and "6 joints" in str(exc)
+
+
+def test_plant_with_other_joint_kinds_is_refused_at_start(arm, ref, tmp_path) -> None:
+    rrrr = _variant(
+        tmp_path,
+        "rrrr.urdf",
+        r'<joint name="joint3" type="prismatic">',
+        '<joint name="joint3" type="revolute">',
+    )
+    exc = _expect(
+        lambda: simulation.simulate(rrrr, _NoPrepare(arm), ref, duration=0.1),
+        InputError,
+        "rrrr.urdf",
+    )
+    assert "R R R R" in str(exc) and "scara.urdf" in str(exc)
+
+
+def test_pose_based_controller_refuses_a_plant_that_is_not_a_scara(arm, line, tmp_path) -> None:
+    tilted = _variant(
+        tmp_path, "tilted.urdf", r'(<joint name="joint2" type="revolute">.*?)<axis xyz="0 0 1"/>',
+        r'\1<axis xyz="1 0 0"/>',
+    )  # fmt: skip
+    ctrl = OperationalSpaceController(arm)
+    ctrl.prepare = _NoPrepare.prepare.__get__(ctrl)  # type: ignore[method-assign]
+    exc = _expect(
+        lambda: simulation.simulate(tilted, ctrl, line, duration=0.1), NotScaraError, "tilted.urdf"
+    )
+    assert "scara.urdf" in str(exc) and "joint2" in str(exc)
+
+
+def test_divergence_names_the_run_the_time_and_the_joint(arm) -> None:
+    push = ConstantTorque(arm, np.array([0, 0, 0, 20.0]) + dyn.gravity(arm, Q), q0=Q)
+    _expect(
+        lambda: simulation.simulate(arm, push, None, duration=5.0, name="wrist_push"),
+        SimulationError,
+        r"run 'wrist_push': t = \d+\.\d+ s: joint 'joint4' .* far beyond its limits",
+    )
+
+
+def test_bad_torque_from_a_controller_names_the_run(arm) -> None:
+    class Talks(ConstantTorque):
+        def torque(self, k, q, dq):
+            return "zero" if k == 3 else self.tau
+
+    _expect(
+        lambda: simulation.simulate(arm, Talks(arm, q0=Q), None, duration=0.01, name="chatty"),
+        SimulationError,
+        "run 'chatty': constant_torque returned a torque of str",
+    )
+
+
+def test_singularity_inside_a_run_names_the_run(arm) -> None:
+    """The operational-space law meets th2 -> 0 on a radial line out to full stretch."""
+    radial = build({"duration": 1.0, "waypoints": [[0.95, 0.0, 0.2, 0.0], [1.0, 0.0, 0.2, 0.0]]})
+    _expect(
+        lambda: simulation.simulate(arm, OperationalSpaceController(arm), radial, name="reach"),
+        SingularityError,
+        r"run 'reach': operational-space controller: J_A singular at t = ",
+    )
+
+
+def test_clik_singularity_names_the_scheme(arm) -> None:
+    radial = build({"duration": 2.0, "waypoints": [[0.8, 0.0, 0.2, 0.0], [1.0, 0.0, 0.2, 0.0]]})
+    _expect(lambda: clik.solve(arm, radial, "inverse"), SingularityError, "inverse CLIK")
