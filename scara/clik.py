@@ -41,8 +41,8 @@ from scara.gains import (
     check_second_order_bound,
     gain_scalar,
 )
-from scara.io import load_npz, save_npz
 from scara.robot import Robot
+from scara.runfile import load_npz, save_npz
 from scara.trajectory import Trajectory
 from scara.validate import as_robot, as_scalar, check_memory
 
@@ -125,7 +125,7 @@ class ClikResult:
 
     @classmethod
     def load(cls, path) -> ClikResult:
-        """Read a run written by :meth:`save`, checked (scara.io.RUN_SCHEMA).
+        """Read a run written by :meth:`save`, checked (scara.runfile.RUN_SCHEMA).
 
         Raises:
             RunFileError: the file is missing, corrupt or not a sound run (names the array).

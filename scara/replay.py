@@ -27,8 +27,9 @@ import yourdfpy
 from scara import _meshcat_server
 from scara import kinematics as kin
 from scara.errors import RunFileError, ScaraError, UnreachablePoseError
-from scara.io import load_npz, write_text
+from scara.io import write_text
 from scara.robot import Robot, load_robot
+from scara.runfile import load_npz
 
 FPS = 25  # animation frames per second of playback
 MAX_FRAMES = 30_000  # 20 min of playback; a frame (arm and ghost) is ~2 kB of HTML, ~1 ms to build

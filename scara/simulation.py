@@ -25,8 +25,8 @@ from scara import _kernels
 from scara import kinematics as kin
 from scara.control.base import Controller
 from scara.errors import InputError, ScaraError, SimulationError, SingularityError
-from scara.io import load_npz, save_npz
 from scara.robot import Robot
+from scara.runfile import load_npz, save_npz
 from scara.validate import as_int, as_numbers, as_robot, as_scalar, check_memory
 
 RUN_KEYS = ("t", "q", "dq", "ddq", "tau", "x", "x_ref")
@@ -117,7 +117,7 @@ class SimResult:
 
     @classmethod
     def load(cls, path) -> SimResult:
-        """Read a run written by :meth:`save`, checked (scara.io.RUN_SCHEMA).
+        """Read a run written by :meth:`save`, checked (scara.runfile.RUN_SCHEMA).
 
         Raises:
             RunFileError: the file is missing, corrupt or not a sound run (names the array).

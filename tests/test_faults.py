@@ -76,8 +76,9 @@ from scara.errors import (
     SingularityError,
     UrdfError,
 )
-from scara.io import check_replay_frames, check_run_arrays, json_safe, write_json
+from scara.io import json_safe, write_json
 from scara.robot import DEFAULT_URDF
+from scara.runfile import check_replay_frames, check_run_arrays
 from scara.study_config import load_study, memory_estimate
 from scara.trajectory import Trajectory, build, load
 from scara.urdf import example_robot_urdf, parse_urdf

@@ -166,7 +166,7 @@ def test_static_html_is_the_page_the_meshcat_server_writes(robot, run_file, monk
 
     from scara import replay
     from scara._meshcat_server import start_server
-    from scara.io import load_npz
+    from scara.runfile import load_npz
 
     run = load_npz(run_file, ("t", "q"))
 
