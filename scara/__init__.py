@@ -1,8 +1,18 @@
-"""SCARA toolkit: analysis and control of a 4-DOF SCARA arm on Pinocchio."""
+"""SCARA toolkit: analysis and control of a 4-DOF SCARA arm on Pinocchio.
 
-from scara import errors, kinematics, trajectory  # noqa: I001  (order: no cycles)
-from scara import clik, dynamics, control, simulation
-from scara.robot import Robot, load_robot
+Submodules load on first use (``scara.kinematics``, ``scara.load_robot``, ...), so that the
+``scara`` command starts, and handles Ctrl-C and SIGTERM, before Pinocchio and Numba load.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+__version__ = "0.1.0"
+
+_SUBMODULES = ("clik", "control", "dynamics", "errors", "kinematics", "simulation", "trajectory")
+_FROM_ROBOT = ("Robot", "load_robot")
 
 __all__ = [
     "Robot",
@@ -15,4 +25,19 @@ __all__ = [
     "simulation",
     "trajectory",
 ]
-__version__ = "0.1.0"
+
+if TYPE_CHECKING:  # pragma: no cover
+    from scara import clik, control, dynamics, errors, kinematics, simulation, trajectory
+    from scara.robot import Robot, load_robot
+
+
+def __getattr__(name: str) -> Any:
+    if name in _SUBMODULES:
+        return importlib.import_module(f"scara.{name}")
+    if name in _FROM_ROBOT:
+        return getattr(importlib.import_module("scara.robot"), name)
+    raise AttributeError(f"module 'scara' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted((*globals(), *__all__))
