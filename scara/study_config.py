@@ -23,14 +23,13 @@ names the key (``control.robust.kp``):
 from __future__ import annotations
 
 import copy
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from scara.errors import ScaraError, ScenarioError
-from scara.trajectory.scenario import one_line, read_toml, show
+from scara.trajectory.scenario import number, one_line, read_toml, show
 from scara.validate import check_memory
 
 SEED_STUDY = Path(__file__).resolve().parent.parent / "scenarios" / "seed_study.toml"
@@ -320,19 +319,9 @@ def _checked(value: Any, default: Any, key: str, src: Path) -> Any:
 
 
 def _number(value: Any, where: str, key: str, src: Path) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ScenarioError(f"{src}: {where} must be a number, got {_kind(value)}")
-    try:
-        v = float(value)
-    except OverflowError:
-        raise ScenarioError(f"{src}: {where} = {show(value)} is too large") from None
-    if not math.isfinite(v):
-        raise ScenarioError(f"{src}: {where} must be a finite number, got {v}")
-    if key in POSITIVE and v <= 0:
-        raise ScenarioError(f"{src}: {where} must be > 0, got {v:g}")
-    if key in NONNEGATIVE and v < 0:
-        raise ScenarioError(f"{src}: {where} must be >= 0, got {v:g}")
-    return v
+    return number(
+        value, f"{src}: {where}", positive=key in POSITIVE, nonnegative=key in NONNEGATIVE
+    )
 
 
 def _kind(value: Any) -> str:

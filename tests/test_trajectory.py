@@ -161,10 +161,10 @@ def test_global_timing_keeps_moving_through_tangent_continuous_waypoints() -> No
         ),
         (
             {"waypoints": [[0.5, float("nan"), 0.1, 0.0], [0.6, 0.2, 0.1, 0.0]]},
-            r"waypoint 1\[1\]: nan is not finite",
+            r"waypoint 1\[1\] must be a finite number, got nan",
         ),
-        ({"duration": 0.0}, "duration: must be > 0"),
-        ({"duration": -3.0}, "duration: must be > 0"),
+        ({"duration": 0.0}, "duration must be > 0"),
+        ({"duration": -3.0}, "duration must be > 0"),
         (
             {"waypoints": [[0.5, 0.2, 0.1, 0.0], [0.5, 0.2, 0.1, 0.0]]},
             "waypoints 1 and 2 are identical",
@@ -201,7 +201,7 @@ def test_validation_errors_name_what_is_wrong(overrides, message) -> None:
 def test_errors_name_the_file(tmp_path: Path) -> None:
     bad = tmp_path / "bad.toml"
     bad.write_text("duration = -1\nwaypoints = [[0,0,0,0],[1,0,0,0]]\n")
-    with pytest.raises(ScenarioError, match=r"bad.toml: duration: must be > 0"):
+    with pytest.raises(ScenarioError, match=r"bad.toml: duration must be > 0"):
         load(bad)
     (tmp_path / "broken.toml").write_text("duration = = 3")
     with pytest.raises(ScenarioError, match="broken.toml: not valid TOML"):

@@ -168,24 +168,28 @@ def _vector(value: Any, size: int, where: str) -> np.ndarray:
         got = str(len(value)) if isinstance(value, list) else show(value)
         raise ScenarioError(f"{where}: expected {size} numbers, got {got}")
     if size == 4:
-        out = [_number(v, f"{where}[{i}]") for i, v in enumerate(value[:3])]
+        out = [number(v, f"{where}[{i}]") for i, v in enumerate(value[:3])]
         out.append(parse_angle(value[3], f"{where} phi"))
     else:
-        out = [_number(v, f"{where}[{i}]") for i, v in enumerate(value)]
+        out = [number(v, f"{where}[{i}]") for i, v in enumerate(value)]
     return np.array(out, dtype=float)
 
 
-def _number(value: Any, where: str, positive: bool = False) -> float:
+def number(value: Any, where: str, positive: bool = False, nonnegative: bool = False) -> float:
+    """A finite TOML number (``positive``: > 0, ``nonnegative``: >= 0), else a ScenarioError
+    whose message starts with ``where``."""
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ScenarioError(f"{where}: expected a number, got {show(value)}")
+        raise ScenarioError(f"{where} must be a number, got {show(value)}")
     try:
         v = float(value)
     except OverflowError:
-        raise ScenarioError(f"{where}: {show(value)} is too large") from None
+        raise ScenarioError(f"{where} = {show(value)} is too large") from None
     if not math.isfinite(v):
-        raise ScenarioError(f"{where}: {v} is not finite")
+        raise ScenarioError(f"{where} must be a finite number, got {v}")
     if positive and v <= 0.0:
-        raise ScenarioError(f"{where}: must be > 0, got {v:g}")
+        raise ScenarioError(f"{where} must be > 0, got {v:g}")
+    if nonnegative and v < 0.0:
+        raise ScenarioError(f"{where} must be >= 0, got {v:g}")
     return v
 
 
@@ -201,8 +205,8 @@ def _check_keys(table: Any, allowed: set[str], where: str) -> dict:
 def build(data: dict, source: str = "scenario") -> Trajectory:
     """Build a trajectory from a parsed scenario table."""
     _check_keys(data, TOP_KEYS, "scenario")
-    duration = _number(data.get("duration", 60.0), "duration", positive=True)
-    ell = _number(data.get("orientation_length", 0.1), "orientation_length")
+    duration = number(data.get("duration", 60.0), "duration", positive=True)
+    ell = number(data.get("orientation_length", 0.1), "orientation_length")
     if ell < 0:
         raise ScenarioError(f"orientation_length must be >= 0 m/rad, got {ell:g}")
     timing = data.get("timing", "per_segment")
@@ -335,5 +339,5 @@ def _blends(raw: Any, n: int) -> dict[int, float]:
                 f"{where}: cannot blend at the {'first' if at == 1 else 'last'} waypoint ({at}); "
                 f"allowed: 2..{n - 1}"
             )
-        out[at - 1] = _number(b.get("dt"), f"{where} dt", positive=True)
+        out[at - 1] = number(b.get("dt"), f"{where} dt", positive=True)
     return out
