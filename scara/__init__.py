@@ -18,6 +18,7 @@ __all__ = [
     "Robot",
     "clik",
     "control",
+    "data_path",
     "dynamics",
     "errors",
     "kinematics",
@@ -28,6 +29,7 @@ __all__ = [
 
 if TYPE_CHECKING:  # pragma: no cover
     from scara import clik, control, dynamics, errors, kinematics, simulation, trajectory
+    from scara.data import path as data_path
     from scara.robot import Robot, load_robot
 
 
@@ -36,6 +38,8 @@ def __getattr__(name: str) -> Any:
         return importlib.import_module(f"scara.{name}")
     if name in _FROM_ROBOT:
         return getattr(importlib.import_module("scara.robot"), name)
+    if name == "data_path":  # a shipped data file: scara.data_path("scenarios/seed_path.toml")
+        return importlib.import_module("scara.data").path
     raise AttributeError(f"module 'scara' has no attribute {name!r}")
 
 

@@ -7,6 +7,7 @@ import errno
 import json
 import math
 import os
+import stat
 import tempfile
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -14,13 +15,13 @@ from typing import Any
 
 import numpy as np
 
-from scara.errors import ScaraError
+from scara.errors import OutputError, ScaraError
 
 
 @contextlib.contextmanager
 def atomic_path(path: Path) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it onto ``path`` only on success."""
-    path = Path(path)
+    path = _writable_target(Path(path))
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -38,6 +39,24 @@ def atomic_path(path: Path) -> Iterator[Path]:
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
+
+
+def _writable_target(path: Path) -> Path:
+    """The regular file to replace for ``path``: a symlink's target; never a device, pipe or
+    folder (replacing ``/dev/null`` with a regular file, as root, would break the machine)."""
+    if not os.path.lexists(path):
+        return path
+    real = Path(os.path.realpath(path))
+    try:
+        mode = os.stat(real).st_mode
+    except FileNotFoundError:  # a dangling link: write its target
+        return real
+    except OSError as exc:
+        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(mode):
+        kind = "a folder" if stat.S_ISDIR(mode) else "not a regular file (a device or a pipe)"
+        raise OutputError(f"cannot write {path}: it is {kind}; give the path of a file")
+    return real
 
 
 def write_text(path: Path, text: str) -> Path:

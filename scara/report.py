@@ -25,9 +25,34 @@ def _fig(name: str, caption: str) -> str:
     return f"![{caption}](figures/{name})\n\n*{caption}*\n"
 
 
+def _provenance(p: dict[str, Any]) -> list[str]:
+    """The section "Provenance": files with their SHA-256, versions, commit, date."""
+    git = p.get("git")
+    if git is None:
+        commit = f"not recorded: {p.get('git_null_reason', 'unknown')}"
+    else:
+        commit = f"`{git['commit']}`" + (" with uncommitted changes" if git["dirty"] else "")
+    files = [("URDF", "urdf"), ("study file", "study_file"), ("trajectory file", "trajectory_file")]
+    rows = [["scara", p["scara"], ""]]
+    rows += [[label, f"`{p[key]['path']}`", f"`{p[key]['sha256']}`"] for label, key in files]
+    rows += [
+        [name, p[key], ""]
+        for name, key in (
+            ("Python", "python"),
+            ("Pinocchio", "pinocchio"),
+            ("NumPy", "numpy"),
+            ("SciPy", "scipy"),
+            ("Numba", "numba"),
+        )
+    ]
+    rows += [["git commit", commit, ""], ["date (UTC)", p["date_utc"], ""]]
+    return ["## Provenance", "", _table(["what", "path or version", "SHA-256"], rows), ""]
+
+
 def build_markdown(s: dict[str, Any], cfg) -> str:
     k, tr, ck, dyn, ct = s["kinematics"], s["trajectory"], s["clik"], s["dynamics"], s["control"]
     out = [f"# Analysis and control of a SCARA robot: {s['study']['name']} study", ""]
+    out += _provenance(s["provenance"])
     out += [
         "## 1. Introduction",
         f"A 4-DOF SCARA (joints R R P R) read from its URDF: a1 = {k['a1']:g} m, a2 = {k['a2']:g} m, "

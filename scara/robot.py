@@ -22,13 +22,15 @@ import numpy as np
 import pinocchio as pin
 from lxml import etree
 
+from scara import data as shipped_data
 from scara.errors import FrameNotFoundError, InputError, MotorDataError, UrdfError
 from scara.urdf import check_inertials, parse_urdf
 from scara.urdf_build import build_model, cross_check
 from scara.urdf_check import MAX_MAGNITUDE, parse_numbers
 
-#: The reference SCARA shipped with the project.
-DEFAULT_URDF = Path(__file__).resolve().parent.parent / "robots" / "scara" / "scara.urdf"
+#: The reference SCARA, shipped inside the package (``scara/data/robots/scara/scara.urdf``,
+#: found with importlib.resources; ``robots/scara/scara.urdf`` in a checkout links to it).
+DEFAULT_URDF = shipped_data.path(shipped_data.URDF)
 GRAVITY = 9.81  # [m/s^2]
 
 

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from scara import _kernels, dynamics, outdir, plots, study_runs
+from scara import _kernels, dynamics, outdir, plots, provenance, study_runs
 from scara import kinematics as kin
 from scara.io import write_json
 from scara.robot import load_robot
@@ -84,6 +84,7 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
             "payload_kg": cfg.payload,
         }
     }
+    summary["provenance"] = provenance.collect(model.urdf_path, cfg.source, cfg.path_file)
 
     step("kinematics and manipulability ellipsoids")
     summary["kinematics"] = _kinematics(model, cfg)

@@ -28,11 +28,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from scara import data as shipped_data
 from scara.errors import ScaraError, ScenarioError
 from scara.trajectory.scenario import number, one_line, read_toml, show
 from scara.validate import check_memory
 
-SEED_STUDY = Path(__file__).resolve().parent.parent / "scenarios" / "seed_study.toml"
+SEED_STUDY = shipped_data.path(shipped_data.SEED_STUDY)  # in the package: scara/data/scenarios
 SCHEMES = ("inverse", "transpose", "pseudoinverse", "second_order")
 MIN_DT = 1e-6  # [s] a control or CLIK step finer than 1 us is a typing error, not a study
 MAX_PAYLOAD = 1000.0  # [kg] beyond any SCARA: a larger study.payload is a typing error

@@ -6,7 +6,7 @@ from pathlib import Path
 import scara
 from scara import plots
 
-scenario = Path(__file__).with_name("seed_path.toml")
+scenario = scara.data_path("scenarios/seed_path.toml")
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "results/02_trajectory")
 traj = scara.trajectory.load(scenario)
 report = traj.check_feasible(scara.load_robot())

@@ -8,7 +8,7 @@ from scara import clik, plots
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "results/03_clik")
 robot = scara.load_robot()
-traj = scara.trajectory.load(Path(__file__).with_name("seed_path.toml"))
+traj = scara.trajectory.load(scara.data_path("scenarios/seed_path.toml"))
 runs = {s: clik.solve(robot, traj, s, dt=1e-3, progress=True) for s in clik.SCHEMES}
 
 print(

@@ -11,7 +11,7 @@ from scara.simulation import simulate
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "results/05_adaptive")
 model, plant = scara.load_robot(), scara.load_robot(payload=3.0)
-traj = scara.trajectory.load(Path(__file__).with_name("seed_path.toml"))
+traj = scara.trajectory.load(scara.data_path("scenarios/seed_path.toml"))
 ref = clik.solve(model, traj, "second_order", dt=1e-3)
 run = simulate(plant, AdaptiveController(model, lam=1.0, kd=1250.0, gamma=10.0), ref)
 m = run.metrics()

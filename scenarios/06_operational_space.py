@@ -10,7 +10,7 @@ from scara.simulation import simulate
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "results/06_operational_space")
 model, plant = scara.load_robot(), scara.load_robot(payload=3.0)
-traj = scara.trajectory.load(Path(__file__).with_name("seed_path.toml"))
+traj = scara.trajectory.load(scara.data_path("scenarios/seed_path.toml"))
 runs = {
     f"KI = {ki:g}": simulate(
         plant, OperationalSpaceController(model, kp=300.0, kd=30.0, ki=ki), traj

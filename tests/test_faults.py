@@ -38,6 +38,7 @@ import os
 import pickle
 import re
 import shutil
+import stat
 import struct
 import tempfile
 import xml.etree.ElementTree as ET
@@ -1438,6 +1439,17 @@ def test_cli_replay_of_a_run_with_bad_arrays_is_one_line(
     bad = _data_mutated(runs, "sim", tmp_path, **{key: change})
     err = _one_line_cli(["replay", str(bad), "--html", str(tmp_path / "o.html")], capfd)
     assert message in err
+
+
+@pytest.mark.parametrize("kind", ["fifo", "folder"])
+def test_cli_replay_never_replaces_a_special_file_or_folder(runs, tmp_path, capfd, kind) -> None:
+    """An --html target that is a pipe (as /dev/null is a device) or a folder is refused and
+    left as it was: an atomic rename would have put a regular file in its place."""
+    target = tmp_path / "target"
+    os.mkfifo(target) if kind == "fifo" else target.mkdir()
+    err = _one_line_cli(["replay", str(runs["sim"]), "--html", str(target)], capfd)
+    assert "target" in err and ("not a regular file" in err or "folder" in err), err
+    assert stat.S_ISFIFO(os.lstat(target).st_mode) if kind == "fifo" else target.is_dir()
 
 
 # =============================================================================================
