@@ -4,7 +4,15 @@ from __future__ import annotations
 
 
 class ScaraError(Exception):
-    """Root of every error the package raises."""
+    """Root of every error the package raises.
+
+    Its message is always one line: line breaks and runs of spaces (from an array's repr, a
+    dependency's multi-line message) are folded into single spaces, so that the command line
+    prints every failure as one line and a log line never splits.
+    """
+
+    def __str__(self) -> str:
+        return " ".join(super().__str__().split())
 
 
 class UrdfError(ScaraError):
