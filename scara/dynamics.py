@@ -11,13 +11,15 @@ joint frame), then the armature of each joint, then the viscous friction of each
 Coulomb friction, when the URDF gives one, is a known term outside ``pi``.
 
 Every public function checks its arguments (a :class:`~scara.Robot`, finite float vectors of
-the robot's size; :mod:`scara.validate`, about a microsecond each) and refuses a result that
-overflows to a non-finite value; the hot loops call Pinocchio directly instead.
+the robot's size, joint positions within +-:data:`~scara.validate.POSITION_MAX`;
+:mod:`scara.validate`, about a microsecond each) and checks that its result is finite: finite
+inputs so large that the result overflows (a velocity of 1e200 squared), or a model changed
+after loading to hold a NaN, give an :class:`~scara.errors.InputError` naming the input (or
+the model's entry) instead of a NaN or inf. The hot loops call Pinocchio directly instead.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,9 +29,24 @@ from scipy.linalg import qr
 from scara import _kernels
 from scara.errors import InputError
 from scara.robot import Robot
-from scara.validate import as_int, as_numbers, as_robot, as_scalar, check_memory
+from scara.validate import (
+    as_int,
+    as_numbers,
+    as_positions,
+    as_robot,
+    as_scalar,
+    check_memory,
+    finite_float,
+    finite_result,
+    model_fault,
+)
 
 N_INERTIAL = 10  # inertial parameters per body
+
+
+def _q(robot: Robot, q: object, name: str = "q") -> np.ndarray:
+    """``q`` as finite joint positions (nq,) of ``robot`` within +-POSITION_MAX."""
+    return as_positions(q, as_robot(robot).model.nq, name)
 
 
 def _vec(robot: Robot, x: object, name: str) -> np.ndarray:
@@ -37,44 +54,42 @@ def _vec(robot: Robot, x: object, name: str) -> np.ndarray:
     return as_numbers(x, (as_robot(robot).model.nv,), name)
 
 
-def _finite(out: np.ndarray, what: str, args: str) -> np.ndarray:
-    """``out`` if finite; else the finite inputs overflowed: an InputError naming them."""
-    if not math.isfinite(sum(np.ravel(out).tolist())) and not np.isfinite(out).all():
-        raise InputError(
-            f"{what} is not finite ({np.round(out, 6).tolist()}) although {args} are: "
-            "the inputs are too large for this model"
-        )
-    return out
-
-
 def mass_matrix(robot: Robot, q: np.ndarray) -> np.ndarray:
     """B(q) (nv, nv), symmetric, armature included [kg m^2, kg]."""
-    q = _vec(robot, q, "q")
+    q = _q(robot, q)
+    return finite_result(_mass_matrix(robot, q), "mass_matrix", "B(q)", {"q": q}, robot)
+
+
+def _mass_matrix(robot: Robot, q: np.ndarray) -> np.ndarray:
     B = pin.crba(robot.model, robot.data, q)
     return np.triu(B) + np.triu(B, 1).T
 
 
 def coriolis_matrix(robot: Robot, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
     """C(q, dq) from Christoffel symbols: dB/dt - 2C is skew-symmetric."""
-    q, dq = _vec(robot, q, "q"), _vec(robot, dq, "dq")
+    q, dq = _q(robot, q), _vec(robot, dq, "dq")
     C = np.array(pin.computeCoriolisMatrix(robot.model, robot.data, q, dq))
-    return _finite(C, "C(q, dq)", "q and dq")
+    return finite_result(C, "coriolis_matrix", "C(q, dq)", {"q": q, "dq": dq}, robot)
 
 
 def gravity(robot: Robot, q: np.ndarray) -> np.ndarray:
     """g(q) (nv,) [N m, N]."""
-    q = _vec(robot, q, "q")
-    return np.array(pin.computeGeneralizedGravity(robot.model, robot.data, q))
+    q = _q(robot, q)
+    g = np.array(pin.computeGeneralizedGravity(robot.model, robot.data, q))
+    return finite_result(g, "gravity", "g(q)", {"q": q}, robot)
 
 
 def friction(robot: Robot, dq: np.ndarray) -> np.ndarray:
     """Joint friction F_v dq + F_c sign(dq) (viscous, and Coulomb where the URDF gives it).
 
-    ``dq`` is one velocity (nv,) or a sequence of them (N, nv).
+    ``dq`` is one velocity (nv,), giving (nv,), or by design a batch of them (N, nv) with
+    any N >= 0, giving (N, nv): a batch of one, (1, nv), gives (1, nv).
     """
     nv = as_robot(robot).model.nv
-    dq = as_numbers(dq, (nv,) if np.ndim(dq) <= 1 else (None, nv), "dq")
-    return _friction(robot, dq)
+    dq = as_numbers(dq, None, "dq")
+    if dq.ndim not in (1, 2) or dq.shape[-1] != nv:
+        raise InputError(f"dq must have shape ({nv},) or (N, {nv}), got {dq.shape}")
+    return finite_result(_friction(robot, dq), "friction", "the friction", {"dq": dq}, robot)
 
 
 def _friction(robot: Robot, dq: np.ndarray) -> np.ndarray:
@@ -86,36 +101,47 @@ def _friction(robot: Robot, dq: np.ndarray) -> np.ndarray:
 
 def inverse_dynamics(robot: Robot, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
     """tau = B ddq + C dq + g + friction (RNEA, armature included)."""
-    q, dq, ddq = _vec(robot, q, "q"), _vec(robot, dq, "dq"), _vec(robot, ddq, "ddq")
+    q, dq, ddq = _q(robot, q), _vec(robot, dq, "dq"), _vec(robot, ddq, "ddq")
     tau = np.array(pin.rnea(robot.model, robot.data, q, dq, ddq)) + _friction(robot, dq)
-    return _finite(tau, "tau", "q, dq and ddq")
+    return finite_result(tau, "inverse_dynamics", "tau", {"q": q, "dq": dq, "ddq": ddq}, robot)
 
 
 def forward_dynamics(robot: Robot, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
     """ddq from tau (ABA, armature included, friction subtracted)."""
-    q, dq, tau = _vec(robot, q, "q"), _vec(robot, dq, "dq"), _vec(robot, tau, "tau")
+    q, dq, tau = _q(robot, q), _vec(robot, dq, "dq"), _vec(robot, tau, "tau")
     ddq = np.array(pin.aba(robot.model, robot.data, q, dq, tau - _friction(robot, dq)))
-    return _finite(ddq, "ddq", "q, dq and tau")
+    return finite_result(ddq, "forward_dynamics", "ddq", {"q": q, "dq": dq, "tau": tau}, robot)
 
 
 def kinetic_energy(robot: Robot, q: np.ndarray, dq: np.ndarray) -> float:
     """1/2 dq^T B(q) dq, rotor energy (armature) included [J]."""
-    dq = _vec(robot, dq, "dq")
-    e = 0.5 * float(dq @ mass_matrix(robot, q) @ dq)
-    return float(_finite(np.array(e), "the kinetic energy", "q and dq"))
+    q, dq = _q(robot, q), _vec(robot, dq, "dq")
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is reported below
+        e = 0.5 * float(dq @ _mass_matrix(robot, q) @ dq)
+    return finite_float(e, "kinetic_energy", "the kinetic energy", {"q": q, "dq": dq}, robot)
 
 
 def potential_energy(robot: Robot, q: np.ndarray) -> float:
     """Gravitational potential energy [J] (zero at the base frame)."""
-    q = _vec(robot, q, "q")
-    return float(pin.computePotentialEnergy(robot.model, robot.data, q))
+    q = _q(robot, q)
+    e = float(pin.computePotentialEnergy(robot.model, robot.data, q))
+    return finite_float(e, "potential_energy", "the potential energy", {"q": q}, robot)
 
 
 def parameters(robot: Robot) -> np.ndarray:
-    """pi: 10 inertial parameters per body, then armature, then viscous friction per joint."""
+    """pi: 10 inertial parameters per body, then armature, then viscous friction per joint.
+
+    Raises:
+        InputError: the model holds a non-finite number (changed after loading), named.
+    """
     m = as_robot(robot).model
     inertial = [m.inertias[j].toDynamicParameters() for j in range(1, m.njoints)]
-    return np.concatenate(inertial + [np.asarray(m.armature), robot.viscous_friction])
+    pi = np.concatenate(inertial + [np.asarray(m.armature), robot.viscous_friction])
+    if not np.isfinite(pi).all():
+        raise InputError(
+            f"parameters: {model_fault(robot) or 'the model has a non-finite parameter'}"
+        )
+    return pi
 
 
 def parameter_names(robot: Robot) -> list[str]:
@@ -151,12 +177,16 @@ def regressor(
     (2 - 1) g.
 
     ``out``, an (nv, 10 nb + 2 nv) array of zeros, is filled and returned (no allocation).
+
+    Raises:
+        InputError: a bad argument, or finite velocities so large that Y overflows (it is
+            quadratic in dq and dq_r); ``out`` then holds the non-finite Y.
     """
     m, d = as_robot(robot).model, robot.data
     nv = m.nv
     zero = np.zeros(nv)
     shape = (nv, N_INERTIAL * (m.njoints - 1) + 2 * nv)
-    q, dq = _vec(robot, q, "q"), _vec(robot, dq, "dq")
+    q, dq = _q(robot, q), _vec(robot, dq, "dq")
     dq_r = np.ascontiguousarray(_vec(robot, dq_r, "dq_r"))
     ddq_r = np.ascontiguousarray(_vec(robot, ddq_r, "ddq_r"))
     if out is None:
@@ -172,6 +202,9 @@ def regressor(
         Y = out
     Yp, Ym = regressor_terms(m, d, q, POLAR_C * (dq + dq_r), 0.5 * (dq - dq_r), 0.5 * ddq_r, zero)
     _kernels.polarised_regressor(Yp, Ym, dq_r, ddq_r, Y)
+    if not np.isfinite(Y).all():  # about 2 us for the SCARA's (4, 48)
+        inputs = {"q": q, "dq": dq, "dq_r": dq_r, "ddq_r": ddq_r}
+        finite_result(Y, "regressor", "Y", inputs, robot)
     return Y
 
 
@@ -209,7 +242,9 @@ class BaseParameters:
     def reduce(self, pi: np.ndarray) -> np.ndarray:
         """pi_base from a full parameter vector."""
         pi = as_numbers(pi, (len(self.independent) + len(self.dependent),), "pi")
-        return pi[self.independent] + self.beta @ pi[self.dependent]
+        with np.errstate(over="ignore", invalid="ignore"):  # checked just below
+            out = pi[self.independent] + self.beta @ pi[self.dependent]
+        return finite_result(out, "BaseParameters.reduce", "pi_base", {"pi": pi})
 
 
 def base_parameters(
@@ -217,6 +252,9 @@ def base_parameters(
 ) -> BaseParameters:
     """Identifiable parameters of ``robot`` from regressors stacked over random states."""
     nv = as_robot(robot).model.nv
+    fault = model_fault(robot)
+    if fault:
+        raise InputError(f"base_parameters: {fault}")
     n_samples = as_int(n_samples, "n_samples", minimum=1)
     seed = as_int(seed, "seed", minimum=0)
     tol = as_scalar(tol, "tol", positive=True)
@@ -235,7 +273,14 @@ def base_parameters(
     diag = np.abs(np.diag(R))
     rank = int(np.sum(diag > tol * diag[0]))
     R1, R2 = R[:rank, :rank], R[:rank, rank:]
-    beta = np.linalg.solve(R1, R2)
+    with np.errstate(all="ignore"):
+        beta = np.linalg.solve(R1, R2)
+    if not np.isfinite(beta).all():
+        raise InputError(
+            f"base_parameters: tol = {tol:g} keeps {rank} pivots down to "
+            f"{diag[rank - 1]:.3g} (of {diag[0]:.3g}): the combination matrix is not finite; "
+            "use a larger tol"
+        )
     beta[np.abs(beta) < 1e-10] = 0.0
     names = parameter_names(robot)
     return BaseParameters(rank, perm[:rank], perm[rank:], beta, [names[i] for i in perm[:rank]])
@@ -249,6 +294,9 @@ def perturbed(robot: Robot, relative: float, seed: int = 0) -> Robot:
     physical for ``relative < 1``.
     """
     as_robot(robot)
+    fault = model_fault(robot)
+    if fault:
+        raise InputError(f"perturbed: {fault}")
     relative = as_scalar(relative, "relative")
     if not 0.0 <= relative < 1.0:
         raise InputError(f"relative perturbation must be in [0, 1), got {relative!r}")

@@ -7,6 +7,11 @@ velocity about x and y removed (Siciliano et al., sec. 3.6).
 
 The SCARA's geometry (a1, a2, d0, axis signs, zero offsets) is read off the Pinocchio model
 once per robot by :func:`geometry`; nothing here hard-codes a link length.
+
+Every public function checks its arguments (finite numbers of the right shape; joint
+positions, poses and angles within +-:data:`~scara.validate.POSITION_MAX`, 1e6 rad or m, beyond
+which sin and cos have lost their precision) and that its result is finite, raising an
+:class:`~scara.errors.InputError` that names the input otherwise: no NaN or inf is returned.
 """
 
 from __future__ import annotations
@@ -19,7 +24,15 @@ import pinocchio as pin
 
 from scara.errors import InputError, NotScaraError, UnreachablePoseError
 from scara.robot import Robot
-from scara.validate import as_numbers, as_robot
+from scara.validate import (
+    as_numbers,
+    as_positions,
+    as_robot,
+    finite_float,
+    finite_result,
+    model_fault,
+    within_bound,
+)
 
 __all__ = [
     "Ellipsoid",
@@ -110,18 +123,29 @@ def geometry(robot: Robot) -> ScaraGeometry:
         offsets=np.array([o1, o2]),
         phi0=float(np.arctan2(ee.rotation[1, 0], ee.rotation[0, 0])),
     )
+    numbers = [geo.a1, geo.a2, geo.d0, *geo.base_xy, *geo.offsets, geo.phi0]
+    if not np.isfinite(numbers).all():
+        raise InputError(
+            f"geometry: {model_fault(robot) or 'the model gives a non-finite geometry'}"
+        )
     robot._scara_geometry = geo  # type: ignore[attr-defined]
     return geo
 
 
 def _check_q(robot: Robot, q: np.ndarray, name: str = "q") -> np.ndarray:
-    """``q`` as a finite float vector (nq,) of ``robot``, or an InputError naming ``name``."""
-    return as_numbers(q, (as_robot(robot).model.nq,), name)
+    """``q`` as finite joint positions (nq,) of ``robot``, each within +-POSITION_MAX (1e6 rad
+    or m), or an InputError naming ``name``."""
+    return as_positions(q, as_robot(robot).model.nq, name)
+
+
+def _check_dq(robot: Robot, dq: np.ndarray, name: str = "dq") -> np.ndarray:
+    """``dq`` as a finite float vector (nv,) of ``robot``, or an InputError naming ``name``."""
+    return as_numbers(dq, (as_robot(robot).model.nv,), name)
 
 
 def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
-    """Wrap angles [rad] (any shape, finite) to (-pi, pi]."""
-    return _wrap(as_numbers(a, None, "angle"))
+    """Wrap angles [rad] (any shape, finite, within +-1e6 rad) to (-pi, pi]."""
+    return _wrap(within_bound(as_numbers(a, None, "angle"), "angle", "rad"))
 
 
 def _wrap(a: np.ndarray | float) -> np.ndarray | float:
@@ -133,7 +157,8 @@ def transform(robot: Robot, q: np.ndarray) -> np.ndarray:
     """(4, 4) homogeneous transform base -> end-effector frame."""
     q = _check_q(robot, q)
     pin.framesForwardKinematics(robot.model, robot.data, q)
-    return robot.data.oMf[robot.ee_frame_id].homogeneous.copy()
+    H = robot.data.oMf[robot.ee_frame_id].homogeneous.copy()
+    return finite_result(H, "transform", "the transform", {"q": q}, robot)
 
 
 def pose(robot: Robot, q: np.ndarray) -> np.ndarray:
@@ -145,7 +170,8 @@ def pose(robot: Robot, q: np.ndarray) -> np.ndarray:
     coeff = heading_coefficients(robot)
     q = _check_q(robot, q)
     pin.framesForwardKinematics(robot.model, robot.data, q)
-    return pose_from_placement(coeff, q, robot.data.oMf[robot.ee_frame_id])
+    x = pose_from_placement(coeff, q, robot.data.oMf[robot.ee_frame_id])
+    return finite_result(x, "pose", "the pose", {"q": q}, robot)
 
 
 def heading_coefficients(robot: Robot) -> tuple[float, float, float, float]:
@@ -173,7 +199,8 @@ def wrap_float(a: float) -> float:
 
 
 def pose_error(x_ref: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """x_ref - x for poses (..., 4), the orientation component wrapped to (-pi, pi]."""
+    """x_ref - x for poses (..., 4) (entries within +-1e6 m or rad), the orientation
+    component wrapped to (-pi, pi]."""
     a, b = _poses(x_ref, "x_ref"), _poses(x, "x")
     if a.shape != b.shape:
         raise InputError(f"x_ref and x must have the same shape, got {a.shape} and {b.shape}")
@@ -191,12 +218,13 @@ def _poses(x: object, name: str) -> np.ndarray:
     a = as_numbers(x, None, name)
     if a.ndim == 0 or a.shape[-1] != 4:
         raise InputError(f"{name} must be poses [x, y, z, phi] of shape (..., 4), got {a.shape}")
-    return a
+    return within_bound(a, name, "m or rad")
 
 
 def unwrap_phi(x: np.ndarray) -> np.ndarray:
-    """Copy of an (N, 4) pose sequence with phi unwrapped along the sequence."""
-    x = np.array(as_numbers(x, (None, 4), "x"))
+    """Copy of an (N, 4) pose sequence (entries within +-1e6 m or rad) with phi unwrapped
+    along the sequence."""
+    x = np.array(within_bound(as_numbers(x, (None, 4), "x"), "x", "m or rad"))
     x[:, 3] = np.unwrap(x[:, 3])
     return x
 
@@ -205,6 +233,10 @@ def analytic_jacobian(robot: Robot, q: np.ndarray) -> np.ndarray:
     """(4, 4) analytic Jacobian d[x, y, z, phi]/dq from Pinocchio's frame Jacobian."""
     geometry(robot)
     q = _check_q(robot, q)
+    return finite_result(_jacobian(robot, q), "analytic_jacobian", "J_A", {"q": q}, robot)
+
+
+def _jacobian(robot: Robot, q: np.ndarray) -> np.ndarray:
     J = pin.computeFrameJacobian(robot.model, robot.data, q, robot.ee_frame_id, LWA)
     return np.asarray(J)[ROWS].copy()
 
@@ -212,16 +244,21 @@ def analytic_jacobian(robot: Robot, q: np.ndarray) -> np.ndarray:
 def analytic_jacobian_dot(robot: Robot, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
     """(4, 4) time derivative of the analytic Jacobian along the joint velocity ``dq``."""
     geometry(robot)
-    q, dq = _check_q(robot, q), _check_q(robot, dq, "dq")
+    q, dq = _check_q(robot, q), _check_dq(robot, dq)
     pin.computeJointJacobiansTimeVariation(robot.model, robot.data, q, dq)
     pin.updateFramePlacements(robot.model, robot.data)
     dJ = pin.getFrameJacobianTimeVariation(robot.model, robot.data, robot.ee_frame_id, LWA)
-    return np.asarray(dJ)[ROWS].copy()
+    dJ = np.asarray(dJ)[ROWS].copy()
+    return finite_result(dJ, "analytic_jacobian_dot", "dJ_A/dt", {"q": q, "dq": dq}, robot)
 
 
 def jacobian_determinant(robot: Robot, q: np.ndarray) -> float:
     """det J_A(q); a1 a2 sin(th2) for the reference arm [m^2]."""
-    return float(np.linalg.det(analytic_jacobian(robot, q)))
+    geometry(robot)
+    q = _check_q(robot, q)
+    J = finite_result(_jacobian(robot, q), "jacobian_determinant", "J_A", {"q": q}, robot)
+    det = float(np.linalg.det(J))
+    return finite_float(det, "jacobian_determinant", "det J_A", {"q": q}, robot)
 
 
 def inverse_kinematics(robot: Robot, x: np.ndarray, elbow: str = "positive") -> np.ndarray:
@@ -238,7 +275,7 @@ def inverse_kinematics(robot: Robot, x: np.ndarray, elbow: str = "positive") -> 
         UnreachablePoseError: the point is outside the annulus the arm reaches, or a joint
             would leave its limits.
     """
-    x = as_numbers(x, (4,), "x (pose [x, y, z, phi])")
+    x = within_bound(as_numbers(x, (4,), "x (pose [x, y, z, phi])"), "x", "m or rad")
     return inverse_kinematics_many(robot, x[None, :], elbow)[0]
 
 
@@ -251,6 +288,7 @@ def inverse_kinematics_many(robot: Robot, X: np.ndarray, elbow: str = "positive"
     if not isinstance(elbow, str) or elbow not in ("positive", "negative"):
         raise InputError(f"elbow must be 'positive' or 'negative', got {elbow!r}")
     X = as_numbers(X, (None, 4), "X (poses [x, y, z, phi])")
+    within_bound(X, "X", "m or rad")
     geo = geometry(robot)
     a1, a2 = geo.a1, geo.a2
     px, py = X[:, 0] - geo.base_xy[0], X[:, 1] - geo.base_xy[1]
@@ -285,7 +323,7 @@ def inverse_kinematics_many(robot: Robot, X: np.ndarray, elbow: str = "positive"
             f"{where(k)} ({elbow} elbow): joint {robot.joint_names[i]!r} "
             f"would be {Q[k, i]:.6g}, outside its limits [{lo[i]:.6g}, {hi[i]:.6g}]"
         )
-    return Q
+    return finite_result(Q, "inverse_kinematics", "the joint solution", {"X": X}, robot)
 
 
 def _shift_into(a: np.ndarray, lo: float, hi: float) -> np.ndarray:

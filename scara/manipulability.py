@@ -3,6 +3,12 @@
 Only joints 1 and 2 move the end effector in the horizontal plane, so the analysis uses the
 planar Jacobian J_p: the rows x, y and the columns th1, th2 of J_A (Siciliano et al.,
 sec. 3.9). Its determinant is a1 a2 sin(th2): the arm is singular at th2 = 0 and pi.
+
+There the velocity ellipse is flat (a zero semi-axis, a finite result) but the force ellipse
+is unbounded (the arm resists any force along the stretched direction with no torque), so
+:func:`force_ellipsoid` raises :class:`~scara.errors.SingularityError` naming th2 and its
+distance to the singularity rather than return an infinite semi-axis. Every result is
+checked finite (:mod:`scara.kinematics`).
 """
 
 from __future__ import annotations
@@ -12,10 +18,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from scara import kinematics as kin
+from scara.errors import SingularityError
 from scara.robot import Robot
-from scara.validate import as_int, as_scalar, check_memory
+from scara.validate import as_int, as_scalar, check_memory, compact, finite_result
 
-SINGULAR_RTOL = 1e-12  # sigma_i / sigma_max below which a force semi-axis is infinite
+SINGULAR_RTOL = 1e-12  # sigma_min / sigma_max at or below which the force ellipse is unbounded
 
 
 @dataclass(frozen=True)
@@ -27,8 +34,8 @@ class Ellipsoid:
         center: (2,) end-effector position in the base plane [m].
         directions: (2, 2) unit principal directions as columns (left singular vectors of J_p).
         semi_axes: (2,) semi-axis lengths, in the order of ``directions``: sigma_i for velocity
-            [m/s per rad/s], 1/sigma_i for force [N per N m]; inf for a force axis at a
-            singularity.
+            [m/s per rad/s], 1/sigma_i for force [N per N m]; always finite (a velocity
+            semi-axis is zero at a singularity, where :func:`force_ellipsoid` raises).
     """
 
     kind: str
@@ -43,9 +50,12 @@ class Ellipsoid:
         check_memory(8.0 * n * 8, f"an ellipse outline of {n} points")
         t = np.linspace(0.0, 2 * np.pi, n)
         circle = np.stack([np.cos(t), np.sin(t)])
-        return (
-            self.center[:, None] + scale * self.directions @ (self.semi_axes[:, None] * circle)
-        ).T
+        with np.errstate(over="ignore", invalid="ignore"):  # an overflow is reported below
+            pts = (
+                self.center[:, None] + scale * self.directions @ (self.semi_axes[:, None] * circle)
+            ).T
+        axes = {"scale": scale, "semi_axes": self.semi_axes}
+        return finite_result(pts, "Ellipsoid.outline", "the outline", axes)
 
 
 def planar_jacobian(robot: Robot, q: np.ndarray) -> np.ndarray:
@@ -80,9 +90,32 @@ def velocity_ellipsoid(robot: Robot, q: np.ndarray) -> Ellipsoid:
 def force_ellipsoid(robot: Robot, q: np.ndarray) -> Ellipsoid:
     """Force ellipse f^T (J_p J_p^T) f = 1 for unit-norm joint torques (kineto-statics duality).
 
-    Same directions as the velocity ellipse, reciprocal semi-axes.
+    Same directions as the velocity ellipse, reciprocal semi-axes. Near a singularity the
+    semi-axis along the stretched direction grows as 1/sigma_min = sigma_max / (a1 a2 |sin th2|):
+    at th2 = 5 deg it is finite and large (about 51 N per N m for the reference arm).
+
+    Raises:
+        SingularityError: at a singularity (sigma_min <= 1e-12 sigma_max, th2 = 0 or pi for
+            the reference arm), where that semi-axis is infinite; the message names th2 and
+            its distance to the singularity. :func:`velocity_ellipsoid` stays finite there.
     """
     U, sigma, _ = np.linalg.svd(planar_jacobian(robot, q))
-    regular = sigma > SINGULAR_RTOL * sigma[0]
-    axes = np.where(regular, 1.0 / np.where(regular, sigma, 1.0), np.inf)
-    return Ellipsoid("force", kin.pose(robot, q)[:2], U, axes)
+    if not sigma[-1] > SINGULAR_RTOL * sigma[0]:
+        raise SingularityError(_singular_message(robot, q, sigma))
+    return Ellipsoid("force", kin.pose(robot, q)[:2], U, 1.0 / sigma)
+
+
+def _singular_message(robot: Robot, q: np.ndarray, sigma: np.ndarray) -> str:
+    """th2 (joint 2), the nearest singular th2 and the distance to it, and sigma_min."""
+    geo = kin.geometry(robot)
+    th2 = float(np.asarray(q, dtype=float)[1])
+    u2 = float(geo.signs[1]) * th2 + float(geo.offsets[1])  # 0 or pi at a singularity
+    d = u2 - np.pi * round(u2 / np.pi)
+    at = th2 - float(geo.signs[1]) * d
+    return (
+        f"force_ellipsoid: q = {compact(q)} is singular: th2 (joint {robot.joint_names[1]!r}) "
+        f"= {th2:.6g} rad is {abs(d):.3g} rad from the singularity th2 = {at:.6g} rad "
+        f"(sigma_min = {sigma[-1]:.3g} m/rad <= {SINGULAR_RTOL:g} sigma_max), where the force "
+        "ellipse is unbounded along the stretched arm; use velocity_ellipsoid, or a q away "
+        "from th2 = 0 and pi"
+    )

@@ -20,13 +20,12 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from lxml import etree
 
 from scara import data as shipped_data
 from scara.errors import FrameNotFoundError, InputError, MotorDataError, UrdfError
-from scara.urdf import check_inertials, parse_urdf
-from scara.urdf_build import build_model, cross_check
-from scara.urdf_check import MAX_MAGNITUDE, parse_numbers
+from scara.urdf import check_inertials, parse_urdf, parse_xml
+from scara.urdf_build import build_model, check_model_finite, cross_check
+from scara.urdf_check import MAX_MAGNITUDE, MOTOR_BOUNDS, parse_numbers
 
 #: The reference SCARA, shipped inside the package (``scara/data/robots/scara/scara.urdf``,
 #: found with importlib.resources; ``robots/scara/scara.urdf`` in a checkout links to it).
@@ -47,7 +46,8 @@ class Robot:
         joint_names: the movable joints, in configuration order.
         q_lower, q_upper: position limits [rad or m].
         velocity_limit: [rad/s or m/s].  effort_limit: [N m or N].
-        gear_ratio: k_r [-] (rad/m for a screw).  rotor_inertia: I_m [kg m^2].
+        gear_ratio: k_r [-] (rad/m for a screw); negative only from a lenient load of a file
+            that flips the motor's direction.  rotor_inertia: I_m [kg m^2].
         motor_friction: f_m [N m s/rad], motor side.
         viscous_friction: F_v = k_r^2 f_m, joint side [N m s/rad or N s/m].
         coulomb_friction: from the URDF ``<dynamics friction>`` [N m or N], zero if absent.
@@ -114,17 +114,20 @@ def load_robot(
         payload: point mass added at ``ee_frame`` [kg], 0 <= payload <= 1e9.
         ee_frame: name of the end-effector frame (a link or joint name).
         strict: if True (the SCARA's own URDFs), every movable joint needs a
-            ``<transmission>`` with gear ratio, rotor inertia and viscous friction, and every
-            ``<inertial>`` a mass > 0. If False (other robots, e.g. example-robot-data),
-            joints without motor data get zero armature and friction, and massless frame
-            links (mass 0 and a zero tensor) are accepted.
+            ``<transmission>`` with gear ratio, rotor inertia and viscous friction, every
+            ``<inertial>`` a mass > 0 and every body a movable joint moves an ``<inertial>``.
+            If False (other robots, e.g. example-robot-data), joints without motor data get
+            zero armature and friction, massless frame links (mass 0 and a zero tensor) and
+            bodies are accepted, and a negative ``<mechanicalReduction>`` (a ROS convention
+            for a reversed motor) is kept with its sign.
 
     Raises:
         UrdfError: missing or unreadable file, malformed XML, a DTD, not a URDF, more links,
             joints or depth than :mod:`scara.urdf_check` allows, a non-finite or malformed
             number, reversed or zero limits, a zero axis, non-physical inertial data, a
             model that differs from the file (the message names the element).
-        MotorDataError: missing, negative or contradictory motor data.
+        MotorDataError: missing, negative, contradictory or out-of-bounds motor data (see
+            :data:`scara.urdf_check.MOTOR_BOUNDS`), named by joint and element.
         FrameNotFoundError: ``ee_frame`` is not a frame of the model.
         InputError: a wrong type for an argument, or a negative or non-finite payload.
     """
@@ -139,7 +142,7 @@ def load_robot(
     joints = {j.name: j for j in doc.joints}
     motors = _read_motors(xml, path, names, joints, strict)
     k_r, I_m, f_m = (np.array([motors[n][k] for n in names]) for k in range(3))
-    F_v = k_r**2 * f_m
+    F_v = k_r**2 * f_m  # finite: MOTOR_BOUNDS bound it by 1e18 (checked in _read_motors)
     for i, n in enumerate(names):
         damping = _attr_float(joints[n].dynamics, "damping")
         if damping is not None and damping != 0.0 and not np.isclose(damping, F_v[i], rtol=1e-6):
@@ -149,8 +152,13 @@ def load_robot(
                 path,
             )
     coulomb = np.array([_attr_float(joints[n].dynamics, "friction") or 0.0 for n in names])
-    if np.any(coulomb < 0):
-        raise MotorDataError(f"negative Coulomb friction {coulomb.tolist()}", path)
+    for i, n in enumerate(names):
+        if not (math.isfinite(coulomb[i]) and 0.0 <= coulomb[i] <= MAX_MAGNITUDE):
+            raise MotorDataError(
+                f"joint {n!r} <dynamics friction={coulomb[i]!r}>: Coulomb friction must be "
+                f"finite, >= 0 and at most {MAX_MAGNITUDE:g} N m or N",
+                path,
+            )
 
     model.armature = k_r**2 * I_m
     model.damping = F_v
@@ -162,6 +170,7 @@ def load_robot(
         frame = model.frames[fid]
         point_mass = pin.Inertia(payload, np.zeros(3), np.zeros((3, 3)))
         model.inertias[frame.parentJoint] += frame.placement.act(point_mass)
+    check_model_finite(model, path, note)
 
     return Robot(
         model=model,
@@ -237,11 +246,50 @@ def _attr_float(obj: object, name: str) -> float | None:
     return None if value is None else float(value)
 
 
+def _bounded_motor_value(v: float, tag: str, what: str, path: Path, strict: bool) -> float:
+    """``v`` if it is within :data:`MOTOR_BOUNDS`; else :class:`MotorDataError` naming it.
+
+    A ``mechanicalReduction`` must be > 0, except in lenient mode, where a negative one (the
+    ROS way to reverse a motor, found in example-robot-data) is bounded by its magnitude:
+    only k_r^2 enters the armature and the friction.
+    """
+    low, high = MOTOR_BOUNDS[tag]
+    unit = {"mechanicalReduction": "", "rotorInertia": " kg m^2"}.get(tag, " N m s/rad")
+    if tag == "mechanicalReduction":
+        size = abs(v) if not strict else v
+        if not (math.isfinite(v) and low <= size <= high):
+            sign = "" if strict else "+-"
+            raise MotorDataError(
+                f"{what} = {v:g} is outside the physical range {sign}[{low:g}, {high:g}] "
+                "(a gear ratio, or 2 pi / lead in rad/m for a screw)",
+                path,
+            )
+    elif not (math.isfinite(v) and low <= v <= high):
+        raise MotorDataError(f"{what} = {v:g}: must be >= {low:g} and at most {high:g}{unit}", path)
+    return v
+
+
+def _check_derived(
+    motor: tuple[float, float, float], jname: str, transmission: str | None, path: Path
+) -> None:
+    """The joint-side armature k_r^2 I_m and viscous friction k_r^2 f_m are finite."""
+    k_r, I_m, f_m = (np.float64(x) for x in motor)
+    with np.errstate(over="ignore", invalid="ignore"):
+        derived = {"armature k_r^2 I_m": k_r**2 * I_m, "viscous friction k_r^2 f_m": k_r**2 * f_m}
+    for name, value in derived.items():
+        if not np.isfinite(value):  # pragma: no cover - MOTOR_BOUNDS keep both finite
+            raise MotorDataError(
+                f"joint {jname!r}: transmission {transmission!r} gives a non-finite {name} "
+                f"({k_r:g}, {I_m:g}, {f_m:g})",
+                path,
+            )
+
+
 def _read_motors(
     xml: str, path: Path, names: list[str], joints: dict, required: bool
 ) -> dict[str, tuple[float, float, float]]:
     """Gear ratio, rotor inertia and motor friction per joint from ``<transmission>``."""
-    root = etree.fromstring(xml.encode(), etree.XMLParser(resolve_entities=False, no_network=True))
+    root = parse_xml(xml.encode("utf-8"), path)  # the checked text, errors as UrdfError
     found: dict[str, tuple[float, float, float]] = {}
     for tr in root.findall("transmission"):
         joint_el = tr.find("joint")
@@ -269,6 +317,12 @@ def _read_motors(
             ("rotorInertia", 0.0),
             ("viscousFriction", 0.0),
         ):
+            if len(actuator.findall(tag)) > 1:  # which one would urdfdom or ros_control take?
+                raise MotorDataError(
+                    f"transmission {tr.get('name')!r} (joint {jname!r}): <actuator> has "
+                    f"{len(actuator.findall(tag))} <{tag}> elements; give one",
+                    path,
+                )
             el = actuator.find(tag)
             if (el is None or not (el.text or "").strip()) and not required:
                 values.append(default)
@@ -283,11 +337,9 @@ def _read_motors(
                 (v,) = parse_numbers((el.text or "").strip(), what, path)
             except UrdfError as exc:
                 raise MotorDataError(str(exc).removeprefix(f"{path}: "), path) from None
-            if not np.isfinite(v) or v < 0 or (tag == "mechanicalReduction" and v == 0):
-                allowed = "> 0" if tag == "mechanicalReduction" else ">= 0"
-                raise MotorDataError(f"joint {jname!r}: <{tag}> = {v:g}, must be {allowed}", path)
-            values.append(v)
+            values.append(_bounded_motor_value(v, tag, what, path, required))
         found[jname] = (values[0], values[1], values[2])
+        _check_derived(found[jname], jname, tr.get("name"), path)
     for n in names:
         if n not in found:
             if required:

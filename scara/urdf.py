@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.metadata
 import io
 import logging
+import re
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -16,6 +17,14 @@ from scara.errors import UrdfError
 from scara.urdf_check import MAX_FILE_BYTES, check_xml, one_line
 
 INERTIA_TOL = 1e-12  # [kg m^2] slack on positive definiteness and the triangle inequality
+#: Encodings a URDF may declare: its bytes are read as UTF-8 by every parser of the loader.
+UTF8_NAMES = ("UTF-8", "UTF8", "ASCII", "US-ASCII")
+#: Everything lxml raises on a document it cannot read: its own errors (XMLSyntaxError,
+#: ParserError, ...), ValueError and LookupError for a declared encoding it cannot use,
+#: UnicodeError for bytes that do not decode.
+XML_ERRORS = (etree.Error, ValueError, LookupError, UnicodeError)
+_DECLARATION = re.compile(rb"\A(?:\xef\xbb\xbf)?\s*<\?xml\b([^>]*)\?>")
+_ENCODING = re.compile(rb"""\sencoding\s*=\s*(?:"([^"]*)"|'([^']*)')""")
 
 
 def parse_urdf(path: Path, strict: bool = True) -> tuple[str, yourdfpy.Robot]:
@@ -32,9 +41,6 @@ def parse_urdf(path: Path, strict: bool = True) -> tuple[str, yourdfpy.Robot]:
     except UnicodeDecodeError as exc:
         raise UrdfError(f"not UTF-8 text (invalid byte at offset {exc.start})", path) from None
     root = parse_xml(data, path)
-    encoding = (root.getroottree().docinfo.encoding or "UTF-8").upper()
-    if encoding not in ("UTF-8", "UTF8", "ASCII", "US-ASCII"):
-        raise UrdfError(f"the XML declares encoding {encoding}; URDFs must be UTF-8", path)
     check_xml(root, path, strict)
     return xml, _read_yourdfpy(data, path)
 
@@ -60,7 +66,13 @@ def read_urdf(path: Path) -> bytes:
 
 
 def parse_xml(data: bytes, path: Path) -> etree._Element:
-    """The XML root of ``data``, parsed without DTD, entities or network, checked for size."""
+    """The XML root of ``data``, parsed without DTD, entities or network, checked for size.
+
+    Every parser of the loader reads the bytes as UTF-8, so a declaration of any other
+    encoding is refused, read from the text itself: with a UTF-8 byte-order mark, libxml2
+    ignores the declared ``encoding="utf-16"`` and reports UTF-8, while a second parse of
+    the text without the mark fails. Any error of lxml is a one-line :class:`UrdfError`.
+    """
     if len(data) > MAX_FILE_BYTES:
         raise UrdfError(
             f"file of {len(data) / 2**20:.1f} MiB; this toolkit reads URDFs of at most "
@@ -70,10 +82,16 @@ def parse_xml(data: bytes, path: Path) -> etree._Element:
     parser = etree.XMLParser(
         resolve_entities=False, load_dtd=False, no_network=True, huge_tree=False
     )
+    declared = declared_encoding(data)
+    if declared is not None and declared.upper() not in UTF8_NAMES:
+        raise UrdfError(f"the XML declares encoding {declared[:40]!r}; URDFs must be UTF-8", path)
     try:
         root = etree.fromstring(data, parser)
-    except etree.XMLSyntaxError as exc:
-        raise UrdfError(f"malformed XML: {one_line(str(exc))}", path) from None
+    except XML_ERRORS as exc:
+        reason = one_line(str(exc)) or type(exc).__name__
+        raise UrdfError(f"malformed XML: {reason}", path) from None
+    if root is None or not isinstance(root.tag, str):
+        raise UrdfError("malformed XML: no root element", path)
     docinfo = root.getroottree().docinfo
     if docinfo.doctype or docinfo.internalDTD is not None or docinfo.system_url:
         raise UrdfError(
@@ -87,6 +105,18 @@ def parse_xml(data: bytes, path: Path) -> etree._Element:
     if not root.get("name"):
         raise UrdfError("<robot> has no name attribute", path)
     return root
+
+
+def declared_encoding(data: bytes) -> str | None:
+    """The ``encoding`` of the XML declaration at the start of ``data``, or None if none."""
+    declaration = _DECLARATION.match(data[:1024])
+    if declaration is None:
+        return None
+    encoding = _ENCODING.search(declaration.group(1))
+    if encoding is None:
+        return None
+    value = encoding.group(1) if encoding.group(1) is not None else encoding.group(2)
+    return value.decode("ascii", "replace")
 
 
 def _read_yourdfpy(data: bytes, path: Path) -> yourdfpy.Robot:
@@ -229,7 +259,7 @@ def write_variant(
 
     tree = u.write_xml()
     root = tree.getroot() if hasattr(tree, "getroot") else tree
-    for tr in etree.fromstring(xml.encode()).findall("transmission"):
+    for tr in parse_xml(xml.encode("utf-8"), src).findall("transmission"):
         jname = tr.find("joint").get("name") if tr.find("joint") is not None else None
         actuator = tr.find("actuator")
         for tag, value in (motors or {}).get(jname or "", {}).items():

@@ -7,7 +7,10 @@ an ``<inertial>`` whose origin holds ``nan`` is ignored, so a 15 kg link became 
 (restoring them in every case) and folds urdfdom's messages into one line, and
 :func:`cross_check` compares what Pinocchio built with what yourdfpy read from the same text:
 the mass and inertia of every body after fixed-joint merging, joint placements, axes and
-limits.
+limits. Once the motor data and the payload are in, :func:`check_model_finite` makes sure
+that no number of the model, nor its mass matrix and gravity torques at the neutral
+configuration, is infinite or NaN: the bounds of :mod:`scara.urdf_check` should keep them
+finite, and this is the net under them.
 """
 
 from __future__ import annotations
@@ -254,3 +257,64 @@ def _check_inertias(model, links: dict, body_of, path: Path, said: str) -> None:
             f"({mass_built:g} kg) differ from the file's ({mass_file:g} kg){said}",
             path,
         )
+
+
+def check_model_finite(model: pin.Model, path: Path, note: str = "") -> None:
+    """Raise :class:`UrdfError` naming the joint or frame whose model quantity is not finite.
+
+    Checked: every body's inertia, every joint placement and frame placement, the position
+    limits and their span (upper - lower overflows for limits near +-1.8e308), the velocity
+    and effort limits, the armature, damping and Coulomb friction, and the mass matrix and
+    gravity torques at the neutral configuration (products of all the above).
+    """
+    said = f" (urdfdom: {note})" if note else ""
+
+    def refuse(what: str, where: str, value: object) -> None:
+        raise UrdfError(f"{where}: the model's {what} is not finite ({value}){said}", path)
+
+    for i in range(model.njoints):
+        where = f"joint {model.names[i]!r}" if i else "the fixed base ('universe')"
+        if not np.all(np.isfinite(model.inertias[i].matrix())):
+            refuse("inertia of the body it moves", where, f"mass {model.inertias[i].mass:g}")
+        if not np.all(np.isfinite(model.jointPlacements[i].homogeneous)):
+            refuse("placement", where, np.round(model.jointPlacements[i].translation, 6).tolist())
+    for frame in model.frames:
+        if not np.all(np.isfinite(frame.placement.homogeneous)):
+            refuse("placement", f"frame {frame.name!r}", frame.placement.translation.tolist())
+    lower = np.asarray(model.lowerPositionLimit, dtype=float)
+    upper = np.asarray(model.upperPositionLimit, dtype=float)
+    with np.errstate(over="ignore", invalid="ignore"):
+        span = upper - lower
+    per_dof = {
+        "lower position limit": (lower, "q"),
+        "upper position limit": (upper, "q"),
+        "position range (upper - lower)": (span, "q"),
+        "velocity limit": (np.asarray(model.velocityLimit, dtype=float), "v"),
+        "effort limit": (np.asarray(model.effortLimit, dtype=float), "v"),
+        "armature": (np.asarray(model.armature, dtype=float), "v"),
+        "damping": (np.asarray(model.damping, dtype=float), "v"),
+        "Coulomb friction": (np.asarray(model.friction, dtype=float), "v"),
+    }
+    for what, (values, index) in per_dof.items():
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            refuse(what, _joint_of(model, int(bad[0]), index), values[bad[0]])
+    data = model.createData()
+    q0 = pin.neutral(model)
+    with np.errstate(over="ignore", invalid="ignore"):
+        M = np.asarray(pin.crba(model, data, q0), dtype=float)
+        g = np.asarray(pin.computeGeneralizedGravity(model, data, q0), dtype=float)
+    for what, values in (("mass matrix", M), ("gravity torque", g)):
+        cells = np.argwhere(~np.isfinite(np.atleast_2d(values)))
+        if cells.size:
+            refuse(f"{what} at q = neutral", _joint_of(model, int(cells[0][-1]), "v"), "inf or nan")
+
+
+def _joint_of(model: pin.Model, k: int, index: str) -> str:
+    """``joint 'name'`` of the k-th configuration ("q") or velocity ("v") coordinate."""
+    for i in range(1, model.njoints):
+        start = model.joints[i].idx_q if index == "q" else model.joints[i].idx_v
+        size = model.joints[i].nq if index == "q" else model.joints[i].nv
+        if start <= k < start + size:
+            return f"joint {model.names[i]!r}"
+    return f"coordinate {k}"

@@ -21,7 +21,15 @@ checked first, with entity resolution and DTD loading off, and refused with a
   what ``strict=False`` lets through); damping and friction >= 0;
 - every ``<inertial>`` has a ``<mass value>`` >= 0 and all six ``<inertia>`` components
   (positive definiteness is :func:`scara.urdf.check_inertials`), every ``<visual>`` and
-  ``<collision>`` one shape with its required attributes.
+  ``<collision>`` one shape with its required attributes;
+- in strict mode, the child link of every movable joint has an ``<inertial>``: urdfdom
+  takes a link without one as massless, so a forgotten block would silently take the link's
+  mass out of the dynamics. Only a bare frame link (no ``<visual>``, no ``<collision>``)
+  may leave its body's mass to the links fixed to it.
+
+The motor data of the ``<transmission>`` blocks are read and bounded (:data:`MOTOR_BOUNDS`)
+in :mod:`scara.robot`; every number the model ends up with is checked finite after the build
+(:func:`scara.urdf_build.check_model_finite`).
 
 What Pinocchio then builds is cross-checked against the file in :mod:`scara.urdf_build`.
 """
@@ -46,9 +54,29 @@ MAX_FILE_BYTES = 8 * 2**20  # the largest example-robot-data URDF (tiago_dual) i
 MAX_LINKS = 256
 MAX_JOINTS = 256
 MAX_DEPTH = 64
-#: Largest length [m], mass [kg] or inertia [kg m^2] accepted: beyond it, a value is a typo
-#: (or an attempt to overflow the merged inertias), not a robot.
+#: Largest length [m], mass [kg], inertia [kg m^2], angle [rad] or joint damping and friction
+#: accepted: beyond it, a value is a typo (or an attempt to overflow the merged inertias, or
+#: an rpy whose sine and cosine are noise), not a robot.
 MAX_MAGNITUDE = 1e9
+#: Physical bounds of the motor data in an ``<actuator>`` (tag -> (lowest, highest)), chosen
+#: wide enough for any real arm and narrow enough that the derived joint-side quantities,
+#: the armature k_r^2 I_m <= 1e15 and the viscous friction k_r^2 f_m <= 1e18, are finite.
+#:
+#: - ``mechanicalReduction`` k_r [-, or rad/m for a screw], bounds on abs(k_r): gearboxes of
+#:   arms run from about 1 (direct drive) to a few hundred (harmonic drives, 160 in
+#:   example-robot-data) and worm or multi-stage drives stay below 1e4; a screw counts
+#:   2 pi / lead rad/m, 1257 rad/m for a 5 mm lead and 52,143 for the PR2 gripper's, so the
+#:   ceiling is 1e6 (a 6 um lead). The floor 1e-6 is far below the smallest ratio published
+#:   in example-robot-data (0.068); below it a "gear" no longer moves the joint.
+#: - ``rotorInertia`` I_m [kg m^2]: 1e-7 for a small servo, about 0.1 for a 30 kW motor;
+#:   1e3 is the inertia of a one-tonne flywheel of 2.8 m diameter.
+#: - ``viscousFriction`` f_m [N m s/rad], motor side: 1e-5 to 1e-1 for real motors; 1e6 leaves
+#:   ten orders of margin.
+MOTOR_BOUNDS: dict[str, tuple[float, float]] = {
+    "mechanicalReduction": (1e-6, 1e6),
+    "rotorInertia": (0.0, 1e3),
+    "viscousFriction": (0.0, 1e6),
+}
 
 #: Geometric shapes and their required attributes.
 SHAPES = {
@@ -81,7 +109,8 @@ NUMERIC: dict[str, dict[str, int]] = {
     "mesh": {"scale": 0},  # one or three values
     "color": {"rgba": 4},
 }
-_BOUNDED = {("origin", "xyz"), ("mass", "value"), ("box", "size"), ("cylinder", "radius")}
+_BOUNDED = {("origin", "xyz"), ("origin", "rpy"), ("mass", "value"), ("box", "size")}
+_BOUNDED |= {("cylinder", "radius"), ("dynamics", "damping"), ("dynamics", "friction")}
 _BOUNDED |= {("cylinder", "length"), ("sphere", "radius"), ("capsule", "radius")}
 _BOUNDED |= {("capsule", "length")} | {("inertia", a) for a in _INERTIA}
 _NONNEGATIVE = {("dynamics", "damping"), ("dynamics", "friction"), ("box", "size")}
@@ -123,6 +152,8 @@ def check_xml(root: etree._Element, path: Path, strict: bool = True) -> None:
         _check_geometry(link, path)
     for joint in joints:
         _check_joint(joint, path, strict)
+    if strict:
+        _check_moving_bodies_have_mass(links, joints, path)
 
 
 def where(el: etree._Element) -> str:
@@ -295,6 +326,52 @@ def _check_inertial(link: etree._Element, path: Path) -> None:
     if numbers(mass, "value", path)[0] < 0:
         name = link.get("name")
         raise UrdfError(f"link {name!r}: mass must be > 0 kg, got {mass.get('value')}", path)
+
+
+def _check_moving_bodies_have_mass(links: list, joints: list, path: Path) -> None:
+    """Strict mode: the child link of every movable joint has an ``<inertial>``.
+
+    A link drawn with a ``<visual>`` or ``<collision>`` shape is a piece of the arm, so its
+    ``<inertial>`` was forgotten or deleted (a 15 kg link became massless, while the motors
+    fixed to it kept theirs). A bare frame link may leave the mass to the links hanging from
+    it by fixed joints, which Pinocchio merges into its body, if one of them has an
+    ``<inertial>``; otherwise the body is massless and refused too.
+    """
+    by_name = {link.get("name"): link for link in links}
+    fixed_children: dict[str, list[str]] = {}
+    for joint in joints:
+        if joint.get("type") == "fixed":
+            parent, child = joint.find("parent").get("link"), joint.find("child").get("link")
+            fixed_children.setdefault(parent, []).append(child)
+    for joint in joints:
+        if joint.get("type") == "fixed":
+            continue
+        child = joint.find("child").get("link")
+        link = by_name[child]
+        if link.find("inertial") is not None:
+            continue
+        drawn = [tag for tag in ("visual", "collision") if link.find(tag) is not None]
+        if drawn:
+            raise UrdfError(
+                f"link {child!r} has a <{drawn[0]}> but no <inertial>: the body moved by joint "
+                f"{joint.get('name')!r} would lose the link's mass (give the link an "
+                "<inertial>, or load other robots with strict=False)",
+                path,
+            )
+        body, todo = [], [child]
+        while todo:  # the tree was checked: no cycle, every name exists
+            name = todo.pop()
+            body.append(name)
+            todo.extend(fixed_children.get(name, []))
+        if any(by_name[name].find("inertial") is not None for name in body):
+            continue  # a mass of 0 in strict mode is refused by scara.urdf.check_inertials
+        fixed = f", nor has any link fixed to it ({', '.join(map(repr, body[1:]))})"
+        raise UrdfError(
+            f"link {child!r} has no <inertial>{fixed if len(body) > 1 else ''}: the body "
+            f"moved by joint {joint.get('name')!r} would be massless (give the link an "
+            "<inertial>, or load other robots with strict=False)",
+            path,
+        )
 
 
 def _check_geometry(link: etree._Element, path: Path) -> None:

@@ -9,7 +9,7 @@ import pytest
 
 import scara
 from scara import kinematics as kin
-from scara.errors import NotScaraError, ScaraError, UnreachablePoseError
+from scara.errors import NotScaraError, ScaraError, SingularityError, UnreachablePoseError
 from scara.urdf import example_robot_urdf, write_variant
 from tests.utils import assert_close, random_q
 
@@ -145,7 +145,9 @@ def test_ellipsoids_degenerate_as_th2_goes_to_zero(robot) -> None:
         major_force.append(kin.force_ellipsoid(robot, q).semi_axes.max())
     assert np.all(np.diff(minor) < 0) and minor[-1] < 1e-3
     assert np.all(np.diff(major_force) > 0) and major_force[-1] > 1e3
-    assert np.isinf(kin.force_ellipsoid(robot, np.array([0.3, 0.0, 0.7, 0.0])).semi_axes.max())
+    # at th2 = 0 the force ellipse is unbounded along the singular direction: refused, not inf
+    with pytest.raises(SingularityError, match="th2"):
+        kin.force_ellipsoid(robot, np.array([0.3, 0.0, 0.7, 0.0]))
 
 
 def test_manipulability_is_abs_a1_a2_sin_th2(robot, rng) -> None:
