@@ -15,13 +15,52 @@ from typing import Any
 
 import numpy as np
 
-from scara.errors import OutputError, ScaraError
+from scara.errors import InputError, OutputError, ScaraError
+
+
+class PathArgumentError(OutputError, InputError):
+    """An output path argument that is not a path (both an OutputError and an InputError)."""
+
+
+def check_path_argument(path: Any, what: str = "path", output: bool = False) -> Path:
+    """``path`` (a ``str`` or an ``os.PathLike``) as a Path; refuse anything else.
+
+    Refused: other types (``3``, ``None``, a list), bytes, an empty string and a NUL byte.
+    With ``output``, a path ending with a separator (``out/``: a folder, not a file) too.
+
+    Raises:
+        InputError: for input paths; :class:`PathArgumentError` (an OutputError and an
+            InputError) for output paths.
+    """
+    error: type[ScaraError] = PathArgumentError if output else InputError
+    if isinstance(path, bool) or not isinstance(path, str | os.PathLike):
+        raise error(f"{what} must be a path (str or os.PathLike), got {type(path).__name__}")
+    text = os.fspath(path)
+    if not isinstance(text, str):
+        raise error(f"{what} must be a text path, got {type(text).__name__}")
+    if not text:
+        raise error(f"{what} is empty")
+    if "\0" in text:
+        raise error(f"{what} {text[:80]!r} holds a NUL byte")
+    if output and isinstance(path, str) and text.endswith(("/", os.sep)):
+        raise PathArgumentError(
+            f"cannot write {text}: it ends with a separator (a folder); give the path of a file"
+        )
+    return Path(text)
 
 
 @contextlib.contextmanager
-def atomic_path(path: Path) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; rename it onto ``path`` only on success."""
-    path = _writable_target(Path(path))
+def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; rename it onto ``path`` only on success.
+
+    The temporary file is made only once ``path`` is known to name a file (not a folder, a
+    device or a pipe), so it is always in ``path``'s own folder.
+
+    Raises:
+        OutputError: ``path`` is not a path, ends with a separator, names a folder, a device
+            or a pipe, or cannot be written.
+    """
+    path = _writable_target(check_path_argument(path, "the output path", output=True))
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -35,7 +74,10 @@ def atomic_path(path: Path) -> Iterator[Path]:
     try:
         yield Path(tmp)
         os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
+        try:
+            os.replace(tmp, path)
+        except (IsADirectoryError, NotADirectoryError) as exc:  # made a folder meanwhile
+            raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)

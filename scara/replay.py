@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
 import signal
 import sys
 import threading
@@ -26,7 +27,7 @@ import yourdfpy
 
 from scara import _meshcat_server
 from scara import kinematics as kin
-from scara.errors import RunFileError, ScaraError, UnreachablePoseError
+from scara.errors import OutputError, RunFileError, ScaraError, UnreachablePoseError
 from scara.io import write_text
 from scara.robot import Robot, load_robot
 from scara.runfile import load_npz
@@ -264,6 +265,32 @@ def _sigterm_as_exit() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
+def _html_target(html: object, run: object) -> Path:
+    """The ``--html`` output path, refused (OutputError) before any work when it is not a
+    path, ends with a separator, names a folder, or is the run file itself (data loss)."""
+    from scara.io import check_path_argument
+
+    out = check_path_argument(html, "the --html path", output=True)
+    if out.is_dir():
+        raise OutputError(f"cannot write {out}: it is a folder; give the path of an .html file")
+    try:
+        src = check_path_argument(run, "the run file path")
+    except ScaraError:
+        return out  # load_npz names the bad run argument
+    same = os.path.realpath(out) == os.path.realpath(src)
+    if not same and out.exists() and src.exists():
+        try:
+            same = os.path.samefile(out, src)
+        except OSError:
+            same = False
+    if same:
+        raise OutputError(
+            f"cannot write the replay to {out}: it is the run file being replayed; "
+            "give another path"
+        )
+    return out
+
+
 def replay_file(
     run: str | Path,
     html: str | Path | None = None,
@@ -278,6 +305,7 @@ def replay_file(
     with a warning); its ZeroMQ port is always on 127.0.0.1. The server stops when this
     function returns, on Ctrl-C and on SIGTERM, and by itself if this process is killed.
     """
+    html_path = None if html is None else _html_target(html, run)
     data = load_npz(run, ("t", "q"))
     n = frame_count(data["t"], speed, source=str(run))
     loopback = _meshcat_server.is_loopback(host)
@@ -285,7 +313,7 @@ def replay_file(
     if html is not None:
         vis = _static_visualizer()
         build_scene(vis, robot, data, speed=speed, ghost=ghost)
-        write_text(Path(html), vis.static_html())
+        write_text(html_path, vis.static_html())  # type: ignore[arg-type]
         print(f"wrote {html} ({n} frames; open it in a browser, works offline)")
         return
     with _sigterm_as_exit():

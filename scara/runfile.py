@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -19,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from scara.errors import ResourceError, RunFileError
-from scara.io import atomic_path
+from scara.errors import InputError, ResourceError, RunFileError
+from scara.io import atomic_path, check_path_argument
 from scara.validate import check_memory, memory_limit
 
 
@@ -35,7 +36,9 @@ class ArraySpec:
             (integers only), ``"text"`` (a string) or ``"json"`` (a string holding a JSON
             object).
         values: ``"finite"`` (every value finite), ``"nan_ok"`` (NaN marks "not
-            available", never +-inf) or ``"no_nan"`` (+inf allowed, never NaN).
+            available", never +-inf, and not every value NaN), ``"all_or_no_nan"`` (every
+            value finite, or every value NaN: the whole array not available) or ``"no_nan"``
+            (+inf allowed, never NaN).
         minimum, maximum: allowed range (``minimum`` exclusive with ``positive``).
     """
 
@@ -54,9 +57,10 @@ RUN_SCHEMA: dict[str, ArraySpec] = {
     "dq": ArraySpec(("N", "nv")),
     "ddq": ArraySpec(("N", "nv")),
     "tau": ArraySpec(("N", "nv")),
-    "x": ArraySpec(("N", 4), values="nan_ok"),  # NaN for arms that are not a SCARA
-    "x_ref": ArraySpec(("N", 4), values="nan_ok"),  # NaN for controllers without a pose
-    "q_ref": ArraySpec(("N", "nv"), values="nan_ok"),  # NaN for operational-space control
+    # NaN marks a whole array as "not available"; the package never writes a partly-NaN one
+    "x": ArraySpec(("N", 4), values="all_or_no_nan"),  # all NaN for arms that are not a SCARA
+    "x_ref": ArraySpec(("N", 4), values="all_or_no_nan"),  # all NaN: a controller without a pose
+    "q_ref": ArraySpec(("N", "nv"), values="all_or_no_nan"),  # all NaN: operational space
     "manipulability": ArraySpec(("N",), minimum=0.0),
     "manipulability_reduced": ArraySpec(("N",), minimum=0.0),
     "effort_limit": ArraySpec(("nv",), values="no_nan", positive=True),
@@ -67,8 +71,13 @@ RUN_SCHEMA: dict[str, ArraySpec] = {
     "meta": ArraySpec((), kind="json"),
     "gains": ArraySpec((), kind="json"),
 }
-LOG_PREFIX = "log_"  # controller logs: (N, ...) floats, NaN allowed, never +-inf
+LOG_PREFIX = "log_"  # controller logs: (N, ...) floats, never +-inf
+# The logs the package's controllers write (Controller.logs()): computed from the finite
+# state of a run that did not diverge, so never NaN. Other logs (a user's controller) may
+# mark "not available" with NaN, but a log that holds no number at all is refused.
+PACKAGE_LOGS = ("log_pi_hat", "log_error_integral", "log_w_norm")
 LOG_SPEC = ArraySpec(("N",), values="nan_ok")
+MAX_JSON_DEPTH = 32  # nesting of the JSON arrays (meta, gains); the package writes depth 3
 MAX_JOINTS = 64
 MAX_MEMBERS = 256
 MAX_TEXT = 2**20  # characters of a text array
@@ -77,8 +86,14 @@ REPLAY_FRAME_BYTES = 16_000  # [bytes] peak per replay frame: the animation's pe
 # transforms as Python objects and the scene's HTML (measured: 14 kB for the seed arm + ghost)
 
 
-def save_npz(path: Path, arrays: Mapping[str, Any]) -> Path:
-    """Write arrays to ``path`` (.npz) atomically."""
+def save_npz(path: str | os.PathLike, arrays: Mapping[str, Any]) -> Path:
+    """Write arrays to ``path`` (.npz) atomically.
+
+    Raises:
+        OutputError: ``path`` is not a path (also an InputError), a folder, a device, ends
+            with a separator, or cannot be written.
+    """
+    path = check_path_argument(path, "the run file path", output=True)
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as fh:
             np.savez(fh, **{k: np.asarray(v) for k, v in arrays.items()})  # type: ignore[arg-type]
@@ -99,7 +114,10 @@ def load_npz(
     memory (:func:`check_replay_frames`) is refused too. ``nv``: the joints ``q`` must have
     (any from 1 to :data:`MAX_JOINTS` if None).
     """
-    path = Path(path)
+    try:
+        path = check_path_argument(path, "the run file path")
+    except InputError as exc:
+        raise RunFilePathError(str(exc)) from None
     try:
         if not path.exists():
             raise RunFileError(f"{path}: file not found")
@@ -120,6 +138,11 @@ def load_npz(
         except ResourceError as exc:
             raise RunFileError(str(exc)) from None
     return out
+
+
+class RunFilePathError(RunFileError, InputError):
+    """The run file argument is not a path (a RunFileError, as load promises, and an
+    InputError: an argument of the wrong type)."""
 
 
 def _read_npz(path: Path) -> dict[str, np.ndarray]:
@@ -248,7 +271,8 @@ def check_run_arrays(
             a = np.asarray(a)
             if not 1 <= a.ndim <= 3:
                 raise RunFileError(f"{where}: array {key!r} must be (N,), (N, m) or (N, m, p)")
-            spec = ArraySpec(("N",) + ("k",) * (a.ndim - 1), values="nan_ok")
+            values = "finite" if key in PACKAGE_LOGS else "nan_ok"
+            spec = ArraySpec(("N",) + ("k",) * (a.ndim - 1), values=values)
             out[key] = _check_array(a, spec, key, dims, where)
         else:
             out[key] = _check_dtype(np.asarray(a), "any", key, where)
@@ -308,10 +332,7 @@ def _check_array(
         if len(value) > MAX_TEXT:
             raise RunFileError(f"{where}: array {key!r} holds {len(value)} characters; too long")
         if spec.kind == "json":
-            try:
-                obj = json.loads(value)
-            except ValueError:
-                raise RunFileError(f"{where}: array {key!r} is not valid JSON") from None
+            obj = parse_json_text(value, f"{where}: array {key!r}")
             if not isinstance(obj, dict):
                 raise RunFileError(f"{where}: array {key!r} must hold a JSON object")
         return a
@@ -320,11 +341,24 @@ def _check_array(
         bad = ~np.isfinite(a)
     elif spec.values == "nan_ok":
         bad = np.isinf(a)
+        if a.size and not np.any(bad) and np.all(np.isnan(a)):
+            raise RunFileError(
+                f"{where}: array {key!r} is NaN throughout; it holds no value (not a run of "
+                "this package, or a diverged one)"
+            )
+    elif spec.values == "all_or_no_nan":
+        inf = np.isinf(a)
+        bad = inf if np.any(inf) else (None if np.all(np.isnan(a)) else np.isnan(a))
     elif spec.values == "no_nan":
         bad = np.isnan(a)
     if bad is not None and np.any(bad):
         idx = tuple(int(i) for i in np.argwhere(bad)[0])
-        rule = {"finite": "finite", "nan_ok": "finite or NaN", "no_nan": "a number, not NaN"}
+        rule = {
+            "finite": "finite",
+            "nan_ok": "finite or NaN",
+            "all_or_no_nan": "finite (or all NaN: not available)",
+            "no_nan": "a number, not NaN",
+        }
         raise RunFileError(
             f"{where}: array {key!r}{list(idx)} is {a[idx]}; its values must be {rule[spec.values]}"
         )
@@ -344,6 +378,44 @@ def _check_array(
                 f"{where}: array {key!r} holds {hi:g}, above its maximum {spec.maximum:g}"
             )
     return a
+
+
+def parse_json_text(text: str, what: str) -> Any:
+    """``text`` parsed as strict JSON (RFC 8259), bounded; ``what`` starts the messages.
+
+    Refused with a :class:`RunFileError`: more than :data:`MAX_TEXT` characters, arrays or
+    objects nested deeper than :data:`MAX_JSON_DEPTH` (checked before parsing, so a
+    ``[[[[...`` bomb costs no recursion), ``NaN``, ``Infinity`` and ``-Infinity`` (not JSON;
+    the package writes none) and anything that is not JSON.
+    """
+    if len(text) > MAX_TEXT:
+        raise RunFileError(f"{what} holds {len(text)} characters; too long (at most {MAX_TEXT})")
+    depth = _json_depth(text)
+    if depth > MAX_JSON_DEPTH:
+        raise RunFileError(
+            f"{what}: its JSON is nested {depth} levels deep; at most {MAX_JSON_DEPTH} allowed"
+        )
+
+    def refuse(name: str) -> Any:
+        raise RunFileError(f"{what} holds {name}, which is not JSON (values must be finite)")
+
+    try:
+        return json.loads(text, parse_constant=refuse)
+    except RunFileError:
+        raise
+    except (ValueError, RecursionError):
+        raise RunFileError(f"{what} is not valid JSON") from None
+
+
+def _json_depth(text: str) -> int:
+    """Largest nesting of [ and { in JSON ``text``, outside its strings."""
+    import re
+
+    bare = re.sub(r'"(?:[^"\\]|\\.)*"', '""', text)
+    b = np.frombuffer(bare.encode("utf-8", "surrogatepass"), dtype=np.uint8)
+    step = np.isin(b, (ord("["), ord("{"))).astype(np.int64)
+    step -= np.isin(b, (ord("]"), ord("}")))
+    return int(np.cumsum(step).max()) if step.size else 0
 
 
 def check_replay_frames(

@@ -12,9 +12,13 @@ names the key (``control.robust.kp``):
   allowed keys; a value must have the type of the seed's value (a table, a number, a
   non-empty list of numbers, a string; a boolean is never a number);
 * numbers must be finite and in their range (:data:`POSITIVE`, :data:`NONNEGATIVE`);
-* ``study.dt`` must give at least two steps and be no finer than :data:`MIN_DT`;
+* ``study.dt`` must give at least three samples and be no finer than :data:`MIN_DT`;
   ``study.payload`` is at most :data:`MAX_PAYLOAD`;
-* the path scenario (``study.path``) is read and built;
+* the path scenario (``study.path``) is read, built and checked on the controllers' model
+  (workspace, joint limits, joint velocity limits: :func:`check_path_feasible`);
+* the CLIK gains against their discrete stability bounds at ``study.dt`` (also
+  ``clik.transpose.K``, whose bound needs the arm's link lengths) and the controllers' gains
+  (:func:`check_gains`);
 * the arrays the study will hold (see :func:`memory_estimate`) must fit in the memory
   limit of :func:`scara.validate.memory_limit`, else a :class:`~scara.errors.ResourceError`
   gives the estimate and the limit.
@@ -157,10 +161,11 @@ def load_study(
     duration = _path_duration(path_file, src, "waypoints" in data)
     dt = float(st["dt"])
     steps = duration / dt
-    if steps < 1.0:
+    if not steps >= 1.5:  # round(steps) + 1 samples; NaN-safe, no round() of inf
         raise ScenarioError(
-            f"{src}: study.dt = {dt:g} s is longer than the path ({duration:g} s); "
-            "the runs need at least two samples"
+            f"{src}: study.dt = {dt:g} s is too long for the path ({duration:g} s: "
+            f"{int(round(steps)) + 1} samples); the runs need at least three samples "
+            "(their metrics split each run in thirds)"
         )
     cfg = StudyConfig(
         name=str(st["name"]),
@@ -187,8 +192,82 @@ def load_study(
         from scara.robot import load_robot
 
         model = load_robot()
+    _check_transpose_bound(cfg, model, src)
+    check_path_feasible(cfg, model, "waypoints" in data)
     check_gains(cfg, model)
     return cfg
+
+
+def check_slotine_li_gains(lam: Any, kd: Any, b_min: Any, dt: float) -> None:
+    """The Slotine-Li loop's sampled-data stability estimate at ``dt``, with Lambda.
+
+    With the model matched, ``B (ddq_r - ddq) + KD sigma = 0`` (Coriolis terms left out), and
+    ``sigma = e' + Lambda e``, ``ddq_r = ddq_d + Lambda e'``: per joint ``e'' + (KD / B_ii +
+    Lambda) e' + (KD Lambda / B_ii) e = 0``. Its effective acceleration-level gains, at the
+    smallest diagonal inertia B_ii (the largest gains), go through the robust controller's
+    check (:func:`scara.control.base.check_acceleration_gains`: the torque held over ``dt``,
+    the same margin). The controller's own check covers KD alone; this one adds Lambda, which
+    otherwise shows only as a diverging run.
+
+    Raises:
+        GainError: names the joint's effective gains and the largest stable value.
+    """
+    import numpy as np
+
+    from scara.control.base import check_acceleration_gains
+
+    lam, kd, b = (np.asarray(v, dtype=float) for v in (lam, kd, b_min))
+    with np.errstate(over="ignore", invalid="ignore"):
+        kp_eff = kd * lam / b
+        kd_eff = kd / b + lam
+    check_acceleration_gains(
+        kp_eff,
+        kd_eff,
+        dt,
+        "adaptive controller (effective gains KD Lambda / B_ii, KD / B_ii + Lambda)",
+    )
+
+
+def check_path_feasible(cfg: StudyConfig, model: Any, bare: bool = False) -> None:
+    """The study's path checked on ``model`` as the study's trajectory stage does
+    (:meth:`~scara.trajectory.Trajectory.check_feasible`: workspace, joint limits, joint
+    velocity limits), before any work.
+
+    Raises:
+        ScenarioError: names ``study.path``, the time and the segment.
+    """
+    from scara.trajectory import load as load_trajectory
+
+    try:
+        load_trajectory(cfg.path_file).check_feasible(model)
+    except ScaraError as exc:
+        msg = one_line(str(exc), 400)
+        if bare:
+            raise ScenarioError(f"{cfg.source}: {msg}") from None
+        raise ScenarioError(f"{cfg.source}: study.path: {msg}") from None
+
+
+def _check_transpose_bound(cfg: StudyConfig, model: Any, src: Path) -> None:
+    """clik.transpose.K against the bound clik.solve checks (it needs the arm's lengths)."""
+    import numpy as np
+
+    from scara import kinematics as kin
+    from scara.gains import check_first_order_bound
+
+    try:
+        geo = kin.geometry(model)
+    except ScaraError:
+        return  # not a SCARA: clik.solve names the reason
+    jmax2 = (geo.a1 + geo.a2) ** 2 + geo.a2**2 + 1.0 + 3.0  # as clik.solve: ||J_A||^2 bound
+    try:
+        check_first_order_bound(
+            cfg.clik["transpose"]["K"] * np.eye(4),
+            cfg.dt * jmax2,
+            "K",
+            note=f"with ||J_A||^2 <= {jmax2:.3g}",
+        )
+    except ScaraError as exc:
+        raise ScenarioError(f"{src}: clik.transpose.K: {one_line(str(exc), 400)}") from None
 
 
 def check_gains(cfg: StudyConfig, model: Any) -> None:
@@ -234,6 +313,8 @@ def check_gains(cfg: StudyConfig, model: Any) -> None:
         try:
             ctrl = classes[kind](model, **kwargs)
             ctrl.prepare(traj if kind == "operational_space" else ref, t)
+            if kind == "adaptive":
+                check_slotine_li_gains(ctrl.lam, ctrl.kd, ctrl.b_min, cfg.dt)
         except ScaraError as exc:
             raise ScenarioError(
                 f"{cfg.source}: control.{kind} (run {name}): {one_line(str(exc), 400)}"

@@ -69,6 +69,7 @@ from scara.errors import (
     InputError,
     MotorDataError,
     NotScaraError,
+    OutputError,
     ResourceError,
     RunFileError,
     ScaraError,
@@ -721,6 +722,394 @@ def test_urdfdom_noise_is_dropped_when_the_load_succeeds(tmp_path: Path, capfd) 
     path = edited_urdf(tmp_path, '<material name="orange"/>', '<material name="undefined"/>')
     assert scara.load_robot(path).nq == 4
     assert capfd.readouterr().err == ""
+
+
+# --- motor data: bounded, so that k_r^2 I_m and k_r^2 f_m are finite -----------------------
+
+MOTOR_CASES = [  # (id, old, new, exception type, regex the message must match)
+    (
+        "reduction_1e200",
+        "<mechanicalReduction>100<",
+        "<mechanicalReduction>1e200<",
+        MotorDataError,
+        r"transmission 'transmission1' \(joint 'joint1'\) <mechanicalReduction> = 1e\+200 is "
+        r"outside the physical range \[1e-06, 1e\+06\]",
+    ),
+    (
+        "reduction_1e160",
+        "<mechanicalReduction>80<",
+        "<mechanicalReduction>1e160<",
+        MotorDataError,
+        r"\(joint 'joint2'\) <mechanicalReduction> = 1e\+160 is outside",
+    ),
+    (
+        "reduction_just_above",
+        "<mechanicalReduction>80<",
+        "<mechanicalReduction>1.000001e6<",
+        MotorDataError,
+        r"\(joint 'joint2'\) <mechanicalReduction> = 1e\+06 is outside",
+    ),
+    (
+        "reduction_1e-300",
+        "<mechanicalReduction>100<",
+        "<mechanicalReduction>1e-300<",
+        MotorDataError,
+        r"\(joint 'joint1'\) <mechanicalReduction> = 1e-300 is outside",
+    ),
+    (
+        "reduction_zero",
+        "<mechanicalReduction>80<",
+        "<mechanicalReduction>0<",
+        MotorDataError,
+        r"\(joint 'joint2'\) <mechanicalReduction> = 0 is outside",
+    ),
+    (
+        "reduction_negative_strict",
+        "<mechanicalReduction>80<",
+        "<mechanicalReduction>-80<",
+        MotorDataError,
+        r"\(joint 'joint2'\) <mechanicalReduction> = -80 is outside",
+    ),
+    (
+        "rotor_inertia_1e300",
+        "<rotorInertia>1.0e-3<",
+        "<rotorInertia>1e300<",
+        MotorDataError,
+        r"\(joint 'joint1'\) <rotorInertia> = 1e\+300: must be >= 0 and at most 1000 kg m\^2",
+    ),
+    (
+        "rotor_inertia_1e4",
+        "<rotorInertia>2.0e-5<",
+        "<rotorInertia>1e4<",
+        MotorDataError,
+        r"\(joint 'joint3'\) <rotorInertia> = 10000: must be >= 0 and at most 1000",
+    ),
+    (
+        "viscous_friction_1e300",
+        "<viscousFriction>1.0e-4<",
+        "<viscousFriction>1e300<",
+        MotorDataError,
+        r"\(joint 'joint1'\) <viscousFriction> = 1e\+300: must be >= 0 and at most 1e\+06",
+    ),
+    (
+        "two_reductions",
+        "<mechanicalReduction>80</mechanicalReduction>",
+        "<mechanicalReduction>80</mechanicalReduction><mechanicalReduction>8</mechanicalReduction>",
+        MotorDataError,
+        r"transmission 'transmission2' \(joint 'joint2'\): <actuator> has 2 <mechanicalReduction>",
+    ),
+    (
+        "coulomb_friction_1e300",
+        f"<limit {J1_LIMIT}/>",
+        f'<dynamics friction="1e300"/><limit {J1_LIMIT}/>',
+        UrdfError,
+        r"joint 'joint1' <dynamics> friction='1e300': 1e300 is beyond the plausible range",
+    ),
+    (
+        "damping_1e300",
+        f"<limit {J1_LIMIT}/>",
+        f'<dynamics damping="1e300"/><limit {J1_LIMIT}/>',
+        UrdfError,
+        r"joint 'joint1' <dynamics> damping='1e300': 1e300 is beyond the plausible range",
+    ),
+    (
+        "rpy_1e300",
+        '<origin xyz="0 0 1.0" rpy="0 0 0"/>',
+        '<origin xyz="0 0 1.0" rpy="1e300 0 0"/>',
+        UrdfError,
+        r"joint 'joint1' <origin> rpy='1e300 0 0': 1e300 is beyond the plausible range",
+    ),
+    (
+        "limit_span_overflows",
+        J1_LIMIT,
+        J1_LIMIT.replace(
+            'lower="-2.9670597284" upper="2.9670597284"', 'lower="-1.7e308" upper="1.7e308"'
+        ),
+        UrdfError,
+        r"joint 'joint1': the model's position range \(upper - lower\) is not finite \(inf\)",
+    ),
+]
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "error", "pattern"),
+    [c[1:] for c in MOTOR_CASES],
+    ids=[c[0] for c in MOTOR_CASES],
+)
+def test_motor_data_and_absurd_numbers_are_refused(
+    tmp_path: Path, old: str, new: str, error: type, pattern: str
+) -> None:
+    path = edited_urdf(tmp_path, old, new)
+    with pytest.raises(error, match=pattern) as info:
+        scara.load_robot(path)
+    assert isinstance(info.value, UrdfError) and "\n" not in str(info.value)
+
+
+def test_huge_reduction_on_every_transmission_names_the_first_joint(tmp_path: Path) -> None:
+    path = tmp_path / "all.urdf"
+    path.write_text(re.sub(r"<mechanicalReduction>[^<]*<", "<mechanicalReduction>1e300<", TEXT))
+    with pytest.raises(MotorDataError, match=r"\(joint 'joint1'\) <mechanicalReduction> = 1e\+300"):
+        scara.load_robot(path)
+    with pytest.raises(MotorDataError, match=r"\(joint 'joint1'\) <mechanicalReduction>"):
+        scara.load_robot(path, strict=False)  # the bounds hold for every robot
+
+
+@pytest.mark.parametrize(
+    ("old", "new"),
+    [
+        ("<mechanicalReduction>80<", "<mechanicalReduction>1e6<"),
+        ("<rotorInertia>5.0e-4<", "<rotorInertia>1e3<"),
+        ("<viscousFriction>1.0e-4<", "<viscousFriction>1e6<"),  # of joint 1
+        ("<mechanicalReduction>80<", "<mechanicalReduction>1e-6<"),
+    ],
+    ids=["reduction_1e6", "rotor_1e3", "friction_1e6", "reduction_1e-6"],
+)
+def test_motor_data_at_the_bounds_load_with_finite_dynamics(
+    tmp_path: Path, old: str, new: str
+) -> None:
+    robot = scara.load_robot(edited_urdf(tmp_path, old, new))
+    k_r, I_m, f_m = robot.gear_ratio, robot.rotor_inertia, robot.motor_friction
+    np.testing.assert_allclose(robot.armature, k_r**2 * I_m, rtol=1e-12)
+    np.testing.assert_allclose(robot.viscous_friction, k_r**2 * f_m, rtol=1e-12)
+    M = dyn.mass_matrix(robot, np.array([0.1, 0.5, 0.7, 0.2]))
+    assert np.all(np.isfinite(M)) and np.all(np.isfinite(robot.armature))
+
+
+def test_negative_reduction_is_a_direction_convention_when_lenient(tmp_path: Path) -> None:
+    path = edited_urdf(tmp_path, "<mechanicalReduction>80<", "<mechanicalReduction>-80<")
+    robot = scara.load_robot(path, strict=False)
+    assert robot.gear_ratio[1] == -80.0
+    assert robot.armature[1] == pytest.approx(80.0**2 * 5.0e-4, rel=1e-12)
+    bad = edited_urdf(tmp_path, "<mechanicalReduction>80<", "<mechanicalReduction>-2e6<", "b.urdf")
+    with pytest.raises(MotorDataError, match=r"\(joint 'joint2'\) .* outside .* \+-\[1e-06"):
+        scara.load_robot(bad, strict=False)
+
+
+@pytest.mark.parametrize(
+    ("quantity", "index", "pattern"),
+    [
+        ("armature", 1, r"joint 'joint2': the model's armature is not finite \(inf\)"),
+        ("damping", 2, r"joint 'joint3': the model's damping is not finite \(nan\)"),
+        ("effortLimit", 0, r"joint 'joint1': the model's effort limit is not finite"),
+        ("lowerPositionLimit", 3, r"joint 'joint4': the model's lower position limit"),
+        ("inertias", 2, r"joint 'joint2': the model's inertia of the body it moves"),
+        ("jointPlacements", 3, r"joint 'joint3': the model's placement is not finite"),
+    ],
+)
+def test_a_non_finite_model_quantity_is_named(quantity: str, index: int, pattern: str) -> None:
+    """The net under the bounds: any non-finite number the model holds is a UrdfError."""
+    from scara.urdf_build import check_model_finite
+
+    model = scara.load_robot().model.copy()
+    check_model_finite(model, DEFAULT_URDF)  # the reference is finite
+    value = math.inf if quantity != "damping" else math.nan
+    if quantity == "inertias":
+        model.inertias[index] = pin.Inertia(math.inf, np.zeros(3), np.eye(3))
+    elif quantity == "jointPlacements":
+        model.jointPlacements[index] = pin.SE3(np.eye(3), np.array([math.inf, 0.0, 0.0]))
+    else:
+        values = np.array(getattr(model, quantity), dtype=float)
+        values[index] = value
+        setattr(model, quantity, values)
+    with pytest.raises(UrdfError, match=pattern):
+        check_model_finite(model, DEFAULT_URDF)
+
+
+# --- the XML declaration and every error of the XML parser ----------------------------------
+
+BOM = b"\xef\xbb\xbf"
+BODY = TEXT.split("?>", 1)[1].encode()
+
+
+@pytest.mark.parametrize(
+    ("head", "pattern"),
+    [
+        (BOM + b'<?xml version="1.0" encoding="utf-16"?>', r"declares encoding 'utf-16'"),
+        (b'<?xml version="1.0" encoding="utf-16"?>', r"declares encoding 'utf-16'"),
+        (BOM + b"<?xml version='1.0' encoding='UTF-32'?>", r"declares encoding 'UTF-32'"),
+        (BOM + b'<?xml version="1.0" encoding="bogus"?>', r"declares encoding 'bogus'"),
+        (b'<?xml version="1.0" encoding="ISO-2022-JP"?>', r"declares encoding 'ISO-2022-JP'"),
+        (b'<?xml version="1.0" encoding=""?>', r"declares encoding ''"),
+        (BOM + b'<?xml version="1.0" encoding="utf-8 "?>', r"declares encoding 'utf-8 '"),
+        (b'<?xml version="1.0" encoding=utf-8?>', r"malformed XML: .*"),
+        (b'<?xml version="9.9" standalone="maybe"?>', r"malformed XML: .*"),
+    ],
+    ids=[
+        "bom_utf16",
+        "utf16",
+        "bom_utf32",
+        "bom_bogus",
+        "iso2022",
+        "empty",
+        "space",
+        "unquoted",
+        "standalone",
+    ],
+)
+def test_declared_encoding_other_than_utf8_is_a_urdf_error(
+    tmp_path: Path, head: bytes, pattern: str
+) -> None:
+    path = tmp_path / "declared.urdf"
+    path.write_bytes(head + BODY)
+    with pytest.raises(UrdfError, match=pattern) as info:
+        scara.load_robot(path)
+    assert "\n" not in str(info.value) and str(path) in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "head",
+    [
+        BOM + b'<?xml version="1.0"?>',
+        BOM + b'<?xml version="1.0" encoding="UTF-8"?>',
+        b"<?xml version='1.0' encoding='us-ascii'?>",
+        b"",
+    ],
+    ids=["bom", "bom_utf8", "ascii", "no_declaration"],
+)
+def test_utf8_declarations_and_a_bom_still_load(tmp_path: Path, head: bytes) -> None:
+    path = tmp_path / "ok.urdf"
+    path.write_bytes(head + BODY)
+    assert scara.load_robot(path).nq == 4
+
+
+@pytest.mark.parametrize(
+    "error",
+    [
+        ValueError("Unicode strings with encoding declaration are not supported"),
+        LookupError("unknown encoding: 'x-nope'"),
+        UnicodeDecodeError("utf-8", b"\xff", 0, 1, "invalid start byte"),
+        pytest.param("ParserError", id="ParserError"),
+        pytest.param("XMLSyntaxError", id="XMLSyntaxError"),
+    ],
+    ids=lambda e: type(e).__name__,
+)
+def test_every_error_of_the_xml_parser_is_one_line(monkeypatch, error: object) -> None:
+    from lxml import etree
+
+    from scara.urdf import parse_xml
+
+    if error == "ParserError":
+        error = etree.ParserError("no parser\nfor this")
+    elif error == "XMLSyntaxError":
+        error = etree.XMLSyntaxError("Blank needed here\nat line 1", None, 1, 38)
+
+    def broken(*args: object, **kwargs: object) -> None:
+        raise error  # type: ignore[misc]
+
+    monkeypatch.setattr(etree, "fromstring", broken)
+    with pytest.raises(UrdfError, match=r"x\.urdf: malformed XML: \S") as info:
+        parse_xml(BODY, Path("x.urdf"))
+    assert "\n" not in str(info.value)
+
+
+# --- strict mode: a moving link without <inertial> ------------------------------------------
+
+
+def _link_edited(name: str, *drop: str) -> str:
+    """TEXT with the ``drop`` child elements (``inertial``, ``visual``) of link ``name`` removed."""
+    block = re.search(rf'<link name="{name}">.*?</link>', TEXT, re.DOTALL)
+    assert block is not None, name
+    new = block.group(0)
+    for tag in drop:
+        new = re.sub(rf"\s*<{tag}>.*?</{tag}>", "", new, flags=re.DOTALL)
+    return TEXT.replace(block.group(0), new)
+
+
+@pytest.mark.parametrize(
+    ("link", "drop", "pattern"),
+    [
+        (
+            "link2",
+            ("inertial",),
+            r"link 'link2' has a <visual> but no <inertial>: the body "
+            r"moved by joint 'joint2' would lose",
+        ),
+        ("link1", ("inertial",), r"link 'link1' has a <visual> but no <inertial>.*'joint1'"),
+        ("link3", ("inertial",), r"link 'link3' has a <visual> but no <inertial>.*'joint3'"),
+        ("flange", ("inertial",), r"link 'flange' has a <visual> but no <inertial>.*'joint4'"),
+        (
+            "flange",
+            ("inertial", "visual"),
+            r"link 'flange' has no <inertial>: the body moved "
+            r"by joint 'joint4' would be massless",
+        ),
+    ],
+    ids=["link2", "link1", "link3", "flange", "bare_flange"],
+)
+def test_strict_load_refuses_a_moving_link_without_inertial(
+    tmp_path: Path, link: str, drop: tuple[str, ...], pattern: str
+) -> None:
+    path = tmp_path / "massless.urdf"
+    path.write_text(_link_edited(link, *drop))
+    with pytest.raises(UrdfError, match=pattern) as info:
+        scara.load_robot(path)
+    assert "\n" not in str(info.value)
+    robot = scara.load_robot(path, strict=False)  # other arms: accepted, as the file says
+    assert link not in robot.link_masses
+
+
+def test_bare_frame_link_may_leave_its_mass_to_links_fixed_to_it(tmp_path: Path) -> None:
+    """link2 as a pure frame: the 3 kg of motors 3 and 4 fixed to it are its body's mass."""
+    path = tmp_path / "frame.urdf"
+    path.write_text(_link_edited("link2", "inertial", "visual"))
+    robot = scara.load_robot(path)
+    assert robot.model.inertias[2].mass == pytest.approx(3.0)
+    none_fixed = tmp_path / "none.urdf"
+    none_fixed.write_text(_massless_frame_without_fixed_mass())
+    with pytest.raises(
+        UrdfError,
+        match=r"link 'link2' has no <inertial>, nor has any link "
+        r"fixed to it \('motor\d', 'motor\d'\): the body moved by joint 'joint2'",
+    ):
+        scara.load_robot(none_fixed)
+
+
+def _massless_frame_without_fixed_mass() -> str:
+    text = _link_edited("link2", "inertial", "visual")
+    for motor in ("motor3", "motor4"):
+        block = re.search(rf'<link name="{motor}">.*?</link>', text, re.DOTALL)
+        assert block is not None
+        text = text.replace(block.group(0), f'<link name="{motor}"/>')
+    return text
+
+
+URDF_CLI_FAULTS = [
+    (
+        "huge_reduction",
+        lambda: TEXT.replace("<mechanicalReduction>100<", "<mechanicalReduction>1e200<"),
+        r"<mechanicalReduction> = 1e\+200 is outside",
+    ),
+    (
+        "bom_utf16",
+        lambda: BOM + b'<?xml version="1.0" encoding="utf-16"?>' + BODY,
+        r"declares encoding 'utf-16'",
+    ),
+    (
+        "no_inertial_link2",
+        lambda: _link_edited("link2", "inertial"),
+        r"link 'link2' has a <visual> but no <inertial>",
+    ),
+]
+
+
+@pytest.mark.parametrize(
+    ("make", "pattern"), [c[1:] for c in URDF_CLI_FAULTS], ids=[c[0] for c in URDF_CLI_FAULTS]
+)
+def test_info_on_motor_encoding_and_inertial_faults_exits_2_with_one_line(
+    tmp_path: Path, capfd, make: Callable[[], str | bytes], pattern: str
+) -> None:
+    content = make()
+    path = tmp_path / "fault.urdf"
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    else:
+        path.write_text(content)
+    assert main(["info", "--urdf", str(path)]) == 2
+    out, err = capfd.readouterr()
+    assert len(err.strip().splitlines()) == 1, err
+    assert "Traceback" not in err and "warning" not in err, err
+    assert err.startswith("scara: error: ") and out == ""
+    assert re.search(pattern, err), err
 
 
 # --- property: random numeric mutations load a model that agrees with the file, or fail ---
@@ -1452,6 +1841,261 @@ def test_cli_replay_never_replaces_a_special_file_or_folder(runs, tmp_path, capf
     assert stat.S_ISFIFO(os.lstat(target).st_mode) if kind == "fifo" else target.is_dir()
 
 
+# --- run files: bounded strict JSON, non-finite logs, non-path arguments ------------------------
+
+DEEP = "[" * 100_000 + "]" * 100_000
+
+JSON_CASES = [
+    # (run kind, JSON array, its text, message pattern)
+    ("sim", "meta", DEEP, r"'meta': its JSON is nested 100000 levels deep"),
+    ("sim", "meta", '{"a": ' * 50_000 + "1" + "}" * 50_000, r"'meta': its JSON is nested"),
+    ("clik", "gains", '{"K": ' + DEEP + "}", r"'gains': its JSON is nested"),
+    ("clik", "gains", '{"K": NaN}', r"'gains' holds NaN, which is not JSON"),
+    ("clik", "gains", '{"K": [1.0, Infinity]}', r"'gains' holds Infinity"),
+    ("sim", "meta", '{"name": "x", "gains": {"KP": -Infinity}}', r"'meta' holds -Infinity"),
+    ("sim", "meta", '{"name": "[[[[", "gains": {', r"'meta' is not valid JSON"),
+    ("sim", "meta", '{"n": ' + "9" * 5000 + "}", r"'meta' is not valid JSON"),
+]
+
+
+@pytest.mark.parametrize(
+    "kind, key, text, message",
+    JSON_CASES,
+    ids=[f"{k}-{a}-{i}" for i, (k, a, _, _) in enumerate(JSON_CASES)],
+)
+def test_json_arrays_are_bounded_and_strict(runs, tmp_path, kind, key, text, message) -> None:
+    bad = _data_mutated(runs, kind, tmp_path, **{key: np.array(text)})
+    with pytest.raises(RunFileError, match=message) as info:
+        _load(kind, bad)
+    assert str(bad) in str(info.value) and "\n" not in str(info.value)
+
+
+def test_strings_holding_brackets_do_not_count_as_nesting(runs, tmp_path) -> None:
+    meta = json.dumps({"name": "[" * 1000 + '\\"{', "controller": "c", "gains": {}})
+    ok = _data_mutated(runs, "sim", tmp_path, meta=np.array(meta))
+    assert simulation.SimResult.load(ok).name.startswith("[[[")
+
+
+def _nan(key: str, index: tuple | None = None):
+    def change(a):
+        out = a[key].astype(float)
+        out[... if index is None else index] = np.nan
+        return out
+
+    return change
+
+
+LOG_CASES = [
+    # (array, change, message pattern): NaN where the package never writes one
+    ("log_w_norm", _nan("log_w_norm"), r"'log_w_norm'\[0\] is nan; its values must be finite"),
+    ("log_w_norm", _nan("log_w_norm", (7,)), r"'log_w_norm'\[7\] is nan"),
+    ("log_pi_hat", lambda a: np.full((len(a["t"]), 48), np.nan), r"'log_pi_hat'\[0, 0\] is nan"),
+    ("log_error_integral", lambda a: np.full((len(a["t"]), 4), np.nan), "'log_error_integral'"),
+    ("log_custom", lambda a: np.full(len(a["t"]), np.nan), "'log_custom' is NaN throughout"),
+    ("x", _nan("x", (3, 2)), r"'x'\[0, 0\]|'x'\[3, 2\] is nan"),
+    (
+        "q_ref",
+        lambda a: np.where(np.arange(len(a["t"]))[:, None] == 0, 0.1, a["q_ref"]),
+        r"'q_ref'\[1, 0\] is nan; its values must be finite \(or all NaN",
+    ),  # fmt: skip
+    (
+        "x_ref",
+        lambda a: np.where(np.arange(len(a["t"]))[:, None] == 5, np.inf, a["x_ref"]),
+        r"'x_ref'\[5, 0\] is inf",
+    ),  # fmt: skip
+]
+
+
+@pytest.mark.parametrize(
+    "key, change, message", LOG_CASES, ids=[f"{k}-{i}" for i, (k, _, _) in enumerate(LOG_CASES)]
+)
+def test_nan_where_the_package_never_writes_one_is_refused(runs, tmp_path, key, change, message):
+    bad = _data_mutated(runs, "sim", tmp_path, **{key: change})
+    with pytest.raises(RunFileError, match=message) as info:
+        simulation.SimResult.load(bad)
+    assert str(bad) in str(info.value)
+    with pytest.raises(RunFileError, match=re.escape(repr(key))):
+        check_run_arrays(_arrays(bad), "run")  # the replay reads run files through it too
+
+
+def test_nan_where_it_means_not_available_is_accepted(runs, tmp_path) -> None:
+    n = len(_arrays(runs["sim"])["t"])
+    partial = np.zeros(n)
+    partial[3] = np.nan  # a user's controller log may mark a step as not available
+    ok = _data_mutated(runs, "sim", tmp_path, log_custom=partial)
+    back = simulation.SimResult.load(ok)
+    assert np.isnan(back.x_ref).all() and np.isnan(back.q_ref).all()  # all NaN: by design
+    assert np.isnan(back.logs["custom"][3])
+    assert np.all(np.isfinite(clik.ClikResult.load(runs["clik"]).x_ref))
+
+
+@pytest.mark.parametrize("arg", [3, None, ["a"], b"/tmp/x.npz", 2.5, "", "a\0b"], ids=repr)
+@pytest.mark.parametrize("kind", ["clik", "sim"])
+def test_load_of_a_non_path_is_a_run_file_error(kind, arg) -> None:
+    with pytest.raises(RunFileError, match="the run file path") as info:
+        _load(kind, arg)
+    assert isinstance(info.value, InputError)  # a wrong argument, too
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("arg", [3, None, ["a"], b"x.npz", ""], ids=repr)
+@pytest.mark.parametrize("kind", ["clik", "sim"])
+def test_save_to_a_non_path_is_an_output_error(runs, kind, arg) -> None:
+    res = _load(kind, runs[kind])
+    with pytest.raises(OutputError, match="path") as info:
+        res.save(arg)
+    assert isinstance(info.value, InputError) and "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("kind", ["clik", "sim"])
+def test_save_to_a_folder_writes_nothing_anywhere(runs, tmp_path, kind) -> None:
+    res = _load(kind, runs[kind])
+    target = tmp_path / "folder"
+    target.mkdir()
+    before = sorted(tmp_path.rglob("*"))
+    with pytest.raises(OutputError, match="folder"):
+        res.save(target)  # its temporary file used to go into the folder's parent
+    with pytest.raises(OutputError, match="ends with a separator"):
+        res.save(f"{tmp_path / 'new'}/")  # would have written a file named 'new'
+    assert sorted(tmp_path.rglob("*")) == before and target.is_dir()
+
+
+# --- replay --html: never the run file itself, never a folder -------------------------------------
+
+
+@pytest.mark.parametrize("how", ["same", "relative", "symlink", "hardlink"])
+def test_cli_replay_refuses_to_overwrite_its_own_run_file(runs, tmp_path, capfd, monkeypatch, how):
+    run = tmp_path / "s.npz"
+    shutil.copy(runs["sim"], run)
+    before = run.read_bytes()
+    target = {"same": run, "relative": Path("s.npz")}.get(how, tmp_path / "alias.npz")
+    if how == "symlink":
+        target.symlink_to(run)
+    elif how == "hardlink":
+        os.link(run, target)
+    monkeypatch.chdir(tmp_path)
+    err = _one_line_cli(["replay", str(run), "--html", str(target)], capfd)
+    assert "the run file being replayed" in err, err
+    assert run.read_bytes() == before
+
+
+@pytest.mark.parametrize("make_dir", [True, False], ids=["existing", "new"])
+def test_cli_replay_refuses_an_html_path_ending_with_a_separator(runs, tmp_path, capfd, make_dir):
+    d = tmp_path / "dir"
+    if make_dir:
+        d.mkdir()
+    err = _one_line_cli(["replay", str(runs["sim"]), "--html", f"{d}/"], capfd)
+    assert "dir" in err and ("separator" in err or "folder" in err), err
+    assert d.is_dir() if make_dir else not d.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == (["dir"] if make_dir else [])
+
+
+# --- the path and the gains checked against the arm before the first progress line ---------------
+
+FAR = '[[0.30, 0.20, 0.0, "0"], [0.9, -0.20, 0.4, "pi"]]'
+PATH_CASES = [
+    # (path scenario, study additions, ScenarioError pattern)
+    (f'name = "f"\nduration = 0.001\nwaypoints = {FAR}', "", r"study.dt = 0.001 s .*three samples"),
+    (
+        f'name = "f"\nduration = 0.05\nwaypoints = {FAR}',
+        "",
+        r"study.path: f: too fast at t = .*"
+        r"joint 'joint\d' must move at least .* above its velocity limit",
+    ),  # fmt: skip
+    (
+        'name = "j"\nduration = 0.5\nwaypoints = [[0.30, 0.20, 0.0, "0"], [0.30, 0.20, 0.0, "3*pi"]]',
+        "",
+        r"study.path: j: infeasible at t = .* joint 'joint4' would be",
+    ),  # fmt: skip
+    (
+        'name = "c"\nduration = 2.0\nwaypoints = [[0.30, 0.20, 0.0, "0"], [0.0, 0.0, 0.0, "0"]]',
+        "",
+        r"study.path: c: (infeasible|.*outside)",
+    ),  # fmt: skip
+    (
+        'name = "z"\nduration = 2.0\nwaypoints = [[0.30, 0.20, 0.0, "0"], [0.30, 0.20, -0.5, "0"]]',
+        "",
+        r"study.path: z: infeasible at t = .* joint 'joint3'",
+    ),  # fmt: skip
+    (SHORT_PATH, "[clik.transpose]\nK = 1e9", r"clik.transpose.K: gain K = 1e\+09 is beyond"),
+    (SHORT_PATH, "[clik.transpose]\nK = 1e308", r"clik.transpose.K"),
+    (SHORT_PATH, "[control.adaptive]\nlam = 1e6", r"control.adaptive \(run adaptive\).*Lambda"),
+    (SHORT_PATH, "[control.adaptive]\nlam = 1e308", r"control.adaptive \(run adaptive\)"),
+    (SHORT_PATH, "[control.adaptive]\nlam = 1000.0", r"control.adaptive \(run adaptive\)"),
+]
+
+
+def _path_study(d: Path, path_text: str, extra: str) -> Path:
+    (d / "p.toml").write_text(path_text + "\n")
+    study = d / "study.toml"
+    study.write_text(f'[study]\npath = "p.toml"\n{extra}\n')
+    return study
+
+
+@pytest.mark.parametrize(
+    "path_text, extra, message", PATH_CASES, ids=[f"{i}" for i in range(len(PATH_CASES))]
+)
+def test_infeasible_path_and_unstable_gains_are_refused_by_load_study(
+    tmp_path, path_text, extra, message
+):
+    study = _path_study(tmp_path, path_text, extra)
+    with pytest.raises(ScenarioError, match=message) as info:
+        load_study(study)
+    assert str(study) in str(info.value) and "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "path_text, extra, message", PATH_CASES, ids=[f"{i}" for i in range(len(PATH_CASES))]
+)
+def test_cli_study_refuses_them_before_the_first_progress_line(
+    tmp_path, capfd, path_text, extra, message
+):
+    study = _path_study(tmp_path, path_text, extra)
+    out = tmp_path / "out"
+    argv = ["study", "--scenario", str(study), "--out", str(out), "--no-figures", "--jobs", "2"]
+    err = _one_line_cli(argv, capfd)  # without --quiet: progress lines would show
+    assert re.search(message, err), err
+    assert "[1/" not in err and not out.exists()
+
+
+def test_slotine_li_bound_matches_where_the_sampled_loop_diverges(tmp_path) -> None:
+    """The estimate puts the edge at Lambda = 1000.6 for the seed arm at 1 ms (measured: a
+    run at 1000 tracks, one at 1200 diverges); with the 1.25x margin 600 is the largest
+    accepted. The seed's Lambda = 1 is far inside."""
+    from scara.study_config import check_slotine_li_gains
+
+    b = AdaptiveController(scara.load_robot()).b_min
+    check_slotine_li_gains(600.0, 1250.0, b, 1e-3)
+    with pytest.raises(GainError, match="on axis 4"):
+        check_slotine_li_gains(601.0, 1250.0, b, 1e-3)
+    study = _path_study(tmp_path, SHORT_PATH, "[control.adaptive]\nlam = 500.0")
+    assert load_study(study).adaptive["lam"] == 500.0
+
+
+@pytest.mark.parametrize(
+    "t, pattern",
+    [
+        ("x", "must be numbers"),
+        (np.zeros((2, 2)), r"shape \(N,\)"),
+        (True, "booleans"),
+        ([0.1, np.nan], r"\[1\] is nan"),
+        (None, "must be numbers"),
+        ([0.1, "a"], "strings"),
+        (complex(1, 1), "must be"),
+    ],  # fmt: skip
+    ids=["str", "2d", "bool", "nan", "none", "mixed", "complex"],
+)
+def test_trajectory_sample_refuses_bad_times(tmp_path, t, pattern) -> None:
+    (tmp_path / "p.toml").write_text(SHORT_PATH)
+    traj = load(tmp_path / "p.toml")
+    with pytest.raises(InputError, match=pattern) as info:
+        traj.sample(t)
+    assert "t (the sample time" in str(info.value)
+    assert traj.sample(np.float32(0.1)).x.shape == (4,)
+    assert traj.sample(np.array(0.1)).x.shape == (4,)
+    assert traj.sample([0.2, 0.1]).x.shape == (2, 4)
+
+
 # =============================================================================================
 # public API
 # =============================================================================================
@@ -1896,3 +2540,164 @@ def test_singularity_inside_a_run_names_the_run(arm) -> None:
 def test_clik_singularity_names_the_scheme(arm) -> None:
     radial = build({"duration": 2.0, "waypoints": [[0.8, 0.0, 0.2, 0.0], [1.0, 0.0, 0.2, 0.0]]})
     _expect(lambda: clik.solve(arm, radial, "inverse"), SingularityError, "inverse CLIK")
+
+
+# --- huge but finite inputs, a model changed to hold NaN, masked and ragged arrays ------------
+
+HUGE = np.full(4, 1e300)
+BIG_Q = np.array([0.3, 1.2, 1e300, 0.1])  # the prismatic joint far beyond any stroke
+
+# (id, call(arm), pattern the message must contain): each once gave a silent NaN or inf
+OVERFLOW: list[tuple[str, Callable[..., object], str]] = [
+    ("mass_matrix q", lambda a: dyn.mass_matrix(a, HUGE), r"q\[0\] = 1e\+300 is beyond"),
+    ("mass_matrix d3", lambda a: dyn.mass_matrix(a, BIG_Q), r"q\[2\] = 1e\+300"),
+    ("coriolis q", lambda a: dyn.coriolis_matrix(a, HUGE, Z), r"q\[0\] = 1e\+300"),
+    ("gravity q", lambda a: dyn.gravity(a, HUGE), r"q\[0\]"),
+    ("potential energy q", lambda a: dyn.potential_energy(a, BIG_Q), r"q\[2\]"),
+    ("inverse dynamics q", lambda a: dyn.inverse_dynamics(a, HUGE, Z, Z), r"q\[0\]"),
+    ("forward dynamics q", lambda a: dyn.forward_dynamics(a, HUGE, Z, Z), r"q\[0\]"),
+    (
+        "forward dynamics tau",
+        lambda a: dyn.forward_dynamics(a, Q, Z, np.full(4, 1.7e308)),
+        r"forward_dynamics: ddq is not finite at tau = \[1\.7e\+308",
+    ),
+    (
+        "kinetic energy dq",
+        lambda a: dyn.kinetic_energy(a, Q, np.full(4, 1e160)),
+        r"kinetic_energy: .* at dq = \[1e\+160",
+    ),
+    ("regressor q", lambda a: dyn.regressor(a, HUGE, Z, Z, Z), r"q\[0\]"),
+    ("regressor dq", lambda a: dyn.regressor(a, Q, HUGE, Z, Z), r"regressor: Y .* at dq = \["),
+    ("regressor dq_r", lambda a: dyn.regressor(a, Q, Z, HUGE, Z), r"at dq_r = \[1e\+300"),
+    (
+        "regressor dq and dq_r",
+        lambda a: dyn.regressor(a, Q, np.full(4, 1e160), np.full(4, 1e160), Z),
+        r"at dq = \[.*\], dq_r = \[",
+    ),
+    (
+        "base parameters reduce",
+        lambda a: dyn.base_parameters(a, n_samples=5).reduce(np.full(48, 1.7e308)),
+        r"at pi = ",
+    ),
+    ("transform q", lambda a: kin.transform(a, HUGE), r"q\[0\] = 1e\+300"),
+    ("pose d3", lambda a: kin.pose(a, BIG_Q), r"q\[2\]"),
+    ("jacobian q", lambda a: kin.analytic_jacobian(a, HUGE), r"q\[0\]"),
+    ("jacobian dot q", lambda a: kin.analytic_jacobian_dot(a, HUGE, Z), r"q\[0\]"),
+    ("jacobian determinant q", lambda a: kin.jacobian_determinant(a, HUGE), r"q\[0\]"),
+    ("jacobian determinant d3", lambda a: kin.jacobian_determinant(a, BIG_Q), r"q\[2\]"),
+    ("manipulability q", lambda a: kin.manipulability(a, HUGE), r"q\[0\]"),
+    ("singularity distance q", lambda a: kin.singularity_distance(a, HUGE), r"q\[0\]"),
+    ("velocity ellipsoid q", lambda a: kin.velocity_ellipsoid(a, HUGE), r"q\[0\]"),
+    ("force ellipsoid q", lambda a: kin.force_ellipsoid(a, HUGE), r"q\[0\]"),
+    (
+        "outline scale",
+        lambda a: kin.force_ellipsoid(a, Q).outline(scale=1e308),
+        r"outline .* at scale = 1e\+308",
+    ),
+    ("wrap angle", lambda a: kin.wrap_angle(1e300), r"angle = 1e\+300 is beyond"),
+    ("pose error", lambda a: kin.pose_error(np.full(4, 1.7e308), -np.full(4, 1.7e308)), "x_ref"),
+    ("unwrap phi", lambda a: kin.unwrap_phi([[0, 0, 0, 1.7e308], [0, 0, 0, -1.7e308]]), r"x\["),
+    ("ik x", lambda a: kin.inverse_kinematics(a, [1e300, 0, 0.6, 0]), r"\bx\[0\] = 1e\+300"),
+    ("ik phi", lambda a: kin.inverse_kinematics(a, [0.5, 0.2, 0.6, 1e300]), r"\bx\[3\]"),
+    ("ik many", lambda a: kin.inverse_kinematics_many(a, [[0.5, 0.2, 1e300, 0]]), r"\bX\[0, 2\]"),
+    ("clik q0", lambda a: clik.reduced_manipulability_gradient(a, HUGE), r"q\[0\]"),
+]
+
+
+@pytest.mark.parametrize("call, names", [c[1:] for c in OVERFLOW], ids=[c[0] for c in OVERFLOW])
+def test_huge_finite_inputs_are_an_input_error_naming_them(arm, call, names) -> None:
+    exc = _expect(lambda: call(arm), InputError, names)
+    assert "\n" not in str(exc) and "nan" not in str(exc).lower()
+
+
+def test_positions_up_to_the_bound_still_work(arm) -> None:
+    """The bound is 1e6 rad or m: an angle of many turns still gives finite results."""
+    q = np.array([2e5, 1.2, 0.7, -9.9e5])
+    assert np.isfinite(dyn.mass_matrix(arm, q)).all() and np.isfinite(kin.pose(arm, q)).all()
+    assert kin.jacobian_determinant(arm, q) == pytest.approx(0.25 * np.sin(1.2), rel=1e-9)
+    assert kin.wrap_angle(-1e6) == pytest.approx(kin.wrap_angle(-1e6 + 2 * np.pi), abs=1e-9)
+    np.testing.assert_allclose(dyn.coriolis_matrix(arm, Q, np.full(4, 1e100)).shape, (4, 4))
+
+
+def test_force_ellipsoid_at_a_singularity_names_th2_and_the_distance(arm) -> None:
+    for th2, at in ((0.0, r"th2 = 0 rad"), (np.pi, r"th2 = 3\.14159 rad"), (1e-13, "th2 = 0 rad")):
+        q = [0.3, th2, 0.8, 0.1]
+        exc = _expect(lambda q=q: kin.force_ellipsoid(arm, q), SingularityError, "th2")
+        assert re.search(rf"joint 'joint2'.* rad from the singularity {at}", str(exc)), exc
+        assert "velocity_ellipsoid" in str(exc) and "\n" not in str(exc)
+        v = kin.velocity_ellipsoid(arm, q)  # flat but finite
+        assert np.isfinite(v.semi_axes).all() and v.semi_axes.min() < 1e-12
+
+
+def test_force_ellipsoid_near_a_singularity_is_finite(arm) -> None:
+    for th2_deg in (5.0, 1.0, 0.1):
+        f = kin.force_ellipsoid(arm, [0.0, np.radians(th2_deg), 0.7, 0.0])
+        assert np.isfinite(f.semi_axes).all() and f.semi_axes.max() > 10.0
+        assert np.isfinite(f.outline(scale=0.35 / f.semi_axes.max())).all()
+
+
+@pytest.mark.parametrize(
+    "change, names",
+    [
+        (lambda r: setattr(r.model.inertias[1], "mass", float("nan")), "joint 'joint1' has mass"),
+        (
+            lambda r: setattr(r.model.inertias[2], "lever", np.array([0.0, np.nan, 0.0])),
+            "joint 'joint2' has centre of mass",
+        ),
+        (lambda r: setattr(r.model, "armature", np.array([0, np.nan, 0, 0.0])), "armature"),
+        (lambda r: r.viscous_friction.__setitem__(2, np.nan), "viscous friction"),
+    ],
+    ids=["mass", "lever", "armature", "friction"],
+)
+def test_a_model_changed_to_hold_nan_is_refused_by_name(change, names) -> None:
+    bad = scara.load_robot()  # its own (Robot.copy shares the friction arrays)
+    change(bad)
+    for call in (
+        lambda: dyn.parameters(bad),
+        lambda: dyn.forward_dynamics(bad, Q, Q, Q),
+        lambda: dyn.inverse_dynamics(bad, Q, Q, Q),
+        lambda: dyn.base_parameters(bad, n_samples=3),
+        lambda: dyn.perturbed(bad, 0.1),
+    ):
+        exc = _expect(call, InputError, names)
+        assert "non-finite" in str(exc) and "scara.urdf" in str(exc)
+
+
+def test_masked_entries_are_refused_and_unmasked_arrays_accepted(arm) -> None:
+    masked = np.ma.masked_array(Q, mask=[0, 1, 0, 0])
+    for call in (
+        lambda: dyn.mass_matrix(arm, masked),
+        lambda: dyn.gravity(arm, masked),
+        lambda: kin.pose(arm, masked),
+        lambda: kin.analytic_jacobian(arm, masked),
+        lambda: dyn.friction(arm, masked),
+        lambda: kin.wrap_angle(masked),
+    ):
+        _expect(call, InputError, r"masked array with 1 masked entry .*\[1\]")
+    np.testing.assert_array_equal(kin.pose(arm, np.ma.masked_array(Q)), kin.pose(arm, Q))
+
+
+def test_friction_takes_one_velocity_or_a_batch_and_refuses_ragged_lists(arm) -> None:
+    assert dyn.friction(arm, np.zeros((1, 4))).shape == (1, 4)  # a batch of one, by design
+    assert dyn.friction(arm, np.zeros((0, 4))).shape == (0, 4)
+    _expect(lambda: dyn.friction(arm, [[1, 2], [3]]), InputError, r"\bdq\b.*ragged")
+    _expect(lambda: dyn.friction(arm, np.zeros((2, 2, 4))), InputError, r"dq .*\(N, 4\)")
+    _expect(lambda: dyn.friction(arm, 0.5), InputError, r"\bdq\b")
+
+
+def test_an_array_like_whose_conversion_fails_is_an_input_error(arm) -> None:
+    class Broken:
+        def __array__(self, dtype=None, copy=None):
+            raise RuntimeError("no numbers here")
+
+    exc = _expect(lambda: dyn.gravity(arm, Broken()), InputError, r"^q: converting Broken")
+    assert "RuntimeError: no numbers here" in str(exc)
+
+
+def test_messages_with_arrays_are_one_line(arm) -> None:
+    exc = _expect(lambda: kin.pose(arm, [np.eye(2), 1]), InputError, r"\bq\b")
+    assert "\n" not in str(exc)
+    exc = _expect(
+        lambda: dyn.regressor(arm, Q, Z, np.full(4, 1e300), Z), InputError, r"dq_r = \[1e\+300, "
+    )
+    assert "\n" not in str(exc)

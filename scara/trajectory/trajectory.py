@@ -10,15 +10,16 @@ point without stopping (Siciliano et al., sec. 4.3.2). Derivatives are analytic.
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from scara.errors import ScaraError, ScenarioError, UnreachablePoseError
+from scara.errors import ScenarioError, UnreachablePoseError
 from scara.trajectory.primitives import Primitive
-from scara.validate import as_scalar, check_memory
+from scara.validate import as_numbers, as_scalar, check_memory
 
 # [bytes] held per sample by check_feasible: times, x/xdot/xddot and their working copies,
 # the inverse-kinematics solutions and their intermediates, the singularity distances
@@ -97,11 +98,19 @@ class Trajectory:
         """x, xdot, xddot at the time ``t`` (scalar -> (4,), array (N,) -> (N, 4)).
 
         Times outside [0, duration] are clamped: the arm rests at the start or the end.
+
+        Raises:
+            InputError: ``t`` is not a finite real number or a 1-D sequence of them (a
+                string, a boolean, a 2-D array, NaN).
         """
-        scalar = np.ndim(t) == 0
-        tt = np.atleast_1d(np.asarray(t, dtype=float))
-        if not np.all(np.isfinite(tt)):
-            raise ScaraError("sample times must be finite")
+        scalar = isinstance(t, numbers.Real | np.number) or (
+            isinstance(t, np.ndarray) and t.ndim == 0
+        )
+        if scalar:
+            tt = as_numbers(np.reshape(np.asarray(t), (1,)) if isinstance(t, np.ndarray) else [t],
+                            (1,), "t (the sample time)")  # fmt: skip
+        else:
+            tt = as_numbers(t, (None,), "t (the sample times)")
         order = None
         if tt.size > 1 and np.any(tt[1:] < tt[:-1]):  # work on sorted times, undo at the end
             order = np.argsort(tt, kind="stable")
@@ -141,11 +150,39 @@ class Trajectory:
         p = self.primitives[i]
         return f"segment {i + 1} ({p.name}, waypoints {i + 1} -> {i + 2})"
 
+    def _check_joint_speeds(self, robot: object, times: np.ndarray, Q: np.ndarray) -> None:
+        """Refuse a path whose joints must move faster than their velocity limits on average."""
+        if len(times) < 2:
+            return
+        vlim = np.asarray(getattr(robot, "velocity_limit", np.full(Q.shape[1], np.inf)))
+        if vlim.shape != (Q.shape[1],):
+            return
+        dQ = np.diff(Q, axis=0)
+        for i in range(Q.shape[1]):
+            if robot.joint_kind(i) == "R":  # type: ignore[attr-defined]
+                dQ[:, i] = (dQ[:, i] + np.pi) % (2.0 * np.pi) - np.pi
+        speed = np.abs(dQ) / np.diff(times)[:, None]
+        over = speed > vlim
+        if np.any(over):
+            k, i = (int(v) for v in np.argwhere(over)[0])
+            unit = "rad/s" if robot.joint_kind(i) == "R" else "m/s"  # type: ignore[attr-defined]
+            t = float(times[k])
+            raise ScenarioError(
+                f"{self.name}: too fast at t = {t:.3f} s in "
+                f"{self.describe_segment(self.segment_at(t))}: joint "
+                f"{robot.joint_names[i]!r} must move at least {speed[k, i]:.4g} {unit} on "  # type: ignore[attr-defined]
+                f"average, above its velocity limit of {vlim[i]:g} {unit} (make the path "
+                "slower: a longer duration)"
+            )
+
     def check_feasible(self, robot: object, dt: float = 0.01) -> Feasibility:
-        """Check every sample against the workspace annulus and the joint limits.
+        """Check every sample against the workspace annulus, the joint limits and the joint
+        velocity limits.
 
         Each sample goes through the closed-form inverse kinematics with this trajectory's
-        elbow choice.
+        elbow choice. A joint's mean speed between two samples (its displacement over the
+        interval, whole turns taken out) is a lower bound of its peak speed there: a path
+        whose mean speed already exceeds a joint's velocity limit is refused.
 
         Raises:
             ScenarioError: names the first offending time and segment.
@@ -175,6 +212,7 @@ class Trajectory:
                         f"{self.describe_segment(self.segment_at(t))}: {exc}"
                     ) from None
             raise
+        self._check_joint_speeds(robot, times, Q)
         dist = np.array([kin.singularity_distance(robot, q) for q in Q])  # type: ignore[arg-type]
         k = int(np.argmin(dist))
         best, t_best, sin_min = (
