@@ -22,9 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 from scipy.linalg import qr
 
-from scara import _kernels
 from scara.errors import InputError
 from scara.robot import Robot
 from scara.validate import as_int, as_numbers, as_robot, as_scalar, check_memory
@@ -170,12 +170,41 @@ def regressor(
         raise InputError("regressor: out must be a writeable C-contiguous array")
     else:
         Y = out
-    Yp, Ym = regressor_terms(m, d, q, POLAR_C * (dq + dq_r), 0.5 * (dq - dq_r), 0.5 * ddq_r, zero)
-    _kernels.polarised_regressor(Yp, Ym, dq_r, ddq_r, Y)
+    v_plus, v_minus, half_ddq_r = np.empty(nv), np.empty(nv), np.empty(nv)
+    polarisation_arguments(dq, dq_r, ddq_r, v_plus, v_minus, half_ddq_r)
+    Yp, Ym = regressor_terms(m, d, q, v_plus, v_minus, half_ddq_r, zero)
+    polarised_regressor(Yp, Ym, dq_r, ddq_r, Y)
     return Y
 
 
 POLAR_C = 0.5 / np.sqrt(2.0)  # c of the two-regressor polarisation (see regressor)
+
+
+@njit(cache=True)
+def polarisation_arguments(dq, dq_r, ddq_r, v_plus, v_minus, half_ddq_r):
+    """The velocities and acceleration of the two regressors :func:`regressor` combines:
+    v_plus = c (dq + dq_r), v_minus = (dq - dq_r) / 2, half_ddq_r = ddq_r / 2, c = 1 / (2 sqrt 2)
+    (:data:`POLAR_C`), written into the three (nv,) arrays."""
+    for i in range(dq.size):
+        v_plus[i] = POLAR_C * (dq[i] + dq_r[i])
+        v_minus[i] = 0.5 * (dq[i] - dq_r[i])
+        half_ddq_r[i] = 0.5 * ddq_r[i]
+
+
+@njit(cache=True)
+def polarised_regressor(Yp, Ym, dq_r, ddq_r, Y):
+    """Y = [2 Yp - Ym, diag(ddq_r), diag(dq_r)] from the two terms of :func:`regressor_terms`.
+
+    Yp = Y_0(q, v_plus, ddq_r / 2), Ym = Y_0(q, v_minus, 0) (see :func:`regressor`); the
+    armature and viscous-friction columns are diagonal. Writes the inertial block and the
+    diagonals of Y (nv, 10 nb + 2 nv), whose other entries must be zero.
+    """
+    nv, n_in = Yp.shape
+    for i in range(nv):
+        for j in range(n_in):
+            Y[i, j] = 2.0 * Yp[i, j] - Ym[i, j]
+        Y[i, n_in + i] = ddq_r[i]
+        Y[i, n_in + nv + i] = dq_r[i]
 
 
 def regressor_terms(m, d, q, v_plus, v_minus, half_ddq_r, zero):

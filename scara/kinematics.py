@@ -16,7 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
+from scara._kernels import wrap as wrap_float  # one float angle to (-pi, pi]
 from scara.errors import InputError, NotScaraError, UnreachablePoseError
 from scara.robot import Robot
 from scara.validate import as_numbers, as_robot
@@ -157,19 +159,35 @@ def heading_coefficients(robot: Robot) -> tuple[float, float, float, float]:
 def pose_from_placement(
     coeff: tuple[float, float, float, float], q: np.ndarray, M: pin.SE3
 ) -> np.ndarray:
-    """Pose from the end-effector placement M at q (Python floats: cheap in a hot loop)."""
-    phi0, s1, s2, s4 = coeff
-    q0, q1, _, q3 = q.tolist()
-    phi_lin = phi0 + s1 * q0 + s2 * q1 + s4 * q3
-    R = M.rotation
-    x = M.translation.tolist()
-    x.append(phi_lin + wrap_float(math.atan2(R[1, 0], R[0, 0]) - phi_lin))
-    return np.array(x)
+    """Pose from the end-effector placement M at q (see :func:`pose_from_homogeneous`)."""
+    x = np.empty(4)
+    pose_from_homogeneous(M.homogeneous, np.ascontiguousarray(q, dtype=float), np.array(coeff), x)
+    return x
 
 
-def wrap_float(a: float) -> float:
-    """Wrap one float angle to (-pi, pi] (scalar twin of :func:`wrap_angle`)."""
-    return math.pi - (math.pi - a) % (2 * math.pi)
+@njit(cache=True)
+def pose_from_homogeneous(H, q, heading, x):
+    """SCARA pose [x, y, z, phi] from the end-effector placement H (4, 4) at q, into x (4,).
+
+    The position is H's translation. phi = phi0 + sign1 th1 + sign2 th2 + sign4 th4 (the
+    linear heading, ``heading`` = :func:`heading_coefficients`) corrected by the wrapped
+    difference to the heading atan2(H_10, H_00) of H: exact where the URDF's frames agree
+    with the geometry, and continuous in q (no wrap at pi). The one place this is written:
+    :func:`pose`, the CLIK schemes, the operational-space controller and the simulator's
+    logged poses use it.
+    """
+    phi_lin = heading[0] + heading[1] * q[0] + heading[2] * q[1] + heading[3] * q[3]
+    x[0] = H[0, 3]
+    x[1] = H[1, 3]
+    x[2] = H[2, 3]
+    x[3] = phi_lin + wrap_float(math.atan2(H[1, 0], H[0, 0]) - phi_lin)
+
+
+@njit(cache=True)
+def poses_from_homogeneous(H, Q, heading, X):
+    """:func:`pose_from_homogeneous` of every placement H[k] (N, 4, 4) at Q[k], into X (N, 4)."""
+    for k in range(Q.shape[0]):
+        pose_from_homogeneous(H[k], Q[k], heading, X[k])
 
 
 def pose_error(x_ref: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -26,7 +26,7 @@ import yourdfpy
 
 from scara import _meshcat_server
 from scara import kinematics as kin
-from scara.errors import RunFileError, ScaraError, UnreachablePoseError
+from scara.errors import RunFileError, ScaraError
 from scara.io import write_text
 from scara.robot import Robot, load_robot
 from scara.runfile import load_npz
@@ -193,21 +193,12 @@ def frame_count(t: np.ndarray, speed: float = 1.0, source: str = "the run") -> i
 
 
 def _ghost_configurations(robot: Robot, run: Mapping[str, np.ndarray]) -> np.ndarray | None:
+    """The run's joint reference q_ref (every controller's run file holds its own), or None
+    when the run has none (absent or not finite): no ghost then."""
     q_ref = run.get("q_ref")
     if q_ref is not None and np.all(np.isfinite(q_ref)):
         return q_ref
-    x_ref = run.get("x_ref")
-    if x_ref is None or not np.all(np.isfinite(x_ref)):
-        return None
-    out = np.array(run["q"], dtype=float)
-    for k in range(len(x_ref)):
-        try:
-            out[k] = kin.inverse_kinematics(
-                robot, x_ref[k], "positive" if run["q"][k, 1] >= 0 else "negative"
-            )
-        except UnreachablePoseError:
-            out[k] = out[k - 1] if k else out[k]
-    return out
+    return None
 
 
 def write_replays(

@@ -412,19 +412,14 @@ def poses(robot: Robot, Q: np.ndarray) -> np.ndarray:
 
 
 def poses_from_placements(robot: Robot, Q: np.ndarray, H: np.ndarray) -> np.ndarray:
-    """(N, 4) poses from the end-effector placements H (N, 4, 4) at Q (NaN for other arms).
-
-    phi follows th1, th2, th4 linearly and is corrected by the wrapped heading of H, as in
-    :func:`scara.kinematics.pose`.
-    """
+    """(N, 4) poses from the end-effector placements H (N, 4, 4) at Q (NaN for other arms),
+    by :func:`scara.kinematics.pose_from_homogeneous`."""
     try:
-        g = kin.geometry(robot)
+        heading = np.array(kin.heading_coefficients(robot))
     except ScaraError:
         return np.full((len(Q), 4), np.nan)
     X = np.empty((len(Q), 4))
-    X[:, :3] = H[:, :3, 3]
-    phi_lin = g.phi0 + g.signs[0] * Q[:, 0] + g.signs[1] * Q[:, 1] + g.signs[3] * Q[:, 3]
-    X[:, 3] = phi_lin + kin._wrap(np.arctan2(H[:, 1, 0], H[:, 0, 0]) - phi_lin)
+    kin.poses_from_homogeneous(np.ascontiguousarray(H), np.ascontiguousarray(Q), heading, X)
     return X
 
 

@@ -23,7 +23,6 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from scara import clik
-from scara import kinematics as kin
 from scara.control import (
     AdaptiveController,
     Controller,
@@ -63,15 +62,11 @@ def _control(name: str, kind: str, kwargs: dict[str, Any]):
         ctrl, ref = AdaptiveController(model, **kwargs), _CTX["ref"]
     else:
         ctrl, ref = OperationalSpaceController(model, **kwargs), _CTX["traj"]
-    run = simulate(_CTX["plant"], ctrl, ref, dt=_CTX["dt"], progress=False, name=name)
-    if kind == "operational_space":  # the joint reference the pose reference implies
-        elbow = _CTX["traj"].elbow
-        run.q_ref = kin.inverse_kinematics_many(model, run.x_ref, elbow)
-    return run
+    return simulate(_CTX["plant"], ctrl, ref, dt=_CTX["dt"], progress=False, name=name)
 
 
 def _warm_up(path_file: str, payload: float, dt: float, ref: clik.ClikResult | None) -> None:
-    """Load the compiled kernels (scara._kernels) here, before forking: the workers inherit
+    """Load the compiled laws and kernels here, before forking: the workers inherit
     them instead of each loading Numba's cache (a few tenths of a second per process)."""
     global _WARM
     model, plant, traj = load_robot(), load_robot(payload=payload), load_trajectory(path_file)

@@ -17,15 +17,68 @@ range.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-from scara import _kernels
 from scara.control.base import STABILITY_MARGIN, JointSpaceController, diagonal_gain
-from scara.dynamics import POLAR_C, mass_matrix, parameters, regressor_terms
+from scara.dynamics import (
+    mass_matrix,
+    parameters,
+    polarisation_arguments,
+    polarised_regressor,
+    regressor_terms,
+)
 from scara.errors import GainError, InputError
 from scara.robot import Robot
 from scara.validate import as_numbers
 
 DEFAULT_GAMMA = 10.0
+
+#: Rows of the Slotine-Li workspace W (nv columns): the references, sigma, and the arguments
+#: of the two regressors (:func:`scara.dynamics.polarisation_arguments`).
+SLOTINE_LI_ROWS = ("dq_r", "ddq_r", "sigma", "v_plus", "v_minus", "half_ddq_r")
+
+
+@njit(cache=True)
+def slotine_li_references(k, R, q, dq, lam, W):
+    """``dq_r = dq_d + Lambda e``, ``ddq_r = ddq_d + Lambda de``, ``sigma = dq_r - dq`` at
+    step k (e = q_d - q, de = dq_d - dq), and the regressors' arguments, into the rows of W
+    (:data:`SLOTINE_LI_ROWS`). R: (N, 3 n), R[k] = [q_d, dq_d, ddq_d]; lam: (n,) Lambda."""
+    n = q.size
+    q_d, dq_d, ddq_d = R[k, :n], R[k, n : 2 * n], R[k, 2 * n :]
+    dq_r, ddq_r, sigma = W[0], W[1], W[2]
+    for i in range(n):
+        dq_r[i] = dq_d[i] + lam[i] * (q_d[i] - q[i])
+        ddq_r[i] = ddq_d[i] + lam[i] * (dq_d[i] - dq[i])
+        sigma[i] = dq_r[i] - dq[i]
+    polarisation_arguments(dq, dq_r, ddq_r, W[3], W[4], W[5])
+
+
+@njit(cache=True)
+def slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y):
+    """``u = Y pi^ + KD sigma`` (returned) and ``pi^ += dt K_pi^-1 Y^T sigma``.
+
+    Y = Y(q, dq, dq_r, ddq_r) is polarised from the two Pinocchio regressors Yp, Ym into the
+    workspace Y (:func:`scara.dynamics.polarised_regressor`); W holds dq_r, ddq_r, sigma
+    (:func:`slotine_li_references`); kd: (n,) KD; P = [pi^; dt K_pi^-1] (2, n_par), pi^
+    updated in place by explicit Euler and logged (before the update) in pi_log[k].
+    """
+    dq_r, ddq_r, sigma = W[0], W[1], W[2]
+    polarised_regressor(Yp, Ym, dq_r, ddq_r, Y)
+    nv, npar = Y.shape
+    pi_hat, dt_gamma = P[0], P[1]
+    pi_log[k] = pi_hat
+    u = np.empty(nv)
+    for i in range(nv):
+        s = 0.0
+        for j in range(npar):
+            s += Y[i, j] * pi_hat[j]
+        u[i] = s + kd[i] * sigma[i]
+    for j in range(npar):
+        g = 0.0  # (Y^T sigma)_j
+        for i in range(nv):
+            g += Y[i, j] * sigma[i]
+        pi_hat[j] = pi_hat[j] + dt_gamma[j] * g
+    return u
 
 
 def smallest_diagonal_inertia(model: Robot, n_samples: int = 200, seed: int = 0) -> np.ndarray:
@@ -78,26 +131,27 @@ class AdaptiveController(JointSpaceController):
                 f"stable KD is {limit * self.b_min[i] / self.dt:.4g}"
             )
         n, n_par = self.model.model.nv, len(self.pi0)
-        # data of the compiled law (scara._kernels): references R = [q_d, dq_d, ddq_d],
-        # workspace W (rows SLOTINE_LI_ROWS), P = [pi^; dt K_pi^-1]
+        # the compiled law's arguments: the reference stack R = [q_d, dq_d, ddq_d], the
+        # workspace W (rows SLOTINE_LI_ROWS), P = [pi^; dt K_pi^-1] and the regressor Y
         self._R = np.hstack([self.q_d, self.dq_d, self.ddq_d])
-        self._W = np.zeros((len(_kernels.SLOTINE_LI_ROWS), n))
-        self._W[6], self._W[7] = self.lam, self.kd
+        self._W = np.zeros((len(SLOTINE_LI_ROWS), n))
         self._P = np.vstack([self.pi0, self.dt * self.gamma])
         self.pi_hat = self._P[0]  # the current estimate (a view, updated in place)
         self.pi_log = np.zeros((len(self.t), n_par))
-        self._zero = np.zeros(n)
+        self._Y = np.zeros((n, n_par))
         W = self._W
         # what a step touches, in one tuple: one attribute lookup per step (v_plus, v_minus
         # and ddq_r / 2 are rows of W, the regressors' arguments)
-        self._hot = (self.model.model, self.data, self._R, W, W[3], W[4], W[5], self._zero,
-                     self._P, self.pi_log)  # fmt: skip
+        self._hot = (self.model.model, self.data, self._R, self.lam, self.kd, W, W[3], W[4],
+                     W[5], np.zeros(n), self._P, self.pi_log, self._Y)  # fmt: skip
 
     def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        m, d, R, W, v_plus, v_minus, half_ddq_r, zero, P, pi_log = self._hot
-        _kernels.slotine_li_references(k, q, dq, R, W, POLAR_C)
+        """u = Y pi^ + KD sigma, pi^ updated: :func:`slotine_li_references`, the two
+        Pinocchio regressors, then :func:`slotine_li_update`."""
+        m, d, R, lam, kd, W, v_plus, v_minus, half_ddq_r, zero, P, pi_log, Y = self._hot
+        slotine_li_references(k, R, q, dq, lam, W)
         Yp, Ym = regressor_terms(m, d, q, v_plus, v_minus, half_ddq_r, zero)
-        return _kernels.slotine_li_update(k, Yp, Ym, W, P, pi_log)
+        return slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y)
 
     def logs(self) -> dict[str, np.ndarray]:
         return {"pi_hat": self.pi_log}

@@ -4,7 +4,13 @@ seed section 6.4).
 ``u = B(q) y + n(q, dq)``,
 ``y = J_A^-1 (xddot_d + KD edot + KP e + KI integral(e) - Jdot_A dq)``, e = x_d - x_e with
 the orientation wrapped to (-pi, pi], edot = xdot_d - J_A dq; the integral is accumulated by
-explicit Euler at the control rate.
+explicit Euler at the control rate. The acceleration is the second-order CLIK law with the
+integral as an extra term (:func:`scara.clik.second_order.second_order_acceleration`, written
+once there); :func:`operational_space_acceleration` adds the pose, the error and the integral.
+
+The joint reference q_ref (:meth:`OperationalSpaceController.reference_arrays`) is the
+closed-form inverse kinematics of x_d with the trajectory's elbow: the configuration the pose
+reference implies, for the joint-error metrics and the replay's ghost.
 
 Gains (the seed does not give them): with a perfect model the error obeys
 ``e''' + KD e'' + KP e' + KI e = 0``; :data:`DEFAULT_GAINS` place a triple pole at
@@ -18,17 +24,51 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
-from scara import _kernels, clik
+from scara import clik
 from scara import kinematics as kin
+from scara._kernels import add_friction
+from scara.clik.base import analytic_jacobian_rows, pose_and_error, sin_theta2
+from scara.clik.second_order import second_order_acceleration
 from scara.control.base import Controller, check_acceleration_gains, diagonal_gain
-from scara.errors import InputError, SingularityError
+from scara.errors import InputError, SingularityError, UnreachablePoseError
 from scara.robot import Robot
 
 OMEGA = 10.0  # [rad/s]
 DEFAULT_GAINS = {"kp": 3 * OMEGA**2, "kd": 3 * OMEGA, "ki": OMEGA**3}
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 SIN_MIN = clik.SIN_MIN  # |sin th2| below which J_A is not inverted
+
+
+@njit(cache=True)
+def operational_space_acceleration(
+    k, J6, Jdot6, H, q, dq, R, KP, KD, KI, heading, a1a2, sin_min, dt, integral, log, y
+):
+    """``y = J_A^-1 (xddot_d + KD edot + KP e + KI integral(e) - Jdot_A dq)`` at step k, into y.
+
+    e = x_d - x_e (orientation wrapped), edot = xdot_d - J_A dq; then the integral is logged
+    in log[k] and advanced by explicit Euler, integral += dt e (in place). Returns
+    |sin th2|; below sin_min it stops there, y and the integral untouched.
+
+    Args:
+        J6, Jdot6: (6, 4) the frame Jacobian and its time variation at (q, dq).
+        H: (4, 4) the end-effector placement.  R: (N, 12), R[k] = [x_d, xdot_d, xddot_d].
+        KP, KD: (4, 4) gains; KI: (4,) the diagonal of KI.  heading: (4,)
+            :func:`scara.kinematics.heading_coefficients`.  a1a2: a1 a2 [m^2].
+    """
+    J, x, e = np.empty((4, 4)), np.empty(4), np.empty(4)
+    analytic_jacobian_rows(J6, J)
+    pose_and_error(R[k, 0:4], H, q, heading, x, e)
+    s = sin_theta2(J, a1a2)
+    if s < sin_min:
+        return s
+    second_order_acceleration(J, Jdot6, dq, e, R[k, 4:8], R[k, 8:12], KP, KD, KI * integral,
+                              0.0, y)  # fmt: skip
+    for i in range(4):
+        log[k, i] = integral[i]
+        integral[i] = integral[i] + dt * e[i]
+    return s
 
 
 class OperationalSpaceController(Controller):
@@ -69,20 +109,27 @@ class OperationalSpaceController(Controller):
         self.traj = reference
         self.x_d, self.xdot_d, self.xddot_d = reference.sample(self.t)
         self.integral_log = np.zeros((len(self.t), 4))
-        # data of the compiled law (scara._kernels.operational_space_accel): references
-        # R = [x_d, xdot_d, xddot_d], gains K, constants C, workspace W = [J_A; x; y; int(e)]
+        self.integral = np.zeros(4)  # the integral of the error, updated in place
+        self.q_ref = self._joint_reference()
+        # the compiled law's arguments: the reference stack R = [x_d, xdot_d, xddot_d], y
         self._R = np.hstack([self.x_d, self.xdot_d, self.xddot_d])
-        self._K = np.vstack([self.kp, self.kd, self.ki])
-        a1a2 = self.geo.a1 * self.geo.a2
-        self._C = np.array([*kin.heading_coefficients(self.model), a1a2, SIN_MIN, self.dt])
-        self._W = np.zeros((7, 4))
-        self._y = self._W[5]
-        self.integral = self._W[6]  # the integral of the error (a view, updated in place)
+        self._y = np.zeros(4)
         self._F = np.vstack([self.model.viscous_friction, self.model.coulomb_friction])
         placement = self.data.oMf[self.model.ee_frame_id]  # a live view into self.data
+        law = (self._R, np.diag(self.kp), np.diag(self.kd), self.ki,
+               np.array(kin.heading_coefficients(self.model)), self.geo.a1 * self.geo.a2,
+               SIN_MIN, self.dt, self.integral, self.integral_log, self._y)  # fmt: skip
         # what a step touches, in one tuple: one attribute lookup per step
-        self._hot = (self.model.model, self.data, self.model.ee_frame_id, placement, self._R,
-                     self._K, self._C, self._W, self.integral_log, self._y, self._F)  # fmt: skip
+        self._hot = (self.model.model, self.data, self.model.ee_frame_id, placement, law,
+                     self._y, self._F)  # fmt: skip
+
+    def _joint_reference(self) -> np.ndarray | None:
+        """q_ref on the grid: the inverse kinematics of x_d with the trajectory's elbow (None
+        where the path leaves the joint limits: no joint reference then)."""
+        try:
+            return kin.inverse_kinematics_many(self.model, self.x_d, self.traj.elbow)
+        except UnreachablePoseError:
+            return None
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
         q0 = kin.inverse_kinematics(self.model, self.x_d[0], self.traj.elbow)
@@ -90,25 +137,25 @@ class OperationalSpaceController(Controller):
         return q0, dq0
 
     def reference(self, k: int) -> tuple[np.ndarray, np.ndarray | None]:
-        return self.x_d[k], None
+        return self.x_d[k], None if self.q_ref is None else self.q_ref[k]
 
     def reference_arrays(self) -> tuple[np.ndarray, np.ndarray | None]:
-        return self.x_d, None
+        return self.x_d, self.q_ref
 
     def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        m, d, fid, placement, R, K, C, W, log, y, F = self._hot
+        """u = B^ y + n^ + friction: y from :func:`operational_space_acceleration`, then RNEA."""
+        m, d, fid, placement, law, y, F = self._hot
         pin.computeJointJacobiansTimeVariation(m, d, q, dq)  # joint J and dJ/dt in one pass
         J6 = pin.getFrameJacobian(m, d, fid, LWA)  # also places the frame
         Jdot6 = pin.getFrameJacobianTimeVariation(m, d, fid, LWA)
-        H = placement.homogeneous
-        s = _kernels.operational_space_accel(k, q, dq, J6, Jdot6, H, R, K, C, W, log)
+        s = operational_space_acceleration(k, J6, Jdot6, placement.homogeneous, q, dq, *law)
         if s < SIN_MIN:
             raise SingularityError(
                 f"operational-space controller: J_A singular at t = {self.t[k]:.3f} s, "
                 f"q = {np.round(q, 6).tolist()} (|sin th2| = {s:.2e})"
             )
         tau = pin.rnea(m, d, q, dq, y)
-        _kernels.add_friction(tau, dq, F)
+        add_friction(tau, dq, F)
         return tau
 
     def logs(self) -> dict[str, np.ndarray]:
@@ -116,7 +163,8 @@ class OperationalSpaceController(Controller):
 
     def columns_per_step(self) -> int:
         # x_d, xdot_d, xddot_d, their stack R, the error integral log and a margin (the
-        # sampler's temporaries are freed before the simulator allocates its arrays)
+        # sampler's temporaries are freed before the simulator allocates its arrays; q_ref
+        # is counted by the simulator)
         return 12 + 12 + 4 + 2
 
     def gains(self) -> dict[str, object]:

@@ -15,17 +15,53 @@ which the tightest layer (eps = 0.001) stays stable at 1 kHz with the gains doub
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
+from numba import njit
 from scipy.linalg import solve_continuous_lyapunov
 
-from scara import _kernels
+from scara._kernels import add_friction
 from scara.control.base import JointSpaceController, check_acceleration_gains, diagonal_gain
 from scara.errors import GainError
 from scara.gains import gain_scalar
 from scara.robot import Robot
 
 DEFAULT_P = 20.0
+
+
+@njit(cache=True)
+def robust_acceleration(k, R, q, dq, DtQ, kp, kd, rho, eps, y):
+    """The robust law's acceleration at step k, into y; returns ||w||.
+
+    ``y = ddq_d + (KP e + KD de) + w``, e = q_d - q, de = dq_d - dq,
+    ``w = (rho / ||z||) z`` for ||z|| >= eps, else ``(rho / eps) z``, with ``z = D^T Q [e; de]``.
+
+    Args:
+        R: (N, 3 n) the reference on the grid, R[k] = [q_d, dq_d, ddq_d].
+        DtQ: (n, 2 n) D^T Q.  kp, kd: (n,) diagonals of KP, KD.  rho, eps: the robust gain
+            [rad/s^2 or m/s^2] and the boundary layer.
+    """
+    n = q.size
+    q_d, dq_d, ddq_d = R[k, :n], R[k, n : 2 * n], R[k, 2 * n :]
+    e = q_d - q
+    de = dq_d - dq
+    z = np.empty(n)
+    z_norm2 = 0.0
+    for i in range(n):
+        s = 0.0
+        for j in range(n):
+            s += DtQ[i, j] * e[j]
+        for j in range(n):
+            s += DtQ[i, n + j] * de[j]
+        z[i] = s
+        z_norm2 += s * s
+    z_norm = math.sqrt(z_norm2)
+    gain = rho / max(z_norm, eps)
+    for i in range(n):
+        y[i] = ddq_d[i] + (kp[i] * e[i] + kd[i] * de[i]) + gain * z[i]
+    return rho * min(1.0, z_norm / eps)
 
 
 class RobustController(JointSpaceController):
@@ -76,23 +112,20 @@ class RobustController(JointSpaceController):
         kp_eff, kd_eff = self.effective_gains()
         check_acceleration_gains(kp_eff, kd_eff, self.dt, f"robust controller (eps = {self.eps:g})")
         self.w_norm = np.zeros(len(self.t))
-        # per-step data for the compiled law (scara._kernels.robust_accel): references
-        # R = [q_d, dq_d, ddq_d], gains G = [D^T Q; KP KD], workspace W = [xi, z, y]
-        n = self.model.model.nv
+        # the compiled law's arguments: the reference stack R = [q_d, dq_d, ddq_d] and y
         self._R = np.hstack([self.q_d, self.dq_d, self.ddq_d])
-        self._G = np.vstack([self.DtQ, np.hstack([np.diag(self.kp), np.diag(self.kd)])])
-        self._W = np.zeros(4 * n)
-        self._y = self._W[3 * n :]
+        self._y = np.zeros(self.model.model.nv)
         self._F = np.vstack([self.model.viscous_friction, self.model.coulomb_friction])
         # what a step touches, in one tuple: one attribute lookup per step
-        self._hot = (self.model.model, self.data, self._R, self._G, self._W, self.w_norm,
-                     self.rho, self.eps, self._y, self._F)  # fmt: skip
+        self._hot = (self.model.model, self.data, self._R, np.ascontiguousarray(self.DtQ),
+                     self.kp, self.kd, self.rho, self.eps, self._y, self.w_norm, self._F)  # fmt: skip
 
     def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        m, d, R, G, W, w_norm, rho, eps, y, F = self._hot
-        _kernels.robust_accel(k, q, dq, R, G, W, w_norm, rho, eps)
+        """u = B^ y + n^ + friction: y from :func:`robust_acceleration`, then RNEA."""
+        m, d, R, DtQ, kp, kd, rho, eps, y, w_norm, F = self._hot
+        w_norm[k] = robust_acceleration(k, R, q, dq, DtQ, kp, kd, rho, eps, y)
         tau = pin.rnea(m, d, q, dq, y)
-        _kernels.add_friction(tau, dq, F)
+        add_friction(tau, dq, F)
         return tau
 
     def logs(self) -> dict[str, np.ndarray]:

@@ -22,40 +22,56 @@ run stops with a :class:`~scara.errors.SingularityError`, unless ``damping=lambd
 damped least-squares inverse ``J^T (J J^T + lambda^2 I)^-1`` with the variable damping
 ``lambda^2 = lambda0^2 (1 - (s / sin_min)^2)`` for ``s = |sin th2| < sin_min`` and 0 above
 (Siciliano et al., sec. 3.7.1 and Chiaverini's damped least squares).
+
+Each scheme is one class in its own module, with its law compiled there
+(:mod:`scara.clik.inverse`, :mod:`~scara.clik.transpose`, :mod:`~scara.clik.pseudoinverse`,
+:mod:`~scara.clik.second_order`; the shared pieces in :mod:`scara.clik.base`);
+:data:`SCHEMES` maps each name to its class.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
-from scara import _kernels
 from scara import kinematics as kin
-from scara.errors import GainError, InputError, ScaraError, SimulationError, SingularityError
-from scara.gains import (
-    as_gain_matrix,
-    check_first_order_bound,
-    check_second_order_bound,
-    gain_scalar,
+from scara.clik.base import ClikRun, Scheme
+from scara.clik.inverse import Inverse
+from scara.clik.pseudoinverse import (
+    Pseudoinverse,
+    reduced_manipulability,
+    reduced_manipulability_gradient,
 )
+from scara.clik.second_order import SecondOrder
+from scara.clik.transpose import Transpose
+from scara.errors import GainError, InputError, SimulationError, SingularityError
+from scara.gains import as_gain_matrix, gain_scalar
 from scara.robot import Robot
 from scara.runfile import load_npz, save_npz
 from scara.trajectory import Trajectory
 from scara.validate import as_robot, as_scalar, check_memory
 
-SCHEMES = ("inverse", "transpose", "pseudoinverse", "second_order")
+__all__ = [
+    "DEFAULT_GAINS",
+    "SCHEMES",
+    "SIN_MIN",
+    "ClikResult",
+    "Scheme",
+    "reduced_manipulability",
+    "reduced_manipulability_gradient",
+    "solve",
+]
+
+#: The schemes by name, in the study's order: name -> class (a :class:`Scheme`).
+SCHEMES: dict[str, type[Scheme]] = {
+    cls.name: cls for cls in (Inverse, Transpose, Pseudoinverse, SecondOrder)
+}
 DEFAULT_GAINS: dict[str, dict[str, float]] = {
-    "inverse": {"K": 100.0},
-    "transpose": {"K": 1.0},
-    "pseudoinverse": {"K": 1.0, "k0": 1.0},
-    "second_order": {"KP": 50.0, "KD": 150.0},
+    name: dict(cls.default_gains) for name, cls in SCHEMES.items()
 }
 SIN_MIN = 1e-3  # |sin th2| below which J_A counts as singular (th2 within 0.057 deg of 0, pi)
 RUN_KEYS = ("t", "q", "dq", "ddq", "x", "x_ref", "manipulability")
-LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: float64 values per step that a run allocates at its peak: Q, DQ, DDQ, X (16), the
 #: Jacobians JH (16), the sampled reference and its stack R (24), t, and the temporaries of
 #: the sampler and of the manipulability (about 14); tracemalloc measured 68 on the seed path
@@ -137,7 +153,7 @@ class ClikResult:
         a = load_npz(path, RUN_KEYS + ("scheme",), nv=4)
         if str(a["scheme"]) not in SCHEMES:
             raise RunFileError(
-                f"{path}: array 'scheme' is {str(a['scheme'])[:40]!r}, not one of {SCHEMES}"
+                f"{path}: array 'scheme' is {str(a['scheme'])[:40]!r}, not one of {tuple(SCHEMES)}"
             )
         tracked = a.get("tracked", np.arange(4))
         if len(set(tracked.tolist())) != len(tracked):
@@ -218,19 +234,13 @@ def solve(
         if damping <= 0:
             raise GainError(f"damping must be > 0 m (or None), got {damping!r}")
     g = {**DEFAULT_GAINS[scheme], **gains}
-    geo = kin.geometry(robot)
-    m = 3 if scheme == "pseudoinverse" else 4
-    mats = {k: as_gain_matrix(v, m, k) for k, v in g.items() if k != "k0"}
+    cls = SCHEMES[scheme]
+    mats = {k: as_gain_matrix(v, cls.task_size, k) for k, v in g.items() if k != "k0"}
     k0 = gain_scalar(g.get("k0", 0.0), "k0")
     if k0 < 0:
         raise GainError(f"k0 must be >= 0, got {k0!r}")
-    if scheme in ("inverse", "pseudoinverse"):
-        check_first_order_bound(mats["K"], dt, "K")
-    elif scheme == "transpose":  # error map I - dt J J^T K: bound ||J||^2 by its Frobenius norm
-        jmax2 = (geo.a1 + geo.a2) ** 2 + geo.a2**2 + 1.0 + 3.0
-        check_first_order_bound(mats["K"], dt * jmax2, "K", note=f"with ||J_A||^2 <= {jmax2:.3g}")
-    else:
-        check_second_order_bound(mats["KP"], mats["KD"], dt)
+    law = cls(robot, mats, k0, dt, sin_min, damping)
+    law.check_gains()
 
     span = trajectory.duration
     if duration is not None:
@@ -245,60 +255,40 @@ def solve(
     t = np.arange(n) * dt
     ref = trajectory.sample(t)
     q = kin.inverse_kinematics(robot, ref.x[0], trajectory.elbow) if q_start is None else q_start
-    # the per-step arithmetic runs in one compiled call (scara._kernels.clik_step) after
-    # the Pinocchio calls
-    model, data, fid = robot.model, robot.model.createData(), robot.ee_frame_id
-    placement = data.oMf[fid]  # a live view of the frame placement in data
-    Q, DQ, DDQ, X = (np.zeros((n, 4)) for _ in range(4))
-    JH = np.zeros((n, 4, 4))  # J_A along the run: manipulability is computed from it afterwards
     S = np.zeros((2, 4))
     S[0] = q
-    q, dq = S[0], S[1]  # the state, advanced in place by the kernel
-    R = np.hstack([ref.x, ref.xdot, ref.xddot])
-    K = np.zeros((2, 4, 4))
-    K[0, :m, :m] = mats["KP" if scheme == "second_order" else "K"]
-    if scheme == "second_order":
-        K[1] = mats["KD"]
-    C = np.zeros(len(_kernels.CLIK_CONSTANTS))
-    C[:5] = dt, sin_min, -1.0 if damping is None else damping, geo.a1, geo.a2
-    C[5:] = *kin.heading_coefficients(robot), k0
-    code = _kernels.CLIK_SCHEMES.index(scheme)
-    moving_joints = _gradient_joints(robot) if scheme == "pseudoinverse" else ()
-    moving = np.array(moving_joints, dtype=np.int64)
-    D1, D2 = np.zeros((6, 4)), np.zeros((6, 4))
+    run = ClikRun(
+        S=S,
+        R=np.hstack([ref.x, ref.xdot, ref.xddot]),
+        Q=np.zeros((n, 4)),
+        DQ=np.zeros((n, 4)),
+        DDQ=np.zeros((n, 4)),
+        X=np.zeros((n, 4)),
+        JH=np.zeros((n, 4, 4)),  # J_A along the run: manipulability is computed from it afterwards
+        heading=np.array(kin.heading_coefficients(robot)),
+    )
+    q, dq = S  # the state, advanced in place by the scheme's compiled step
+    law.bind(run)
     steps = range(n)
     if progress:
         from tqdm import tqdm
 
         steps = tqdm(steps, desc=f"CLIK {scheme}", unit="step", mininterval=0.5)
-    jac, jac_dot, frame_jac, jac_variation = (
-        pin.computeFrameJacobian,
-        pin.computeJointJacobiansTimeVariation,
-        pin.getFrameJacobian,
-        pin.getFrameJacobianTimeVariation,
-    )
-    step = _kernels.clik_step
+    step = law.step
     for k in steps:
-        if code == 3:  # joint Jacobians and their time variation in one pass, then the frame's
-            jac_dot(model, data, q, dq)
-            J6 = frame_jac(model, data, fid, LWA)  # also places the frame
-            D1 = jac_variation(model, data, fid, LWA)
-        else:
-            J6 = jac(model, data, q, fid, LWA)  # also places the frame
-        if code == 2:
-            D1, D2 = _jacobian_partials(model, data, q, fid, moving_joints)
-        c = step(k, code, J6, placement.homogeneous, D1, D2, moving, S, R, K, C, Q, DQ, DDQ, X, JH)
+        c = step(k)
         if c >= 0.0:
             # a state that blew up is a divergence, not a singularity
-            _check_finite(scheme, t[: k + 1], Q[: k + 1], DQ[: k + 1], robot)
+            _check_finite(scheme, t[: k + 1], run.Q[: k + 1], run.DQ[: k + 1], robot)
             _check_finite(scheme, t[k : k + 1], q[None], dq[None], robot)
             raise SingularityError(
                 f"{scheme} CLIK: J_A is singular at t = {t[k]:.3f} s, "
                 f"q = {_fmt(q)} (closeness {c:.2e} < sin_min = {sin_min:g}); "
                 "pass damping=... for a damped least-squares inverse"
             )
+    Q, DQ, DDQ, JH = run.Q, run.DQ, run.DDQ, run.JH
     _check_finite(scheme, t, Q, DQ, robot)
-    if scheme != "second_order":  # the velocity held over [t_k, t_k+1): its difference is ddq
+    if not cls.second_order:  # the velocity held over [t_k, t_k+1): its difference is ddq
         DDQ[:-1] = np.diff(DQ, axis=0) / dt
     W = np.abs(np.linalg.det(JH[:, :2, :2]))
     Jr = JH[:, 1:, :]
@@ -309,11 +299,11 @@ def solve(
         q=Q,
         dq=DQ,
         ddq=DDQ,
-        x=X,
+        x=run.X,
         x_ref=ref.x,
         manipulability=W,
         manipulability_reduced=WR,
-        tracked=(1, 2, 3) if scheme == "pseudoinverse" else (0, 1, 2, 3),
+        tracked=cls.tracked,
         gains={k: (np.asarray(v).tolist()) for k, v in g.items()},
     )
 
@@ -334,77 +324,3 @@ def _check_finite(scheme: str, t: np.ndarray, Q: np.ndarray, DQ: np.ndarray, rob
 def _fmt(v: np.ndarray) -> str:
     """A vector in 6 significant digits (np.round overflows to inf near 1e303)."""
     return "[" + ", ".join(f"{float(x):.6g}" for x in v) + "]"
-
-
-def reduced_manipulability(robot: Robot, q: np.ndarray) -> float:
-    """w = sqrt(det(J J^T)) of the rows (y, z, phi) of J_A."""
-    Jr = kin.analytic_jacobian(robot, q)[1:]
-    return float(np.sqrt(max(0.0, np.linalg.det(Jr @ Jr.T))))
-
-
-_BASIS = [np.ascontiguousarray(v) for v in np.eye(4)]
-
-
-def _moving_partials(robot: Robot) -> tuple[int, ...]:
-    """Joints i with dJ_A/dq_i not identically zero (cached per robot).
-
-    Probed at three seeded random configurations; a partial derivative of the (analytic)
-    Jacobian that vanishes there vanishes identically (for the SCARA: d3 and th4 move no
-    joint axis and leave the frame origin on the th4 axis).
-    """
-    cached = getattr(robot, "_moving_partials", None)
-    if cached is not None:
-        return cached
-    m, d = robot.model, robot.model.createData()
-    rng = np.random.default_rng(0)
-    moving = set()
-    for _ in range(3):
-        q = rng.uniform(robot.q_lower, robot.q_upper)
-        for i in range(4):
-            pin.computeJointJacobiansTimeVariation(m, d, q, _BASIS[i])
-            dJ = pin.getFrameJacobianTimeVariation(m, d, robot.ee_frame_id, LWA)
-            if np.abs(dJ[kin.ROWS]).max() > 1e-12:
-                moving.add(i)
-    robot._moving_partials = tuple(sorted(moving))  # type: ignore[attr-defined]
-    return robot._moving_partials  # type: ignore[attr-defined]
-
-
-_NO_PARTIAL = np.zeros((6, 4))
-
-
-def _gradient_joints(robot: Robot) -> tuple[int, ...]:
-    """The (at most two) joints whose Jacobian partials the manipulability gradient needs."""
-    joints = _moving_partials(robot)
-    if len(joints) > 2:
-        raise ScaraError(f"the manipulability gradient supports 2 moving joints, got {joints}")
-    return joints
-
-
-def _jacobian_partials(m, d, q, fid, joints) -> tuple[np.ndarray, np.ndarray]:
-    """The 6-D frame Jacobian partials dJ/dq_i for the joints i (zeros for a missing one)."""
-    out = [_NO_PARTIAL, _NO_PARTIAL]
-    for i, j in enumerate(joints):
-        pin.computeJointJacobiansTimeVariation(m, d, q, _BASIS[j])
-        out[i] = pin.getFrameJacobianTimeVariation(m, d, fid, LWA)
-    return out[0], out[1]
-
-
-def reduced_manipulability_gradient(robot: Robot, q: np.ndarray) -> np.ndarray:
-    """(4,) analytic gradient dw/dq of :func:`reduced_manipulability`.
-
-    dw/dq_i = w tr(J^+ dJ/dq_i) with J^+ = J^T (J J^T)^-1, so tr(J^+ dJ_i) is the sum of
-    the entries of ((J J^T)^-1 J) * dJ_i; dJ/dq_i comes from Pinocchio's Jacobian time
-    variation along the unit velocity e_i (the pseudoinverse scheme's kernel uses the same
-    compiled function).
-    """
-    q = np.ascontiguousarray(kin._check_q(robot, q))
-    m, d, fid = robot.model, robot.model.createData(), robot.ee_frame_id
-    Jr = np.ascontiguousarray(pin.computeFrameJacobian(m, d, q, fid, LWA)[kin.ROWS][1:])
-    A = Jr @ Jr.T
-    w = math.sqrt(max(0.0, float(np.linalg.det(A))))
-    joints = _gradient_joints(robot)
-    D1, D2 = _jacobian_partials(m, d, q, fid, joints)
-    grad = np.zeros(4)
-    moving = np.array(joints, dtype=np.int64)
-    _kernels.reduced_manipulability_gradient(Jr, A, w, D1, D2, moving, grad)
-    return grad

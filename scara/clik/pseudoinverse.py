@@ -1,0 +1,189 @@
+"""Pseudoinverse CLIK with x relaxed and a null-space velocity that climbs the manipulability
+gradient (Siciliano et al., sec. 3.5.1 and 3.7.1).
+
+J = rows (y, z, phi) of J_A (3 x 4, one degree of redundancy), ``J^+ = J^T (J J^T)^-1``,
+``dq = J^+ (xdot_d + K e) + (I - J^+ J) k0 (dw/dq)^T`` with ``w = sqrt(det(J J^T))``.
+The gradient is analytic: ``dw/dq_i = w tr(J^+ dJ/dq_i)``, with dJ/dq_i from Pinocchio's
+Jacobian time variation along the unit velocity e_i (only the joints that move a joint axis
+or the frame origin contribute: th1, th2 on the SCARA).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+from numba import njit
+
+from scara import kinematics as kin
+from scara._kernels import det3, gram, matvec, solve, solve_vector, transpose_matvec
+from scara.clik.base import (
+    LWA,
+    ROWS,
+    ClikRun,
+    Scheme,
+    analytic_jacobian_rows,
+    euler_step,
+    log_step,
+    pose_and_error,
+    variable_damping,
+)
+from scara.errors import ScaraError
+from scara.gains import check_first_order_bound
+from scara.robot import Robot
+
+
+@njit(cache=True)
+def manipulability_gradient(Jr, A, w, D1, D2, moving, g):
+    """g = dw/dq for w = sqrt(det(Jr Jr^T)), A = Jr Jr^T.
+
+    ``dw/dq_i = w tr(J^+ dJ/dq_i)``, J^+ = Jr^T A^-1, so tr(J^+ dJ_i) is the sum of the
+    entries of (A^-1 Jr) * dJ_i; D1, D2 are the 6-D partials dJ/dq_i for the (at most two)
+    joints i in ``moving``; the others contribute 0.
+    """
+    AinvJ = solve(A, Jr)  # (J J^T)^-1 J = (J^+)^T
+    for i in range(g.size):
+        g[i] = 0.0
+    for m in range(moving.size):
+        Dm = D1 if m == 0 else D2
+        s = 0.0
+        for r in range(3):
+            for j in range(4):
+                s += AinvJ[r, j] * Dm[ROWS[r + 1], j]
+        g[moving[m]] = w * s
+
+
+@njit(cache=True)
+def pseudoinverse_step(
+    k, J6, H, D1, D2, moving, S, R, K, heading, dt, sin_min, damping, reach, k0, Q, DQ, DDQ, X, JH
+):
+    """One step of ``dq = J^+ (xdot_d + K e) + (I - J^+ J) g``, ``g = k0 (dw/dq)^T``, then
+    ``q += dt dq`` (explicit Euler); J = rows (y, z, phi) of J_A, e and xdot_d those rows too.
+
+    Written as ``dq = J^T (J J^T)^-1 (xdot_d + K e - J g) + g``, the same velocity without
+    forming J^+. D1, D2: the Jacobian partials for the joints in ``moving``; K (3, 3); reach =
+    a1 + a2. The singularity measure is w / reach: below sin_min the damped inverse
+    J^T (J J^T + lambda^2 I)^-1 is used when damping >= 0, else the step stops there and
+    returns it (-1 otherwise). Other arguments as :func:`scara.clik.inverse.inverse_step`.
+    """
+    q, dq = S[0], S[1]
+    J, x, e = np.empty((4, 4)), np.empty(4), np.empty(4)
+    analytic_jacobian_rows(J6, J)
+    pose_and_error(R[k, 0:4], H, q, heading, x, e)
+    Jr = J[1:]
+    A = gram(Jr)  # J J^T
+    w = math.sqrt(max(0.0, det3(A)))
+    lam2 = variable_damping(w / reach, sin_min, damping)
+    if lam2 < 0.0:
+        return w / reach
+    g = np.zeros(4)
+    if k0 > 0.0:
+        manipulability_gradient(Jr, A, w, D1, D2, moving, g)
+        g = k0 * g
+    Ke, Jg = np.empty(3), np.empty(3)
+    matvec(K, e[1:], Ke)
+    matvec(Jr, g, Jg)
+    v = R[k, 5:8] + Ke - Jg
+    for i in range(3):
+        A[i, i] += lam2
+    JT_y = np.empty(4)
+    transpose_matvec(Jr, solve_vector(A, v), JT_y)
+    dq_k = JT_y + g
+    log_step(k, q, x, J, Q, X, JH)
+    euler_step(k, dt, q, dq, dq_k, DQ)
+    return -1.0
+
+
+class Pseudoinverse(Scheme):
+    """x relaxed, (y, z, phi) tracked; the null space climbs the manipulability gradient.
+    Default K = I, k0 = 1."""
+
+    name = "pseudoinverse"
+    default_gains = {"K": 1.0, "k0": 1.0}
+    task_size = 3
+    tracked = (1, 2, 3)
+
+    def check_gains(self) -> None:
+        check_first_order_bound(self.gains["K"], self.dt, "K")
+
+    def bind(self, run: ClikRun) -> None:
+        self.joints = _gradient_joints(self.robot)
+        moving = np.array(self.joints, dtype=np.int64)
+        reach = self.geo.a1 + self.geo.a2
+        consts = (moving, run.S, run.R, self.gains["K"], run.heading, self.dt, self.sin_min,
+                  self.damping, reach, self.k0)  # fmt: skip
+        self._hot = (self.model, self.data, run.S[0], self.fid, self.placement, self.joints,
+                     consts + self.hot(run))  # fmt: skip
+
+    def step(self, k: int) -> float:
+        m, d, q, fid, placement, joints, args = self._hot
+        J6 = pin.computeFrameJacobian(m, d, q, fid, LWA)  # also places the frame
+        D1, D2 = _jacobian_partials(m, d, q, fid, joints)
+        return pseudoinverse_step(k, J6, placement.homogeneous, D1, D2, *args)
+
+
+def reduced_manipulability(robot: Robot, q: np.ndarray) -> float:
+    """w = sqrt(det(J J^T)) of the rows (y, z, phi) of J_A."""
+    Jr = kin.analytic_jacobian(robot, q)[1:]
+    return float(np.sqrt(max(0.0, np.linalg.det(Jr @ Jr.T))))
+
+
+def reduced_manipulability_gradient(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """(4,) analytic gradient dw/dq of :func:`reduced_manipulability`
+    (:func:`manipulability_gradient`, the function the scheme's step uses)."""
+    q = np.ascontiguousarray(kin._check_q(robot, q))
+    m, d, fid = robot.model, robot.model.createData(), robot.ee_frame_id
+    Jr = np.ascontiguousarray(pin.computeFrameJacobian(m, d, q, fid, LWA)[kin.ROWS][1:])
+    A = Jr @ Jr.T
+    w = math.sqrt(max(0.0, float(np.linalg.det(A))))
+    joints = _gradient_joints(robot)
+    D1, D2 = _jacobian_partials(m, d, q, fid, joints)
+    grad = np.zeros(4)
+    manipulability_gradient(Jr, A, w, D1, D2, np.array(joints, dtype=np.int64), grad)
+    return grad
+
+
+_BASIS = [np.ascontiguousarray(v) for v in np.eye(4)]
+_NO_PARTIAL = np.zeros((6, 4))
+
+
+def _moving_partials(robot: Robot) -> tuple[int, ...]:
+    """Joints i with dJ_A/dq_i not identically zero (cached per robot).
+
+    Probed at three seeded random configurations; a partial derivative of the (analytic)
+    Jacobian that vanishes there vanishes identically (for the SCARA: d3 and th4 move no
+    joint axis and leave the frame origin on the th4 axis).
+    """
+    cached = getattr(robot, "_moving_partials", None)
+    if cached is not None:
+        return cached
+    m, d = robot.model, robot.model.createData()
+    rng = np.random.default_rng(0)
+    moving = set()
+    for _ in range(3):
+        q = rng.uniform(robot.q_lower, robot.q_upper)
+        for i in range(4):
+            pin.computeJointJacobiansTimeVariation(m, d, q, _BASIS[i])
+            dJ = pin.getFrameJacobianTimeVariation(m, d, robot.ee_frame_id, LWA)
+            if np.abs(dJ[kin.ROWS]).max() > 1e-12:
+                moving.add(i)
+    robot._moving_partials = tuple(sorted(moving))  # type: ignore[attr-defined]
+    return robot._moving_partials  # type: ignore[attr-defined]
+
+
+def _gradient_joints(robot: Robot) -> tuple[int, ...]:
+    """The (at most two) joints whose Jacobian partials the manipulability gradient needs."""
+    joints = _moving_partials(robot)
+    if len(joints) > 2:
+        raise ScaraError(f"the manipulability gradient supports 2 moving joints, got {joints}")
+    return joints
+
+
+def _jacobian_partials(m, d, q, fid, joints) -> tuple[np.ndarray, np.ndarray]:
+    """The 6-D frame Jacobian partials dJ/dq_i for the joints i (zeros for a missing one)."""
+    out = [_NO_PARTIAL, _NO_PARTIAL]
+    for i, j in enumerate(joints):
+        pin.computeJointJacobiansTimeVariation(m, d, q, _BASIS[j])
+        out[i] = pin.getFrameJacobianTimeVariation(m, d, fid, LWA)
+    return out[0], out[1]
