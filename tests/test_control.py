@@ -219,3 +219,19 @@ def test_compiled_operational_space_law_matches_the_textbook_formula(model) -> N
     expected = dyn.mass_matrix(model, q) @ y + dyn.inverse_dynamics(model, q, dq, np.zeros(4))
     assert np.abs(ctrl.torque(k, q, dq) - expected).max() < 1e-8
     assert np.abs(ctrl.integral - (integral + ctrl.dt * e)).max() < 1e-15
+
+
+def test_operational_space_run_carries_its_own_joint_reference(model, tmp_path) -> None:
+    """q_ref is the closed-form inverse kinematics of x_ref with the trajectory's elbow,
+    returned by the controller (no patch after the run), and the run file keeps it."""
+    traj = build({"duration": 1.0, "waypoints": [[0.45, 0.25, 0.2, 0.3], [0.45, 0.30, 0.2, 0.3]]})
+    run = simulate(model, OperationalSpaceController(model), traj)
+    expected = kin.inverse_kinematics_many(model, run.x_ref, traj.elbow)
+    np.testing.assert_array_equal(run.q_ref, expected)
+    assert np.all(run.q_ref[:, 1] > 0)  # the seed's elbow
+    assert np.abs(run.q_ref - run.q).max() < 1e-3  # a perfect model tracks it
+    assert "max_joint_error" in run.metrics()
+    run.save(tmp_path / "osc.npz")
+    np.testing.assert_array_equal(
+        scara.simulation.SimResult.load(tmp_path / "osc.npz").q_ref, expected
+    )

@@ -236,3 +236,17 @@ def test_headless_chromium_shows_the_arm(short_study, tmp_path) -> None:
     assert differ.sum() > 5000  # the arm covers about 3 % of the 800 x 600 view
     assert rows.max() - rows.min() > 150  # column and quill: a tall object, not a stray line
     assert cols.max() - cols.min() > 50
+
+
+def test_ghost_is_the_runs_joint_reference_and_absent_without_one() -> None:
+    """The replay takes q_ref from the run file (no inverse kinematics of its own)."""
+    from scara.replay import _ghost_configurations
+    from scara.robot import load_robot
+
+    robot = load_robot()
+    q = np.zeros((3, 4))
+    q_ref = np.arange(12.0).reshape(3, 4)
+    run = {"t": np.arange(3.0), "q": q, "x_ref": np.ones((3, 4))}
+    assert _ghost_configurations(robot, {**run, "q_ref": q_ref}) is q_ref
+    assert _ghost_configurations(robot, {**run, "q_ref": np.full((3, 4), np.nan)}) is None
+    assert _ghost_configurations(robot, run) is None

@@ -1,0 +1,143 @@
+"""Each controller's compiled law against its formula written independently in NumPy.
+
+The law functions (scara.control.robust.robust_acceleration, scara.control.adaptive's
+slotine_li_references and slotine_li_update, scara.control.operational_space's
+operational_space_acceleration) are called on random states, gains and regressors (seeded)
+and compared with the textbook formulas (Siciliano et al., sec. 8.5.3, 8.5.4, 8.6.2) written
+here with NumPy, to 1e-12 relative (1e-10 where a 4 x 4 solve is involved). The controllers'
+torques, with Pinocchio's dynamics around the laws, are checked in tests/test_control.py.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from scara.control.adaptive import SLOTINE_LI_ROWS, slotine_li_references, slotine_li_update
+from scara.control.operational_space import operational_space_acceleration
+from scara.control.robust import robust_acceleration
+from scara.dynamics import POLAR_C
+
+ROWS = [0, 1, 2, 5]
+HEADING = np.array([0.2, 1.0, 1.0, -1.0])
+A1A2 = 0.25
+
+
+def rel_err(a, b) -> float:
+    return float(np.abs(np.asarray(a) - b).max() / max(1.0, np.abs(b).max()))
+
+
+@pytest.mark.parametrize("inside", [False, True])
+@pytest.mark.parametrize("seed", range(4))
+def test_robust_acceleration_is_the_robust_law(seed, inside) -> None:
+    """y = ddq_d + KD de + KP e + w, w = rho z / ||z|| outside the boundary layer and
+    rho z / eps inside, z = D^T Q [e; de]; returns ||w||."""
+    rng = np.random.default_rng(seed)
+    n, k = 4, 3
+    R = rng.normal(size=(6, 3 * n))
+    q, dq = rng.normal(size=n), rng.normal(size=n)
+    DtQ = rng.normal(size=(n, 2 * n))
+    kp, kd = rng.uniform(1, 100, size=n), rng.uniform(1, 100, size=n)
+    rho = 10.0
+    e, de = R[k, :n] - q, R[k, n : 2 * n] - dq
+    z = DtQ @ np.r_[e, de]
+    eps = 10.0 * np.linalg.norm(z) if inside else 0.01 * np.linalg.norm(z)
+    w = rho * z / (eps if inside else np.linalg.norm(z))
+    y = np.empty(n)
+    w_norm = robust_acceleration(k, R, q, dq, DtQ, kp, kd, rho, eps, y)
+    assert rel_err(y, R[k, 2 * n :] + kd * de + kp * e + w) < 1e-12
+    assert w_norm == pytest.approx(np.linalg.norm(w), rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_slotine_li_law_is_the_adaptive_law(seed) -> None:
+    """dq_r = dq_d + Lambda e, ddq_r = ddq_d + Lambda de, sigma = dq_r - dq;
+    Y = [2 Yp - Ym, diag(ddq_r), diag(dq_r)], u = Y pi^ + KD sigma,
+    pi^+ = pi^ + dt K_pi^-1 Y^T sigma (pi^ logged before the update)."""
+    rng = np.random.default_rng(seed)
+    n, n_in, k = 4, 40, 2
+    R = rng.normal(size=(5, 3 * n))
+    q, dq = rng.normal(size=n), rng.normal(size=n)
+    lam, kd = rng.uniform(0.5, 2, size=n), rng.uniform(100, 2000, size=n)
+    W = np.zeros((len(SLOTINE_LI_ROWS), n))
+    slotine_li_references(k, R, q, dq, lam, W)
+    dq_r = R[k, n : 2 * n] + lam * (R[k, :n] - q)
+    ddq_r = R[k, 2 * n :] + lam * (R[k, n : 2 * n] - dq)
+    sigma = dq_r - dq
+    rows = dict(zip(SLOTINE_LI_ROWS, W))
+    expected = {
+        "dq_r": dq_r,
+        "ddq_r": ddq_r,
+        "sigma": sigma,
+        "v_plus": (dq + dq_r) / (2 * np.sqrt(2)),
+        "v_minus": (dq - dq_r) / 2,
+        "half_ddq_r": ddq_r / 2,
+    }
+    for name, value in expected.items():
+        assert rel_err(rows[name], value) < 1e-12, name
+    assert POLAR_C == pytest.approx(1 / (2 * np.sqrt(2)), rel=1e-15)
+
+    Yp, Ym = rng.normal(size=(n, n_in)), rng.normal(size=(n, n_in))
+    n_par = n_in + 2 * n
+    pi = rng.normal(size=n_par)
+    P = np.vstack([pi, rng.uniform(1e-3, 1e-2, size=n_par)])
+    pi_log, Y_work = np.zeros((5, n_par)), np.zeros((n, n_par))
+    u = slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y_work)
+    Y = np.hstack([2 * Yp - Ym, np.diag(ddq_r), np.diag(dq_r)])
+    assert rel_err(u, Y @ pi + kd * sigma) < 1e-12
+    assert rel_err(P[0], pi + P[1] * (Y.T @ sigma)) < 1e-12
+    np.testing.assert_array_equal(pi_log[k], pi)
+
+
+def _wrap(a):
+    return np.angle(np.exp(1j * np.asarray(a)))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_operational_space_acceleration_is_the_operational_space_law(seed) -> None:
+    """y = J_A^-1 (xddot_d + KD (xdot_d - J_A dq) + KP e + KI int e - Jdot_A dq), e = x_d - x
+    (phi wrapped); the integral is logged, then advances by dt e."""
+    rng = np.random.default_rng(seed)
+    k, dt = 1, 1e-3
+    while True:
+        J6 = rng.normal(size=(6, 4))
+        if np.linalg.cond(J6[ROWS]) < 30 and abs(np.linalg.det(J6[:2, :2])) / A1A2 > 0.1:
+            break
+    Jdot6 = rng.normal(size=(6, 4))
+    psi = rng.uniform(-np.pi, np.pi)
+    H = np.eye(4)
+    H[:2, :2] = [[np.cos(psi), -np.sin(psi)], [np.sin(psi), np.cos(psi)]]
+    H[:3, 3] = rng.normal(size=3)
+    q, dq = rng.normal(size=4), rng.normal(size=4)
+    R = rng.normal(size=(3, 12))
+    kp, kd, ki = (rng.uniform(1, 100, size=4) for _ in range(3))
+    integral = rng.normal(scale=1e-2, size=4)
+    before = integral.copy()
+    log, y = np.zeros((3, 4)), np.empty(4)
+    s = operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, np.diag(kp), np.diag(kd), ki,
+                                       HEADING, A1A2, 1e-3, dt, integral, log, y)  # fmt: skip
+    J = J6[ROWS]
+    assert s == pytest.approx(abs(np.linalg.det(J[:2, :2])) / A1A2, rel=1e-14)
+    phi_lin = HEADING @ np.r_[1.0, q[[0, 1, 3]]]
+    x = np.r_[H[:3, 3], phi_lin + _wrap(np.arctan2(H[1, 0], H[0, 0]) - phi_lin)]
+    e = R[k, :4] - x
+    e[3] = _wrap(e[3])
+    a = R[k, 8:] + kd * (R[k, 4:8] - J @ dq) + kp * e + ki * before - Jdot6[ROWS] @ dq
+    assert rel_err(y, np.linalg.solve(J, a)) < 1e-10
+    np.testing.assert_array_equal(log[k], before)
+    assert rel_err(integral, before + dt * e) < 1e-12
+
+
+def test_operational_space_acceleration_stops_at_the_singularity() -> None:
+    """Below sin_min it returns |sin th2| and leaves y and the integral untouched."""
+    J6 = np.zeros((6, 4))
+    J6[ROWS] = np.eye(4)
+    J6[1, 1] = 1e-6  # |det of the planar block| / (a1 a2) = 4e-6
+    integral, y = np.ones(4), np.full(4, 7.0)
+    s = operational_space_acceleration(0, J6, np.zeros((6, 4)), np.eye(4), np.zeros(4),
+                                       np.zeros(4), np.zeros((1, 12)), np.eye(4), np.eye(4),
+                                       np.ones(4), HEADING, A1A2, 1e-3, 1e-3, integral,
+                                       np.zeros((1, 4)), y)  # fmt: skip
+    assert s == pytest.approx(4e-6, rel=1e-12)
+    np.testing.assert_array_equal(y, 7.0)
+    np.testing.assert_array_equal(integral, 1.0)
