@@ -24,18 +24,41 @@ from numba import njit
 TWO_PI = 2.0 * math.pi
 
 
-def cached() -> bool:
-    """Whether Numba's cache holds compiled code of this module (else first calls compile it).
+#: The package's modules that hold compiled functions (paths below ``scara/``, no suffix).
+COMPILED_MODULES = (
+    "_kernels",
+    "kinematics",
+    "dynamics",
+    "clik/base",
+    "clik/inverse",
+    "clik/transpose",
+    "clik/pseudoinverse",
+    "clik/second_order",
+    "control/robust",
+    "control/adaptive",
+    "control/operational_space",
+)
 
-    Looks where Numba writes it: ``__pycache__`` beside this file, ``NUMBA_CACHE_DIR``, or the
-    user-wide cache for a read-only install.
+
+def cached() -> bool:
+    """Whether Numba's cache holds compiled code of every module in :data:`COMPILED_MODULES`
+    (else first calls compile it).
+
+    Looks where Numba writes it: ``__pycache__`` beside each module, ``NUMBA_CACHE_DIR``, or
+    the user-wide cache for a read-only install.
     """
-    here = Path(__file__)
-    dirs = [here.parent / "__pycache__", Path.home() / ".cache" / "numba"]
+    root = Path(__file__).parent
+    shared = [Path.home() / ".cache" / "numba"]
     cache_dir = getattr(numba.config, "CACHE_DIR", "")  # NUMBA_CACHE_DIR
     if cache_dir:
-        dirs.append(Path(cache_dir))
-    return any(any(d.rglob(f"{here.stem}.*.nbi")) for d in dirs if d.is_dir())
+        shared.append(Path(cache_dir))
+
+    def has_cache(module: str) -> bool:
+        source = root / f"{module}.py"
+        dirs = [source.parent / "__pycache__", *shared]
+        return any(any(d.rglob(f"{source.stem}.*.nbi")) for d in dirs if d.is_dir())
+
+    return all(has_cache(m) for m in COMPILED_MODULES)
 
 
 @njit(cache=True)

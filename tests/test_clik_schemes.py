@@ -15,7 +15,7 @@ import pytest
 import scara
 from scara import clik
 from scara import kinematics as kin
-from scara.clik.base import Scheme
+from scara.clik.base import Scheme, constants
 from scara.clik.inverse import inverse_step
 from scara.clik.pseudoinverse import manipulability_gradient, pseudoinverse_step
 from scara.clik.second_order import second_order_acceleration, second_order_step
@@ -27,6 +27,11 @@ ROWS = [0, 1, 2, 5]  # vx, vy, vz, wz of a 6-D Jacobian
 A1A2, REACH = 0.25, 1.0  # a1 a2 [m^2], a1 + a2 [m] of the reference arm
 HEADING = np.array([0.2, 1.0, 1.0, -1.0])  # phi = phi0 + th1 + th2 - th4
 TOL = 1e-10
+
+
+def consts(dt: float, sin_min: float, damping: float, k0: float = 0.0) -> np.ndarray:
+    """The steps' constants record for the reference arm's a1 a2, a1 + a2 and heading."""
+    return constants(dt, sin_min, damping, A1A2, REACH, k0, HEADING)
 
 
 def wrap(a):
@@ -92,7 +97,7 @@ def test_inverse_step_is_the_inverse_jacobian_law(seed) -> None:
     """dq = J_A^-1 (xdot_d + K e), q+ = q + dt dq."""
     st, rng, dt = State(np.random.default_rng(seed)), np.random.default_rng(100 + seed), 1e-3
     K = np.diag(rng.uniform(1, 100, size=4))
-    c = inverse_step(st.k, st.J6, st.H, st.S, st.R, K, HEADING, dt, 1e-3, -1.0, A1A2, *st.logs)
+    c = inverse_step(st.k, st.J6, st.H, st.S, st.R, K, consts(dt, 1e-3, -1.0), *st.logs)
     assert c == -1.0
     x = pose(st.H, st.q)
     dq_k = np.linalg.solve(st.J, st.R[st.k, 4:8] + K @ error(st.x_d(), x))
@@ -108,10 +113,10 @@ def test_inverse_step_damps_near_the_singularity_and_stops_without_damping() -> 
     s = abs(np.linalg.det(st.J[:2, :2])) / A1A2
     assert s < sin_min
     S0 = st.S.copy()
-    c = inverse_step(st.k, st.J6, st.H, st.S, st.R, K, HEADING, dt, sin_min, -1.0, A1A2, *st.logs)
+    c = inverse_step(st.k, st.J6, st.H, st.S, st.R, K, consts(dt, sin_min, -1.0), *st.logs)
     assert c == pytest.approx(s, rel=1e-14)
     np.testing.assert_array_equal(st.S, S0)
-    inverse_step(st.k, st.J6, st.H, st.S, st.R, K, HEADING, dt, sin_min, lam0, A1A2, *st.logs)
+    inverse_step(st.k, st.J6, st.H, st.S, st.R, K, consts(dt, sin_min, lam0), *st.logs)
     lam2 = lam0**2 * (1.0 - (s / sin_min) ** 2)
     J = st.J
     v = st.R[st.k, 4:8] + K @ error(st.x_d(), pose(st.H, st.q))
@@ -123,7 +128,7 @@ def test_transpose_step_is_the_transpose_law(seed) -> None:
     """dq = J_A^T K e."""
     st, dt = State(np.random.default_rng(seed)), 1e-3
     K = np.diag(np.random.default_rng(50 + seed).uniform(1, 10, size=4))
-    assert transpose_step(st.k, st.J6, st.H, st.S, st.R, K, HEADING, dt, *st.logs) == -1.0
+    assert transpose_step(st.k, st.J6, st.H, st.S, st.R, K, consts(dt, 0, 0), *st.logs) == -1.0
     x = pose(st.H, st.q)
     dq_k = st.J.T @ K @ error(st.x_d(), x)
     st.assert_logged(x, dq_k)
@@ -139,8 +144,9 @@ def test_pseudoinverse_step_is_the_null_space_law(seed, k0) -> None:
     K = np.diag(rng.uniform(1, 10, size=3))
     D1, D2 = rng.normal(size=(6, 4)), rng.normal(size=(6, 4))
     moving = np.array([0, 2], dtype=np.int64)
-    c = pseudoinverse_step(st.k, st.J6, st.H, D1, D2, moving, st.S, st.R, K, HEADING, dt,
-                           1e-6, -1.0, REACH, k0, *st.logs)  # fmt: skip
+    c = pseudoinverse_step(
+        st.k, st.J6, st.H, D1, D2, moving, st.S, st.R, K, consts(dt, 1e-6, -1.0, k0), *st.logs
+    )
     assert c == -1.0
     Jr = st.J[1:]
     P = np.linalg.pinv(Jr)
@@ -164,8 +170,9 @@ def test_second_order_step_is_the_second_order_law_integrated_exactly(seed) -> N
     q+ = q + dt dq + dt^2/2 ddq, dq+ = dq + dt ddq."""
     st, rng, dt = State(np.random.default_rng(seed)), np.random.default_rng(300 + seed), 1e-3
     KP, KD = np.diag(rng.uniform(1, 100, size=4)), np.diag(rng.uniform(1, 100, size=4))
-    c = second_order_step(st.k, st.J6, st.Jdot6, st.H, st.S, st.R, KP, KD, HEADING, dt, 1e-3,
-                          -1.0, A1A2, *st.logs)  # fmt: skip
+    c = second_order_step(
+        st.k, st.J6, st.Jdot6, st.H, st.S, st.R, KP, KD, consts(dt, 1e-3, -1.0), *st.logs
+    )
     assert c == -1.0
     J, Jdot, r = st.J, st.Jdot6[ROWS], st.R[st.k]
     x = pose(st.H, st.q)

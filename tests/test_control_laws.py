@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from scara.control.adaptive import SLOTINE_LI_ROWS, slotine_li_references, slotine_li_update
-from scara.control.operational_space import operational_space_acceleration
+from scara.control.operational_space import law_constants, operational_space_acceleration
 from scara.control.robust import robust_acceleration
 from scara.dynamics import POLAR_C
 
@@ -114,8 +114,8 @@ def test_operational_space_acceleration_is_the_operational_space_law(seed) -> No
     integral = rng.normal(scale=1e-2, size=4)
     before = integral.copy()
     log, y = np.zeros((3, 4)), np.empty(4)
-    s = operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, np.diag(kp), np.diag(kd), ki,
-                                       HEADING, A1A2, 1e-3, dt, integral, log, y)  # fmt: skip
+    constants = law_constants(np.diag(kp), np.diag(kd), ki, HEADING, A1A2, 1e-3, dt)
+    s = operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, integral, log, y)
     J = J6[ROWS]
     assert s == pytest.approx(abs(np.linalg.det(J[:2, :2])) / A1A2, rel=1e-14)
     phi_lin = HEADING @ np.r_[1.0, q[[0, 1, 3]]]
@@ -134,9 +134,9 @@ def test_operational_space_acceleration_stops_at_the_singularity() -> None:
     J6[ROWS] = np.eye(4)
     J6[1, 1] = 1e-6  # |det of the planar block| / (a1 a2) = 4e-6
     integral, y = np.ones(4), np.full(4, 7.0)
+    constants = law_constants(np.eye(4), np.eye(4), np.ones(4), HEADING, A1A2, 1e-3, 1e-3)
     s = operational_space_acceleration(0, J6, np.zeros((6, 4)), np.eye(4), np.zeros(4),
-                                       np.zeros(4), np.zeros((1, 12)), np.eye(4), np.eye(4),
-                                       np.ones(4), HEADING, A1A2, 1e-3, 1e-3, integral,
+                                       np.zeros(4), np.zeros((1, 12)), constants, integral,
                                        np.zeros((1, 4)), y)  # fmt: skip
     assert s == pytest.approx(4e-6, rel=1e-12)
     np.testing.assert_array_equal(y, 7.0)

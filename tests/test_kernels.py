@@ -79,3 +79,16 @@ def test_kinetic_energy_from_the_upper_triangle_matches_the_model(rng) -> None:
         B = pin.crba(robot.model, robot.model.createData(), q)  # upper triangle only
         expected = dyn.kinetic_energy(robot, q, dq)
         assert _kernels.kinetic_energy(B, dq) == pytest.approx(expected, rel=1e-13)
+
+
+def test_every_module_with_compiled_code_is_listed_for_the_cache_check() -> None:
+    """_kernels.cached() looks at COMPILED_MODULES: it must name every module that compiles."""
+    from pathlib import Path
+
+    root = Path(_kernels.__file__).parent
+    compiling = {
+        str(p.relative_to(root).with_suffix(""))
+        for p in root.rglob("*.py")
+        if "@njit(cache=True)" in p.read_text()
+    }
+    assert compiling == set(_kernels.COMPILED_MODULES)

@@ -31,8 +31,6 @@ Each scheme is one class in its own module, with its law compiled there
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
 from scara import kinematics as kin
@@ -43,12 +41,12 @@ from scara.clik.pseudoinverse import (
     reduced_manipulability,
     reduced_manipulability_gradient,
 )
+from scara.clik.result import RUN_KEYS, ClikResult
 from scara.clik.second_order import SecondOrder
 from scara.clik.transpose import Transpose
 from scara.errors import GainError, InputError, SimulationError, SingularityError
 from scara.gains import as_gain_matrix, gain_scalar
 from scara.robot import Robot
-from scara.runfile import load_npz, save_npz
 from scara.trajectory import Trajectory
 from scara.validate import as_robot, as_scalar, check_memory
 
@@ -56,6 +54,7 @@ __all__ = [
     "DEFAULT_GAINS",
     "SCHEMES",
     "SIN_MIN",
+    "RUN_KEYS",
     "ClikResult",
     "Scheme",
     "reduced_manipulability",
@@ -71,106 +70,10 @@ DEFAULT_GAINS: dict[str, dict[str, float]] = {
     name: dict(cls.default_gains) for name, cls in SCHEMES.items()
 }
 SIN_MIN = 1e-3  # |sin th2| below which J_A counts as singular (th2 within 0.057 deg of 0, pi)
-RUN_KEYS = ("t", "q", "dq", "ddq", "x", "x_ref", "manipulability")
 #: float64 values per step that a run allocates at its peak: Q, DQ, DDQ, X (16), the
 #: Jacobians JH (16), the sampled reference and its stack R (24), t, and the temporaries of
 #: the sampler and of the manipulability (about 14); tracemalloc measured 68 on the seed path
 CLIK_COLUMNS = 16 + 16 + 24 + 1 + 14
-
-
-@dataclass
-class ClikResult:
-    """Joint references from a CLIK run, with their metrics.
-
-    Attributes:
-        scheme: one of :data:`SCHEMES`.
-        t: (N,) [s].  q, dq, ddq: (N, 4) joint positions, velocities, accelerations.
-        x: (N, 4) pose reached ``[x, y, z, phi]``.  x_ref: (N, 4) desired pose.
-        manipulability: (N,) w of the planar arm, |a1 a2 sin th2| [m^2].
-        manipulability_reduced: (N,) w of the (y, z, phi) rows that the pseudoinverse scheme
-            maximises.
-        tracked: operational components the scheme tracks (0..3 = x, y, z, phi).
-        gains: the gains used (scalars or lists).
-    """
-
-    scheme: str
-    t: np.ndarray
-    q: np.ndarray
-    dq: np.ndarray
-    ddq: np.ndarray
-    x: np.ndarray
-    x_ref: np.ndarray
-    manipulability: np.ndarray
-    manipulability_reduced: np.ndarray
-    tracked: tuple[int, ...] = (0, 1, 2, 3)
-    gains: dict = field(default_factory=dict)
-
-    def error(self) -> np.ndarray:
-        """(N, 4) pose error x_ref - x, orientation wrapped to (-pi, pi]."""
-        return kin._pose_error(self.x_ref, self.x)
-
-    def position_error(self) -> np.ndarray:
-        """(N,) norm of the tracked position components of the error [m]."""
-        pos = [i for i in self.tracked if i < 3]
-        return np.linalg.norm(self.error()[:, pos], axis=1)
-
-    def metrics(self) -> dict[str, float]:
-        """Max and RMS position error [m], max orientation error [rad], mean manipulability."""
-        ep = self.position_error()
-        out = {
-            "max_position_error_m": float(ep.max()),
-            "rms_position_error_m": float(np.sqrt(np.mean(ep**2))),
-            "max_orientation_error_rad": float(np.abs(self.error()[:, 3]).max()),
-            "mean_manipulability": float(self.manipulability.mean()),
-            "mean_manipulability_reduced": float(self.manipulability_reduced.mean()),
-        }
-        if 0 not in self.tracked:
-            out["max_relaxed_x_deviation_m"] = float(np.abs(self.error()[:, 0]).max())
-        return out
-
-    def save(self, path) -> None:
-        """Write the run to ``path`` (.npz) with the DESIGN.md keys."""
-        import json
-
-        arrays = {k: getattr(self, k) for k in RUN_KEYS}
-        arrays["manipulability_reduced"] = self.manipulability_reduced
-        arrays["scheme"] = np.array(self.scheme)
-        arrays["tracked"] = np.array(self.tracked)
-        arrays["gains"] = np.array(json.dumps(self.gains))
-        save_npz(path, arrays)
-
-    @classmethod
-    def load(cls, path) -> ClikResult:
-        """Read a run written by :meth:`save`, checked (scara.runfile.RUN_SCHEMA).
-
-        Raises:
-            RunFileError: the file is missing, corrupt or not a sound run (names the array).
-        """
-        import json
-
-        from scara.errors import RunFileError
-
-        a = load_npz(path, RUN_KEYS + ("scheme",), nv=4)
-        if str(a["scheme"]) not in SCHEMES:
-            raise RunFileError(
-                f"{path}: array 'scheme' is {str(a['scheme'])[:40]!r}, not one of {tuple(SCHEMES)}"
-            )
-        tracked = a.get("tracked", np.arange(4))
-        if len(set(tracked.tolist())) != len(tracked):
-            raise RunFileError(f"{path}: array 'tracked' repeats a component: {tracked.tolist()}")
-        return cls(
-            scheme=str(a["scheme"]),
-            t=a["t"],
-            q=a["q"],
-            dq=a["dq"],
-            ddq=a["ddq"],
-            x=a["x"],
-            x_ref=a["x_ref"],
-            manipulability=a["manipulability"],
-            manipulability_reduced=a.get("manipulability_reduced", np.zeros_like(a["t"])),
-            tracked=tuple(int(i) for i in tracked),
-            gains=json.loads(str(a["gains"])) if "gains" in a else {},
-        )
 
 
 def solve(

@@ -50,6 +50,39 @@ class ClikRun(NamedTuple):
     heading: np.ndarray
 
 
+#: A scheme's constants as one record (:meth:`Scheme.constants`): the compiled steps read its
+#: fields by name, and the record passes into them for the price of one array (a named tuple
+#: costs about ten times that at each call, and separate floats about a third each).
+CONSTANTS = np.dtype(
+    [
+        ("dt", "f8"),  # [s] the step
+        ("sin_min", "f8"),  # the singularity threshold on the closeness
+        ("damping", "f8"),  # lambda0 [m] of the damped inverse; < 0: none, stop there
+        ("a1a2", "f8"),  # a1 a2 [m^2]: |det J_A| / (a1 a2) = |sin th2|
+        ("reach", "f8"),  # a1 + a2 [m]: the pseudoinverse scheme's closeness w / (a1 + a2)
+        ("k0", "f8"),  # the null-space gain of the pseudoinverse scheme
+        ("heading", "f8", (4,)),  # scara.kinematics.heading_coefficients
+    ]
+)
+
+
+def constants(
+    dt: float,
+    sin_min: float,
+    damping: float,
+    a1a2: float,
+    reach: float,
+    k0: float,
+    heading: np.ndarray,
+) -> np.ndarray:
+    """A (1,) array of :data:`CONSTANTS` (what the compiled steps read as ``c[0].dt``, ...)."""
+    c = np.zeros(1, CONSTANTS)
+    row = c[0]
+    row["dt"], row["sin_min"], row["damping"] = dt, sin_min, damping
+    row["a1a2"], row["reach"], row["k0"], row["heading"] = a1a2, reach, k0, heading
+    return c
+
+
 class Scheme(ABC):
     """A CLIK scheme: gains, the Pinocchio calls of a step and its compiled law.
 
@@ -99,6 +132,12 @@ class Scheme(ABC):
     def step(self, k: int) -> float:
         """One step at t_k: -1, or the closeness to the singularity where it stops (the step
         is then not taken)."""
+
+    def constants(self, run: ClikRun) -> np.ndarray:
+        """The run's :data:`CONSTANTS` record."""
+        geo = self.geo
+        return constants(self.dt, self.sin_min, self.damping, geo.a1 * geo.a2, geo.a1 + geo.a2,
+                         self.k0, run.heading)  # fmt: skip
 
     def hot(self, run: ClikRun) -> tuple[Any, ...]:
         """The arrays every step logs into, in the compiled steps' order."""

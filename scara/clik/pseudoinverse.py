@@ -17,7 +17,7 @@ import pinocchio as pin
 from numba import njit
 
 from scara import kinematics as kin
-from scara._kernels import det3, gram, matvec, solve, solve_vector, transpose_matvec
+from scara._kernels import det3, gram, solve, solve_vector, transpose_matvec
 from scara.clik.base import (
     LWA,
     ROWS,
@@ -55,43 +55,48 @@ def manipulability_gradient(Jr, A, w, D1, D2, moving, g):
 
 
 @njit(cache=True)
-def pseudoinverse_step(
-    k, J6, H, D1, D2, moving, S, R, K, heading, dt, sin_min, damping, reach, k0, Q, DQ, DDQ, X, JH
-):
+def pseudoinverse_step(k, J6, H, D1, D2, moving, S, R, K, constants, Q, DQ, DDQ, X, JH):
     """One step of ``dq = J^+ (xdot_d + K e) + (I - J^+ J) g``, ``g = k0 (dw/dq)^T``, then
     ``q += dt dq`` (explicit Euler); J = rows (y, z, phi) of J_A, e and xdot_d those rows too.
 
     Written as ``dq = J^T (J J^T)^-1 (xdot_d + K e - J g) + g``, the same velocity without
-    forming J^+. D1, D2: the Jacobian partials for the joints in ``moving``; K (3, 3); reach =
-    a1 + a2. The singularity measure is w / reach: below sin_min the damped inverse
+    forming J^+. D1, D2: the Jacobian partials for the joints in ``moving``; K (3, 3). The
+    singularity measure is w / (a1 + a2) (``reach``): below sin_min the damped inverse
     J^T (J J^T + lambda^2 I)^-1 is used when damping >= 0, else the step stops there and
     returns it (-1 otherwise). Other arguments as :func:`scara.clik.inverse.inverse_step`.
     """
+    c = constants[0]
     q, dq = S[0], S[1]
     J, x, e = np.empty((4, 4)), np.empty(4), np.empty(4)
     analytic_jacobian_rows(J6, J)
-    pose_and_error(R[k, 0:4], H, q, heading, x, e)
+    pose_and_error(R[k, 0:4], H, q, c.heading, x, e)
     Jr = J[1:]
     A = gram(Jr)  # J J^T
     w = math.sqrt(max(0.0, det3(A)))
-    lam2 = variable_damping(w / reach, sin_min, damping)
+    lam2 = variable_damping(w / c.reach, c.sin_min, c.damping)
     if lam2 < 0.0:
-        return w / reach
-    g = np.zeros(4)
-    if k0 > 0.0:
+        return w / c.reach
+    g = np.zeros(4)  # k0 (dw/dq)^T
+    if c.k0 > 0.0:
         manipulability_gradient(Jr, A, w, D1, D2, moving, g)
-        g = k0 * g
-    Ke, Jg = np.empty(3), np.empty(3)
-    matvec(K, e[1:], Ke)
-    matvec(Jr, g, Jg)
-    v = R[k, 5:8] + Ke - Jg
+        for i in range(4):
+            g[i] = c.k0 * g[i]
+    v = np.empty(3)  # xdot_d + K e - J g
+    for i in range(3):
+        Ke, Jg = 0.0, 0.0
+        for j in range(3):
+            Ke += K[i, j] * e[1 + j]
+        for j in range(4):
+            Jg += Jr[i, j] * g[j]
+        v[i] = R[k, 5 + i] + Ke - Jg
     for i in range(3):
         A[i, i] += lam2
-    JT_y = np.empty(4)
-    transpose_matvec(Jr, solve_vector(A, v), JT_y)
-    dq_k = JT_y + g
+    dq_k = np.empty(4)
+    transpose_matvec(Jr, solve_vector(A, v), dq_k)
+    for j in range(4):
+        dq_k[j] += g[j]
     log_step(k, q, x, J, Q, X, JH)
-    euler_step(k, dt, q, dq, dq_k, DQ)
+    euler_step(k, c.dt, q, dq, dq_k, DQ)
     return -1.0
 
 
@@ -110,11 +115,9 @@ class Pseudoinverse(Scheme):
     def bind(self, run: ClikRun) -> None:
         self.joints = _gradient_joints(self.robot)
         moving = np.array(self.joints, dtype=np.int64)
-        reach = self.geo.a1 + self.geo.a2
-        consts = (moving, run.S, run.R, self.gains["K"], run.heading, self.dt, self.sin_min,
-                  self.damping, reach, self.k0)  # fmt: skip
+        args = (moving, run.S, run.R, self.gains["K"], self.constants(run)) + self.hot(run)
         self._hot = (self.model, self.data, run.S[0], self.fid, self.placement, self.joints,
-                     consts + self.hot(run))  # fmt: skip
+                     args)  # fmt: skip
 
     def step(self, k: int) -> float:
         m, d, q, fid, placement, joints, args = self._hot

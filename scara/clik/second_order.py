@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from scara._kernels import damped_solve, matvec
+from scara._kernels import damped_solve
 from scara.clik.base import (
     LWA,
     ROWS,
@@ -43,36 +43,40 @@ def second_order_acceleration(J, Jdot6, dq, e, xdot_d, xddot_d, KP, KD, bias, la
         lam2: lambda^2 of the damped inverse J^T (J J^T + lambda^2 I)^-1; 0 for J_A^-1.
         ddq: (4,) the result.
     """
-    Jdq, KP_e, KD_edot = np.empty(4), np.empty(4), np.empty(4)
-    matvec(J, dq, Jdq)
-    edot = xdot_d - Jdq
-    matvec(KD, edot, KD_edot)
-    matvec(KP, e, KP_e)
+    edot = np.empty(4)
+    for i in range(4):
+        J_dq = 0.0
+        for j in range(4):
+            J_dq += J[i, j] * dq[j]
+        edot[i] = xdot_d[i] - J_dq
     a = np.empty(4)
     for i in range(4):
-        Jdot_dq = 0.0
+        KD_edot, KP_e, Jdot_dq = 0.0, 0.0, 0.0
         for j in range(4):
+            KD_edot += KD[i, j] * edot[j]
+            KP_e += KP[i, j] * e[j]
             Jdot_dq += Jdot6[ROWS[i], j] * dq[j]
-        a[i] = xddot_d[i] + KD_edot[i] + KP_e[i] + bias[i] - Jdot_dq
+        a[i] = xddot_d[i] + KD_edot + KP_e + bias[i] - Jdot_dq
     damped_solve(J, lam2, a, ddq)
 
 
 @njit(cache=True)
-def second_order_step(
-    k, J6, Jdot6, H, S, R, KP, KD, heading, dt, sin_min, damping, a1a2, Q, DQ, DDQ, X, JH
-):
+def second_order_step(k, J6, Jdot6, H, S, R, KP, KD, constants, Q, DQ, DDQ, X, JH):
     """One step of :func:`second_order_acceleration` (bias 0), integrated exactly over dt.
 
     Jdot6: the frame Jacobian's time variation at (q, dq); other arguments as
     :func:`scara.clik.inverse.inverse_step`. Logs q, dq, ddq, the pose and J_A in row k.
     """
+    c = constants[0]
+    dt = c.dt
     q, dq = S[0], S[1]
     J, x, e = np.empty((4, 4)), np.empty(4), np.empty(4)
     analytic_jacobian_rows(J6, J)
-    pose_and_error(R[k, 0:4], H, q, heading, x, e)
-    lam2 = variable_damping(sin_theta2(J, a1a2), sin_min, damping)
+    pose_and_error(R[k, 0:4], H, q, c.heading, x, e)
+    s = sin_theta2(J, c.a1a2)
+    lam2 = variable_damping(s, c.sin_min, c.damping)
     if lam2 < 0.0:
-        return sin_theta2(J, a1a2)
+        return s
     ddq = np.empty(4)
     second_order_acceleration(J, Jdot6, dq, e, R[k, 4:8], R[k, 8:12], KP, KD, np.zeros(4),
                               lam2, ddq)  # fmt: skip
@@ -96,11 +100,9 @@ class SecondOrder(Scheme):
         check_second_order_bound(self.gains["KP"], self.gains["KD"], self.dt)
 
     def bind(self, run: ClikRun) -> None:
-        a1a2 = self.geo.a1 * self.geo.a2
-        consts = (run.S, run.R, self.gains["KP"], self.gains["KD"], run.heading, self.dt,
-                  self.sin_min, self.damping, a1a2)  # fmt: skip
+        args = (run.S, run.R, self.gains["KP"], self.gains["KD"], self.constants(run))
         self._hot = (self.model, self.data, run.S[0], run.S[1], self.fid, self.placement,
-                     consts + self.hot(run))  # fmt: skip
+                     args + self.hot(run))  # fmt: skip
 
     def step(self, k: int) -> float:
         m, d, q, dq, fid, placement, args = self._hot

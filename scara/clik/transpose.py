@@ -20,22 +20,23 @@ from scara.gains import check_first_order_bound
 
 
 @njit(cache=True)
-def transpose_step(k, J6, H, S, R, K, heading, dt, Q, DQ, DDQ, X, JH):
+def transpose_step(k, J6, H, S, R, K, constants, Q, DQ, DDQ, X, JH):
     """One step of ``dq = J_A^T K e``, then ``q += dt dq`` (explicit Euler).
 
     No inverse, so no singularity stops it (the error is then only bounded along J_A's
     range). Arguments as :func:`scara.clik.inverse.inverse_step`; returns -1.
     """
+    c = constants[0]
     q, dq = S[0], S[1]
     J, x, e = np.empty((4, 4)), np.empty(4), np.empty(4)
     analytic_jacobian_rows(J6, J)
-    pose_and_error(R[k, 0:4], H, q, heading, x, e)
+    pose_and_error(R[k, 0:4], H, q, c.heading, x, e)
     Ke = np.empty(4)
     matvec(K, e, Ke)
     dq_k = np.empty(4)
     transpose_matvec(J, Ke, dq_k)
     log_step(k, q, x, J, Q, X, JH)
-    euler_step(k, dt, q, dq, dq_k, DQ)
+    euler_step(k, c.dt, q, dq, dq_k, DQ)
     return -1.0
 
 
@@ -53,9 +54,8 @@ class Transpose(Scheme):
         check_first_order_bound(self.gains["K"], self.dt * jmax2, "K", note=note)
 
     def bind(self, run: ClikRun) -> None:
-        consts = (run.S, run.R, self.gains["K"], run.heading, self.dt)
-        self._hot = (self.model, self.data, run.S[0], self.fid, self.placement,
-                     consts + self.hot(run))  # fmt: skip
+        args = (run.S, run.R, self.gains["K"], self.constants(run)) + self.hot(run)
+        self._hot = (self.model, self.data, run.S[0], self.fid, self.placement, args)
 
     def step(self, k: int) -> float:
         m, d, q, fid, placement, args = self._hot

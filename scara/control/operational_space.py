@@ -41,10 +41,33 @@ LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 SIN_MIN = clik.SIN_MIN  # |sin th2| below which J_A is not inverted
 
 
+#: The law's constants as one record (:func:`law_constants`): Numba reads its fields by name,
+#: and the record passes into the compiled law for the price of one array (a named tuple of
+#: arrays costs about ten times that at each call).
+LAW_CONSTANTS = np.dtype(
+    [
+        ("KP", "f8", (4, 4)),  # [1/s^2]
+        ("KD", "f8", (4, 4)),  # [1/s]
+        ("KI", "f8", (4,)),  # [1/s^3] the diagonal of KI
+        ("heading", "f8", (4,)),  # scara.kinematics.heading_coefficients
+        ("a1a2", "f8"),  # a1 a2 [m^2]
+        ("sin_min", "f8"),  # |sin th2| below which J_A is not inverted
+        ("dt", "f8"),  # [s] the control step, for the integral
+    ]
+)
+
+
+def law_constants(KP, KD, KI, heading, a1a2: float, sin_min: float, dt: float) -> np.ndarray:
+    """The constants of :func:`operational_space_acceleration`: a (1,) array of
+    :data:`LAW_CONSTANTS`."""
+    c = np.zeros(1, LAW_CONSTANTS)
+    c["KP"][0], c["KD"][0], c["KI"][0], c["heading"][0] = KP, KD, KI, heading
+    c["a1a2"][0], c["sin_min"][0], c["dt"][0] = a1a2, sin_min, dt
+    return c
+
+
 @njit(cache=True)
-def operational_space_acceleration(
-    k, J6, Jdot6, H, q, dq, R, KP, KD, KI, heading, a1a2, sin_min, dt, integral, log, y
-):
+def operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, integral, log, y):
     """``y = J_A^-1 (xddot_d + KD edot + KP e + KI integral(e) - Jdot_A dq)`` at step k, into y.
 
     e = x_d - x_e (orientation wrapped), edot = xdot_d - J_A dq; then the integral is logged
@@ -54,20 +77,21 @@ def operational_space_acceleration(
     Args:
         J6, Jdot6: (6, 4) the frame Jacobian and its time variation at (q, dq).
         H: (4, 4) the end-effector placement.  R: (N, 12), R[k] = [x_d, xdot_d, xddot_d].
-        KP, KD: (4, 4) gains; KI: (4,) the diagonal of KI.  heading: (4,)
-            :func:`scara.kinematics.heading_coefficients`.  a1a2: a1 a2 [m^2].
+        constants: KP, KD, KI, heading, a1a2, sin_min, dt (:func:`law_constants`).
     """
+    c = constants[0]
     J, x, e = np.empty((4, 4)), np.empty(4), np.empty(4)
     analytic_jacobian_rows(J6, J)
-    pose_and_error(R[k, 0:4], H, q, heading, x, e)
-    s = sin_theta2(J, a1a2)
-    if s < sin_min:
+    pose_and_error(R[k, 0:4], H, q, c.heading, x, e)
+    s = sin_theta2(J, c.a1a2)
+    if s < c.sin_min:
         return s
-    second_order_acceleration(J, Jdot6, dq, e, R[k, 4:8], R[k, 8:12], KP, KD, KI * integral,
+    KI_integral = c.KI * integral
+    second_order_acceleration(J, Jdot6, dq, e, R[k, 4:8], R[k, 8:12], c.KP, c.KD, KI_integral,
                               0.0, y)  # fmt: skip
     for i in range(4):
         log[k, i] = integral[i]
-        integral[i] = integral[i] + dt * e[i]
+        integral[i] = integral[i] + c.dt * e[i]
     return s
 
 
@@ -116,9 +140,10 @@ class OperationalSpaceController(Controller):
         self._y = np.zeros(4)
         self._F = np.vstack([self.model.viscous_friction, self.model.coulomb_friction])
         placement = self.data.oMf[self.model.ee_frame_id]  # a live view into self.data
-        law = (self._R, np.diag(self.kp), np.diag(self.kd), self.ki,
-               np.array(kin.heading_coefficients(self.model)), self.geo.a1 * self.geo.a2,
-               SIN_MIN, self.dt, self.integral, self.integral_log, self._y)  # fmt: skip
+        constants = law_constants(np.diag(self.kp), np.diag(self.kd), self.ki,
+                                  kin.heading_coefficients(self.model),
+                                  self.geo.a1 * self.geo.a2, SIN_MIN, self.dt)  # fmt: skip
+        law = (self._R, constants, self.integral, self.integral_log, self._y)
         # what a step touches, in one tuple: one attribute lookup per step
         self._hot = (self.model.model, self.data, self.model.ee_frame_id, placement, law,
                      self._y, self._F)  # fmt: skip

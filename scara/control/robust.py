@@ -45,22 +45,21 @@ def robust_acceleration(k, R, q, dq, DtQ, kp, kd, rho, eps, y):
     """
     n = q.size
     q_d, dq_d, ddq_d = R[k, :n], R[k, n : 2 * n], R[k, 2 * n :]
-    e = q_d - q
-    de = dq_d - dq
-    z = np.empty(n)
+    z = y  # y holds z = D^T Q [e; de] until ||z|| is known
     z_norm2 = 0.0
     for i in range(n):
         s = 0.0
         for j in range(n):
-            s += DtQ[i, j] * e[j]
+            s += DtQ[i, j] * (q_d[j] - q[j])  # e_j
         for j in range(n):
-            s += DtQ[i, n + j] * de[j]
+            s += DtQ[i, n + j] * (dq_d[j] - dq[j])  # de_j
         z[i] = s
         z_norm2 += s * s
     z_norm = math.sqrt(z_norm2)
-    gain = rho / max(z_norm, eps)
+    gain = rho / max(z_norm, eps)  # w = gain z
     for i in range(n):
-        y[i] = ddq_d[i] + (kp[i] * e[i] + kd[i] * de[i]) + gain * z[i]
+        e, de = q_d[i] - q[i], dq_d[i] - dq[i]
+        y[i] = ddq_d[i] + (kp[i] * e + kd[i] * de) + gain * z[i]
     return rho * min(1.0, z_norm / eps)
 
 
