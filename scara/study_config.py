@@ -27,6 +27,7 @@ names the key (``control.robust.kp``):
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -167,6 +168,12 @@ def load_study(
             f"{int(round(steps)) + 1} samples); the runs need at least three samples "
             "(their metrics split each run in thirds)"
         )
+    for i, th2 in enumerate(merged["kinematics"]["ellipsoid_th2_deg"]):
+        if abs(math.sin(math.radians(float(th2)))) < 1e-6:  # the force ellipse is unbounded
+            raise ScenarioError(
+                f"{src}: kinematics.ellipsoid_th2_deg[{i}] = {th2:g} deg is a singular posture "
+                "(th2 = 0 or 180 deg: the force ellipse is unbounded); choose one strictly between"
+            )
     cfg = StudyConfig(
         name=str(st["name"]),
         path_file=path_file,

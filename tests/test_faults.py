@@ -1316,6 +1316,11 @@ def _one_line_cli(argv: list[str], capfd) -> str:
 STUDY_CASES = [
     # (TOML text of the study file, key the message must name)
     ('[control.robust]\nkp = "50"', "control.robust.kp"),
+    (
+        "[kinematics]\nellipsoid_th2_deg = [90.0, 0.0]",
+        r"kinematics.ellipsoid_th2_deg\[1\] = 0 deg is a singular",
+    ),
+    ("[kinematics]\nellipsoid_th2_deg = [180.0]", r"kinematics.ellipsoid_th2_deg\[0\] = 180 deg"),
     ("[control.robust]\nkp = [50, 60]", "control.robust.kp"),
     ("[control.robust]\nkp = { value = 50 }", "control.robust.kp"),
     ("[control.robust]\nkp = true", "control.robust.kp"),
