@@ -259,7 +259,8 @@ def _start_and_watch(scenario: Path, out: Path, env: dict | None = None):
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and p.poll() is None:
         try:
-            kids = {k.pid for k in psutil.Process(p.pid).children(recursive=True)}
+            parent = psutil.Process(p.pid)
+            kids = {k.pid for k in parent.children(recursive=True) if _is_fork(k, parent)}
         except psutil.NoSuchProcess:
             break
         seen |= kids
@@ -269,6 +270,15 @@ def _start_and_watch(scenario: Path, out: Path, env: dict | None = None):
         time.sleep(0.01)
     _stop_all([p])
     pytest.fail("the study never started its second pool of worker processes")
+
+
+def _is_fork(child: psutil.Process, parent: psutil.Process) -> bool:
+    """A worker forked from the study (same command line), not a short-lived helper process
+    such as the ``git`` calls that record the provenance."""
+    try:
+        return child.cmdline() == parent.cmdline()
+    except psutil.Error:
+        return False
 
 
 @pytest.mark.slow
