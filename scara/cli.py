@@ -243,5 +243,29 @@ def _error_line(exc: Exception) -> tuple[str, int]:
     )
 
 
+#: exit statuses after a stopping signal (Ctrl-C, SIGTERM, SIGHUP)
+STOPPED = {130, 128 + signal.SIGTERM, 128 + signal.SIGHUP}
+
+
+def entry() -> NoReturn:
+    """The console script: :func:`main`, then exit with its status.
+
+    After a stopping signal, :func:`main` has already stopped the workers and removed the
+    temporaries; the process then ends at once (``os._exit`` after flushing its streams)
+    instead of running the interpreter's shutdown, whose joins of a process pool's helper
+    threads can wait forever once a signal interrupted the pool (an exception raised by the
+    signal handler may leave one of its locks held).
+    """
+    status = main()
+    if status in STOPPED:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+        os._exit(status)
+    sys.exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

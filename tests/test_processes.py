@@ -24,7 +24,7 @@ from scara.cli import main
 from scara.errors import FrameNotFoundError, GainError, ScaraError
 from tests.conftest import SHORT_PATH
 
-CLI = [sys.executable, "-c", "import sys; from scara.cli import main; sys.exit(main())"]
+CLI = [sys.executable, "-c", "from scara.cli import entry; entry()"]  # as the console script
 EXIT_WITHIN = 5.0  # [s] a killed study's processes must all be gone by then
 
 
