@@ -83,7 +83,10 @@ def as_scalar(
     """``x`` as a finite float (``positive``: > 0, ``nonnegative``: >= 0)."""
     if isinstance(x, bool) or not isinstance(x, numbers.Real | np.floating | np.integer):
         raise InputError(f"{name} must be a number, got {_describe(x)}")
-    v = float(x)
+    try:
+        v = float(x)
+    except OverflowError:  # an integer beyond the float range
+        raise InputError(f"{name} = {_describe(x)} is too large") from None
     u = f" {unit}" if unit else ""
     if not math.isfinite(v):
         raise InputError(f"{name} must be a finite number{u}, got {v}")

@@ -2706,3 +2706,12 @@ def test_messages_with_arrays_are_one_line(arm) -> None:
         lambda: dyn.regressor(arm, Q, Z, np.full(4, 1e300), Z), InputError, r"dq_r = \[1e\+300, "
     )
     assert "\n" not in str(exc)
+
+
+def test_an_integer_beyond_the_float_range_is_one_input_error() -> None:
+    from scara.validate import as_scalar
+
+    with pytest.raises(InputError, match="dt = int .* is too large"):
+        as_scalar(10**400, "dt")
+    with pytest.raises(ScenarioError, match="duration = .* is too large"):
+        build({"duration": 10**400, "waypoints": [[0.3, 0.2, 0.0, 0.0], [0.35, 0.2, 0.0, 0.0]]})

@@ -30,10 +30,11 @@ from typing import Any
 
 import numpy as np
 
-from scara.errors import ScenarioError
+from scara.errors import InputError, ScenarioError
 from scara.trajectory.primitives import Arc, Line, Primitive
 from scara.trajectory.timing import RestToRest, global_spline_laws
 from scara.trajectory.trajectory import Trajectory
+from scara.validate import as_scalar
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -177,20 +178,11 @@ def _vector(value: Any, size: int, where: str) -> np.ndarray:
 
 def number(value: Any, where: str, positive: bool = False, nonnegative: bool = False) -> float:
     """A finite TOML number (``positive``: > 0, ``nonnegative``: >= 0), else a ScenarioError
-    whose message starts with ``where``."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ScenarioError(f"{where} must be a number, got {show(value)}")
+    whose message starts with ``where`` (the checks of :func:`scara.validate.as_scalar`)."""
     try:
-        v = float(value)
-    except OverflowError:
-        raise ScenarioError(f"{where} = {show(value)} is too large") from None
-    if not math.isfinite(v):
-        raise ScenarioError(f"{where} must be a finite number, got {v}")
-    if positive and v <= 0.0:
-        raise ScenarioError(f"{where} must be > 0, got {v:g}")
-    if nonnegative and v < 0.0:
-        raise ScenarioError(f"{where} must be >= 0, got {v:g}")
-    return v
+        return as_scalar(value, where, positive=positive, nonnegative=nonnegative)
+    except InputError as exc:
+        raise ScenarioError(str(exc)) from None
 
 
 def _check_keys(table: Any, allowed: set[str], where: str) -> dict:
