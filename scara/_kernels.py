@@ -37,6 +37,8 @@ COMPILED_MODULES = (
     "control/robust",
     "control/adaptive",
     "control/operational_space",
+    "control/computed_torque",
+    "control/pd_gravity",
 )
 
 

@@ -45,6 +45,7 @@ def _study(args: argparse.Namespace) -> int:
         overwrite=args.overwrite,
         progress=not args.quiet,
         jobs=args.jobs,
+        urdf=args.urdf,
     )
     return 0
 
@@ -100,6 +101,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("study", help="run the whole seed study and write its report")
     p.add_argument("--scenario", default=None, help="study scenario TOML (default: the seed study)")
+    p.add_argument(
+        "--urdf",
+        default=None,
+        help="the arm's URDF, instead of the study file's urdf (default: the reference SCARA)",
+    )
     p.add_argument(
         "--out",
         default="results/seed-study",

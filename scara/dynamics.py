@@ -315,6 +315,14 @@ def base_parameters(
     return BaseParameters(rank, perm[:rank], perm[rank:], beta, [names[i] for i in perm[:rank]])
 
 
+def smallest_diagonal_inertia(model: Robot, n_samples: int = 200, seed: int = 0) -> np.ndarray:
+    """min over sampled configurations of each B_ii (armature included) [kg m^2 or kg]."""
+    rng = np.random.default_rng(seed)
+    qs = rng.uniform(model.q_lower, model.q_upper, size=(n_samples, model.nq))
+    qs[0] = np.where(model.joint_kind_array() == "P", model.q_lower, 0.0)
+    return np.min([np.diag(mass_matrix(model, q)) for q in qs], axis=0)
+
+
 def perturbed(robot: Robot, relative: float, seed: int = 0) -> Robot:
     """Copy of ``robot`` with each body's mass, centre of mass and rotational inertia scaled
     by independent factors ``1 + relative * U(-1, 1)`` (seeded), for robustness studies.

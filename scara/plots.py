@@ -260,8 +260,3 @@ def parameter_estimate_figure(run, names: list[str], top: int = 8) -> Figure:
     ax.legend(fontsize=8, ncol=2)
     ax.set_title(f"Adaptive control: the {len(idx)} parameter estimates that moved most")
     return fig
-
-
-def p_sweep_figure(runs: dict) -> Figure:
-    """Robust control: the position error for several Lyapunov weights P = p I."""
-    return control_error_figure(runs, "Robust control: effect of P = p I on the error (same eps)")

@@ -49,7 +49,9 @@ def _provenance(p: dict[str, Any]) -> list[str]:
     return ["## Provenance", "", _table(["what", "path or version", "SHA-256"], rows), ""]
 
 
-def build_markdown(s: dict[str, Any], cfg) -> str:
+def build_markdown(
+    s: dict[str, Any], cfg, captions: dict[str, list[tuple[str, str]]] | None = None
+) -> str:
     k, tr, ck, dyn, ct = s["kinematics"], s["trajectory"], s["clik"], s["dynamics"], s["control"]
     out = [f"# Analysis and control of a SCARA robot: {s['study']['name']} study", ""]
     out += _provenance(s["provenance"])
@@ -206,74 +208,50 @@ def build_markdown(s: dict[str, Any], cfg) -> str:
         ),
         "",
     ]
-    out += _control_conclusions(s)
+    out += _control_sections(s, cfg, captions or {})
     return "\n".join(out) + "\n"
 
 
-def _control_conclusions(s: dict[str, Any]) -> list[str]:
+def _control_sections(
+    s: dict[str, Any], cfg, captions: dict[str, list[tuple[str, str]]]
+) -> list[str]:
+    """One section per controller, in the order of the study file: its class's paragraph
+    (:meth:`scara.control.Controller.report`), the table of each sweep, its figures."""
+    from scara.study import groups
+
     ct = s["control"]
-    robust = {n: m for n, m in ct.items() if n.startswith("robust")}
-    by_eps = sorted(robust.items(), key=lambda kv: kv[1]["gains"]["eps"])
-    errs = ", ".join(
-        f"eps = {m['gains']['eps']:g}: {_e(m['max_position_error_m'])} m" for _, m in by_eps
-    )
-    chat = ", ".join(f"{sum(m['chatter_index']):.2g}" for _, m in by_eps)
-    out = [
-        "### 6.2 Robust control",
-        f"Maximum position error {errs}; chatter index (sum over joints) {chat}.",
-        "",
-    ]
-    if "robust_p_sweep" in s:
-        sw = s["robust_p_sweep"]
-        out += [
-            _table(
-                ["P = p I", "eps", "max pos. error [m]", "RMS pos. error [m]"],
-                [
+    specs = {r.name: r for r in cfg.runs}
+    out: list[str] = []
+    for i, (controller, names) in enumerate(groups(cfg).items()):
+        cls = specs[names[0]].controller_class()
+        out += [f"### 6.{i + 2} {cls.title}", ""]
+        out += cls.report({n: ct[n] for n in names}, s)
+        for n in names:
+            spec = specs[n]
+            sweep = s.get(f"{spec.controller}_{spec.sweep[0]}_sweep") if spec.sweep else None
+            if not sweep:
+                continue
+            key = spec.sweep[0]
+            fixed = [k for k in spec.gains if k != key and isinstance(spec.gains[k], float)]
+            out += [
+                f"Run {n} again for each {key} (the other gains fixed):",
+                "",
+                _table(
+                    [key, *fixed, "max pos. error [m]", "RMS pos. error [m]"],
                     [
-                        f"{m['p']:g}",
-                        f"{m['eps']:g}",
-                        _e(m["max_position_error_m"]),
-                        _e(m["rms_position_error_m"]),
-                    ]
-                    for m in sw.values()
-                ],
-            ),
-            "",
-        ]
-        ps = sorted(sw.values(), key=lambda m: m["p"])
-        out += [
-            f"**Conclusion.** P scales Q and so z: raising p from {ps[0]['p']:g} to {ps[-1]['p']:g} cuts the error "
-            f"from {_e(ps[0]['max_position_error_m'])} m to {_e(ps[-1]['max_position_error_m'])} m at the same eps. "
-            f"The smaller eps, the smaller the error ({errs}).",
-            "",
-        ]
+                        [
+                            f"{m[key]:g}",
+                            *(f"{m[k]:g}" for k in fixed),
+                            _e(m["max_position_error_m"]),
+                            _e(m["rms_position_error_m"]),
+                        ]
+                        for m in sweep.values()
+                    ],  # fmt: skip
+                ),
+                "",
+            ]
+        out += [_fig(file, caption) for file, caption in captions.get(controller, [])]
     out += [
-        _fig("robust_errors.png", "Robust control: errors for each eps"),
-        _fig("robust_torques.png", "Robust control: torques"),
-        _fig("robust_accelerations.png", "Robust control: joint accelerations"),
-        _fig("robust_p_sweep.png", "Effect of P"),
-    ]
-    ad = ct["adaptive"]
-    thirds = ad["max_position_error_by_third_m"]
-    out += [
-        "### 6.3 Adaptive control (Slotine-Li)",
-        f"**Conclusion.** The maximum position error falls from {_e(thirds[0])} m in the first third of the run to "
-        f"{_e(thirds[-1])} m in the last as the estimates take up the payload.",
-        "",
-        _fig("adaptive_errors.png", "Adaptive control: errors"),
-        _fig("adaptive_parameters.png", "Parameter estimates"),
-        _fig("adaptive_torques.png", "Adaptive control: torques"),
-        _fig("adaptive_accelerations.png", "Adaptive control: joint accelerations"),
-    ]
-    oi, op = ct["operational_space_integral"], ct["operational_space_plain"]
-    out += [
-        "### 6.4 Operational-space inverse dynamics",
-        f"**Conclusion.** Against the uncompensated payload, the plain law keeps a z offset of "
-        f"{_e(op['z_error_last_10pct_max_m'])} m over the last tenth of the run; with integral action it is "
-        f"{_e(oi['z_error_last_10pct_max_m'])} m.",
-        "",
-        _fig("osc_errors.png", "Operational-space control: errors"),
-        _fig("osc_torques.png", "Operational-space control: torques"),
         "## Replays",
         "",
         "Standalone Meshcat replays (open in a browser): "
@@ -283,11 +261,17 @@ def _control_conclusions(s: dict[str, Any]) -> list[str]:
     return out
 
 
-def write_report(summary: dict[str, Any], out: Path, cfg) -> None:
-    """Write ``report.md`` and its rendering ``report.html`` under ``out``."""
+def write_report(
+    summary: dict[str, Any],
+    out: Path,
+    cfg,
+    captions: dict[str, list[tuple[str, str]]] | None = None,
+) -> None:
+    """Write ``report.md`` and its rendering ``report.html`` under ``out``; ``captions``:
+    each controller's figures, [(file name, caption)]."""
     import markdown
 
-    md = build_markdown(summary, cfg)
+    md = build_markdown(summary, cfg, captions)
     write_text(out / "report.md", md)
     body = markdown.markdown(md, extensions=["tables"])
     html = (

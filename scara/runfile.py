@@ -72,10 +72,18 @@ RUN_SCHEMA: dict[str, ArraySpec] = {
     "gains": ArraySpec((), kind="json"),
 }
 LOG_PREFIX = "log_"  # controller logs: (N, ...) floats, never +-inf
+
+
 # The logs the package's controllers write (Controller.logs()): computed from the finite
 # state of a run that did not diverge, so never NaN. Other logs (a user's controller) may
 # mark "not available" with NaN, but a log that holds no number at all is refused.
-PACKAGE_LOGS = ("log_pi_hat", "log_error_integral", "log_w_norm")
+def _package_logs() -> set[str]:
+    """``log_<key>`` of every log key the registered controllers declare."""
+    from scara.control import CONTROLLERS
+
+    return {f"log_{k}" for cls in CONTROLLERS.values() for k in cls.log_keys}
+
+
 LOG_SPEC = ArraySpec(("N",), values="nan_ok")
 MAX_JSON_DEPTH = 32  # nesting of the JSON arrays (meta, gains); the package writes depth 3
 MAX_JOINTS = 64
@@ -271,7 +279,7 @@ def check_run_arrays(
             a = np.asarray(a)
             if not 1 <= a.ndim <= 3:
                 raise RunFileError(f"{where}: array {key!r} must be (N,), (N, m) or (N, m, p)")
-            values = "finite" if key in PACKAGE_LOGS else "nan_ok"
+            values = "finite" if key in _package_logs() else "nan_ok"
             spec = ArraySpec(("N",) + ("k",) * (a.ndim - 1), values=values)
             out[key] = _check_array(a, spec, key, dims, where)
         else:

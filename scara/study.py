@@ -48,16 +48,19 @@ def run_study(
     overwrite: bool = False,
     progress: bool = True,
     jobs: int | None = None,
+    urdf: str | Path | None = None,
 ) -> dict[str, Any]:
     """Run every section of the study and write its files under ``out``; returns the summary.
 
     ``jobs`` worker processes share the independent runs (default: the usable cores); the
-    results do not depend on it.
+    results do not depend on it. ``urdf`` overrides the study file's arm.
     """
     cores = study_runs.default_jobs()
     requested = None if jobs is None else as_int(jobs, "jobs", minimum=1)
     jobs = cores if requested is None else min(requested, cores)
-    cfg = load_study(scenario, jobs=jobs)  # every value checked before any work or output
+    cfg = load_study(
+        scenario, jobs=jobs, urdf=urdf
+    )  # every value checked before any work or output
     with outdir.replacing(out, overwrite=overwrite, kind="study") as work:
         if progress and requested is not None and requested > cores:
             print(
@@ -72,8 +75,8 @@ def run_study(
 
 def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> dict[str, Any]:
     step = Progress(8 if figures else 5, show)
-    model = load_robot()
-    plant = load_robot(payload=cfg.payload)
+    model = load_robot(cfg.urdf)
+    plant = load_robot(cfg.urdf, payload=cfg.payload)
     fig_dir = out / "figures"
     summary: dict[str, Any] = {
         "study": {
@@ -110,12 +113,11 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
         plots.save(plots.trajectory_3d_figure(traj), fig_dir / "trajectory_3d.png")
         plots.save(plots.trajectory_time_figure(traj), fig_dir / "trajectory_time.png")
 
-    init = (str(cfg.path_file), cfg.payload, cfg.dt, None)
     step(f"CLIK: inverse, transpose, pseudoinverse, second order ({jobs} processes)")
     if show and not _kernels.cached():
         note = "compiling the hot loops once (Numba; about 20 s, cached for later runs)"
         print(f"      {note}", file=sys.stderr, flush=True)
-    runs = study_runs.run_all(study_runs.clik_tasks(cfg), init, jobs)
+    runs = study_runs.run_all(study_runs.clik_tasks(cfg), jobs)
     for scheme, res in runs.items():
         res.save(out / "clik" / f"{scheme}.npz")
     summary["clik"] = {k: {**r.metrics(), "gains": r.gains} for k, r in runs.items()}
@@ -127,35 +129,40 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
     step("dynamic model")
     summary["dynamics"] = _dynamics(model, plant, runs[cfg.reference_scheme].q[0])
 
-    ref = runs[cfg.reference_scheme]
+    names = ", ".join(r.name for r in cfg.runs)
+    sweeps = [f"{r.name} for each {r.sweep[0]}" for r in cfg.runs if r.sweep and figures]
     step(
-        f"control: robust at eps = {cfg.robust['eps']}, adaptive, operational space with and "
-        f"without integral action{', P sweep' if figures else ''} ({jobs} processes)"
+        f"control: {len(cfg.runs)} runs ({names}){'; sweeps: ' if sweeps else ''}"
+        f"{', '.join(sweeps)} ({jobs} processes)"
     )
-    init = (str(cfg.path_file), cfg.payload, cfg.dt, ref)
-    results = study_runs.run_all(study_runs.control_tasks(cfg, sweep=figures), init, jobs)
-    ctrl_runs: dict[str, SimResult] = {
-        k: v for k, v in results.items() if not k.startswith("sweep_")
-    }
+    tasks = study_runs.control_tasks(cfg, sweep=figures, clik_dir=out / "clik")
+    results = study_runs.run_all(tasks, jobs)
+    ctrl_runs: dict[str, SimResult] = {r.name: results[r.name] for r in cfg.runs}
     summary["control"] = {}
-    for name, run in ctrl_runs.items():
-        run.save(out / "control" / f"{name}.npz")
-        summary["control"][name] = {**control_metrics(run), "gains": run.gains}
+    for spec in cfg.runs:
+        run = ctrl_runs[spec.name]
+        run.save(out / "control" / f"{spec.name}.npz")
+        summary["control"][spec.name] = {
+            **control_metrics(run, spec.controller_class()),
+            "controller": spec.controller,
+            "gains": run.gains,
+        }
 
     if figures:
         step("figures")
-        eps0 = cfg.robust["eps"][0]
-        sweep = {}
-        for p in cfg.robust["p_sweep"]:
-            same = float(p) == float(cfg.robust["p"])
-            sweep[f"p = {p:g}"] = (
-                ctrl_runs[f"robust_eps_{eps0:g}"] if same else results[f"sweep_p_{p:g}"]
-            )
-        summary["robust_p_sweep"] = {
-            name: {"p": float(name.split("=")[1]), "eps": eps0, **control_metrics(r)}
-            for name, r in sweep.items()
-        }
-        _control_figures(ctrl_runs, sweep, model, fig_dir)
+        for spec in cfg.runs:
+            if spec.sweep is None:
+                continue
+            cls, key = spec.controller_class(), spec.sweep[0]
+            sweep: dict[str, SimResult] = {}
+            for value in spec.sweep[1]:
+                label = f"{key} = {value:g}"
+                sweep[label] = results.get(label, ctrl_runs[spec.name])  # the run's own value
+            summary[f"{spec.controller}_{key}_sweep"] = {
+                label: {**_scalar_gains(spec.gains), key: float(v), **control_metrics(r, cls)}
+                for (label, r), v in zip(sweep.items(), spec.sweep[1])
+            }
+        captions = _control_figures(cfg, ctrl_runs, results, model, fig_dir)
         step("Meshcat replays")
         from scara.replay import write_replays
 
@@ -163,13 +170,17 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
         step("report")
         from scara.report import write_report
 
-        write_report(summary, out, cfg)
+        write_report(summary, out, cfg, captions)
     write_json(out / "summary.json", summary)
     return summary
 
 
-def control_metrics(run: SimResult) -> dict[str, Any]:
-    """The run's metrics plus the chattering index and the late z error."""
+def control_metrics(run: SimResult, cls: type | None = None) -> dict[str, Any]:
+    """The run's metrics, the chattering index, the late z error, the error by thirds, and
+    what the run's controller class adds (:meth:`scara.control.Controller.metrics`; default
+    the class registered under ``run.controller``)."""
+    from scara.control import CONTROLLERS
+
     m = run.metrics()
     d2 = np.abs(run.tau[2:] - 2 * run.tau[1:-1] + run.tau[:-2])
     m["chatter_index"] = d2.mean(axis=0).tolist()  # mean |second difference| per step
@@ -178,12 +189,22 @@ def control_metrics(run: SimResult) -> dict[str, Any]:
     e = np.linalg.norm(run.error()[:, :3], axis=1)
     thirds = np.array_split(e, 3)
     m["max_position_error_by_third_m"] = [float(x.max()) for x in thirds]
-    if "w_norm" in run.logs:  # robust control: how often z left the boundary layer (w = rho)
-        rho = float(run.gains.get("rho", 0.0))
-        m["outside_boundary_layer_fraction"] = (
-            float(np.mean(run.logs["w_norm"] >= rho * (1 - 1e-12))) if rho else 0.0
-        )
+    cls = cls or CONTROLLERS.get(run.controller)
+    if cls is not None:
+        m.update(cls.metrics(run))
     return m
+
+
+def _scalar_gains(gains: dict[str, Any]) -> dict[str, float]:
+    return {k: float(v) for k, v in gains.items() if isinstance(v, int | float)}
+
+
+def groups(cfg: StudyConfig) -> dict[str, list[str]]:
+    """The study's runs by controller, in the order of the file: controller -> run names."""
+    out: dict[str, list[str]] = {}
+    for spec in cfg.runs:
+        out.setdefault(spec.controller, []).append(spec.name)
+    return out
 
 
 def _kinematics(model, cfg: StudyConfig) -> dict[str, Any]:
@@ -225,44 +246,28 @@ def _dynamics(model, plant, q0: np.ndarray) -> dict[str, Any]:
     }
 
 
-def _control_figures(runs: dict, sweep: dict, model, fig_dir: Path) -> None:
-    robust = {k: v for k, v in runs.items() if k.startswith("robust")}
-    osc = {k: v for k, v in runs.items() if k.startswith("operational")}
-    plots.save(
-        plots.control_error_figure(robust, "Robust control: errors for each eps"),
-        fig_dir / "robust_errors.png",
-    )
-    plots.save(
-        plots.torque_figure(robust, "Robust control: joint torques for each eps"),
-        fig_dir / "robust_torques.png",
-    )
-    plots.save(
-        plots.joint_acceleration_figure(robust, "Robust control: joint accelerations"),
-        fig_dir / "robust_accelerations.png",
-    )
-    plots.save(plots.p_sweep_figure(sweep), fig_dir / "robust_p_sweep.png")
-    ad = {"adaptive": runs["adaptive"]}
-    plots.save(
-        plots.control_error_figure(ad, "Adaptive control: errors"), fig_dir / "adaptive_errors.png"
-    )
-    plots.save(
-        plots.torque_figure(ad, "Adaptive control: joint torques"), fig_dir / "adaptive_torques.png"
-    )
-    plots.save(
-        plots.joint_acceleration_figure(ad, "Adaptive control: joint accelerations"),
-        fig_dir / "adaptive_accelerations.png",
-    )
-    plots.save(
-        plots.parameter_estimate_figure(runs["adaptive"], dynamics.parameter_names(model)),
-        fig_dir / "adaptive_parameters.png",
-    )
-    plots.save(
-        plots.control_error_figure(
-            osc, "Operational-space control: with and without integral action"
-        ),
-        fig_dir / "osc_errors.png",
-    )
-    plots.save(
-        plots.torque_figure(osc, "Operational-space control: joint torques"),
-        fig_dir / "osc_torques.png",
-    )
+def _control_figures(
+    cfg: StudyConfig, runs: dict[str, SimResult], results: dict, model, fig_dir: Path
+) -> dict[str, list[tuple[str, str]]]:
+    """Each controller's figures of its runs (its class's :meth:`figures` hook) and the
+    sweeps' figures; returns controller -> [(file name, caption)] for the report."""
+    specs = {s.name: s for s in cfg.runs}
+    out: dict[str, list[tuple[str, str]]] = {}
+    for controller, names in groups(cfg).items():
+        cls = specs[names[0]].controller_class()
+        figs = []
+        for file, caption, fig in cls.figures({n: runs[n] for n in names}, model):
+            plots.save(fig, fig_dir / file)
+            figs.append((file, caption))
+        for n in names:
+            spec = specs[n]
+            if spec.sweep is None:
+                continue
+            key, values = spec.sweep
+            sweep = {f"{key} = {v:g}": results.get(f"{key} = {v:g}", runs[n]) for v in values}
+            caption = f"{cls.title}: effect of {key} ({n}, the other gains fixed)"
+            file = f"{cls.figure_prefix or cls.name}_{key}_sweep.png"
+            plots.save(plots.control_error_figure(sweep, caption), fig_dir / file)
+            figs.append((file, caption))
+        out[controller] = figs
+    return out

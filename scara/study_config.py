@@ -1,24 +1,38 @@
-"""The study scenario (TOML): which path, which gains, which runs.
+"""The study scenario (TOML): which arm, which path, which gains, which runs.
 
-A study file has the tables ``[study]``, ``[kinematics]``, ``[clik.<scheme>]`` and
-``[control.*]`` of ``scenarios/seed_study.toml``; any table or key left out takes the seed
-study's value. A trajectory scenario (a file with ``waypoints``) is accepted too: it is run
-with the seed study's settings.
+A study file has an optional ``urdf`` (the arm, relative to the file; default the reference
+SCARA), the tables ``[study]``, ``[kinematics]``, ``[clik.<scheme>]`` and ``[control]`` of
+``scenarios/seed_study.toml``, and its runs as a list of tables::
+
+    [[runs]]
+    name = "robust_eps_0.005"                 # the run file control/<name>.npz
+    controller = "robust"                     # scara.control.CONTROLLERS, or "module:Class"
+    gains = { kp = 50, kd = 150, rho = 10, eps = 0.005 }   # the class's keyword arguments
+    reference = "second_order"                # optional: the CLIK scheme of q_d (joint space)
+    payload = 3.0                             # optional [kg]: the plant's; default study.payload
+    disturbance = [0, 0, -5, 0]               # optional: constant joint torque on the plant
+    sweep = { p = [1, 5, 20] }                # optional: the same run for each value of a gain
+
+Any table or key left out takes the seed study's value; ``runs``, when given, replaces the
+seed's runs. A trajectory scenario (a file with ``waypoints``) is accepted too: it is run with
+the seed study's settings.
 
 Everything is checked before any work, each failure a one-line :class:`ScenarioError` that
-names the key (``control.robust.kp``):
+names the key (``runs[2].gains.kp``):
 
 * the schema is the seed study itself: a key the seed does not have is refused with the
   allowed keys; a value must have the type of the seed's value (a table, a number, a
   non-empty list of numbers, a string; a boolean is never a number);
 * numbers must be finite and in their range (:data:`POSITIVE`, :data:`NONNEGATIVE`);
+* a run's name must be unique and usable as a file name, its controller known
+  (:func:`scara.control.controller_class`), its gains keyword arguments of that class;
 * ``study.dt`` must give at least three samples and be no finer than :data:`MIN_DT`;
-  ``study.payload`` is at most :data:`MAX_PAYLOAD`;
+  payloads are at most :data:`MAX_PAYLOAD`;
 * the path scenario (``study.path``) is read, built and checked on the controllers' model
   (workspace, joint limits, joint velocity limits: :func:`check_path_feasible`);
 * the CLIK gains against their discrete stability bounds at ``study.dt`` (also
-  ``clik.transpose.K``, whose bound needs the arm's link lengths) and the controllers' gains
-  (:func:`check_gains`);
+  ``clik.transpose.K``, whose bound needs the arm's link lengths) and every run's controller
+  built with its gains and prepared (:func:`check_gains`);
 * the arrays the study will hold (see :func:`memory_estimate`) must fit in the memory
   limit of :func:`scara.validate.memory_limit`, else a :class:`~scara.errors.ResourceError`
   gives the estimate and the limit.
@@ -27,21 +41,26 @@ names the key (``control.robust.kp``):
 from __future__ import annotations
 
 import copy
+import inspect
 import math
+import re
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from scara import data as shipped_data
+from scara.clik import SCHEMES as CLIK_SCHEMES
 from scara.errors import ScaraError, ScenarioError
 from scara.trajectory.scenario import number, one_line, read_toml, show
 from scara.validate import check_memory
 
 SEED_STUDY = shipped_data.path(shipped_data.SEED_STUDY)  # in the package: scara/data/scenarios
-SCHEMES = ("inverse", "transpose", "pseudoinverse", "second_order")
+SCHEMES = tuple(CLIK_SCHEMES)  # the registry's names, in the study's order
 MIN_DT = 1e-6  # [s] a control or CLIK step finer than 1 us is a typing error, not a study
-MAX_PAYLOAD = 1000.0  # [kg] beyond any SCARA: a larger study.payload is a typing error
+MAX_PAYLOAD = 1000.0  # [kg] beyond any SCARA: a larger payload is a typing error
+MAX_RUNS = 100  # [[runs]] entries (each with its sweep) in one study
+RUN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+=-]{0,79}")  # a run's file name, control/<name>.npz
 POSITIVE = {
     "study.dt",
     "clik.inverse.K",
@@ -49,24 +68,10 @@ POSITIVE = {
     "clik.pseudoinverse.K",
     "clik.second_order.KP",
     "clik.second_order.KD",
-    "control.robust.kp",
-    "control.robust.kd",
-    "control.robust.eps",
-    "control.robust.p",
-    "control.robust.p_sweep",
-    "control.adaptive.lam",
-    "control.adaptive.kd",
-    "control.adaptive.gamma",
-    "control.operational_space.kp",
-    "control.operational_space.kd",
 }
-NONNEGATIVE = {
-    "study.payload",
-    "clik.pseudoinverse.k0",
-    "control.robust.rho",
-    "control.operational_space.ki",
-}
+NONNEGATIVE = {"study.payload", "clik.pseudoinverse.k0"}
 CHOICES = {"control.reference": SCHEMES}
+RUN_KEYS = ("name", "controller", "gains", "reference", "payload", "disturbance", "sweep")
 
 # Floats (8 bytes) per time sample that the study holds at its peak, counted from the code:
 TRAJECTORY_SAMPLES = 13  # study._run: t and x, xdot, xddot of the whole path, kept throughout
@@ -77,8 +82,55 @@ SIM_RESULT = 29  # t; q, dq, ddq, tau, x, x_ref, q_ref (N, 4)
 SIM_WORKING = 70  # in simulate: placements H (N, 4, 4), the controller's references on the
 # grid (q_d, dq_d, ddq_d, x_d, and its packed copy R), reference_arrays' list of per-step
 # tuples (about 10 floats' worth of Python objects per step), the poses' temporaries
-LOGS = {"robust": 1, "adaptive": 48, "operational_space": 4}  # per-step controller logs
-# (adaptive: the 48 estimated parameters of the 4-joint arm)
+# (a controller's per-step logs: Controller.log_columns, e.g. the adaptive law's 48 estimates)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of the study (a ``[[runs]]`` entry), as a small picklable description.
+
+    Attributes:
+        name: the run's name (its file ``control/<name>.npz``).
+        controller: a key of :data:`scara.control.CONTROLLERS` or ``"module:Class"``.
+        gains: keyword arguments of the controller class.
+        reference: the CLIK scheme whose result is the joint reference (joint-space
+            controllers), None for a controller that tracks the path itself.
+        payload: [kg] the plant's payload.
+        disturbance: constant external joint torque on the plant [N m, N], or None.
+        sweep: (gain, values): the same run once per value of that gain (the study's
+            figure and table of its effect), or None.
+        search_path: the study file's folder, where a plug-in's module is looked up too.
+    """
+
+    name: str
+    controller: str
+    gains: dict[str, Any] = field(default_factory=dict)
+    reference: str | None = None
+    payload: float = 0.0
+    disturbance: tuple[float, ...] | None = None
+    sweep: tuple[str, tuple[float, ...]] | None = None
+    search_path: str | None = None
+
+    def controller_class(self) -> type:
+        """The controller class (:func:`scara.control.controller_class`)."""
+        from scara.control import controller_class
+
+        return controller_class(self.controller, self.search_path)
+
+    def sweep_runs(self) -> dict[str, RunSpec]:
+        """The sweep's runs, ``"<gain> = <value>"`` -> RunSpec (empty without a sweep); a
+        value equal to the run's own gain is the run itself and not repeated here."""
+        if self.sweep is None:
+            return {}
+        key, values = self.sweep
+        own = self.gains.get(key)
+        return {
+            f"{key} = {v:g}": replace(
+                self, name=f"{key} = {v:g}", gains={**self.gains, key: v}, sweep=None
+            )  # fmt: skip
+            for v in values
+            if not (isinstance(own, float | int) and float(own) == float(v))
+        }
 
 
 @dataclass(frozen=True)
@@ -90,19 +142,27 @@ class StudyConfig:
     ellipsoid_th2_deg: list[float]
     clik: dict[str, dict[str, Any]]
     reference_scheme: str
-    robust: dict[str, Any]
-    adaptive: dict[str, Any]
-    operational_space: dict[str, Any]
+    runs: tuple[RunSpec, ...]
     source: Path
+    urdf: Path | None = None  # None: the reference SCARA shipped with the package
     duration: float = 0.0  # [s] of the path
     n_samples: int = 0  # time samples of every run: round(duration / dt) + 1
+    nv: int = 4  # joints of the arm
 
     def control_runs(self, sweep: bool = True) -> dict[str, str]:
-        """Controller runs of the study, name -> controller (with ``sweep`` the P sweep's)."""
-        from scara import study_runs
+        """Controller runs of the study, name -> controller (with ``sweep`` the sweeps')."""
+        out = {r.name: r.controller for r in self.runs}
+        if sweep:
+            for r in self.runs:
+                out.update({n: v.controller for n, v in r.sweep_runs().items()})
+        return out
 
-        tasks = study_runs.control_tasks(self, sweep=sweep)
-        return {name: args[1] for name, (_, args) in tasks.items()}
+    def all_runs(self, sweep: bool = True) -> list[RunSpec]:
+        """Every RunSpec of the study, the sweeps' after the runs (with ``sweep``)."""
+        out = list(self.runs)
+        if sweep:
+            out += [v for r in self.runs for v in r.sweep_runs().values()]
+        return out
 
 
 def memory_estimate(cfg: StudyConfig, jobs: int = 1, sweep: bool = True) -> float:
@@ -111,55 +171,68 @@ def memory_estimate(cfg: StudyConfig, jobs: int = 1, sweep: bool = True) -> floa
     The study keeps the sampled path, the four CLIK results and every controller result
     until the end; each of the ``jobs`` processes working at the same time holds one run's
     working arrays and (in the control stage) its own copy of the joint reference. The
-    count is of float64 arrays only (see the constants above); fixed-size overheads (the
-    interpreter, Numba, figures) are not included.
+    count is of float64 arrays only (see the constants above, and each controller's
+    :meth:`~scara.control.Controller.log_columns`); fixed-size overheads (the interpreter,
+    Numba, figures) are not included.
     """
-    runs = cfg.control_runs(sweep)
+    runs = cfg.all_runs(sweep)
+    logs = [r.controller_class().log_columns(cfg.nv) for r in runs]
     held = TRAJECTORY_SAMPLES + len(SCHEMES) * CLIK_RESULT
-    held += sum(SIM_RESULT + LOGS.get(kind, 0) for kind in runs.values())
+    held += sum(SIM_RESULT + n for n in logs)
     busy = max(1, min(int(jobs), len(runs)))
-    working = busy * max(CLIK_WORKING, SIM_WORKING + CLIK_RESULT + max(LOGS.values()))
+    working = busy * max(CLIK_WORKING, SIM_WORKING + CLIK_RESULT + max(logs, default=0))
     return 8.0 * float(cfg.n_samples) * (held + working)
 
 
 def load_study(
-    path: str | Path | None = None, jobs: int | None = None, model: Any = None
+    path: str | Path | None = None,
+    jobs: int | None = None,
+    model: Any = None,
+    urdf: str | Path | None = None,
 ) -> StudyConfig:
     """Read a study (or trajectory) scenario; missing settings take the seed study's.
 
     Every value is checked here, before any work (see the module docstring); ``jobs`` (the
-    worker processes) enters the memory estimate, and the controllers are built on
-    ``model`` (the controllers' Robot; default the reference SCARA, as the study uses) and
-    their gains checked at ``study.dt`` (:func:`check_gains`).
+    worker processes) enters the memory estimate. ``urdf`` (relative to the current folder)
+    overrides the file's ``urdf``; the controllers are built on ``model`` (default: the
+    study's arm, as the study uses it) and their gains checked at ``study.dt``
+    (:func:`check_gains`).
 
     Raises:
         ScenarioError: a bad file, key, type or value; the message names the key.
+        UrdfError, MotorDataError: the URDF cannot be loaded.
         ResourceError: the study's arrays would not fit in memory.
     """
     seed = read_toml(SEED_STUDY, "scenario")
+    seed.pop("urdf", None)  # the seed's own arm is the default one
+    seed_runs = seed.pop("runs")
     src = Path(path) if path is not None else SEED_STUDY
     data = read_toml(src, "scenario")
-    if "waypoints" in data:  # a bare trajectory scenario
-        merged = copy.deepcopy(seed)
+    bare = "waypoints" in data
+    if bare:  # a bare trajectory scenario
+        merged, raw_runs, file_urdf = copy.deepcopy(seed), seed_runs, None
         path_file = src
+        runs_src = SEED_STUDY
     else:
+        data = dict(data)
+        file_urdf = data.pop("urdf", None)
+        raw_runs = data.pop("runs", None)
         merged = _checked(data, seed, "", src)
-        rel = merged["study"]["path"]
-        path_file = (src.parent / rel).resolve()
+        own_path = isinstance(data.get("study"), dict) and "path" in data["study"]
+        base = src.parent if own_path else SEED_STUDY.parent  # the seed's path by default
+        path_file = (base / merged["study"]["path"]).resolve()
+        runs_src = src if raw_runs is not None else SEED_STUDY
+        raw_runs = seed_runs if raw_runs is None else raw_runs
     st = merged["study"]
-    ctrl = merged["control"]
     if float(st["payload"]) > MAX_PAYLOAD:
         raise ScenarioError(
             f"{src}: study.payload = {st['payload']:g} kg is above the {MAX_PAYLOAD:g} kg allowed"
         )
     if float(st["dt"]) < MIN_DT:
         raise ScenarioError(f"{src}: study.dt = {st['dt']:g} s is below the {MIN_DT:g} s allowed")
-    for key in ("eps", "p_sweep"):
-        labels = [f"{float(v):g}" for v in ctrl["robust"][key]]
-        dup = sorted({v for v in labels if labels.count(v) > 1})
-        if dup:
-            raise ScenarioError(f"{src}: control.robust.{key} repeats the value(s) {dup}")
-    duration = _path_duration(path_file, src, "waypoints" in data)
+    urdf_path = _urdf_path(urdf, file_urdf, src)
+    runs = _runs(raw_runs, runs_src, float(st["payload"]), merged["control"]["reference"])
+    duration = _path_duration(path_file, src, bare)
     dt = float(st["dt"])
     steps = duration / dt
     if not steps >= 1.5:  # round(steps) + 1 samples; NaN-safe, no round() of inf
@@ -174,6 +247,10 @@ def load_study(
                 f"{src}: kinematics.ellipsoid_th2_deg[{i}] = {th2:g} deg is a singular posture "
                 "(th2 = 0 or 180 deg: the force ellipse is unbounded); choose one strictly between"
             )
+    if model is None:
+        from scara.robot import load_robot
+
+        model = load_robot(urdf_path)
     cfg = StudyConfig(
         name=str(st["name"]),
         path_file=path_file,
@@ -181,13 +258,13 @@ def load_study(
         payload=float(st["payload"]),
         ellipsoid_th2_deg=[float(v) for v in merged["kinematics"]["ellipsoid_th2_deg"]],
         clik={s: {k: float(v) for k, v in merged["clik"][s].items()} for s in SCHEMES},
-        reference_scheme=ctrl["reference"],
-        robust=_floats(ctrl["robust"]),
-        adaptive=_floats(ctrl["adaptive"]),
-        operational_space=_floats(ctrl["operational_space"]),
+        reference_scheme=merged["control"]["reference"],
+        runs=runs,
         source=src,
+        urdf=urdf_path,
         duration=duration,
         n_samples=int(round(min(steps, 2.0**62))) + 1,
+        nv=int(model.model.nv),
     )
     what = (
         f"{src}: the study ({duration:g} s at study.dt = {dt:g} s: {steps + 1:.3g} samples "
@@ -195,44 +272,163 @@ def load_study(
     )
     check_memory(memory_estimate(cfg, jobs or 1), what)
     _check_discrete_bounds(cfg, src)
-    if model is None:
-        from scara.robot import load_robot
-
-        model = load_robot()
     _check_transpose_bound(cfg, model, src)
-    check_path_feasible(cfg, model, "waypoints" in data)
+    check_path_feasible(cfg, model, bare)
     check_gains(cfg, model)
     return cfg
 
 
-def check_slotine_li_gains(lam: Any, kd: Any, b_min: Any, dt: float) -> None:
-    """The Slotine-Li loop's sampled-data stability estimate at ``dt``, with Lambda.
+def _urdf_path(override: str | Path | None, in_file: Any, src: Path) -> Path | None:
+    """The study's URDF: ``--urdf`` (relative to the current folder), else the file's
+    ``urdf`` (relative to the study file), else None (the reference SCARA)."""
+    if override is not None:
+        return Path(override)
+    if in_file is None:
+        return None
+    if not isinstance(in_file, str) or not in_file.strip():
+        raise ScenarioError(f"{src}: urdf must be a file path (a string), got {_kind(in_file)}")
+    return (src.parent / in_file).resolve()
 
-    With the model matched, ``B (ddq_r - ddq) + KD sigma = 0`` (Coriolis terms left out), and
-    ``sigma = e' + Lambda e``, ``ddq_r = ddq_d + Lambda e'``: per joint ``e'' + (KD / B_ii +
-    Lambda) e' + (KD Lambda / B_ii) e = 0``. Its effective acceleration-level gains, at the
-    smallest diagonal inertia B_ii (the largest gains), go through the robust controller's
-    check (:func:`scara.control.base.check_acceleration_gains`: the torque held over ``dt``,
-    the same margin). The controller's own check covers KD alone; this one adds Lambda, which
-    otherwise shows only as a diverging run.
 
-    Raises:
-        GainError: names the joint's effective gains and the largest stable value.
-    """
-    import numpy as np
+def _runs(raw: Any, src: Path, payload: float, reference: str) -> tuple[RunSpec, ...]:
+    """The ``[[runs]]`` entries checked (keys, types, names, controller, gains' keywords)."""
+    if not isinstance(raw, list) or not all(isinstance(r, dict) for r in raw):
+        raise ScenarioError(
+            f"{src}: runs must be a list of tables ([[runs]] entries), got {_kind(raw)}"
+        )
+    if not raw:
+        raise ScenarioError(f"{src}: runs is empty; a study needs at least one [[runs]] entry")
+    if len(raw) > MAX_RUNS:
+        raise ScenarioError(f"{src}: {len(raw)} [[runs]] entries, at most {MAX_RUNS} allowed")
+    out: list[RunSpec] = []
+    for i, entry in enumerate(raw):
+        spec = _run(entry, f"{src}: runs[{i}]", src, payload, reference)
+        if any(r.name == spec.name for r in out):
+            raise ScenarioError(f"{src}: runs[{i}]: the name {spec.name!r} is used twice")
+        out.append(spec)
+    return tuple(out)
 
-    from scara.control.base import check_acceleration_gains
 
-    lam, kd, b = (np.asarray(v, dtype=float) for v in (lam, kd, b_min))
-    with np.errstate(over="ignore", invalid="ignore"):
-        kp_eff = kd * lam / b
-        kd_eff = kd / b + lam
-    check_acceleration_gains(
-        kp_eff,
-        kd_eff,
-        dt,
-        "adaptive controller (effective gains KD Lambda / B_ii, KD / B_ii + Lambda)",
+def _run(entry: dict, where: str, src: Path, payload: float, reference: str) -> RunSpec:
+    unknown = sorted(set(entry) - set(RUN_KEYS))
+    if unknown:
+        raise ScenarioError(f"{where}: unknown key {unknown[0]!r}; allowed: {', '.join(RUN_KEYS)}")
+    for key in ("name", "controller"):
+        if key not in entry:
+            raise ScenarioError(f"{where}: the key {key!r} is missing")
+        if not isinstance(entry[key], str) or not entry[key].strip():
+            raise ScenarioError(
+                f"{where}.{key} must be a non-empty string, got {_kind(entry[key])}"
+            )
+    name = entry["name"]
+    where = f"{where} ({name})" if RUN_NAME.fullmatch(name) else where
+    if not RUN_NAME.fullmatch(name):
+        raise ScenarioError(
+            f"{where}.name {show(name)} is not usable as a file name: use letters, digits and "
+            "_ . + = - (up to 80, starting with a letter or digit)"
+        )
+    from scara.control import controller_class
+    from scara.errors import InputError
+
+    try:
+        cls = controller_class(entry["controller"], src.parent)
+    except InputError as exc:
+        raise ScenarioError(f"{where}.controller: {one_line(str(exc), 400)}") from None
+    gains = entry.get("gains", {})
+    if not isinstance(gains, dict):
+        raise ScenarioError(f"{where}.gains must be a table, got {_kind(gains)}")
+    accepted = _keywords(cls)
+    gains = dict(gains)
+    for key, value in gains.items():
+        if accepted is not None and key not in accepted:
+            raise ScenarioError(
+                f"{where}.gains: {key!r} is not a gain of {entry['controller']!r}; its gains: "
+                f"{', '.join(accepted) or 'none'}"
+            )
+        gains[key] = _gain(value, f"{where}.gains.{key}")
+    ref = entry.get("reference")
+    if cls.reference_kind == "joint":
+        ref = reference if ref is None else ref
+        if not isinstance(ref, str) or ref not in SCHEMES:
+            raise ScenarioError(
+                f"{where}.reference must be one of {', '.join(SCHEMES)}, got {_kind(ref)}"
+            )
+    elif ref is not None:
+        raise ScenarioError(
+            f"{where}.reference: the {entry['controller']!r} controller tracks the path itself, "
+            "not a CLIK result; remove the key"
+        )
+    load = payload
+    if "payload" in entry:
+        load = number(entry["payload"], f"{where}.payload", nonnegative=True)
+        if load > MAX_PAYLOAD:
+            raise ScenarioError(f"{where}.payload = {load:g} kg is above {MAX_PAYLOAD:g} kg")
+    dist = None
+    if "disturbance" in entry:
+        d = entry["disturbance"]
+        if not isinstance(d, list) or not d:
+            raise ScenarioError(
+                f"{where}.disturbance must be a list of numbers (one per joint), got {_kind(d)}"
+            )
+        dist = tuple(number(v, f"{where}.disturbance[{j}]") for j, v in enumerate(d))
+    sweep = None
+    if "sweep" in entry:
+        sweep = _sweep(entry["sweep"], f"{where}.sweep", accepted, entry["controller"])
+    return RunSpec(
+        name=name,
+        controller=entry["controller"],
+        gains=gains,
+        reference=ref if cls.reference_kind == "joint" else None,
+        payload=float(load),
+        disturbance=dist,
+        sweep=sweep,
+        search_path=str(src.parent.resolve()),
     )
+
+
+def _keywords(cls: type) -> list[str] | None:
+    """The keyword arguments of ``cls(model, ...)``: its gains (None: it takes ``**kwargs``)."""
+    try:
+        params = list(inspect.signature(cls.__init__).parameters.values())[2:]  # self, model
+    except (TypeError, ValueError):  # pragma: no cover - a C-implemented __init__
+        return None
+    if any(p.kind is p.VAR_KEYWORD for p in params):
+        return None
+    return [p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+
+
+def _gain(value: Any, where: str) -> float | list[float]:
+    """A gain: a finite number, or a non-empty list of them (one per joint or axis)."""
+    if isinstance(value, list):
+        if not value:
+            raise ScenarioError(f"{where} must be a number or a non-empty list of numbers")
+        if len(value) > 1000:
+            raise ScenarioError(f"{where} has {len(value)} entries, at most 1000 allowed")
+        return [number(v, f"{where}[{j}]") for j, v in enumerate(value)]
+    return number(value, where)
+
+
+def _sweep(value: Any, where: str, accepted: list[str] | None, ctrl: str) -> tuple:
+    if not isinstance(value, dict) or len(value) != 1:
+        raise ScenarioError(
+            f"{where} must be a table with one gain and its values, e.g. {{ p = [1, 5, 20] }}, "
+            f"got {_kind(value)}"
+        )
+    ((key, values),) = value.items()
+    if accepted is not None and key not in accepted:
+        raise ScenarioError(f"{where}: {key!r} is not a gain of {ctrl!r}")
+    if not isinstance(values, list) or not values:
+        raise ScenarioError(
+            f"{where}.{key} must be a non-empty list of numbers, got {_kind(values)}"
+        )
+    if len(values) > 100:
+        raise ScenarioError(f"{where}.{key} has {len(values)} values, at most 100 allowed")
+    nums = [number(v, f"{where}.{key}[{j}]") for j, v in enumerate(values)]
+    labels = [f"{v:g}" for v in nums]
+    dup = sorted({v for v in labels if labels.count(v) > 1})
+    if dup:
+        raise ScenarioError(f"{where}.{key} repeats the value(s) {dup}")
+    return (key, tuple(nums))
 
 
 def check_path_feasible(cfg: StudyConfig, model: Any, bare: bool = False) -> None:
@@ -278,54 +474,50 @@ def _check_transpose_bound(cfg: StudyConfig, model: Any, src: Path) -> None:
 
 
 def check_gains(cfg: StudyConfig, model: Any) -> None:
-    """Build every controller of the study on ``model`` and run its gain checks at ``cfg.dt``.
+    """Build every run's controller on ``model`` and run its gain checks at ``cfg.dt``.
 
-    Each controller is constructed with the study's gains and prepared on a two-sample grid
-    (a resting joint reference, or the path), which runs the same checks as the study's
-    runs do at their start (ranges, Routh-Hurwitz, sampled-data stability at ``dt``),
-    without simulating anything.
+    Each controller is constructed with the run's gains (and those of its sweep) and
+    prepared on a two-sample grid (a resting joint reference, or the path), which runs the
+    same checks as the study's runs do at their start (ranges, Routh-Hurwitz, sampled-data
+    stability at ``dt``), without simulating anything.
 
     Raises:
-        ScenarioError: names the table (``control.robust``) and the run.
+        ScenarioError: names the run (``runs[2] (adaptive)``).
     """
     import numpy as np
 
-    from scara import study_runs
     from scara.clik import ClikResult
-    from scara.control import AdaptiveController, OperationalSpaceController, RobustController
     from scara.trajectory import load as load_trajectory
 
+    nv = int(model.model.nv)
     t = np.array([0.0, cfg.dt])
-    rest = np.zeros((2, int(model.model.nv)))
-    pose = np.zeros((2, 4))
-    ref = ClikResult(
-        scheme=cfg.reference_scheme,
-        t=t,
-        q=rest,
-        dq=rest,
-        ddq=rest,
-        x=pose,
-        x_ref=pose,
-        manipulability=np.zeros(2),
-        manipulability_reduced=np.zeros(2),
-    )
+    rest, pose = np.zeros((2, nv)), np.zeros((2, 4))
+    ref = ClikResult(scheme=cfg.reference_scheme, t=t, q=rest, dq=rest, ddq=rest, x=pose,
+                     x_ref=pose, manipulability=np.zeros(2),
+                     manipulability_reduced=np.zeros(2))  # fmt: skip
     traj = load_trajectory(cfg.path_file)
-    classes = {
-        "robust": RobustController,
-        "adaptive": AdaptiveController,
-        "operational_space": OperationalSpaceController,
-    }
-    for _, args in study_runs.control_tasks(cfg, sweep=True).values():
-        name, kind, kwargs = args
-        try:
-            ctrl = classes[kind](model, **kwargs)
-            ctrl.prepare(traj if kind == "operational_space" else ref, t)
-            if kind == "adaptive":
-                check_slotine_li_gains(ctrl.lam, ctrl.kd, ctrl.b_min, cfg.dt)
-        except ScaraError as exc:
-            raise ScenarioError(
-                f"{cfg.source}: control.{kind} (run {name}): {one_line(str(exc), 400)}"
-            ) from None
+    index = {r.name: i for i, r in enumerate(cfg.runs)}
+    for run in cfg.runs:
+        for spec in (run, *run.sweep_runs().values()):
+            where = f"{cfg.source}: runs[{index[run.name]}] ({run.name})"
+            if spec is not run:
+                where += f" with {spec.name}"
+            if spec.disturbance is not None and len(spec.disturbance) != nv:
+                raise ScenarioError(
+                    f"{where}.disturbance has {len(spec.disturbance)} values; the arm has "
+                    f"{nv} joints"
+                )
+            cls = spec.controller_class()
+            try:
+                ctrl = cls(model, **spec.gains)
+                ctrl.prepare(ref if cls.reference_kind == "joint" else traj, t)
+            except ScaraError as exc:
+                raise ScenarioError(f"{where}: {one_line(str(exc), 400)}") from None
+            except Exception as exc:  # a plug-in's own bug, named as such
+                raise ScenarioError(
+                    f"{where}: the controller {spec.controller!r} failed to start: "
+                    f"{type(exc).__name__}: {one_line(str(exc), 300)}"
+                ) from None
 
 
 def _path_duration(path_file: Path, src: Path, bare: bool) -> float:
@@ -339,10 +531,6 @@ def _path_duration(path_file: Path, src: Path, bare: bool) -> float:
         if bare:
             raise ScenarioError(msg) from None
         raise ScenarioError(f"{src}: study.path: {msg}") from None
-
-
-def _floats(table: dict[str, Any]) -> dict[str, Any]:
-    return {k: [float(x) for x in v] if isinstance(v, list) else v for k, v in table.items()}
 
 
 def _check_discrete_bounds(cfg: StudyConfig, src: Path) -> None:
@@ -380,8 +568,14 @@ def _checked(value: Any, default: Any, key: str, src: Path) -> Any:
         unknown = sorted(set(value) - set(default))
         if unknown:
             name = f"{key}.{unknown[0]}" if key else unknown[0]
-            allowed = ", ".join(sorted(default))
-            raise ScenarioError(f"{src}: unknown key {name!r}; allowed here: {allowed}")
+            allowed = ", ".join(sorted([*default, *([] if key else ["runs", "urdf"])]))
+            hint = ""
+            if key == "control" and isinstance(value[unknown[0]], dict):
+                hint = (
+                    " (a controller's gains are in the [[runs]] entries: see "
+                    "scenarios/seed_study.toml)"
+                )
+            raise ScenarioError(f"{src}: unknown key {name!r}; allowed here: {allowed}{hint}")
         out = copy.deepcopy(default)
         for k, v in value.items():
             out[k] = _checked(v, default[k], f"{key}.{k}" if key else k, src)

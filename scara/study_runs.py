@@ -2,13 +2,17 @@
 
 The CLIK schemes are independent of each other, and so are the controller runs once the
 joint reference exists; each is a deterministic function of the scenario, so running them
-in parallel changes no result. Workers load the robot and the path themselves (fork start
-method where available) and send back the result objects.
+in parallel changes no result. Each worker receives a small picklable description of
+its run (:class:`ClikTask`, :class:`ControlTask`: the URDF path, the trajectory file, the
+run's entry, the joint reference's run file), builds the robots from the files once per
+process, and sends back the result object. The fork start method is used where available,
+after a warm-up that loads the compiled laws once.
 """
 
 from __future__ import annotations
 
 import ctypes
+import functools
 import importlib
 import multiprocessing
 import os
@@ -20,65 +24,115 @@ import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from scara import clik
-from scara.control import (
-    AdaptiveController,
-    Controller,
-    OperationalSpaceController,
-    RobustController,
-)
 from scara.errors import ScaraError
-from scara.robot import load_robot
-from scara.simulation import simulate
+from scara.study_config import RunSpec
 from scara.trajectory import load as load_trajectory
 
-_CTX: dict[str, Any] = {}
-_WARM = False  # the kernels are loaded in this process (see _warm_up)
+_WARM = False  # the kernels are loaded in this process (see warm_up)
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
-def _init(path_file: str, payload: float, dt: float, ref: clik.ClikResult | None) -> None:
-    _CTX.update(
-        model=load_robot(),
-        plant=load_robot(payload=payload),
-        traj=load_trajectory(path_file),
-        dt=dt,
-        ref=ref,
-    )
+@dataclass(frozen=True)
+class ClikTask:
+    """One CLIK run, as a worker receives it: the files and the scheme's gains."""
+
+    urdf: str | None  # None: the reference SCARA
+    trajectory: str
+    dt: float
+    scheme: str
+    gains: dict[str, Any]
+
+    def __call__(self) -> clik.ClikResult:
+        model = _robot(self.urdf, 0.0)
+        return clik.solve(model, _trajectory(self.trajectory), self.scheme, dt=self.dt,
+                          **self.gains)  # fmt: skip
 
 
-def _clik(scheme: str, gains: dict[str, Any]) -> clik.ClikResult:
-    return clik.solve(_CTX["model"], _CTX["traj"], scheme, dt=_CTX["dt"], **gains)
+@dataclass(frozen=True)
+class ControlTask:
+    """One controller run, as a worker receives it: the files (URDF, path, and the joint
+    reference's run file for a joint-space controller) and the run's entry."""
+
+    urdf: str | None
+    trajectory: str
+    dt: float
+    run: RunSpec
+    reference_file: str | None = None  # a ClikResult .npz (joint-space controllers)
+
+    def __call__(self) -> Any:
+        from scara.simulation import simulate
+
+        run = self.run
+        cls = run.controller_class()
+        model, plant = _robot(self.urdf, 0.0), _robot(self.urdf, run.payload)
+        ctrl = cls(model, **run.gains)
+        if cls.reference_kind == "joint":
+            if self.reference_file is None:
+                raise ScaraError(f"run {run.name!r}: a joint-space controller needs a reference")
+            ref: object = _reference(self.reference_file)
+        else:
+            ref = _trajectory(self.trajectory)
+        dist = None if run.disturbance is None else np.array(run.disturbance)
+        return simulate(plant, ctrl, ref, dt=self.dt, progress=False, name=run.name,
+                        disturbance=dist)  # fmt: skip
 
 
-def _control(name: str, kind: str, kwargs: dict[str, Any]):
-    model = _CTX["model"]
-    ctrl: Controller
-    if kind == "robust":
-        ctrl, ref = RobustController(model, **kwargs), _CTX["ref"]
-    elif kind == "adaptive":
-        ctrl, ref = AdaptiveController(model, **kwargs), _CTX["ref"]
-    else:
-        ctrl, ref = OperationalSpaceController(model, **kwargs), _CTX["traj"]
-    return simulate(_CTX["plant"], ctrl, ref, dt=_CTX["dt"], progress=False, name=name)
+@functools.lru_cache(maxsize=8)
+def _robot(urdf: str | None, payload: float):
+    """The Robot of ``urdf`` with ``payload``, built once per process (and per study)."""
+    from scara.robot import load_robot
+
+    return load_robot(urdf, payload=payload)
 
 
-def _warm_up(path_file: str, payload: float, dt: float, ref: clik.ClikResult | None) -> None:
-    """Load the compiled laws and kernels here, before forking: the workers inherit
-    them instead of each loading Numba's cache (a few tenths of a second per process)."""
+@functools.lru_cache(maxsize=4)
+def _trajectory(path: str):
+    return load_trajectory(path)
+
+
+@functools.lru_cache(maxsize=8)
+def _reference(path: str) -> clik.ClikResult:
+    return clik.ClikResult.load(path)
+
+
+def _clear_caches() -> None:
+    for cached in (_robot, _trajectory, _reference):
+        cached.cache_clear()
+
+
+def warm_up(tasks: dict[str, Callable[[], Any]]) -> None:
+    """Load the compiled laws and kernels here, before forking: the workers inherit them
+    instead of each loading Numba's cache (a few tenths of a second per process). Runs each
+    task's scheme or controller for two or three steps."""
     global _WARM
-    model, plant, traj = load_robot(), load_robot(payload=payload), load_trajectory(path_file)
-    for scheme in clik.SCHEMES:
-        short = clik.solve(model, traj, scheme, dt=dt, duration=3 * dt)
-    runs: list[tuple[Controller, object]] = [
-        (RobustController(model), short),
-        (AdaptiveController(model), short),
-        (OperationalSpaceController(model), traj),
-    ]
-    for ctrl, reference in runs:
-        simulate(plant, ctrl, reference, dt=dt, duration=2 * dt, progress=False)
+    seen: set[object] = set()
+    for task in tasks.values():
+        if isinstance(task, ClikTask) and task.scheme not in seen:
+            seen.add(task.scheme)
+            traj = _trajectory(task.trajectory)
+            clik.solve(_robot(task.urdf, 0.0), traj, task.scheme, dt=task.dt,
+                       duration=3 * task.dt, **task.gains)  # fmt: skip
+        elif isinstance(task, ControlTask) and task.run.controller not in seen:
+            from scara.simulation import simulate
+
+            seen.add(task.run.controller)
+            cls = task.run.controller_class()
+            model, plant = _robot(task.urdf, 0.0), _robot(task.urdf, task.run.payload)
+            if cls.reference_kind == "joint":
+                if task.reference_file is None:
+                    continue
+                ref: object = _reference(task.reference_file)
+            else:
+                ref = _trajectory(task.trajectory)
+            simulate(plant, cls(model, **task.run.gains), ref, dt=task.dt,
+                     duration=2 * task.dt, progress=False)  # fmt: skip
     _WARM = True
 
 
@@ -90,42 +144,42 @@ def default_jobs() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def run_all(
-    tasks: dict[str, tuple[Callable, tuple]],
-    init_args: tuple,
-    jobs: int,
-) -> dict[str, Any]:
-    """Run ``{name: (function, args)}`` on ``jobs`` processes (in this process for 1).
+def run_all(tasks: dict[str, Callable[[], Any]], jobs: int) -> dict[str, Any]:
+    """Run ``{name: task}`` (picklable callables without arguments, such as
+    :class:`ClikTask` and :class:`ControlTask`) on ``jobs`` processes (in this process for 1).
 
     An error in a run is raised here with the run's name in front of its message (same
     exception class); the other runs are cancelled and the workers stopped. Workers ignore
     SIGINT (the parent handles it and stops them) and die with their parent.
     """
-    if jobs <= 1 or len(tasks) <= 1:
-        _init(*init_args)
-        try:
+    try:
+        if jobs <= 1 or len(tasks) <= 1:
             results = {}
-            for name, (fn, args) in tasks.items():
+            for name, task in tasks.items():
                 try:
-                    results[name] = fn(*args)
+                    results[name] = task()
                 except Exception as exc:
                     raise _named(name, exc) from exc
             return results
-        finally:
-            _CTX.clear()
+        return _run_pool(tasks, jobs)
+    finally:
+        _clear_caches()
+
+
+def _run_pool(tasks: dict[str, Callable[[], Any]], jobs: int) -> dict[str, Any]:
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     if ctx.get_start_method() == "fork" and not _WARM:
-        _warm_up(*init_args)
+        warm_up(tasks)
     pool = ProcessPoolExecutor(
         min(jobs, len(tasks)),
         mp_context=ctx,
         initializer=_worker_init,
-        initargs=(os.getpid(), *init_args),
+        initargs=(os.getpid(),),
     )
     ok = False
     try:
-        futures = {pool.submit(_call, fn, args): name for name, (fn, args) in tasks.items()}
+        futures = {pool.submit(_call, task): name for name, task in tasks.items()}
         done = {}
         for future in as_completed(futures):  # the first error stops everything at once
             name = futures[future]
@@ -160,10 +214,10 @@ class _Carried(Exception):
             return ScaraError(f"{qualname}: {message}")
 
 
-def _call(fn: Callable, args: tuple) -> Any:
+def _call(task: Callable[[], Any]) -> Any:
     """Run one task in a worker; an exception goes back to the parent intact."""
     try:
-        return fn(*args)
+        return task()
     except Exception as exc:
         try:
             pickle.loads(pickle.dumps(exc))
@@ -218,14 +272,13 @@ def _stop(pool: ProcessPoolExecutor, ok: bool) -> None:
             p.join(1.0)
 
 
-def _worker_init(parent: int, *init_args: Any) -> None:
-    """Pool initializer: die with the parent, leave SIGINT to it, then load the robot."""
+def _worker_init(parent: int) -> None:
+    """Pool initializer: die with the parent, leave SIGINT to it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if hasattr(signal, "SIGHUP"):
         signal.signal(signal.SIGHUP, signal.SIG_DFL)
     _die_with_parent(parent)
-    _init(*init_args)
 
 
 def _die_with_parent(parent: int) -> None:
@@ -249,32 +302,22 @@ def _watch_parent(parent: int) -> None:
             os._exit(1)
 
 
-def clik_tasks(cfg) -> dict[str, tuple[Callable, tuple]]:
-    return {s: (_clik, (s, cfg.clik[s])) for s in clik.SCHEMES}
+def clik_tasks(cfg) -> dict[str, ClikTask]:
+    """The study's CLIK runs, one per scheme of :data:`scara.clik.SCHEMES`."""
+    urdf = None if cfg.urdf is None else str(cfg.urdf)
+    return {
+        s: ClikTask(urdf, str(cfg.path_file), cfg.dt, s, dict(cfg.clik[s])) for s in clik.SCHEMES
+    }
 
 
-def control_tasks(cfg, sweep: bool) -> dict[str, tuple[Callable, tuple]]:
-    """The study's controller runs, and with ``sweep`` the extra runs of the P sweep."""
-    rb = {k: cfg.robust[k] for k in ("kp", "kd", "rho", "p")}
-    tasks: dict[str, tuple[Callable, tuple]] = {}
-    for eps in cfg.robust["eps"]:
-        tasks[f"robust_eps_{eps:g}"] = (
-            _control,
-            (f"robust_eps_{eps:g}", "robust", {**rb, "eps": eps}),
-        )
-    tasks["adaptive"] = (_control, ("adaptive", "adaptive", dict(cfg.adaptive)))
-    osc = cfg.operational_space
-    for name, ki in (("operational_space_integral", osc["ki"]), ("operational_space_plain", 0.0)):
-        tasks[name] = (
-            _control,
-            (name, "operational_space", {"kp": osc["kp"], "kd": osc["kd"], "ki": ki}),
-        )
-    if sweep:
-        eps0 = cfg.robust["eps"][0]
-        for p in cfg.robust["p_sweep"]:
-            if float(p) != float(cfg.robust["p"]):
-                tasks[f"sweep_p_{p:g}"] = (
-                    _control,
-                    (f"p = {p:g}", "robust", {**rb, "p": float(p), "eps": eps0}),
-                )
+def control_tasks(cfg, sweep: bool, clik_dir: Path | None = None) -> dict[str, ControlTask]:
+    """The study's controller runs (with ``sweep`` also its sweeps'), their joint references
+    read from ``clik_dir/<scheme>.npz`` (the CLIK stage's run files)."""
+    urdf = None if cfg.urdf is None else str(cfg.urdf)
+    tasks = {}
+    for run in cfg.all_runs(sweep):
+        ref = None
+        if run.reference is not None and clik_dir is not None:
+            ref = str(clik_dir / f"{run.reference}.npz")
+        tasks[run.name] = ControlTask(urdf, str(cfg.path_file), cfg.dt, run, ref)
     return tasks

@@ -14,7 +14,9 @@ import numpy as np
 import pytest
 
 from scara.control.adaptive import SLOTINE_LI_ROWS, slotine_li_references, slotine_li_update
+from scara.control.computed_torque import computed_torque_acceleration
 from scara.control.operational_space import law_constants, operational_space_acceleration
+from scara.control.pd_gravity import pd_gravity_torque
 from scara.control.robust import robust_acceleration
 from scara.dynamics import POLAR_C
 
@@ -43,9 +45,10 @@ def test_robust_acceleration_is_the_robust_law(seed, inside) -> None:
     z = DtQ @ np.r_[e, de]
     eps = 10.0 * np.linalg.norm(z) if inside else 0.01 * np.linalg.norm(z)
     w = rho * z / (eps if inside else np.linalg.norm(z))
-    y = np.empty(n)
-    w_norm = robust_acceleration(k, R, q, dq, DtQ, kp, kd, rho, eps, y)
+    y, z_out = np.empty(n), np.empty(n)
+    w_norm = robust_acceleration(k, R, q, dq, DtQ, kp, kd, rho, eps, z_out, y)
     assert rel_err(y, R[k, 2 * n :] + kd * de + kp * e + w) < 1e-12
+    assert rel_err(z_out, z) < 1e-12
     assert w_norm == pytest.approx(np.linalg.norm(w), rel=1e-12)
 
 
@@ -141,3 +144,31 @@ def test_operational_space_acceleration_stops_at_the_singularity() -> None:
     assert s == pytest.approx(4e-6, rel=1e-12)
     np.testing.assert_array_equal(y, 7.0)
     np.testing.assert_array_equal(integral, 1.0)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_computed_torque_acceleration_is_the_inverse_dynamics_pd_law(seed) -> None:
+    """y = ddq_d + KD (dq_d - dq) + KP (q_d - q) (Siciliano eq. 8.57)."""
+    rng = np.random.default_rng(seed)
+    n, k = 4, 2
+    R = rng.normal(size=(5, 3 * n))
+    q, dq = rng.normal(size=n), rng.normal(size=n)
+    kp, kd = rng.uniform(1, 100, size=n), rng.uniform(1, 100, size=n)
+    y = np.full(n, np.nan)
+    computed_torque_acceleration(k, R, q, dq, kp, kd, y)
+    expected = R[k, 2 * n :] + np.diag(kd) @ (R[k, n : 2 * n] - dq) + np.diag(kp) @ (R[k, :n] - q)
+    assert rel_err(y, expected) < 1e-12
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_pd_gravity_torque_is_the_pd_law_plus_gravity(seed) -> None:
+    """u = KP (q_d - q) + KD (dq_d - dq) + g (Siciliano eq. 8.51 along a trajectory)."""
+    rng = np.random.default_rng(seed)
+    n, k = 4, 1
+    R = rng.normal(size=(3, 2 * n))
+    q, dq, g = rng.normal(size=n), rng.normal(size=n), rng.normal(size=n) * 50
+    kp, kd = rng.uniform(10, 3000, size=n), rng.uniform(1, 300, size=n)
+    tau = np.full(n, np.nan)
+    pd_gravity_torque(k, R, q, dq, kp, kd, g, tau)
+    expected = np.diag(kp) @ (R[k, :n] - q) + np.diag(kd) @ (R[k, n:] - dq) + g
+    assert rel_err(tau, expected) < 1e-12

@@ -1313,33 +1313,69 @@ def _one_line_cli(argv: list[str], capfd) -> str:
 
 # --- item 8: the study file ----------------------------------------------------------------------
 
+
+def _run(controller: str, gains: str = "", extra: str = "") -> str:
+    """A study file's one [[runs]] entry named "r" (TOML)."""
+    text = f'[[runs]]\nname = "r"\ncontroller = "{controller}"\n'
+    text += f"gains = {{ {gains} }}\n" if gains else ""
+    return text + (extra + "\n" if extra else "")
+
+
 STUDY_CASES = [
     # (TOML text of the study file, key the message must name)
-    ('[control.robust]\nkp = "50"', "control.robust.kp"),
+    (_run("robust", 'kp = "50"'), r"runs\[0\] \(r\).gains.kp"),
     (
         "[kinematics]\nellipsoid_th2_deg = [90.0, 0.0]",
         r"kinematics.ellipsoid_th2_deg\[1\] = 0 deg is a singular",
     ),
     ("[kinematics]\nellipsoid_th2_deg = [180.0]", r"kinematics.ellipsoid_th2_deg\[0\] = 180 deg"),
-    ("[control.robust]\nkp = [50, 60]", "control.robust.kp"),
-    ("[control.robust]\nkp = { value = 50 }", "control.robust.kp"),
-    ("[control.robust]\nkp = true", "control.robust.kp"),
-    ("[control.robust]\neps = 0.005", "control.robust.eps"),
-    ('[control.robust]\neps = [0.005, "0.001"]', r"control.robust.eps\[1\]"),
-    ("[control.robust]\neps = [0.005, [0.001]]", r"control.robust.eps\[1\]"),
-    ("[control.robust]\neps = []", "control.robust.eps"),
-    ("[control.robust]\neps = [0.005, 0.005]", "control.robust.eps"),
-    ("[control.robust]\nrho = -1.0", "control.robust.rho"),
-    ("[control.robust]\nkq = 1.0", "control.robust.kq"),
+    (_run("robust", "kp = [50, 60]"), r"runs\[0\] \(r\): gain KP must be .* \(4,\)"),
+    (_run("robust", "kp = { value = 50 }"), r"runs\[0\] \(r\).gains.kp"),
+    (_run("robust", "kp = true"), r"runs\[0\] \(r\).gains.kp"),
+    (_run("robust", 'eps = [0.005, "0.001"]'), r"runs\[0\] \(r\).gains.eps\[1\]"),
+    (_run("robust", "eps = [0.005, [0.001]]"), r"runs\[0\] \(r\).gains.eps\[1\]"),
+    (_run("robust", "eps = []"), r"runs\[0\] \(r\).gains.eps"),
+    (_run("robust", "eps = [0.005, 0.001]"), r"runs\[0\] \(r\): .*eps"),
+    (_run("robust", "rho = -1.0"), r"runs\[0\] \(r\): rho must be >= 0"),
+    (_run("robust", "kq = 1.0"), r"runs\[0\] \(r\).gains: 'kq' is not a gain of 'robust'"),
+    (_run("robust", "eps = 1e-9"), r"runs\[0\] \(r\): robust controller \(eps = 1e-09\)"),
+    (_run("robust", "", "sweep = { q = [1.0] }"), r"runs\[0\] \(r\).sweep: 'q' is not a gain"),
+    (_run("robust", "", "sweep = { p = [] }"), r"runs\[0\] \(r\).sweep.p must be a non-empty"),
+    (_run("robust", "", "sweep = { p = [1.0, 1.0] }"), r"sweep.p repeats the value\(s\) \['1'\]"),
+    (_run("robust", "", "sweep = { p = [1.0], eps = [0.1] }"), r"runs\[0\] \(r\).sweep must be"),
+    (_run("robust", "", "sweep = { p = [5.0, 0.0] }"), r"runs\[0\] \(r\) with p = 0: gain P"),
+    (_run("robust", "", "payload = -1.0"), r"runs\[0\] \(r\).payload"),
+    (_run("robust", "", "payload = 1e7"), r"runs\[0\] \(r\).payload = 1e\+07 kg is above"),
+    (_run("robust", "", "disturbance = [0.0, 1.0]"), r"disturbance has 2 values; the arm has 4"),
+    (_run("robust", "", 'disturbance = "x"'), r"runs\[0\] \(r\).disturbance must be a list"),
+    (_run("robust", "", 'reference = "euler"'), r"runs\[0\] \(r\).reference must be one of"),
+    (_run("operational_space", "", 'reference = "inverse"'), r"tracks the path itself"),
+    (_run("nope"), r"runs\[0\] \(r\).controller: unknown controller 'nope'; known: robust, "),
+    (_run("nope.module:Class"), r"runs\[0\] \(r\).controller: .*cannot import 'nope.module'"),
+    (_run("os:getcwd"), r"is not a subclass of scara.control.Controller"),
+    (_run("scara.control:Controller"), r"is abstract"),
+    (_run("robust", "", "colour = 1"), r"runs\[0\]: unknown key 'colour'; allowed: name, "),
+    ('[[runs]]\nname = "r"', r"runs\[0\]: the key 'controller' is missing"),
+    ('[[runs]]\ncontroller = "robust"', r"runs\[0\]: the key 'name' is missing"),
+    ('[[runs]]\nname = "../x"\ncontroller = "robust"', r"runs\[0\].name '../x' is not usable"),
+    ('[[runs]]\nname = 3\ncontroller = "robust"', r"runs\[0\].name must be a non-empty string"),
+    (_run("robust") + "\n" + _run("adaptive"), r"runs\[1\]: the name 'r' is used twice"),
+    ("runs = []", r"runs is empty"),
+    ("runs = 3", r"runs must be a list of tables"),
+    ("runs = [1, 2]", r"runs must be a list of tables"),
+    ("urdf = 3", r"urdf must be a file path"),
+    ("[control.robust]\nkp = 1.0", r"unknown key 'control.robust'.*in the \[\[runs\]\] entries"),
     ("[control]\nrobust = 3", "control.robust"),
     ('[control]\nreference = "euler"', "control.reference"),
     ("[control]\nreference = 2", "control.reference"),
-    ("[control.adaptive]\nkd = 1979-05-27", "control.adaptive.kd"),
-    ("[control.adaptive]\ngamma = 0.0", "control.adaptive.gamma"),
-    ("[control.operational_space]\nki = 1e9", "control.operational_space"),
-    ("[control.operational_space]\nkd = 1e6", r"control.operational_space \(run"),
-    ("[control.robust]\neps = [1e-9]", r"control.robust \(run robust_eps_1e-09\)"),
-    ("[control.adaptive]\nkd = 1e7", r"control.adaptive \(run adaptive\)"),
+    (_run("adaptive", "kd = 1979-05-27"), r"runs\[0\] \(r\).gains.kd"),
+    (_run("adaptive", "gamma = 0.0"), r"runs\[0\] \(r\): gain K_pi\^-1 must be > 0"),
+    (_run("operational_space", "ki = 1e9"), r"runs\[0\] \(r\): KI must be < KP KD"),
+    (_run("operational_space", "kd = 1e6"), r"runs\[0\] \(r\): operational-space controller"),
+    (_run("adaptive", "kd = 1e7"), r"runs\[0\] \(r\): adaptive controller: KD = 1e\+07"),
+    (_run("computed_torque", "kd = 1e6"), r"runs\[0\] \(r\): computed-torque controller"),
+    (_run("pd_gravity", "kd = 1e6"), r"runs\[0\] \(r\): PD with gravity compensation"),
+    (_run("pd_gravity", "kp = -1.0"), r"runs\[0\] \(r\): gain KP must be > 0"),
     ("[clik.inverse]\nK = { a = 1 }", "clik.inverse.K"),
     ("[clik.inverse]\nK = 1e6", "clik.inverse.K"),
     ("[clik.inverse]\nK = " + "9" * 400, "clik.inverse.K"),
@@ -1365,7 +1401,7 @@ STUDY_CASES = [
     ('[study]\npath = "missing.toml"', "study.path"),
     ("[bogus]\nx = 1", "bogus"),
     ("study = 3", "study"),
-    ("[control.robust.kp]\nx = [1, { y = 2 }]", "control.robust.kp"),
+    ("[control.robust.kp]\nx = [1, { y = 2 }]", "control.robust"),
 ]
 
 
@@ -1381,8 +1417,14 @@ def test_study_file_fault_names_the_key(seed_dir: Path, tmp_path: Path, text: st
 
 def test_unknown_key_lists_the_allowed_ones(seed_dir: Path) -> None:
     bad = seed_dir / "unknown.toml"
-    bad.write_text("[control.robust]\nkq = 1.0\n")
-    with pytest.raises(ScenarioError, match=r"allowed here: eps, kd, kp, p, p_sweep, rho"):
+    bad.write_text("[control]\nkq = 1.0\n")
+    with pytest.raises(ScenarioError, match=r"'control.kq'; allowed here: reference$"):
+        load_study(bad)
+    bad.write_text("[studdy]\nkq = 1.0\n")
+    with pytest.raises(ScenarioError, match=r"allowed here: clik, control, kinematics, runs, "):
+        load_study(bad)
+    bad.write_text(_run("robust", "kq = 1.0"))
+    with pytest.raises(ScenarioError, match=r"its gains: kp, kd, rho, eps, p$"):
         load_study(bad)
 
 
@@ -1407,8 +1449,10 @@ def test_memory_estimate_is_counted_per_sample_and_per_job() -> None:
     cfg = load_study()  # the seed: 60 s at 1 ms
     assert cfg.n_samples == 60001
     one, two = memory_estimate(cfg, 1), memory_estimate(cfg, 2)
-    # at least the floats the study keeps: 4 CLIK results of 23 columns, 8 control runs of 29
-    assert one >= 8 * cfg.n_samples * (4 * 23 + 8 * 29)
+    # at least the floats the study keeps: 4 CLIK results of 23 columns, 10 control runs of 29
+    # (8 runs and the 2 extra runs of the P sweep)
+    assert len(cfg.control_runs()) == 10
+    assert one >= 8 * cfg.n_samples * (4 * 23 + 10 * 29)
     assert two > one
     assert one < 1e9  # the seed study itself fits anywhere
 
@@ -1781,7 +1825,7 @@ def test_write_json_refuses_what_is_not_json_data(tmp_path: Path) -> None:
 # --- the CLI: exit status 2, one line, no traceback -----------------------------------------------
 
 CLI_STUDY = [
-    ('[control.robust]\nkp = "50"', "control.robust.kp"),
+    (_run("robust", 'kp = "50"'), r"runs\[0\] \(r\).gains.kp"),
     ("[study]\ndt = 1e-12", "study.dt"),
     ('[study]\npath = "huge.toml"', "would need about"),
     ('[study]\npath = "pi0.toml"', "divides by zero"),
@@ -2024,9 +2068,9 @@ PATH_CASES = [
     ),  # fmt: skip
     (SHORT_PATH, "[clik.transpose]\nK = 1e9", r"clik.transpose.K: gain K = 1e\+09 is beyond"),
     (SHORT_PATH, "[clik.transpose]\nK = 1e308", r"clik.transpose.K"),
-    (SHORT_PATH, "[control.adaptive]\nlam = 1e6", r"control.adaptive \(run adaptive\).*Lambda"),
-    (SHORT_PATH, "[control.adaptive]\nlam = 1e308", r"control.adaptive \(run adaptive\)"),
-    (SHORT_PATH, "[control.adaptive]\nlam = 1000.0", r"control.adaptive \(run adaptive\)"),
+    (SHORT_PATH, _run("adaptive", "lam = 1e6"), r"runs\[0\] \(r\): adaptive .*Lambda"),
+    (SHORT_PATH, _run("adaptive", "lam = 1e308"), r"runs\[0\] \(r\): adaptive controller"),
+    (SHORT_PATH, _run("adaptive", "lam = 1000.0"), r"runs\[0\] \(r\): adaptive controller"),
 ]
 
 
@@ -2063,18 +2107,30 @@ def test_cli_study_refuses_them_before_the_first_progress_line(
     assert "[1/" not in err and not out.exists()
 
 
+def _rest_reference() -> clik.ClikResult:
+    """A two-sample joint reference at rest (t = 0, 1 ms)."""
+    z, p = np.zeros((2, 4)), np.zeros((2, 4))
+    return clik.ClikResult(scheme="second_order", t=np.array([0.0, 1e-3]), q=z, dq=z, ddq=z,
+                           x=p, x_ref=p, manipulability=np.zeros(2),
+                           manipulability_reduced=np.zeros(2))  # fmt: skip
+
+
 def test_slotine_li_bound_matches_where_the_sampled_loop_diverges(tmp_path) -> None:
     """The estimate puts the edge at Lambda = 1000.6 for the seed arm at 1 ms (measured: a
     run at 1000 tracks, one at 1200 diverges); with the 1.25x margin 600 is the largest
     accepted. The seed's Lambda = 1 is far inside."""
-    from scara.study_config import check_slotine_li_gains
+    from scara.control.adaptive import check_slotine_li_gains
 
     b = AdaptiveController(scara.load_robot()).b_min
     check_slotine_li_gains(600.0, 1250.0, b, 1e-3)
     with pytest.raises(GainError, match="on axis 4"):
         check_slotine_li_gains(601.0, 1250.0, b, 1e-3)
-    study = _path_study(tmp_path, SHORT_PATH, "[control.adaptive]\nlam = 500.0")
-    assert load_study(study).adaptive["lam"] == 500.0
+    study = _path_study(tmp_path, SHORT_PATH, _run("adaptive", "lam = 500.0"))
+    assert load_study(study).runs[0].gains["lam"] == 500.0
+    with pytest.raises(GainError, match=r"adaptive controller \(effective gains.*on axis 4"):
+        AdaptiveController(scara.load_robot(), lam=601.0).prepare(
+            _rest_reference(), np.array([0, 1e-3])
+        )
 
 
 @pytest.mark.parametrize(

@@ -14,6 +14,7 @@ import signal
 import subprocess
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 import psutil
@@ -447,43 +448,34 @@ def _crash(x: float) -> float:
     os._exit(7)
 
 
-@pytest.fixture(scope="module")
-def init_args(base):
-    scenario, _ = base
-    from scara.study_config import load_study
-
-    cfg = load_study(scenario)
-    return (str(cfg.path_file), cfg.payload, cfg.dt, None)
-
-
 @pytest.mark.parametrize("jobs", [1, 2])
-def test_an_error_in_a_run_names_the_run_and_keeps_its_class(init_args, jobs: int) -> None:
-    tasks = {"fine": (_ok, (1.0,)), "adaptive": (_bad_gain, (-3.0,))}
+def test_an_error_in_a_run_names_the_run_and_keeps_its_class(jobs: int) -> None:
+    tasks = {"fine": partial(_ok, 1.0), "adaptive": partial(_bad_gain, -3.0)}
     with pytest.raises(GainError) as info:
-        study_runs.run_all(tasks, init_args, jobs)
+        study_runs.run_all(tasks, jobs)
     assert str(info.value) == "run 'adaptive': kp must be > 0, got -3.0"
 
 
-def test_an_error_that_pickle_cannot_rebuild_still_comes_back_from_a_worker(init_args) -> None:
-    tasks = {"fine": (_ok, (1.0,)), "osc": (_no_frame, (0.0,))}
+def test_an_error_that_pickle_cannot_rebuild_still_comes_back_from_a_worker() -> None:
+    tasks = {"fine": partial(_ok, 1.0), "osc": partial(_no_frame, 0.0)}
     with pytest.raises(FrameNotFoundError) as info:
-        study_runs.run_all(tasks, init_args, 2)
+        study_runs.run_all(tasks, 2)
     assert str(info.value) == "run 'osc': frame 'tool0' not found; valid frames: flange, base"
     assert info.value.valid == ["flange", "base"]
 
 
 @pytest.mark.slow
-def test_an_error_in_one_run_stops_the_others_at_once(init_args) -> None:
+def test_an_error_in_one_run_stops_the_others_at_once() -> None:
     """The long run is cancelled and its worker terminated, not waited for (30 s)."""
     before = {c.pid for c in psutil.Process().children()}
     t0 = time.monotonic()
     with pytest.raises(GainError, match="run 'bad'"):
-        study_runs.run_all({"long": (_slow, (30.0,)), "bad": (_bad_gain, (0.0,))}, init_args, 2)
+        study_runs.run_all({"long": partial(_slow, 30.0), "bad": partial(_bad_gain, 0.0)}, 2)
     assert time.monotonic() - t0 < 10
     workers = {c.pid for c in psutil.Process().children()} - before
     assert _alive(workers) == []
 
 
-def test_a_worker_that_dies_is_reported_with_its_run(init_args) -> None:
+def test_a_worker_that_dies_is_reported_with_its_run() -> None:
     with pytest.raises(ScaraError, match=r"^run 'crash': a worker process died"):
-        study_runs.run_all({"crash": (_crash, (0.0,)), "fine": (_ok, (1.0,))}, init_args, 2)
+        study_runs.run_all({"crash": partial(_crash, 0.0), "fine": partial(_ok, 1.0)}, 2)

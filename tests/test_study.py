@@ -21,6 +21,8 @@ CONTROL_RUNS = [
     "adaptive",
     "operational_space_integral",
     "operational_space_plain",
+    "computed_torque",
+    "pd_gravity",
 ]
 FIGURES = [
     "ellipsoids_th2_90deg.png",
@@ -40,6 +42,12 @@ FIGURES = [
     "adaptive_parameters.png",
     "osc_errors.png",
     "osc_torques.png",
+    "computed_torque_errors.png",
+    "computed_torque_torques.png",
+    "computed_torque_accelerations.png",
+    "pd_gravity_errors.png",
+    "pd_gravity_torques.png",
+    "pd_gravity_accelerations.png",
 ]
 
 
@@ -57,7 +65,9 @@ def test_study_writes_every_file(short_study) -> None:
         "## 2. Kinematics",
         "## 4. Trajectory planning",
         "## 5. Inverse kinematics",
-        "### 6.4",
+        "### 6.4 Operational-space inverse dynamics",
+        "### 6.5 Computed-torque control",
+        "### 6.6 PD control with gravity compensation",
     ):
         assert section in report
     assert report.count("**Conclusion.**") >= 6

@@ -1,15 +1,112 @@
-"""Motion controllers: robust, adaptive (Slotine-Li), operational-space inverse dynamics."""
+"""Motion controllers, one module each, and their registry.
+
+:data:`CONTROLLERS` maps a name to its class; the study, its workers, figures and report,
+and the tests iterate over it. A study file names a controller by its registry name or, for
+a class outside the package, as ``"package.module:ClassName"`` (:func:`controller_class`).
+To add a controller to the package: write its module (a subclass of :class:`Controller` or
+:class:`JointSpaceController`) and add one line below.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import sys
+from pathlib import Path
 
 from scara.control.adaptive import AdaptiveController
 from scara.control.base import ConstantTorque, Controller, JointSpaceController
+from scara.control.computed_torque import ComputedTorqueController
 from scara.control.operational_space import OperationalSpaceController
+from scara.control.pd_gravity import PDGravityController
 from scara.control.robust import RobustController
+from scara.errors import InputError
 
 __all__ = [
+    "CONTROLLERS",
     "AdaptiveController",
+    "ComputedTorqueController",
     "ConstantTorque",
     "Controller",
     "JointSpaceController",
     "OperationalSpaceController",
+    "PDGravityController",
     "RobustController",
+    "controller_class",
 ]
+
+#: The package's controllers by name: name -> class.
+CONTROLLERS: dict[str, type[Controller]] = {
+    cls.name: cls
+    for cls in (
+        RobustController,
+        AdaptiveController,
+        OperationalSpaceController,
+        ComputedTorqueController,
+        PDGravityController,
+    )
+}
+
+
+def controller_class(name: str, search_path: str | Path | None = None) -> type[Controller]:
+    """The class a study file names: a key of :data:`CONTROLLERS`, or
+    ``"package.module:ClassName"`` for a :class:`Controller` subclass outside the package.
+
+    ``search_path``: a folder to import the module from as well (the study file's folder),
+    tried after ``sys.path``.
+
+    Raises:
+        InputError: an unknown name (listing the known ones), a module that cannot be
+            imported, a missing class, or a class that is not a Controller.
+    """
+    if not isinstance(name, str) or not name.strip():
+        raise InputError(f"a controller name must be a non-empty string, got {name!r}")
+    if ":" not in name:
+        if name in CONTROLLERS:
+            return CONTROLLERS[name]
+        raise InputError(
+            f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)} "
+            "(or 'package.module:ClassName' for a class of your own)"
+        )
+    module_name, _, qualname = name.partition(":")
+    if not module_name or not qualname or ":" in qualname:
+        raise InputError(f"controller {name!r}: write a plug-in as 'package.module:ClassName'")
+    module = _import(module_name, name, search_path)
+    obj: object = module
+    for part in qualname.split("."):
+        obj = getattr(obj, part, None)
+        if obj is None:
+            raise InputError(f"controller {name!r}: module {module_name!r} has no {qualname!r}")
+    if not (isinstance(obj, type) and issubclass(obj, Controller)):
+        raise InputError(
+            f"controller {name!r} is not a subclass of scara.control.Controller "
+            f"(got {type(obj).__name__})"
+        )
+    if inspect.isabstract(obj):
+        missing = ", ".join(sorted(getattr(obj, "__abstractmethods__", ())))
+        raise InputError(f"controller {name!r} is abstract: it does not define {missing}")
+    return obj
+
+
+def _import(module_name: str, name: str, search_path: str | Path | None):
+    """Import ``module_name`` from sys.path, else from ``search_path``; any failure (the module
+    missing, or an error inside it) is an InputError naming the plug-in."""
+    folder = None if search_path is None else str(Path(search_path).resolve())
+    try:
+        try:
+            return importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:
+            if folder is None or exc.name not in (module_name.split(".")[0], module_name):
+                raise
+        sys.path.insert(0, folder)
+        try:
+            return importlib.import_module(module_name)
+        finally:
+            if folder in sys.path:
+                sys.path.remove(folder)
+    except Exception as exc:
+        where = "sys.path" + ("" if folder is None else f" and {folder}")
+        raise InputError(
+            f"controller {name!r}: cannot import {module_name!r} (searched {where}): "
+            f"{type(exc).__name__}: {exc}"
+        ) from None

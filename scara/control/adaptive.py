@@ -19,13 +19,18 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from scara.control.base import STABILITY_MARGIN, JointSpaceController, diagonal_gain
+from scara.control.base import (
+    STABILITY_MARGIN,
+    JointSpaceController,
+    check_acceleration_gains,
+    diagonal_gain,
+)
 from scara.dynamics import (
-    mass_matrix,
     parameters,
     polarisation_arguments,
     polarised_regressor,
     regressor_terms,
+    smallest_diagonal_inertia,
 )
 from scara.errors import GainError, InputError
 from scara.robot import Robot
@@ -81,18 +86,12 @@ def slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y):
     return u
 
 
-def smallest_diagonal_inertia(model: Robot, n_samples: int = 200, seed: int = 0) -> np.ndarray:
-    """min over sampled configurations of each B_ii (armature included) [kg m^2 or kg]."""
-    rng = np.random.default_rng(seed)
-    qs = rng.uniform(model.q_lower, model.q_upper, size=(n_samples, model.nq))
-    qs[0] = np.where(model.joint_kind_array() == "P", model.q_lower, 0.0)
-    return np.min([np.diag(mass_matrix(model, q)) for q in qs], axis=0)
-
-
 class AdaptiveController(JointSpaceController):
     """Slotine-Li adaptive controller; records the parameter estimates pi^(t)."""
 
     name = "adaptive"
+    title = "Adaptive control (Slotine-Li)"
+    log_keys = ("pi_hat",)
 
     def __init__(
         self,
@@ -130,6 +129,7 @@ class AdaptiveController(JointSpaceController):
                 f"B_ii >= {self.b_min[i]:.4g}); with the {STABILITY_MARGIN:g}x margin the largest "
                 f"stable KD is {limit * self.b_min[i] / self.dt:.4g}"
             )
+        check_slotine_li_gains(self.lam, self.kd, self.b_min, self.dt)
         n, n_par = self.model.model.nv, len(self.pi0)
         # the compiled law's arguments: the reference stack R = [q_d, dq_d, ddq_d], the
         # workspace W (rows SLOTINE_LI_ROWS), P = [pi^; dt K_pi^-1] and the regressor Y
@@ -165,3 +165,61 @@ class AdaptiveController(JointSpaceController):
             "KD": self.kd.tolist(),
             "K_pi_inv": float(self.gamma[0]),
         }
+
+    @classmethod
+    def log_columns(cls, nv: int) -> int:
+        return 12 * nv  # pi_hat: 10 inertial parameters, armature and friction per joint
+
+    @classmethod
+    def figures(cls, runs: dict, model: Robot) -> list[tuple[str, str, object]]:
+        from scara import plots
+        from scara.dynamics import parameter_names
+
+        out = super().figures(runs, model)
+        names = parameter_names(model)
+        for name, run in runs.items():
+            file = "adaptive_parameters.png" if len(runs) == 1 else f"{name}_parameters.png"
+            caption = f"{cls.title}: parameter estimates" + ("" if len(runs) == 1 else f", {name}")
+            out.append((file, caption, plots.parameter_estimate_figure(run, names)))
+        return out
+
+    @classmethod
+    def report(cls, runs: dict[str, dict], summary: dict) -> list[str]:
+        out = []
+        payload = summary.get("study", {}).get("payload_kg", 0.0)
+        why = " as the estimates take up the payload" if payload else ""
+        for name, m in runs.items():
+            thirds = m["max_position_error_by_third_m"]
+            who = "" if len(runs) == 1 else f" ({name})"
+            out += [
+                f"**Conclusion{who}.** The maximum position error falls from {thirds[0]:.3g} m in "
+                f"the first third of the run to {thirds[-1]:.3g} m in the last{why}.",
+                "",
+            ]
+        return out
+
+
+def check_slotine_li_gains(lam, kd, b_min, dt: float) -> None:
+    """The Slotine-Li loop's sampled-data stability estimate at ``dt``, with Lambda.
+
+    With the model matched, ``B (ddq_r - ddq) + KD sigma = 0`` (Coriolis terms left out), and
+    ``sigma = e' + Lambda e``, ``ddq_r = ddq_d + Lambda e'``: per joint ``e'' + (KD / B_ii +
+    Lambda) e' + (KD Lambda / B_ii) e = 0``. Its effective acceleration-level gains, at the
+    smallest diagonal inertia B_ii (the largest gains), go through the robust controller's
+    check (:func:`scara.control.base.check_acceleration_gains`: the torque held over ``dt``,
+    the same margin). The check of KD alone comes first in :meth:`AdaptiveController.prepare`;
+    this one adds Lambda, which otherwise shows only as a diverging run.
+
+    Raises:
+        GainError: names the joint's effective gains and the largest stable value.
+    """
+    lam, kd, b = (np.asarray(v, dtype=float) for v in (lam, kd, b_min))
+    with np.errstate(over="ignore", invalid="ignore"):
+        kp_eff = kd * lam / b
+        kd_eff = kd / b + lam
+    check_acceleration_gains(
+        kp_eff,
+        kd_eff,
+        dt,
+        "adaptive controller (effective gains KD Lambda / B_ii, KD / B_ii + Lambda)",
+    )

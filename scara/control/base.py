@@ -34,9 +34,75 @@ STABILITY_MARGIN = 1.25
 
 
 class Controller(ABC):
-    """Base class: a controller computes torques from a model of the robot."""
+    """Base class: a controller computes torques from a model of the robot.
+
+    Besides the protocol above, a controller class says what the study needs to know about
+    it (class attributes and class methods, all with defaults, so that a new controller
+    needs none of them to run in a study):
+
+    * :attr:`name`: its name in the registry :data:`scara.control.CONTROLLERS` and in run
+      files; :attr:`title`: in words, for headings and figure titles;
+    * :attr:`reference_kind`: ``"pose"`` (it tracks the operational-space path, a
+      :class:`~scara.trajectory.Trajectory`) or ``"joint"`` (a CLIK result,
+      :class:`JointSpaceController`);
+    * :attr:`log_keys` and :meth:`log_columns`: the arrays :meth:`logs` returns;
+    * :meth:`metrics`: metrics of a run of this controller beyond the common ones;
+    * :meth:`figures`: the study's figures of its runs; :meth:`report`: its paragraph.
+    """
 
     name = "controller"
+    title = "Controller"
+    reference_kind = "pose"
+    #: The keys of :meth:`logs` (kept as ``log_<key>`` in the run file).
+    log_keys: tuple[str, ...] = ()
+    #: File prefix of the study's figures (``<prefix>_errors.png``); default :attr:`name`.
+    figure_prefix: str | None = None
+    #: The study's standard figures of the runs: ``errors``, ``torques``, ``accelerations``.
+    figure_kinds: tuple[str, ...] = ("errors", "torques", "accelerations")
+
+    @classmethod
+    def log_columns(cls, nv: int) -> int:
+        """Float64 values per step that :meth:`logs` holds for an arm of ``nv`` joints (for
+        the study's memory estimate)."""
+        return 0
+
+    @classmethod
+    def metrics(cls, run) -> dict[str, object]:
+        """Metrics of a run (a :class:`~scara.simulation.SimResult`) of this controller, added
+        to the common ones of :func:`scara.study.control_metrics` (default: none)."""
+        return {}
+
+    @classmethod
+    def figures(cls, runs: dict, model: Robot) -> list[tuple[str, str, object]]:
+        """The study's figures of this controller's runs ``{name: SimResult}``: a list of
+        (file name, caption, Matplotlib figure); by default those of :attr:`figure_kinds`."""
+        from scara import plots
+
+        prefix = cls.figure_prefix or cls.name
+        each = " for each run" if len(runs) > 1 else ""
+        kinds = {
+            "errors": ("errors", "position and orientation errors", plots.control_error_figure),
+            "torques": ("torques", "joint torques", plots.torque_figure),
+            "accelerations": ("accelerations", "joint accelerations",
+                              plots.joint_acceleration_figure),
+        }  # fmt: skip
+        out = []
+        for kind in cls.figure_kinds:
+            suffix, what, make = kinds[kind]
+            caption = f"{cls.title}: {what}{each}"
+            out.append((f"{prefix}_{suffix}.png", caption, make(runs, caption)))
+        return out
+
+    @classmethod
+    def report(cls, runs: dict[str, dict], summary: dict) -> list[str]:
+        """Markdown lines for the study report on this controller's runs, from their metrics
+        ``{name: summary["control"][name]}`` (``summary``: the whole study's, for comparisons);
+        by default the largest and the RMS position error of each run."""
+        parts = "; ".join(
+            f"{name}: {m['max_position_error_m']:.3g} m (RMS {m['rms_position_error_m']:.3g} m)"
+            for name, m in runs.items()
+        )
+        return [f"**Conclusion.** Largest position error {parts}.", ""]
 
     def __init__(self, model: Robot) -> None:
         if not isinstance(model, Robot):
@@ -117,6 +183,8 @@ class Controller(ABC):
 
 class JointSpaceController(Controller):
     """A controller tracking joint references q_d, dq_d, ddq_d from a CLIK result."""
+
+    reference_kind = "joint"
 
     def prepare(self, reference: object, t: np.ndarray) -> None:
         from scara.clik import ClikResult

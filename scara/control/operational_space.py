@@ -99,6 +99,10 @@ class OperationalSpaceController(Controller):
     """Inverse dynamics in operational space, optionally with integral action."""
 
     name = "operational_space"
+    title = "Operational-space inverse dynamics"
+    figure_prefix = "osc"
+    figure_kinds = ("errors", "torques")
+    log_keys = ("error_integral",)
 
     def __init__(
         self,
@@ -194,3 +198,21 @@ class OperationalSpaceController(Controller):
 
     def gains(self) -> dict[str, object]:
         return {"KP": self.kp.tolist(), "KD": self.kd.tolist(), "KI": self.ki.tolist()}
+
+    @classmethod
+    def log_columns(cls, nv: int) -> int:
+        return 4  # the error integral
+
+    @classmethod
+    def report(cls, runs: dict[str, dict], summary: dict) -> list[str]:
+        plain = {n: m for n, m in runs.items() if not any(m["gains"].get("KI", [0.0]))}
+        integral = {n: m for n, m in runs.items() if n not in plain}
+        if not plain or not integral:
+            return super().report(runs, summary)
+        op, oi = next(iter(plain.values())), next(iter(integral.values()))
+        return [
+            "**Conclusion.** Against the uncompensated payload, the plain law keeps a z offset of "
+            f"{op['z_error_last_10pct_max_m']:.3g} m over the last tenth of the run; with integral "
+            f"action it is {oi['z_error_last_10pct_max_m']:.3g} m.",
+            "",
+        ]

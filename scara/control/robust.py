@@ -24,6 +24,7 @@ from scipy.linalg import solve_continuous_lyapunov
 
 from scara._kernels import add_friction
 from scara.control.base import JointSpaceController, check_acceleration_gains, diagonal_gain
+from scara.control.computed_torque import computed_torque_acceleration
 from scara.errors import GainError
 from scara.gains import gain_scalar
 from scara.robot import Robot
@@ -32,20 +33,21 @@ DEFAULT_P = 20.0
 
 
 @njit(cache=True)
-def robust_acceleration(k, R, q, dq, DtQ, kp, kd, rho, eps, y):
+def robust_acceleration(k, R, q, dq, DtQ, kp, kd, rho, eps, z, y):
     """The robust law's acceleration at step k, into y; returns ||w||.
 
-    ``y = ddq_d + (KP e + KD de) + w``, e = q_d - q, de = dq_d - dq,
-    ``w = (rho / ||z||) z`` for ||z|| >= eps, else ``(rho / eps) z``, with ``z = D^T Q [e; de]``.
+    ``y = ddq_d + (KP e + KD de) + w``, e = q_d - q, de = dq_d - dq: the computed-torque
+    acceleration (:func:`scara.control.computed_torque.computed_torque_acceleration`) plus
+    ``w = (rho / ||z||) z`` for ||z|| >= eps, else ``(rho / eps) z``, with
+    ``z = D^T Q [e; de]`` (into the workspace z).
 
     Args:
         R: (N, 3 n) the reference on the grid, R[k] = [q_d, dq_d, ddq_d].
         DtQ: (n, 2 n) D^T Q.  kp, kd: (n,) diagonals of KP, KD.  rho, eps: the robust gain
-            [rad/s^2 or m/s^2] and the boundary layer.
+            [rad/s^2 or m/s^2] and the boundary layer.  z, y: (n,) outputs.
     """
     n = q.size
-    q_d, dq_d, ddq_d = R[k, :n], R[k, n : 2 * n], R[k, 2 * n :]
-    z = y  # y holds z = D^T Q [e; de] until ||z|| is known
+    q_d, dq_d = R[k, :n], R[k, n : 2 * n]
     z_norm2 = 0.0
     for i in range(n):
         s = 0.0
@@ -57,9 +59,9 @@ def robust_acceleration(k, R, q, dq, DtQ, kp, kd, rho, eps, y):
         z_norm2 += s * s
     z_norm = math.sqrt(z_norm2)
     gain = rho / max(z_norm, eps)  # w = gain z
+    computed_torque_acceleration(k, R, q, dq, kp, kd, y)
     for i in range(n):
-        e, de = q_d[i] - q[i], dq_d[i] - dq[i]
-        y[i] = ddq_d[i] + (kp[i] * e + kd[i] * de) + gain * z[i]
+        y[i] = y[i] + gain * z[i]
     return rho * min(1.0, z_norm / eps)
 
 
@@ -67,6 +69,8 @@ class RobustController(JointSpaceController):
     """Inverse dynamics on the model plus a robust term against model uncertainty."""
 
     name = "robust"
+    title = "Robust control"
+    log_keys = ("w_norm",)
 
     def __init__(
         self,
@@ -114,15 +118,17 @@ class RobustController(JointSpaceController):
         # the compiled law's arguments: the reference stack R = [q_d, dq_d, ddq_d] and y
         self._R = np.hstack([self.q_d, self.dq_d, self.ddq_d])
         self._y = np.zeros(self.model.model.nv)
+        self._z = np.zeros(self.model.model.nv)
         self._F = np.vstack([self.model.viscous_friction, self.model.coulomb_friction])
         # what a step touches, in one tuple: one attribute lookup per step
-        self._hot = (self.model.model, self.data, self._R, np.ascontiguousarray(self.DtQ),
-                     self.kp, self.kd, self.rho, self.eps, self._y, self.w_norm, self._F)  # fmt: skip
+        DtQ = np.ascontiguousarray(self.DtQ)
+        self._hot = (self.model.model, self.data, self._R, DtQ, self.kp, self.kd, self.rho,
+                     self.eps, self._z, self._y, self.w_norm, self._F)  # fmt: skip
 
     def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """u = B^ y + n^ + friction: y from :func:`robust_acceleration`, then RNEA."""
-        m, d, R, DtQ, kp, kd, rho, eps, y, w_norm, F = self._hot
-        w_norm[k] = robust_acceleration(k, R, q, dq, DtQ, kp, kd, rho, eps, y)
+        m, d, R, DtQ, kp, kd, rho, eps, z, y, w_norm, F = self._hot
+        w_norm[k] = robust_acceleration(k, R, q, dq, DtQ, kp, kd, rho, eps, z, y)
         tau = pin.rnea(m, d, q, dq, y)
         add_friction(tau, dq, F)
         return tau
@@ -141,3 +147,35 @@ class RobustController(JointSpaceController):
             "eps": self.eps,
             "P": float(self.P[0, 0]),
         }
+
+    @classmethod
+    def log_columns(cls, nv: int) -> int:
+        return 1  # w_norm
+
+    @classmethod
+    def metrics(cls, run) -> dict[str, object]:
+        """How often z left the boundary layer (||w|| = rho): the robust term switching."""
+        rho = float(run.gains.get("rho", 0.0))
+        w = run.logs.get("w_norm")
+        outside = float(np.mean(w >= rho * (1 - 1e-12))) if rho and w is not None else 0.0
+        return {"outside_boundary_layer_fraction": outside}
+
+    @classmethod
+    def report(cls, runs: dict[str, dict], summary: dict) -> list[str]:
+        by_eps = sorted(runs.items(), key=lambda kv: kv[1]["gains"]["eps"])
+        errs = ", ".join(
+            f"eps = {m['gains']['eps']:g}: {m['max_position_error_m']:.3g} m" for _, m in by_eps
+        )
+        chat = ", ".join(f"{sum(m['chatter_index']):.2g}" for _, m in by_eps)
+        out = [f"Maximum position error {errs}; chatter index (sum over joints) {chat}.", ""]
+        sweep = summary.get("robust_p_sweep")
+        if sweep:
+            ps = sorted(sweep.values(), key=lambda m: m["p"])
+            out += [
+                f"**Conclusion.** P scales Q and so z: raising p from {ps[0]['p']:g} to "
+                f"{ps[-1]['p']:g} cuts the error from {ps[0]['max_position_error_m']:.3g} m to "
+                f"{ps[-1]['max_position_error_m']:.3g} m at the same eps. The smaller eps, the "
+                f"smaller the error ({errs}).",
+                "",
+            ]
+        return out

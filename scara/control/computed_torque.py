@@ -1,0 +1,99 @@
+"""Computed-torque control: inverse dynamics with PD in joint space (Siciliano et al.,
+sec. 8.5.2).
+
+``u = B^(q) y + n^(q, dq)``, ``y = ddq_d + KD de + KP e`` with e = q_d - q, de = dq_d - dq,
+B^ and n^ (Coriolis, gravity, the rotors' viscous friction) of the controllers' model.
+With a perfect model the loop is linear and decoupled, ``e'' + KD e' + KP e = 0``; what the
+model misses (the payload) enters as a disturbance the PD alone must reject. It is the
+robust controller without its robust term (:mod:`scara.control.robust` builds on
+:func:`computed_torque_acceleration`), and so the baseline of the study's comparisons: the
+seed study runs it with the robust runs' KP and KD.
+
+Gains: acceleration-level, per joint [1/s^2] and [1/s]; the sampled loop with the
+acceleration held over dt must stay stable with every gain 25 % larger
+(:func:`scara.control.base.check_acceleration_gains`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from numba import njit
+
+from scara._kernels import add_friction
+from scara.control.base import JointSpaceController, check_acceleration_gains, diagonal_gain
+from scara.robot import Robot
+
+DEFAULT_GAINS = {"kp": 50.0, "kd": 150.0}
+
+
+@njit(cache=True)
+def computed_torque_acceleration(k, R, q, dq, kp, kd, y):
+    """``y = ddq_d + (KP e + KD de)`` at step k, into y (e = q_d - q, de = dq_d - dq).
+
+    Args:
+        R: (N, 3 n) the reference on the grid, R[k] = [q_d, dq_d, ddq_d].
+        kp, kd: (n,) the diagonals of KP [1/s^2] and KD [1/s].
+    """
+    n = q.size
+    for i in range(n):
+        e, de = R[k, i] - q[i], R[k, n + i] - dq[i]
+        y[i] = R[k, 2 * n + i] + (kp[i] * e + kd[i] * de)
+
+
+class ComputedTorqueController(JointSpaceController):
+    """Inverse dynamics on the model with a PD on the joint error."""
+
+    name = "computed_torque"
+    title = "Computed-torque control"
+
+    def __init__(
+        self,
+        model: Robot,
+        kp: float | np.ndarray = DEFAULT_GAINS["kp"],
+        kd: float | np.ndarray = DEFAULT_GAINS["kd"],
+    ) -> None:
+        super().__init__(model)
+        n = model.model.nv
+        self.kp = diagonal_gain(kp, n, "KP", arg="kp")
+        self.kd = diagonal_gain(kd, n, "KD", arg="kd")
+
+    def _after_prepare(self) -> None:
+        check_acceleration_gains(self.kp, self.kd, self.dt, "computed-torque controller")
+        self._R = np.hstack([self.q_d, self.dq_d, self.ddq_d])
+        self._y = np.zeros(self.model.model.nv)
+        self._F = np.vstack([self.model.viscous_friction, self.model.coulomb_friction])
+        self._hot = (self.model.model, self.data, self._R, self.kp, self.kd, self._y, self._F)
+
+    def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """u = B^ y + n^ + friction: y from :func:`computed_torque_acceleration`, then RNEA."""
+        m, d, R, kp, kd, y, F = self._hot
+        computed_torque_acceleration(k, R, q, dq, kp, kd, y)
+        tau = pin.rnea(m, d, q, dq, y)
+        add_friction(tau, dq, F)
+        return tau
+
+    def gains(self) -> dict[str, object]:
+        return {"KP": self.kp.tolist(), "KD": self.kd.tolist()}
+
+    @classmethod
+    def report(cls, runs: dict[str, dict], summary: dict) -> list[str]:
+        lines = super().report(runs, summary)
+        robust = [
+            (n, m) for n, m in summary.get("control", {}).items() if m.get("controller") == "robust"
+        ]
+        if robust:
+            name, best = min(robust, key=lambda nm: nm[1]["max_position_error_m"])
+            ct, rb = (
+                max(m["max_position_error_m"] for m in runs.values()),
+                best["max_position_error_m"],
+            )
+            payload = summary.get("study", {}).get("payload_kg", 0.0)
+            against = f" against the {payload:g} kg payload the model misses" if payload else ""
+            ratio = f", {ct / rb:.2g} times as much" if rb > 0 and ct > 1.05 * rb else ""
+            lines += [
+                f"Without the robust term, the same inverse-dynamics law with PD leaves "
+                f"{ct:.3g} m{against}; the best robust run ({name}) {rb:.3g} m{ratio}.",
+                "",
+            ]
+        return lines
