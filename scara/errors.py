@@ -60,6 +60,11 @@ class SimulationError(ScaraError):
     """A simulation diverged or produced a non-finite state."""
 
 
+class ControllerError(ScaraError):
+    """A controller from outside the package (a plug-in) raised an exception during a run;
+    the message names the run, the class, the step and the exception."""
+
+
 class RunFileError(ScaraError):
     """A file is not a saved run of this package."""
 

@@ -24,7 +24,13 @@ import pinocchio as pin
 from scara import _kernels
 from scara import kinematics as kin
 from scara.control.base import Controller
-from scara.errors import InputError, ScaraError, SimulationError, SingularityError
+from scara.errors import (
+    ControllerError,
+    InputError,
+    ScaraError,
+    SimulationError,
+    SingularityError,
+)
 from scara.robot import Robot
 from scara.runfile import load_npz, save_npz
 from scara.validate import as_int, as_numbers, as_robot, as_scalar, check_memory
@@ -252,6 +258,7 @@ def simulate(
     # Hot loop: the controller sees the logged rows Q[k], DQ[k]; the plant state lives in q, dq.
     # No per-step checks beyond the logs (see _check_state, every CHECK_EVERY steps). The try
     # costs nothing per step; it puts the run's name into a divergence raised inside.
+    k = 0
     try:
         tau = _as_torque(torque(0, Q[0], DQ[0]), nv, who)
         for k in steps:
@@ -285,6 +292,14 @@ def simulate(
         if str(exc).startswith(f"run {label!r}"):
             raise
         raise type(exc)(f"run {label!r}: {exc}") from exc
+    except Exception as exc:
+        cls = type(controller)
+        if isinstance(exc, ScaraError) or cls.__module__.split(".")[0] == "scara":
+            raise  # the package's own: a bug is a bug, an input error already says so
+        raise ControllerError(
+            f"run {label!r}: the controller {cls.__module__}:{cls.__qualname__} raised "
+            f"{type(exc).__name__} at step {k} (t = {t[k]:.4g} s): {exc}"
+        ) from exc
     _check_state(plant, t, n - 1, q, dq, TAU, Q, bounds, e_max, model, data, who)
 
     X = poses_from_placements(plant, Q, H)

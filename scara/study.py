@@ -7,6 +7,7 @@ new study, never a mix, and a folder that holds anything but a previous result i
 
 from __future__ import annotations
 
+import re
 import sys
 import time
 from pathlib import Path
@@ -246,6 +247,23 @@ def _dynamics(model, plant, q0: np.ndarray) -> dict[str, Any]:
     }
 
 
+def figure_prefix(cls: type, controller: str, used: set[str]) -> str:
+    """The file prefix of a controller's figures: its ``figure_prefix`` or ``name``, unless
+    another controller of the study has it already or the class kept the base's name
+    (a plug-in): then the study file's controller string as a file name
+    (``my_controllers_MyPD``). Adds it to ``used``."""
+    from scara.control import Controller
+
+    prefix = cls.figure_prefix or cls.name
+    if prefix in used or prefix == Controller.name or not re.fullmatch(r"[\w.+=-]+", prefix):
+        prefix = re.sub(r"[^\w.+=-]+", "_", controller).strip("_") or "controller"
+        base, i = prefix, 2
+        while prefix in used:
+            prefix, i = f"{base}_{i}", i + 1
+    used.add(prefix)
+    return prefix
+
+
 def _control_figures(
     cfg: StudyConfig, runs: dict[str, SimResult], results: dict, model, fig_dir: Path
 ) -> dict[str, list[tuple[str, str]]]:
@@ -253,10 +271,12 @@ def _control_figures(
     sweeps' figures; returns controller -> [(file name, caption)] for the report."""
     specs = {s.name: s for s in cfg.runs}
     out: dict[str, list[tuple[str, str]]] = {}
+    used: set[str] = set()
     for controller, names in groups(cfg).items():
         cls = specs[names[0]].controller_class()
+        prefix = figure_prefix(cls, controller, used)
         figs = []
-        for file, caption, fig in cls.figures({n: runs[n] for n in names}, model):
+        for file, caption, fig in cls.figures({n: runs[n] for n in names}, model, prefix):
             plots.save(fig, fig_dir / file)
             figs.append((file, caption))
         for n in names:
@@ -266,7 +286,7 @@ def _control_figures(
             key, values = spec.sweep
             sweep = {f"{key} = {v:g}": results.get(f"{key} = {v:g}", runs[n]) for v in values}
             caption = f"{cls.title}: effect of {key} ({n}, the other gains fixed)"
-            file = f"{cls.figure_prefix or cls.name}_{key}_sweep.png"
+            file = f"{prefix}_{key}_sweep.png"
             plots.save(plots.control_error_figure(sweep, caption), fig_dir / file)
             figs.append((file, caption))
         out[controller] = figs

@@ -452,3 +452,102 @@ def test_bad_run_entry_is_one_line_and_status_2(tmp_path, capsys, case) -> None:
     assert missing == [], line
     assert "Traceback" not in err
     assert not (tmp_path / "out").exists()  # refused before any output
+
+
+# --- plug-ins: one module per study folder, unique figure files, errors during a run ------
+
+
+def test_each_study_folder_gets_its_own_plugin_module(tmp_path, monkeypatch) -> None:
+    """Two studies in one process, each with its own my_controllers.py (the second's KP
+    halved): each runs its own code, not the module the first one left in sys.modules; an
+    edit of the file between two studies is seen too."""
+    monkeypatch.chdir(tmp_path)
+    run = PLUGIN_RUNS.split(PD_RUN)[0]
+    outs = {}
+    for name, text in (("a", PLUGIN), ("b", PLUGIN.replace("self.kp * (", "0.5 * self.kp * ("))):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "my_controllers.py").write_text(text)
+        scenario = write_study(tmp_path / name, run)
+        assert main(study(scenario, tmp_path / f"out_{name}", "--jobs", "1")) == 0
+        outs[name] = summary_of(tmp_path / f"out_{name}")["control"]["mine"]
+    assert outs["a"]["max_position_error_m"] != outs["b"]["max_position_error_m"]
+    # edit a's module (KP halved as in b): the next study in a/ follows the edit
+    plugin_a = tmp_path / "a" / "my_controllers.py"
+    plugin_a.write_text(plugin_a.read_text().replace("self.kp * (", "0.5 * self.kp * ("))
+    os.utime(plugin_a, ns=(plugin_a.stat().st_atime_ns, plugin_a.stat().st_mtime_ns + 10**9))
+    assert main(study(tmp_path / "a" / "study.toml", tmp_path / "out_a2", "--jobs", "1")) == 0
+    again = summary_of(tmp_path / "out_a2")["control"]["mine"]
+    assert again["max_position_error_m"] == outs["b"]["max_position_error_m"]
+
+
+TWO_UNNAMED = """
+import pinocchio as pin
+
+from scara.control import JointSpaceController
+
+
+class PlainPD(JointSpaceController):
+    title = "Plain PD"  # no name: the base class's "controller"
+
+    def torque(self, k, q, dq):
+        g = pin.computeGeneralizedGravity(self.model.model, self.data, q)
+        return 1000.0 * (self.q_d[k] - q) + 200.0 * (self.dq_d[k] - dq) + g
+
+
+class SofterPD(PlainPD):
+    title = "Softer PD"
+
+    def torque(self, k, q, dq):
+        return 0.5 * super().torque(k, q, dq)
+"""
+
+
+def test_plugins_without_a_name_get_figure_files_of_their_own(tmp_path) -> None:
+    """Two plug-ins that keep the base's name (one a subclass of the other) and a plug-in
+    called like a registered controller: each controller's figures have their own files,
+    named after the study file's controller string, and its report section links its own."""
+    (tmp_path / "unnamed.py").write_text(TWO_UNNAMED)
+    (tmp_path / "clash.py").write_text(
+        "from scara.control import ComputedTorqueController\n\n\n"
+        "class Clash(ComputedTorqueController):\n    title = 'Clash'\n"
+    )
+    runs = "".join(
+        f'\n[[runs]]\nname = "{n}"\ncontroller = "{c}"\n'
+        for n, c in (("plain", "unnamed:PlainPD"), ("softer", "unnamed:SofterPD"),
+                     ("ct", "computed_torque"), ("clash", "clash:Clash"))
+    )  # fmt: skip
+    scenario = write_study(tmp_path, runs)
+    assert main(study(scenario, tmp_path / "out", "--jobs", "1", figures=True)) == 0
+    figures = tmp_path / "out" / "figures"
+    prefixes = ["unnamed_PlainPD", "unnamed_SofterPD", "computed_torque", "clash_Clash"]
+    for prefix in prefixes:
+        assert (figures / f"{prefix}_errors.png").is_file(), sorted(
+            p.name for p in figures.iterdir()
+        )
+    report = (tmp_path / "out" / "report.md").read_text()
+    for title, prefix in zip(
+        ("Plain PD", "Softer PD", "Computed-torque control", "Clash"), prefixes
+    ):
+        section = report.split(f" {title}\n", 1)[1].split("\n### ", 1)[0]
+        assert f"figures/{prefix}_errors.png" in section, title
+
+
+def test_a_plugin_that_raises_during_a_run_is_a_one_line_error(tmp_path, capsys) -> None:
+    """An exception in a plug-in's torque() is the plug-in's error (status 2, naming the run,
+    the class, the step and the exception), not the package's internal error (status 3)."""
+    (tmp_path / "flaky.py").write_text(
+        "from scara.control import JointSpaceController\n\n\n"
+        "class Flaky(JointSpaceController):\n"
+        "    def torque(self, k, q, dq):\n"
+        "        if k == 7:\n"
+        "            raise ValueError('oops')\n"
+        "        return 0 * q\n"
+    )
+    scenario = write_study(tmp_path, '[[runs]]\nname = "f"\ncontroller = "flaky:Flaky"\n')
+    capsys.readouterr()
+    for jobs in ("1", "2"):
+        status = main(study(scenario, tmp_path / f"out{jobs}", "--jobs", jobs))
+        err = capsys.readouterr().err.strip().splitlines()
+        assert status == 2 and len(err) == 1, err
+        assert "run 'f': the controller flaky:Flaky raised ValueError at step 7" in err[0]
+        assert err[0].endswith("oops"), err[0]

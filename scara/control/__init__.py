@@ -88,25 +88,61 @@ def controller_class(name: str, search_path: str | Path | None = None) -> type[C
     return obj
 
 
+_FROM_FILES: dict[tuple[str, int, int], object] = {}  # (file, mtime_ns, size) -> module
+
+
 def _import(module_name: str, name: str, search_path: str | Path | None):
-    """Import ``module_name`` from sys.path, else from ``search_path``; any failure (the module
-    missing, or an error inside it) is an InputError naming the plug-in."""
-    folder = None if search_path is None else str(Path(search_path).resolve())
+    """The plug-in's module: a top-level module whose file is in ``search_path`` (the study
+    file's folder) is executed from that file, once per version of the file (a second study
+    with another ``my_controllers.py``, or the file edited, gets its own code, not the first
+    one's from ``sys.modules``); any other module is imported from ``sys.path``, then from
+    ``search_path``. Any failure (the module missing, or an error inside it) is an
+    InputError naming the plug-in."""
+    folder = None if search_path is None else Path(search_path).resolve()
     try:
+        file = None if folder is None or "." in module_name else folder / f"{module_name}.py"
+        if file is not None and file.is_file():
+            return _from_file(module_name, file)
         try:
             return importlib.import_module(module_name)
         except ModuleNotFoundError as exc:
             if folder is None or exc.name not in (module_name.split(".")[0], module_name):
                 raise
-        sys.path.insert(0, folder)
+        sys.path.insert(0, str(folder))
         try:
             return importlib.import_module(module_name)
         finally:
-            if folder in sys.path:
-                sys.path.remove(folder)
+            if str(folder) in sys.path:
+                sys.path.remove(str(folder))
     except Exception as exc:
         where = "sys.path" + ("" if folder is None else f" and {folder}")
         raise InputError(
             f"controller {name!r}: cannot import {module_name!r} (searched {where}): "
             f"{type(exc).__name__}: {exc}"
         ) from None
+
+
+def _from_file(module_name: str, file: Path):
+    import importlib.util
+
+    st = file.stat()
+    key = (str(file), st.st_mtime_ns, st.st_size)
+    if key not in _FROM_FILES:
+        spec = importlib.util.spec_from_file_location(module_name, file)
+        if spec is None or spec.loader is None:  # pragma: no cover - a .py file always has one
+            raise ImportError(f"no loader for {file}")
+        module = importlib.util.module_from_spec(spec)
+        previous = sys.modules.get(module_name)
+        sys.modules[module_name] = module  # dataclasses and pickle look the module up here
+        try:
+            spec.loader.exec_module(module)
+        except BaseException:
+            if previous is None:
+                sys.modules.pop(module_name, None)
+            else:
+                sys.modules[module_name] = previous
+            raise
+        _FROM_FILES[key] = module
+    module = _FROM_FILES[key]
+    sys.modules[module_name] = module
+    return module

@@ -171,14 +171,14 @@ class AdaptiveController(JointSpaceController):
         return 12 * nv  # pi_hat: 10 inertial parameters, armature and friction per joint
 
     @classmethod
-    def figures(cls, runs: dict, model: Robot) -> list[tuple[str, str, object]]:
+    def figures(cls, runs: dict, model: Robot, prefix: str) -> list[tuple[str, str, object]]:
         from scara import plots
         from scara.dynamics import parameter_names
 
-        out = super().figures(runs, model)
+        out = super().figures(runs, model, prefix)
         names = parameter_names(model)
         for name, run in runs.items():
-            file = "adaptive_parameters.png" if len(runs) == 1 else f"{name}_parameters.png"
+            file = f"{prefix}_parameters.png" if len(runs) == 1 else f"{name}_parameters.png"
             caption = f"{cls.title}: parameter estimates" + ("" if len(runs) == 1 else f", {name}")
             out.append((file, caption, plots.parameter_estimate_figure(run, names)))
         return out

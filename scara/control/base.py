@@ -73,12 +73,13 @@ class Controller(ABC):
         return {}
 
     @classmethod
-    def figures(cls, runs: dict, model: Robot) -> list[tuple[str, str, object]]:
+    def figures(cls, runs: dict, model: Robot, prefix: str) -> list[tuple[str, str, object]]:
         """The study's figures of this controller's runs ``{name: SimResult}``: a list of
-        (file name, caption, Matplotlib figure); by default those of :attr:`figure_kinds`."""
+        (file name, caption, Matplotlib figure); by default those of :attr:`figure_kinds`.
+        ``prefix`` starts every file name (the study's: :attr:`figure_prefix`, else
+        :attr:`name`, made unique among the study's controllers)."""
         from scara import plots
 
-        prefix = cls.figure_prefix or cls.name
         each = " for each run" if len(runs) > 1 else ""
         kinds = {
             "errors": ("errors", "position and orientation errors", plots.control_error_figure),
