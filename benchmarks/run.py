@@ -32,8 +32,10 @@ from scara import clik  # noqa: E402
 from scara import kinematics as kin  # noqa: E402
 from scara.control import (  # noqa: E402
     AdaptiveController,
+    ComputedTorqueController,
     Controller,
     OperationalSpaceController,
+    PDGravityController,
     RobustController,
 )
 from scara.simulation import simulate  # noqa: E402
@@ -56,7 +58,8 @@ def median_time(fn, repeats: int) -> float:
 #: The Pinocchio calls one step makes, by run kind (see floor_loop): CLIK schemes use J
 #: (Jacobian and the placement it computes), D (joint Jacobians and their time variation,
 #: then the frame's J and dJ/dt) and G (dJ/dq_1, dJ/dq_2 for the manipulability gradient);
-#: controllers R (RNEA), Y (two joint torque regressors), D; the plant P (four ABA for RK4,
+#: controllers R (RNEA), Y (two joint torque regressors), g (generalized gravity), D; the
+#: plant P (four ABA for RK4,
 #: in the WORLD convention, which leaves the joint placements for the logged pose).
 FLOOR_CALLS = {
     "J": ["jac(m, d, q, fid, LWA)", "placement.homogeneous"],
@@ -65,6 +68,7 @@ FLOOR_CALLS = {
     "G": ["jac_dot(m, d, q, e0)", "jac_var(m, d, fid, LWA)"]
     + ["jac_dot(m, d, q, e1)", "jac_var(m, d, fid, LWA)"],
     "R": ["rnea(m, d, q, v, a)"],
+    "g": ["gravity(m, d, q)"],
     "Y": ["regressor(m, d, q, v, a)", "regressor(m, d, q, v, zero)"],
     "P": ["aba(pm, pd, q, v, a, WORLD)"] * 4
     + ["place(pm, pd, fid)", "plant_placement.homogeneous"],
@@ -87,7 +91,7 @@ def floor_loop(robot: scara.Robot, plant: scara.Robot, calls: str, n: int) -> fl
         placement=d.oMf[fid], plant_placement=pd.oMf[fid],
         jac=pin.computeFrameJacobian, jac_dot=pin.computeJointJacobiansTimeVariation,
         jac_var=pin.getFrameJacobianTimeVariation, frame_jac=pin.getFrameJacobian,
-        rnea=pin.rnea, aba=pin.aba,
+        rnea=pin.rnea, aba=pin.aba, gravity=pin.computeGeneralizedGravity,
         regressor=pin.computeJointTorqueRegressor,
         place=pin.updateFramePlacement,
     )  # fmt: skip
@@ -182,6 +186,9 @@ def main() -> None:
     for ki in (1000.0, 0.0):
         make = lambda ki=ki: OperationalSpaceController(model, ki=ki)  # noqa: E731
         controllers.append((f"operational space ki={ki:g}", make, traj, "DRP"))
+    controllers.append(("computed torque", lambda: ComputedTorqueController(model), ref, "RP"))
+    pd_gains = {"kp": [1000.0, 500.0, 2000.0, 100.0], "kd": [200.0, 100.0, 250.0, 20.0]}
+    controllers.append(("pd gravity", lambda: PDGravityController(model, **pd_gains), ref, "gP"))
     for name, make, reference, calls in controllers:
         run = lambda mk=make, r=reference: simulate(plant, mk(), r, dt=dt, progress=False)  # noqa: E731
         cases.append((name, run, calls))
@@ -270,7 +277,7 @@ def main() -> None:
     )
     m_steps = 2000  # the toolbox is slow: time 2 s of the loop and compare per step
     t_rtb = statistics.median(rtb_loop(arm, ref, m_steps, dt) for _ in range(3))
-    ct = RobustController(model, rho=0.0)  # computed torque: the same control law
+    ct = ComputedTorqueController(model)  # the toolbox loop's law: inverse dynamics with PD
     t_ours = median_time(
         lambda: simulate(plant, ct, ref, dt=dt, duration=(m_steps - 1) * dt, progress=False), R
     )

@@ -82,11 +82,15 @@ class Robot:
         return np.asarray(self.model.armature, dtype=float).copy()
 
     def copy(self) -> Robot:
-        """An independent robot (own model and data), e.g. to perturb parameters."""
+        """An independent robot (own model, data, arrays and masses), e.g. to perturb
+        parameters: changing the copy leaves this one as it is."""
         model = self.model.copy()
         other = copy.copy(self)
         other.model = model
         other.data = model.createData()
+        for name, value in vars(self).items():
+            if isinstance(value, np.ndarray | list | dict):
+                setattr(other, name, copy.deepcopy(value))
         return other
 
     def joint_kind_array(self) -> np.ndarray:

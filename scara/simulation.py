@@ -33,7 +33,7 @@ from scara.errors import (
 )
 from scara.robot import Robot
 from scara.runfile import load_npz, save_npz
-from scara.validate import as_int, as_numbers, as_robot, as_scalar, check_memory
+from scara.validate import as_int, as_numbers, as_positions, as_robot, as_scalar, check_memory
 
 RUN_KEYS = ("t", "q", "dq", "ddq", "tau", "x", "x_ref")
 ENERGY_FACTOR = 100.0
@@ -376,7 +376,7 @@ def _checked_arguments(
     )
     n = int(round(steps_f)) + 1
     try:
-        q_start = None if q0 is None else as_numbers(q0, (nv,), "q0")
+        q_start = None if q0 is None else as_positions(q0, nv, "q0").copy()
         dq_start = None if dq0 is None else as_numbers(dq0, (nv,), "dq0")
     except InputError as exc:
         raise InputError(f"initial state: {exc}") from None

@@ -312,9 +312,16 @@ def _refuse_nonfinite(text: str, what: str, path: Path) -> None:
 
 
 def _check_inertial(link: etree._Element, path: Path) -> None:
-    inertial = link.find("inertial")
-    if inertial is None:
+    found = link.findall("inertial")
+    if not found:
         return
+    name = link.get("name")
+    if len(found) > 1:  # urdfdom keeps the first, yourdfpy the last: the two would disagree
+        raise UrdfError(f"link {name!r} has {len(found)} <inertial> elements; a link has one", path)
+    inertial = found[0]
+    for tag in ("mass", "inertia", "origin"):
+        if len(inertial.findall(tag)) > 1:
+            raise UrdfError(f"{where(inertial)} has {len(inertial.findall(tag))} <{tag}>", path)
     mass, inertia = inertial.find("mass"), inertial.find("inertia")
     if mass is None or mass.get("value") is None:
         raise UrdfError(f"{where(inertial)} has no <mass value=...>", path)
@@ -324,7 +331,6 @@ def _check_inertial(link: etree._Element, path: Path) -> None:
     if missing:
         raise UrdfError(f"{where(inertia)} lacks {', '.join(missing)}", path)
     if numbers(mass, "value", path)[0] < 0:
-        name = link.get("name")
         raise UrdfError(f"link {name!r}: mass must be > 0 kg, got {mass.get('value')}", path)
 
 

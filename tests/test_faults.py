@@ -338,6 +338,21 @@ LIMITS = [
 ]
 INERTIAL = [
     (
+        "two_inertials",  # urdfdom keeps the first, yourdfpy the last
+        '<mass value="25.0"/>',
+        '<mass value="25.0"/></inertial><inertial><mass value="1.0"/>'
+        '<inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/>',
+        UrdfError,
+        r"link 'link1' has 2 <inertial> elements",
+    ),
+    (
+        "two_masses",
+        '<mass value="25.0"/>',
+        '<mass value="25.0"/><mass value="1.0"/>',
+        UrdfError,
+        r"link 'link1' <inertial> has 2 <mass>",
+    ),
+    (
         "mass_negative",
         '<mass value="25.0"/>',
         '<mass value="-25.0"/>',
@@ -2415,6 +2430,7 @@ RUNS: list[Case] = [
     ("simulate substeps float", _sim(substeps=2.5), InputError, "substeps"),
     ("simulate substeps bool", _sim(substeps=True), InputError, "substeps"),
     ("simulate q0 shape", _sim(q0=Z[:3]), InputError, "q0"),
+    ("simulate q0 huge", _sim(q0=[0, 1e7, 0, 0]), InputError, r"q0\[1\] = 1e\+07 is beyond"),
     ("simulate dq0 NaN", _sim(dq0=[0, np.nan, 0, 0]), InputError, "dq0"),
     ("simulate disturbance", _sim(disturbance="wind"), InputError, "disturbance"),
     ("simulate name", _sim(name=3), InputError, "name"),

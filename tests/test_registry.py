@@ -341,3 +341,32 @@ def test_an_unknown_scheme_is_refused_with_every_name(model, clik_path) -> None:
     assert "\n" not in message
     missing = [name for name in clik.SCHEMES if name not in message]
     assert not missing, f"{message!r} does not list {missing}"
+
+
+# --- every compiled law meets its formula ------------------------------------------------------
+
+
+def _compiled_laws(module) -> list[str]:
+    """Names of the Numba-compiled functions defined in ``module`` (not imported into it)."""
+    from numba.core.registry import CPUDispatcher
+
+    return sorted(
+        name
+        for name, obj in vars(module).items()
+        if isinstance(obj, CPUDispatcher) and obj.py_func.__module__ == module.__name__
+    )
+
+
+@pytest.mark.parametrize("name", sorted(CONTROLLERS), ids=sorted(CONTROLLERS))
+def test_each_compiled_law_is_checked_against_its_formula(name) -> None:
+    """A controller's module that compiles its law (Numba) has each compiled function called
+    in tests/test_control_laws.py, where it meets the formula written independently."""
+    import importlib
+    from pathlib import Path
+
+    module = importlib.import_module(CONTROLLERS[name].__module__)
+    laws = _compiled_laws(module)
+    assert laws, f"{module.__name__} compiles no law: say so here if that is intended"
+    text = (Path(__file__).parent / "test_control_laws.py").read_text()
+    unchecked = [f for f in laws if not re.search(rf"\b{f}\(", text)]
+    assert unchecked == [], f"{module.__name__}: no formula test calls {unchecked}"

@@ -159,3 +159,18 @@ def test_damping_agreeing_with_motor_friction_is_accepted(tmp_path: Path) -> Non
 def test_negative_payload_is_refused() -> None:
     with pytest.raises(ScaraError, match="payload must be .* >= 0 kg, got -1"):
         scara.load_robot(payload=-1.0)
+
+
+def test_a_copy_shares_no_array_with_its_original(robot) -> None:
+    """Robot.copy(): the model, data, every array (friction, limits, motor data) and the
+    link masses are the copy's own; editing them leaves the original unchanged."""
+    other = robot.copy()
+    before = (robot.viscous_friction.copy(), robot.q_upper.copy(), dict(robot.link_masses))
+    other.viscous_friction[0] = 99.0
+    other.q_upper[1] = 0.0
+    other.link_masses[next(iter(other.link_masses))] = -1.0
+    other.model.armature[0] = 123.0
+    assert robot.viscous_friction.tolist() == before[0].tolist()
+    assert robot.q_upper.tolist() == before[1].tolist()
+    assert robot.link_masses == before[2]
+    assert robot.model.armature[0] != 123.0

@@ -551,3 +551,41 @@ def test_a_plugin_that_raises_during_a_run_is_a_one_line_error(tmp_path, capsys)
         assert status == 2 and len(err) == 1, err
         assert "run 'f': the controller flaky:Flaky raised ValueError at step 7" in err[0]
         assert err[0].endswith("oops"), err[0]
+
+
+# --- each worker receives a small picklable description of its run ---------------------
+
+
+def _spawned(task):
+    """Run ``task`` in a fresh interpreter (spawn: nothing inherited from this process)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        return pool.submit(task).result(timeout=300)
+
+
+def test_a_run_is_a_small_picklable_description_that_runs_anywhere(tmp_path) -> None:
+    """The study's tasks are a few hundred bytes pickled (files by path, the run's entry), and
+    a task run in a spawned interpreter, which has none of this process's state, gives the
+    same arrays as the same task run here."""
+    import pickle
+
+    from scara import study_runs
+    from scara.study_config import load_study
+
+    edited = edited_urdf(tmp_path / "arm.urdf")
+    scenario = write_study(tmp_path, PD_RUN + CT_RUN, head='urdf = "arm.urdf"')
+    cfg = load_study(scenario)
+    clik_tasks = study_runs.clik_tasks(cfg)
+    ref = clik_tasks["second_order"]()
+    ref.save(tmp_path / "clik" / "second_order.npz")
+    tasks = study_runs.control_tasks(cfg, sweep=True, clik_dir=tmp_path / "clik")
+    for task in [*clik_tasks.values(), *tasks.values()]:
+        blob = pickle.dumps(task)
+        assert len(blob) < 2000, (task, len(blob))
+        assert pickle.loads(blob) == task
+    assert tasks["pd"].urdf == str(edited) and tasks["pd"].run.controller == "pd_gravity"
+    here, there = tasks["pd"](), _spawned(tasks["pd"])
+    for key in ("q", "dq", "tau", "x"):
+        assert np.array_equal(getattr(here, key), getattr(there, key)), key

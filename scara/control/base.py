@@ -238,6 +238,20 @@ class JointSpaceController(Controller):
         return self.x_d, self.q_d
 
 
+class JointPDController(JointSpaceController):
+    """A joint-space controller with diagonal gains KP and KD on the joint error (the
+    constructor's ``kp``, ``kd``: a scalar or one value per joint, > 0)."""
+
+    def __init__(self, model: Robot, kp: float | np.ndarray, kd: float | np.ndarray) -> None:
+        super().__init__(model)
+        n = model.model.nv
+        self.kp = diagonal_gain(kp, n, "KP", arg="kp")
+        self.kd = diagonal_gain(kd, n, "KD", arg="kd")
+
+    def gains(self) -> dict[str, object]:
+        return {"KP": self.kp.tolist(), "KD": self.kd.tolist()}
+
+
 class ConstantTorque(Controller):
     """Applies a fixed torque (zero by default): free motion, tests, demos."""
 

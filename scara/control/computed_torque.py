@@ -21,7 +21,7 @@ import pinocchio as pin
 from numba import njit
 
 from scara._kernels import add_friction
-from scara.control.base import JointSpaceController, check_acceleration_gains, diagonal_gain
+from scara.control.base import JointPDController, check_acceleration_gains
 from scara.robot import Robot
 
 DEFAULT_GAINS = {"kp": 50.0, "kd": 150.0}
@@ -41,7 +41,7 @@ def computed_torque_acceleration(k, R, q, dq, kp, kd, y):
         y[i] = R[k, 2 * n + i] + (kp[i] * e + kd[i] * de)
 
 
-class ComputedTorqueController(JointSpaceController):
+class ComputedTorqueController(JointPDController):
     """Inverse dynamics on the model with a PD on the joint error."""
 
     name = "computed_torque"
@@ -53,10 +53,7 @@ class ComputedTorqueController(JointSpaceController):
         kp: float | np.ndarray = DEFAULT_GAINS["kp"],
         kd: float | np.ndarray = DEFAULT_GAINS["kd"],
     ) -> None:
-        super().__init__(model)
-        n = model.model.nv
-        self.kp = diagonal_gain(kp, n, "KP", arg="kp")
-        self.kd = diagonal_gain(kd, n, "KD", arg="kd")
+        super().__init__(model, kp, kd)
 
     def _after_prepare(self) -> None:
         check_acceleration_gains(self.kp, self.kd, self.dt, "computed-torque controller")
@@ -72,9 +69,6 @@ class ComputedTorqueController(JointSpaceController):
         tau = pin.rnea(m, d, q, dq, y)
         add_friction(tau, dq, F)
         return tau
-
-    def gains(self) -> dict[str, object]:
-        return {"KP": self.kp.tolist(), "KD": self.kd.tolist()}
 
     @classmethod
     def report(cls, runs: dict[str, dict], summary: dict) -> list[str]:

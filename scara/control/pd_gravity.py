@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from scara.control.base import JointSpaceController, check_acceleration_gains, diagonal_gain
+from scara.control.base import JointPDController, check_acceleration_gains
 from scara.dynamics import smallest_diagonal_inertia
 from scara.robot import Robot
 
@@ -43,7 +43,7 @@ def pd_gravity_torque(k, R, q, dq, kp, kd, g, tau):
         tau[i] = (kp[i] * e + kd[i] * de) + g[i]
 
 
-class PDGravityController(JointSpaceController):
+class PDGravityController(JointPDController):
     """PD on the joint error plus the model's gravity torque."""
 
     name = "pd_gravity"
@@ -55,10 +55,7 @@ class PDGravityController(JointSpaceController):
         kp: float | np.ndarray = DEFAULT_GAINS["kp"],
         kd: float | np.ndarray = DEFAULT_GAINS["kd"],
     ) -> None:
-        super().__init__(model)
-        n = model.model.nv
-        self.kp = diagonal_gain(kp, n, "KP", arg="kp")
-        self.kd = diagonal_gain(kd, n, "KD", arg="kd")
+        super().__init__(model, kp, kd)
         self.b_min = smallest_diagonal_inertia(model)
 
     def _after_prepare(self) -> None:
@@ -78,6 +75,3 @@ class PDGravityController(JointSpaceController):
         g = pin.computeGeneralizedGravity(m, d, q)
         pd_gravity_torque(k, R, q, dq, kp, kd, g, tau)
         return tau
-
-    def gains(self) -> dict[str, object]:
-        return {"KP": self.kp.tolist(), "KD": self.kd.tolist()}
