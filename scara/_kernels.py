@@ -189,12 +189,15 @@ def damped_solve(J, lam2, v, out):
 
 
 # ---------------------------------------------------------------------------------------------
-# Plant: RK4 on ddq = ABA(q, dq, tau - F_v dq - F_c sign(dq)), torque held over the step.
-# Numba's dispatch costs about 70 ns per array argument, so the plant's vectors are rows of
-# one workspace array S (see PLANT_ROWS); Pinocchio reads and writes views of its rows.
+# Plant: RK4 on ddq = ABA(q, dq, tau - F_v dq - F_c sign(dq) + tau_stop(q, dq)), the applied
+# torque (the commanded one, saturated: scara.plant) held over the step. Numba's dispatch
+# costs about 70 ns per array argument, so the plant's vectors are rows of one workspace
+# array S (see PLANT_ROWS); Pinocchio reads and writes views of its rows.
 # ---------------------------------------------------------------------------------------------
 
-#: Rows of the plant workspace S (nv columns): state, held torque, friction, stage states.
+#: Rows of the plant workspace S (nv columns): state, held torque, friction, stage states,
+#: then the plant's limits (scara.plant.PlantOptions.arrays): effort limit, rate bound per
+#: control step, joint limits, hard-stop stiffness and damping, the previous applied torque.
 PLANT_ROWS = (
     "q",
     "dq",
@@ -212,26 +215,65 @@ PLANT_ROWS = (
     "a1",
     "a2",
     "a3",
+    "lim",
+    "rate",
+    "lo",
+    "hi",
+    "ks",
+    "ds",
+    "prev",
 )
 _Q, _DQ, _TE, _FV, _FC, _DEXT, _TN, _Q2, _A1 = (
     PLANT_ROWS.index(r) for r in ("q", "dq", "te", "fv", "fc", "d_ext", "tau_net", "q2", "a1")
 )
+_LIM, _RATE, _LO, _HI, _KS, _DS, _PREV = (
+    PLANT_ROWS.index(r) for r in ("lim", "rate", "lo", "hi", "ks", "ds", "prev")
+)
 
 
 @njit(cache=True)
-def plant_hold(S, tau, TAU, k):
-    """Log TAU[k] = tau; held torque te = tau + d_ext and its net torque te - friction(dq)."""
+def plant_hold(S, tau, TAU, TCMD, k):
+    """The commanded torque tau, logged in TCMD[k], saturated at the effort limit and (from
+    k = 1) rate-limited against the previous applied torque: the applied torque, logged in
+    TAU[k]; held torque te = applied + d_ext and its net torque (friction, hard stops)."""
     for i in range(S.shape[1]):
-        TAU[k, i] = tau[i]
-        S[_TE, i] = tau[i] + S[_DEXT, i]
+        c = tau[i]
+        TCMD[k, i] = c
+        lim = S[_LIM, i]
+        a = -lim if c < -lim else (lim if c > lim else c)  # NaN passes: the checks catch it
+        if k > 0:
+            r = S[_RATE, i]
+            lo, hi = S[_PREV, i] - r, S[_PREV, i] + r
+            a = lo if a < lo else (hi if a > hi else a)
+        S[_PREV, i] = a
+        TAU[k, i] = a
+        S[_TE, i] = a + S[_DEXT, i]
     net_torque(S, _DQ)
 
 
 @njit(cache=True)
+def hard_stop(x, v, lo, hi, ks, ds):
+    """The stop's torque on a joint at x moving at v: -(K p + D v) into the upper stop,
+    +(K p - D v) out of the lower one (p the penetration), never pulling; 0 inside."""
+    if ks == 0.0:
+        return 0.0
+    if x > hi:
+        f = ks * (x - hi) + ds * v
+        return -f if f > 0.0 else 0.0
+    if x < lo:
+        f = ks * (lo - x) - ds * v
+        return f if f > 0.0 else 0.0
+    return 0.0
+
+
+@njit(cache=True)
 def net_torque(S, v_row):
-    """tau_net = te - friction(v) for the velocity v in row v_row of S."""
+    """tau_net = te - friction(v) + tau_stop(x, v) for the velocity v in row v_row of S and
+    the position x in the row before it (every stage keeps its q and v adjacent)."""
     for i in range(S.shape[1]):
-        S[_TN, i] = S[_TE, i] - friction(S[_FV, i], S[_FC, i], S[v_row, i])
+        v = S[v_row, i]
+        stop = hard_stop(S[v_row - 1, i], v, S[_LO, i], S[_HI, i], S[_KS, i], S[_DS, i])
+        S[_TN, i] = (S[_TE, i] - friction(S[_FV, i], S[_FC, i], v)) + stop
 
 
 @njit(cache=True)

@@ -31,6 +31,7 @@ from scara.errors import (
     SimulationError,
     SingularityError,
 )
+from scara.plant import PlantOptions
 from scara.robot import Robot
 from scara.runfile import load_npz, save_npz
 from scara.validate import as_int, as_numbers, as_positions, as_robot, as_scalar, check_memory
@@ -53,14 +54,17 @@ class SimResult:
 
     Attributes:
         t: (N,) [s].  q, dq, ddq: (N, nv) plant state and acceleration.
-        tau: (N, nv) torque applied over [t_k, t_k+1) [N m, N].
+        tau: (N, nv) torque applied over [t_k, t_k+1) [N m, N] (saturated: scara.plant).
+        tau_cmd: (N, nv) torque the controller commanded (None in an older run file: then
+            taken as ``tau``).
         x: (N, 4) pose reached.  x_ref: (N, 4) desired pose.
         q_ref: (N, nv) joint reference (NaN for operational-space control).
         effort_limit: (nv,) from the plant's URDF.
         joint_limit_steps, torque_limit_steps: (nv,) how many steps were outside the joint
-            limits / above the effort limits.
+            limits / commanded above the effort limits.
         logs: the controller's extra arrays (e.g. ``pi_hat``).
         name, controller, gains: labels for reports.
+        plant_options: the plant's limits (:meth:`scara.plant.PlantOptions.describe`).
     """
 
     t: np.ndarray
@@ -78,6 +82,8 @@ class SimResult:
     name: str = ""
     controller: str = ""
     gains: dict = field(default_factory=dict)
+    tau_cmd: np.ndarray | None = None
+    plant_options: dict = field(default_factory=dict)
 
     def error(self) -> np.ndarray:
         """(N, 4) pose error x_ref - x (orientation wrapped)."""
@@ -104,6 +110,11 @@ class SimResult:
             "joint_limit_steps": self.joint_limit_steps.tolist(),
             "torque_limit_steps": self.torque_limit_steps.tolist(),
         }
+        cmd = self.tau if self.tau_cmd is None else self.tau_cmd
+        saturated = np.sum(cmd != self.tau, axis=0)
+        out["saturated_steps"] = saturated.tolist()
+        out["saturated_fraction"] = (saturated / len(self.t)).tolist()
+        out["peak_commanded_torque"] = np.abs(cmd).max(axis=0).tolist()
         if np.all(np.isfinite(self.q_ref)):
             out["max_joint_error"] = np.abs(self.q_ref - self.q).max(axis=0).tolist()
         return out
@@ -114,9 +125,12 @@ class SimResult:
         arrays = {k: getattr(self, k) for k in RUN_KEYS + ("q_ref", "effort_limit")}
         arrays["joint_limit_steps"] = self.joint_limit_steps
         arrays["torque_limit_steps"] = self.torque_limit_steps
-        arrays["meta"] = np.array(
-            json.dumps({"name": self.name, "controller": self.controller, "gains": self.gains})
-        )
+        if self.tau_cmd is not None:
+            arrays["tau_cmd"] = self.tau_cmd
+        meta = {"name": self.name, "controller": self.controller, "gains": self.gains}
+        if self.plant_options:
+            meta["plant_options"] = self.plant_options
+        arrays["meta"] = np.array(json.dumps(meta))
         for k, v in self.logs.items():
             arrays[f"log_{k}"] = v
         save_npz(path, arrays)
@@ -134,7 +148,8 @@ class SimResult:
 
         a = load_npz(path, RUN_KEYS + ("tau", "meta"))
         meta = json.loads(str(a["meta"]))  # a JSON object: checked by load_npz
-        for key, kind in (("name", str), ("controller", str), ("gains", dict)):
+        for key, kind in (("name", str), ("controller", str), ("gains", dict),
+                          ("plant_options", dict)):  # fmt: skip
             if key in meta and not isinstance(meta[key], kind):
                 raise RunFileError(f"{path}: array 'meta': {key!r} must be a {kind.__name__}")
         nv = a["q"].shape[1]
@@ -154,6 +169,8 @@ class SimResult:
             name=meta.get("name", ""),
             controller=meta.get("controller", ""),
             gains=meta.get("gains", {}),
+            tau_cmd=a.get("tau_cmd"),
+            plant_options=meta.get("plant_options", {}),
         )
 
 
@@ -169,6 +186,7 @@ def simulate(
     progress: bool | None = None,
     name: str = "",
     disturbance: np.ndarray | None = None,
+    plant_options: PlantOptions | None = None,
 ) -> SimResult:
     """Run ``controller`` on ``plant`` along ``reference`` with control step ``dt`` [s].
 
@@ -182,6 +200,8 @@ def simulate(
         disturbance: constant external joint torque (nv,) acting on the plant, unknown to the
             controller [N m, N].
         name: the run's name, in the progress bar, the result and every error message.
+        plant_options: actuator saturation (on by default), torque rate limit, hard stops
+            (:class:`scara.plant.PlantOptions`).
 
     Raises:
         InputError: a wrong argument (type, shape, non-finite), a plant with other joints
@@ -218,7 +238,13 @@ def simulate(
     vlim = np.where(np.isfinite(plant.velocity_limit), plant.velocity_limit, 10.0)
     e_max = ENERGY_FACTOR * 0.5 * float(np.sum(B0 * vlim**2))
 
-    Q, DQ, DDQ, TAU = (np.zeros((n, nv)) for _ in range(4))
+    opts = PlantOptions() if plant_options is None else plant_options
+    if not isinstance(opts, PlantOptions):
+        raise InputError(
+            f"plant_options must be a scara.plant.PlantOptions, got {type(opts).__name__}"
+        )
+    limits = opts.arrays(plant, q, dt, substeps)
+    Q, DQ, DDQ, TAU, TCMD = (np.zeros((n, nv)) for _ in range(5))
     Q[0], DQ[0] = q, dq
     h = dt / substeps
     hh, h6 = 0.5 * h, h / 6.0
@@ -227,6 +253,8 @@ def simulate(
     rows = dict(zip(_kernels.PLANT_ROWS, S))
     rows["q"][:], rows["dq"][:], rows["d_ext"][:] = q, dq, d_ext
     rows["fv"][:], rows["fc"][:] = plant.viscous_friction, plant.coulomb_friction
+    for key, value in limits.items():
+        rows[key][:] = value
     q, dq, tau_net, q2, v2, q3, v3, q4, v4 = (
         rows[r] for r in ("q", "dq", "tau_net", "q2", "v2", "q3", "v3", "q4", "v4")
     )
@@ -266,7 +294,7 @@ def simulate(
                 tau = torque(k, Q[k], DQ[k])
                 if type(tau) is not np.ndarray or tau.dtype != f64 or tau.shape != shape:
                     tau = _as_torque(tau, nv, who)
-            hold(S, tau, TAU, k)
+            hold(S, tau, TAU, TCMD, k)
             a1 = aba(model, data, q, dq, tau_net, world)
             place(model, data, fid)
             H[k] = placement.homogeneous
@@ -315,7 +343,9 @@ def simulate(
         q_ref=np.full((n, nv), np.nan) if q_ref is None else q_ref,
         effort_limit=plant.effort_limit.copy(),
         joint_limit_steps=np.sum((Q < lo) | (Q > hi), axis=0),
-        torque_limit_steps=np.sum(np.abs(TAU) > plant.effort_limit, axis=0),
+        torque_limit_steps=np.sum(np.abs(TCMD) > plant.effort_limit, axis=0),
+        tau_cmd=TCMD,
+        plant_options=opts.describe(),
         logs=controller.logs(),
         name=name or controller.name,
         controller=controller.name,
@@ -369,7 +399,7 @@ def _checked_arguments(
         raise InputError(f"duration {duration:g} s is shorter than one step dt = {dt:g} s")
     nv = plant.model.nv
     controller.check_plant(plant)  # before any work: the arm the controller was built for
-    columns = 5 * nv + SIM_COLUMNS + controller.columns_per_step()
+    columns = 6 * nv + SIM_COLUMNS + controller.columns_per_step()
     check_memory(
         8.0 * (steps_f + 1) * columns,
         f"run {label!r} ({duration:g} s at dt = {dt:g} s, {steps_f + 1:.3g} steps)",

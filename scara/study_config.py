@@ -11,6 +11,7 @@ SCARA), the tables ``[study]``, ``[kinematics]``, ``[clik.<scheme>]`` and ``[con
     reference = "second_order"                # optional: the CLIK scheme of q_d (joint space)
     payload = 3.0                             # optional [kg]: the plant's; default study.payload
     disturbance = [0, 0, -5, 0]               # optional: constant joint torque on the plant
+    plant = { hard_stops = true }             # optional: scara.plant.PlantOptions' fields
     sweep = { p = [1, 5, 20] }                # optional: the same run for each value of a gain
 
 Any table or key left out takes the seed study's value; ``runs``, when given, replaces the
@@ -71,7 +72,7 @@ POSITIVE = {
 }
 NONNEGATIVE = {"study.payload", "clik.pseudoinverse.k0"}
 CHOICES = {"control.reference": SCHEMES}
-RUN_KEYS = ("name", "controller", "gains", "reference", "payload", "disturbance", "sweep")
+RUN_KEYS = ("name", "controller", "gains", "reference", "payload", "disturbance", "plant", "sweep")
 
 # Floats (8 bytes) per time sample that the study holds at its peak, counted from the code:
 TRAJECTORY_SAMPLES = 13  # study._run: t and x, xdot, xddot of the whole path, kept throughout
@@ -97,6 +98,8 @@ class RunSpec:
             controllers), None for a controller that tracks the path itself.
         payload: [kg] the plant's payload.
         disturbance: constant external joint torque on the plant [N m, N], or None.
+        plant: keyword arguments of :class:`scara.plant.PlantOptions` (saturation, hard
+            stops, ...); empty for the defaults (saturation on, no hard stops).
         sweep: (gain, values): the same run once per value of that gain (the study's
             figure and table of its effect), or None.
         search_path: the study file's folder, where a plug-in's module is looked up too.
@@ -108,8 +111,15 @@ class RunSpec:
     reference: str | None = None
     payload: float = 0.0
     disturbance: tuple[float, ...] | None = None
+    plant: dict[str, Any] = field(default_factory=dict)
     sweep: tuple[str, tuple[float, ...]] | None = None
     search_path: str | None = None
+
+    def plant_options(self):
+        """The plant's limits (:class:`scara.plant.PlantOptions`) of this run."""
+        from scara.plant import PlantOptions
+
+        return PlantOptions(**self.plant)
 
     def controller_class(self) -> type:
         """The controller class (:func:`scara.control.controller_class`)."""
@@ -371,6 +381,7 @@ def _run(entry: dict, where: str, src: Path, payload: float, reference: str) -> 
                 f"{where}.disturbance must be a list of numbers (one per joint), got {_kind(d)}"
             )
         dist = tuple(number(v, f"{where}.disturbance[{j}]") for j, v in enumerate(d))
+    plant = _plant(entry.get("plant", {}), f"{where}.plant")
     sweep = None
     if "sweep" in entry:
         sweep = _sweep(entry["sweep"], f"{where}.sweep", accepted, entry["controller"])
@@ -381,9 +392,34 @@ def _run(entry: dict, where: str, src: Path, payload: float, reference: str) -> 
         reference=ref if cls.reference_kind == "joint" else None,
         payload=float(load),
         disturbance=dist,
+        plant=plant,
         sweep=sweep,
         search_path=str(src.parent.resolve()),
     )
+
+
+def _plant(value: Any, where: str) -> dict[str, Any]:
+    """A run's ``plant`` table: fields of PlantOptions with values of their types."""
+    import dataclasses
+
+    from scara.plant import PlantOptions
+
+    if not isinstance(value, dict):
+        raise ScenarioError(f"{where} must be a table, got {_kind(value)}")
+    fields = {f.name: f for f in dataclasses.fields(PlantOptions)}
+    out: dict[str, Any] = {}
+    for key, v in value.items():
+        if key not in fields:
+            raise ScenarioError(f"{where}: unknown key {key!r}; allowed: {', '.join(fields)}")
+        if isinstance(fields[key].default, bool):
+            if not isinstance(v, bool):
+                raise ScenarioError(f"{where}.{key} must be true or false, got {_kind(v)}")
+            out[key] = v
+        elif key == "torque_rate_limit" and isinstance(v, list):
+            out[key] = tuple(_gain(v, f"{where}.{key}"))
+        else:
+            out[key] = _gain(v, f"{where}.{key}")
+    return out
 
 
 def _keywords(cls: type) -> list[str] | None:
@@ -508,6 +544,11 @@ def check_gains(cfg: StudyConfig, model: Any) -> None:
                     f"{nv} joints"
                 )
             cls = spec.controller_class()
+            try:
+                mid = 0.5 * (model.q_lower + model.q_upper)
+                spec.plant_options().arrays(model, np.where(np.isfinite(mid), mid, 0.0), cfg.dt, 1)
+            except ScaraError as exc:
+                raise ScenarioError(f"{where}.plant: {one_line(str(exc), 400)}") from None
             try:
                 ctrl = cls(model, **spec.gains)
                 ctrl.prepare(ref if cls.reference_kind == "joint" else traj, t)

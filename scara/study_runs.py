@@ -81,7 +81,7 @@ class ControlTask:
             ref = _trajectory(self.trajectory)
         dist = None if run.disturbance is None else np.array(run.disturbance)
         return simulate(plant, ctrl, ref, dt=self.dt, progress=False, name=run.name,
-                        disturbance=dist)  # fmt: skip
+                        disturbance=dist, plant_options=run.plant_options())  # fmt: skip
 
 
 @functools.lru_cache(maxsize=8)

@@ -15,7 +15,11 @@ import pytest
 
 from scara.control.adaptive import SLOTINE_LI_ROWS, slotine_li_references, slotine_li_update
 from scara.control.computed_torque import computed_torque_acceleration
-from scara.control.operational_space import law_constants, operational_space_acceleration
+from scara.control.operational_space import (
+    integrate_error,
+    law_constants,
+    operational_space_acceleration,
+)
 from scara.control.pd_gravity import pd_gravity_torque
 from scara.control.robust import robust_acceleration
 from scara.dynamics import POLAR_C
@@ -99,7 +103,7 @@ def _wrap(a):
 @pytest.mark.parametrize("seed", range(4))
 def test_operational_space_acceleration_is_the_operational_space_law(seed) -> None:
     """y = J_A^-1 (xddot_d + KD (xdot_d - J_A dq) + KP e + KI int e - Jdot_A dq), e = x_d - x
-    (phi wrapped); the integral is logged, then advances by dt e."""
+    (phi wrapped), e returned too; the integral is left to integrate_error."""
     rng = np.random.default_rng(seed)
     k, dt = 1, 1e-3
     while True:
@@ -116,9 +120,9 @@ def test_operational_space_acceleration_is_the_operational_space_law(seed) -> No
     kp, kd, ki = (rng.uniform(1, 100, size=4) for _ in range(3))
     integral = rng.normal(scale=1e-2, size=4)
     before = integral.copy()
-    log, y = np.zeros((3, 4)), np.empty(4)
-    constants = law_constants(np.diag(kp), np.diag(kd), ki, HEADING, A1A2, 1e-3, dt)
-    s = operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, integral, log, y)
+    e_out, y = np.empty(4), np.empty(4)
+    constants = law_constants(np.diag(kp), np.diag(kd), ki, HEADING, A1A2, 1e-3)
+    s = operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, integral, e_out, y)
     J = J6[ROWS]
     assert s == pytest.approx(abs(np.linalg.det(J[:2, :2])) / A1A2, rel=1e-14)
     phi_lin = HEADING @ np.r_[1.0, q[[0, 1, 3]]]
@@ -127,20 +131,36 @@ def test_operational_space_acceleration_is_the_operational_space_law(seed) -> No
     e[3] = _wrap(e[3])
     a = R[k, 8:] + kd * (R[k, 4:8] - J @ dq) + kp * e + ki * before - Jdot6[ROWS] @ dq
     assert rel_err(y, np.linalg.solve(J, a)) < 1e-10
+    assert rel_err(e_out, e) < 1e-12
+    np.testing.assert_array_equal(integral, before)  # untouched here
+    log = np.zeros((3, 4))
+    assert integrate_error(k, e_out, np.zeros(4), np.ones(4), dt, integral, log)
     np.testing.assert_array_equal(log[k], before)
     assert rel_err(integral, before + dt * e) < 1e-12
 
 
+def test_integrate_error_holds_while_the_torque_is_beyond_a_limit() -> None:
+    """Anti-windup by clamping: integral += dt e while every |tau_i| <= limit_i; held (and
+    still logged) as soon as one joint's command exceeds its limit."""
+    e, limit, dt = np.array([1.0, -2.0, 3.0, 0.5]), np.array([200.0, 100.0, 300.0, 20.0]), 1e-3
+    integral, log = np.zeros(4), np.zeros((3, 4))
+    assert integrate_error(0, e, np.array([10.0, -100.0, 0.0, 0.0]), limit, dt, integral, log)
+    np.testing.assert_array_equal(integral, dt * e)  # at the limit: still integrating
+    assert not integrate_error(1, e, np.array([0.0, 0.0, 0.0, -20.5]), limit, dt, integral, log)
+    np.testing.assert_array_equal(integral, dt * e)
+    np.testing.assert_array_equal(log[1], dt * e)
+
+
 def test_operational_space_acceleration_stops_at_the_singularity() -> None:
-    """Below sin_min it returns |sin th2| and leaves y and the integral untouched."""
+    """Below sin_min it returns |sin th2| and leaves y untouched."""
     J6 = np.zeros((6, 4))
     J6[ROWS] = np.eye(4)
     J6[1, 1] = 1e-6  # |det of the planar block| / (a1 a2) = 4e-6
     integral, y = np.ones(4), np.full(4, 7.0)
-    constants = law_constants(np.eye(4), np.eye(4), np.ones(4), HEADING, A1A2, 1e-3, 1e-3)
+    constants = law_constants(np.eye(4), np.eye(4), np.ones(4), HEADING, A1A2, 1e-3)
     s = operational_space_acceleration(0, J6, np.zeros((6, 4)), np.eye(4), np.zeros(4),
                                        np.zeros(4), np.zeros((1, 12)), constants, integral,
-                                       np.zeros((1, 4)), y)  # fmt: skip
+                                       np.zeros(4), y)  # fmt: skip
     assert s == pytest.approx(4e-6, rel=1e-12)
     np.testing.assert_array_equal(y, 7.0)
     np.testing.assert_array_equal(integral, 1.0)

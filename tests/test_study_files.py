@@ -12,6 +12,7 @@ import os
 import subprocess
 import sys
 import textwrap
+import types
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -304,7 +305,9 @@ def test_plugin_beside_the_study_file(tmp_path, monkeypatch, jobs) -> None:
     scenario = write_study(folder, PLUGIN_RUNS)
     (folder / "my_controllers.py").write_text(PLUGIN)
     monkeypatch.chdir(tmp_path)  # not the study's folder: found through the study file only
-    assert "my_controllers" not in sys.modules
+    # a stale module of the same name (another study's, or an older version) is not used:
+    # the file beside the study file is
+    monkeypatch.setitem(sys.modules, "my_controllers", types.ModuleType("my_controllers"))
     try:
         assert main(study(scenario, tmp_path / "out", "--jobs", jobs)) == 0
     finally:

@@ -7,6 +7,8 @@ the orientation wrapped to (-pi, pi], edot = xdot_d - J_A dq; the integral is ac
 explicit Euler at the control rate. The acceleration is the second-order CLIK law with the
 integral as an extra term (:func:`scara.clik.second_order.second_order_acceleration`, written
 once there); :func:`operational_space_acceleration` adds the pose, the error and the integral.
+:func:`integrate_error` advances the integral with anti-windup (on by default): it holds
+while the commanded torque exceeds an effort limit of the URDF, where the plant saturates it.
 
 The joint reference q_ref (:meth:`OperationalSpaceController.reference_arrays`) is the
 closed-form inverse kinematics of x_d with the trajectory's elbow: the configuration the pose
@@ -52,35 +54,34 @@ LAW_CONSTANTS = np.dtype(
         ("heading", "f8", (4,)),  # scara.kinematics.heading_coefficients
         ("a1a2", "f8"),  # a1 a2 [m^2]
         ("sin_min", "f8"),  # |sin th2| below which J_A is not inverted
-        ("dt", "f8"),  # [s] the control step, for the integral
     ]
 )
 
 
-def law_constants(KP, KD, KI, heading, a1a2: float, sin_min: float, dt: float) -> np.ndarray:
+def law_constants(KP, KD, KI, heading, a1a2: float, sin_min: float) -> np.ndarray:
     """The constants of :func:`operational_space_acceleration`: a (1,) array of
     :data:`LAW_CONSTANTS`."""
     c = np.zeros(1, LAW_CONSTANTS)
     c["KP"][0], c["KD"][0], c["KI"][0], c["heading"][0] = KP, KD, KI, heading
-    c["a1a2"][0], c["sin_min"][0], c["dt"][0] = a1a2, sin_min, dt
+    c["a1a2"][0], c["sin_min"][0] = a1a2, sin_min
     return c
 
 
 @njit(cache=True)
-def operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, integral, log, y):
+def operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, integral, e, y):
     """``y = J_A^-1 (xddot_d + KD edot + KP e + KI integral(e) - Jdot_A dq)`` at step k, into y.
 
-    e = x_d - x_e (orientation wrapped), edot = xdot_d - J_A dq; then the integral is logged
-    in log[k] and advanced by explicit Euler, integral += dt e (in place). Returns
-    |sin th2|; below sin_min it stops there, y and the integral untouched.
+    e = x_d - x_e (orientation wrapped, into e), edot = xdot_d - J_A dq. Returns |sin th2|;
+    below sin_min it stops there, y untouched. The integral advances afterwards, once the
+    torque is known (:func:`integrate_error`).
 
     Args:
         J6, Jdot6: (6, 4) the frame Jacobian and its time variation at (q, dq).
         H: (4, 4) the end-effector placement.  R: (N, 12), R[k] = [x_d, xdot_d, xddot_d].
-        constants: KP, KD, KI, heading, a1a2, sin_min, dt (:func:`law_constants`).
+        constants: KP, KD, KI, heading, a1a2, sin_min (:func:`law_constants`).
     """
     c = constants[0]
-    J, x, e = np.empty((4, 4)), np.empty(4), np.empty(4)
+    J, x = np.empty((4, 4)), np.empty(4)
     analytic_jacobian_rows(J6, J)
     pose_and_error(R[k, 0:4], H, q, c.heading, x, e)
     s = sin_theta2(J, c.a1a2)
@@ -89,10 +90,25 @@ def operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, integra
     KI_integral = c.KI * integral
     second_order_acceleration(J, Jdot6, dq, e, R[k, 4:8], R[k, 8:12], c.KP, c.KD, KI_integral,
                               0.0, y)  # fmt: skip
-    for i in range(4):
-        log[k, i] = integral[i]
-        integral[i] = integral[i] + c.dt * e[i]
     return s
+
+
+@njit(cache=True)
+def integrate_error(k, e, tau, limit, dt, integral, log):
+    """The error integral, logged in log[k], then advanced by explicit Euler,
+    ``integral += dt e``, unless the torque tau the law commands exceeds an actuator's
+    ``limit`` on some joint: then it holds (anti-windup by conditional integration, or
+    clamping: a saturated plant cannot act on the integral, which would otherwise grow as
+    long as the saturation lasts and overshoot when it ends). Returns whether it advanced."""
+    advance = True
+    for i in range(tau.size):
+        if abs(tau[i]) > limit[i]:
+            advance = False
+    for i in range(integral.size):
+        log[k, i] = integral[i]
+        if advance:
+            integral[i] = integral[i] + dt * e[i]
+    return advance
 
 
 class OperationalSpaceController(Controller):
@@ -110,8 +126,14 @@ class OperationalSpaceController(Controller):
         kp: float | np.ndarray = DEFAULT_GAINS["kp"],
         kd: float | np.ndarray = DEFAULT_GAINS["kd"],
         ki: float | np.ndarray = DEFAULT_GAINS["ki"],
+        antiwindup: bool = True,
     ) -> None:
         super().__init__(model)
+        if not isinstance(antiwindup, bool | np.bool_):
+            from scara.errors import GainError
+
+            raise GainError(f"antiwindup must be true or false, got {antiwindup!r}")
+        self.antiwindup = bool(antiwindup)
         self.kp = diagonal_gain(kp, 4, "KP", arg="kp")
         self.kd = diagonal_gain(kd, 4, "KD", arg="kd")
         self.ki = diagonal_gain(ki, 4, "KI", allow_zero=True, arg="ki")
@@ -146,11 +168,15 @@ class OperationalSpaceController(Controller):
         placement = self.data.oMf[self.model.ee_frame_id]  # a live view into self.data
         constants = law_constants(np.diag(self.kp), np.diag(self.kd), self.ki,
                                   kin.heading_coefficients(self.model),
-                                  self.geo.a1 * self.geo.a2, SIN_MIN, self.dt)  # fmt: skip
-        law = (self._R, constants, self.integral, self.integral_log, self._y)
+                                  self.geo.a1 * self.geo.a2, SIN_MIN)  # fmt: skip
+        self._e = np.zeros(4)
+        law = (self._R, constants, self.integral, self._e, self._y)
+        limit = self.model.effort_limit if self.antiwindup else np.full(self.model.nq, np.inf)
+        integral = (self._e, np.ascontiguousarray(limit, dtype=float), self.dt, self.integral,
+                    self.integral_log)  # fmt: skip
         # what a step touches, in one tuple: one attribute lookup per step
         self._hot = (self.model.model, self.data, self.model.ee_frame_id, placement, law,
-                     self._y, self._F)  # fmt: skip
+                     self._y, self._F, integral)  # fmt: skip
 
     def _joint_reference(self) -> np.ndarray | None:
         """q_ref on the grid: the inverse kinematics of x_d with the trajectory's elbow (None
@@ -173,7 +199,7 @@ class OperationalSpaceController(Controller):
 
     def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """u = B^ y + n^ + friction: y from :func:`operational_space_acceleration`, then RNEA."""
-        m, d, fid, placement, law, y, F = self._hot
+        m, d, fid, placement, law, y, F, integral = self._hot
         pin.computeJointJacobiansTimeVariation(m, d, q, dq)  # joint J and dJ/dt in one pass
         J6 = pin.getFrameJacobian(m, d, fid, LWA)  # also places the frame
         Jdot6 = pin.getFrameJacobianTimeVariation(m, d, fid, LWA)
@@ -185,6 +211,7 @@ class OperationalSpaceController(Controller):
             )
         tau = pin.rnea(m, d, q, dq, y)
         add_friction(tau, dq, F)
+        integrate_error(k, integral[0], tau, *integral[1:])
         return tau
 
     def logs(self) -> dict[str, np.ndarray]:
@@ -197,7 +224,8 @@ class OperationalSpaceController(Controller):
         return 12 + 12 + 4 + 2
 
     def gains(self) -> dict[str, object]:
-        return {"KP": self.kp.tolist(), "KD": self.kd.tolist(), "KI": self.ki.tolist()}
+        return {"KP": self.kp.tolist(), "KD": self.kd.tolist(), "KI": self.ki.tolist(),
+                "antiwindup": self.antiwindup}  # fmt: skip
 
     @classmethod
     def log_columns(cls, nv: int) -> int:
