@@ -49,6 +49,41 @@ def _provenance(p: dict[str, Any]) -> list[str]:
     return ["## Provenance", "", _table(["what", "path or version", "SHA-256"], rows), ""]
 
 
+def _outside(m: dict[str, Any]) -> str:
+    """``0`` or ``4189 (joint 2, up to 0.205)``: samples outside the joint limits."""
+    counts = m.get("joint_limit_samples")
+    if counts is None:
+        return "not recorded"
+    if not any(counts):
+        return "0"
+    worst = m["joint_limit_excursion"]
+    parts = [f"joint {j + 1}: {c} (by up to {worst[j]:.3g})" for j, c in enumerate(counts) if c]
+    return "**" + "; ".join(parts) + "**"
+
+
+def _joint_range_warnings(ck: dict[str, Any], k: dict[str, Any], cfg) -> list[str]:
+    """A loud paragraph for each CLIK result that leaves the joint range, naming the runs
+    that track it as their joint reference."""
+    out = []
+    for name, m in ck.items():
+        counts = m.get("joint_limit_samples") or []
+        if not any(counts):
+            continue
+        n = sum(1 for r in cfg.runs if r.reference == name)
+        total = round(m.get("n_samples", 0)) or None
+        j = max(range(len(counts)), key=lambda i: counts[i])
+        share = f" of {total}" if total else ""
+        users = f" {n} controller run(s) of this study track it." if n else ""
+        out += [
+            f"> **Warning: the {name} scheme leaves the joint range.** Joint {j + 1} is outside "
+            f"its URDF limits on {counts[j]}{share} samples, by up to "
+            f"{m['joint_limit_excursion'][j]:.3g} (rad or m): the arm cannot follow this joint "
+            f"reference, whatever its tracking error or manipulability says.{users}",
+            "",
+        ]
+    return out
+
+
 def build_markdown(
     s: dict[str, Any], cfg, captions: dict[str, list[tuple[str, str]]] | None = None
 ) -> str:
@@ -144,6 +179,7 @@ def build_markdown(
                 "RMS pos. error [m]",
                 "max phi error [rad]",
                 "mean w (y, z, phi rows)",
+                "samples outside the joint limits",
             ],
             [
                 [
@@ -153,12 +189,14 @@ def build_markdown(
                     _e(m["rms_position_error_m"]),
                     _e(m["max_orientation_error_rad"]),
                     f"{m['mean_manipulability_reduced']:.4f}",
+                    _outside(m),
                 ]
                 for n, m in ck.items()
             ],
         ),
         "",
     ]
+    out += _joint_range_warnings(ck, k, cfg)
     inv, tp, ps, so = ck["inverse"], ck["transpose"], ck["pseudoinverse"], ck["second_order"]
     out += [
         f"**Conclusion.** The inverse and second-order schemes track to {_e(inv['max_position_error_m'])} m and "
@@ -167,7 +205,13 @@ def build_markdown(
         "inverse scheme's error). The pseudoinverse scheme tracks y, z, phi to "
         f"{_e(ps['max_position_error_m'])} m while the relaxed x drifts by {_e(ps.get('max_relaxed_x_deviation_m', 0.0))} m, "
         f"and raises the mean manipulability of its task from {inv['mean_manipulability_reduced']:.3f} to "
-        f"{ps['mean_manipulability_reduced']:.3f}.",
+        f"{ps['mean_manipulability_reduced']:.3f}"
+        + (
+            ", but only by leaving the joint range (see the warning above): as a joint "
+            "reference it is unusable."
+            if any(ps.get("joint_limit_samples") or [])
+            else "."
+        ),
         "",
         _fig("clik_errors.png", "CLIK position and orientation errors"),
         _fig("clik_manipulability.png", "Manipulability: inverse against pseudoinverse"),

@@ -65,6 +65,8 @@ RUN_SCHEMA: dict[str, ArraySpec] = {
     "manipulability": ArraySpec(("N",), minimum=0.0),
     "manipulability_reduced": ArraySpec(("N",), minimum=0.0),
     "effort_limit": ArraySpec(("nv",), values="no_nan", positive=True),
+    "q_lower": ArraySpec(("nv",), values="no_nan"),  # the joint limits a CLIK run is held to
+    "q_upper": ArraySpec(("nv",), values="no_nan"),
     "joint_limit_steps": ArraySpec(("nv",), kind="int", minimum=0),
     "torque_limit_steps": ArraySpec(("nv",), kind="int", minimum=0),
     "tracked": ArraySpec(("k",), kind="int", minimum=0, maximum=3),

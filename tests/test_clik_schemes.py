@@ -251,3 +251,35 @@ def test_the_steps_pose_is_the_kinematics_pose(robot, rng) -> None:
     for k in rng.integers(0, len(res.t), size=5):
         np.testing.assert_allclose(res.x[k], kin.pose(robot, res.q[k]), rtol=0, atol=1e-14)
     assert isinstance(robot, scara.Robot)
+
+
+@pytest.mark.parametrize("scheme", ["pseudoinverse", "inverse"])
+def test_joint_limit_counts_agree_with_a_recount_from_q(scheme) -> None:
+    """The result's per-joint count of samples outside the URDF limits and the worst
+    excursion, against a recount from q and the robot's limits. On the seed path's first
+    20 s the pseudoinverse scheme drives th2 past its 165 deg limit; the inverse one stays
+    inside (count 0, excursion 0)."""
+    robot = scara.load_robot()
+    traj = scara.trajectory.load(scara.data_path("scenarios/seed_path.toml"))
+    res = clik.solve(robot, traj, scheme, duration=20.0)
+    m = res.metrics()
+    lo, hi = robot.q_lower, robot.q_upper
+    outside = (res.q < lo) | (res.q > hi)
+    assert m["joint_limit_samples"] == outside.sum(axis=0).tolist()
+    excursion = np.maximum(np.maximum(lo - res.q, res.q - hi).max(axis=0), 0.0)
+    assert m["joint_limit_excursion"] == excursion.tolist()
+    assert m["n_samples"] == len(res.t)
+    if scheme == "pseudoinverse":
+        assert m["joint_limit_samples"][1] > 0 and m["joint_limit_excursion"][1] > 0.01
+    else:
+        assert m["joint_limit_samples"] == [0, 0, 0, 0]
+
+
+def test_joint_limits_round_trip_through_the_run_file(tmp_path) -> None:
+    robot = scara.load_robot()
+    traj = scara.trajectory.load(scara.data_path("scenarios/seed_path.toml"))
+    res = clik.solve(robot, traj, "inverse", duration=0.5)
+    res.save(tmp_path / "r.npz")
+    back = clik.ClikResult.load(tmp_path / "r.npz")
+    assert back.q_lower.tolist() == robot.q_lower.tolist()
+    assert back.metrics() == res.metrics()

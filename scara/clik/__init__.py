@@ -208,6 +208,8 @@ def solve(
         manipulability_reduced=WR,
         tracked=cls.tracked,
         gains={k: (np.asarray(v).tolist()) for k, v in g.items()},
+        q_lower=robot.q_lower.copy(),
+        q_upper=robot.q_upper.copy(),
     )
 
 

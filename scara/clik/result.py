@@ -25,6 +25,8 @@ class ClikResult:
             maximises.
         tracked: operational components the scheme tracks (0..3 = x, y, z, phi).
         gains: the gains used (scalars or lists).
+        q_lower, q_upper: (4,) the URDF's joint limits the run is held against (None when
+            unknown, e.g. a result built by hand): :meth:`joint_limit_report`.
     """
 
     scheme: str
@@ -38,6 +40,21 @@ class ClikResult:
     manipulability_reduced: np.ndarray
     tracked: tuple[int, ...] = (0, 1, 2, 3)
     gains: dict = field(default_factory=dict)
+    q_lower: np.ndarray | None = None
+    q_upper: np.ndarray | None = None
+
+    def joint_limit_report(self) -> dict[str, list] | None:
+        """Per joint: samples of q outside [q_lower, q_upper], and the worst excursion beyond
+        a limit [rad or m] (0 inside); None without limits."""
+        if self.q_lower is None or self.q_upper is None:
+            return None
+        below, above = self.q_lower - self.q, self.q - self.q_upper
+        outside = (below > 0) | (above > 0)
+        worst = np.maximum(np.maximum(below, above).max(axis=0), 0.0)
+        return {
+            "joint_limit_samples": outside.sum(axis=0).astype(int).tolist(),
+            "joint_limit_excursion": worst.tolist(),
+        }
 
     def error(self) -> np.ndarray:
         """(N, 4) pose error x_ref - x, orientation wrapped to (-pi, pi]."""
@@ -60,6 +77,9 @@ class ClikResult:
         }
         if 0 not in self.tracked:
             out["max_relaxed_x_deviation_m"] = float(np.abs(self.error()[:, 0]).max())
+        limits = self.joint_limit_report()
+        if limits is not None:
+            out.update(limits, n_samples=int(len(self.t)))
         return out
 
     def save(self, path) -> None:
@@ -71,6 +91,8 @@ class ClikResult:
         arrays["scheme"] = np.array(self.scheme)
         arrays["tracked"] = np.array(self.tracked)
         arrays["gains"] = np.array(json.dumps(self.gains))
+        if self.q_lower is not None and self.q_upper is not None:
+            arrays["q_lower"], arrays["q_upper"] = self.q_lower, self.q_upper
         save_npz(path, arrays)
 
     @classmethod
@@ -105,4 +127,6 @@ class ClikResult:
             manipulability_reduced=a.get("manipulability_reduced", np.zeros_like(a["t"])),
             tracked=tuple(int(i) for i in tracked),
             gains=json.loads(str(a["gains"])) if "gains" in a else {},
+            q_lower=a.get("q_lower"),
+            q_upper=a.get("q_upper"),
         )
