@@ -65,6 +65,8 @@ class SimResult:
         logs: the controller's extra arrays (e.g. ``pi_hat``).
         name, controller, gains: labels for reports.
         plant_options: the plant's limits (:meth:`scara.plant.PlantOptions.describe`).
+        plant: which plant ran: ``{"urdf": path, "payload": kg}`` (rebuild it with
+            ``scara.load_robot(urdf, payload=payload)``); empty in an older run file.
     """
 
     t: np.ndarray
@@ -84,6 +86,7 @@ class SimResult:
     gains: dict = field(default_factory=dict)
     tau_cmd: np.ndarray | None = None
     plant_options: dict = field(default_factory=dict)
+    plant: dict = field(default_factory=dict)
 
     def error(self) -> np.ndarray:
         """(N, 4) pose error x_ref - x (orientation wrapped)."""
@@ -130,6 +133,8 @@ class SimResult:
         meta = {"name": self.name, "controller": self.controller, "gains": self.gains}
         if self.plant_options:
             meta["plant_options"] = self.plant_options
+        if self.plant:
+            meta["plant"] = self.plant
         arrays["meta"] = np.array(json.dumps(meta))
         for k, v in self.logs.items():
             arrays[f"log_{k}"] = v
@@ -149,7 +154,7 @@ class SimResult:
         a = load_npz(path, RUN_KEYS + ("tau", "meta"))
         meta = json.loads(str(a["meta"]))  # a JSON object: checked by load_npz
         for key, kind in (("name", str), ("controller", str), ("gains", dict),
-                          ("plant_options", dict)):  # fmt: skip
+                          ("plant_options", dict), ("plant", dict)):  # fmt: skip
             if key in meta and not isinstance(meta[key], kind):
                 raise RunFileError(f"{path}: array 'meta': {key!r} must be a {kind.__name__}")
         nv = a["q"].shape[1]
@@ -171,6 +176,7 @@ class SimResult:
             gains=meta.get("gains", {}),
             tau_cmd=a.get("tau_cmd"),
             plant_options=meta.get("plant_options", {}),
+            plant=meta.get("plant", {}),
         )
 
 
@@ -346,6 +352,7 @@ def simulate(
         torque_limit_steps=np.sum(np.abs(TCMD) > plant.effort_limit, axis=0),
         tau_cmd=TCMD,
         plant_options=opts.describe(),
+        plant={"urdf": str(plant.urdf_path), "payload": float(plant.payload)},
         logs=controller.logs(),
         name=name or controller.name,
         controller=controller.name,
