@@ -39,6 +39,7 @@ COMPILED_MODULES = (
     "control/operational_space",
     "control/computed_torque",
     "control/pd_gravity",
+    "sensors",
 )
 
 

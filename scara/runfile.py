@@ -58,6 +58,8 @@ RUN_SCHEMA: dict[str, ArraySpec] = {
     "ddq": ArraySpec(("N", "nv")),
     "tau": ArraySpec(("N", "nv")),
     "tau_cmd": ArraySpec(("N", "nv")),  # the commanded torque (tau: the applied one)
+    "q_meas": ArraySpec(("N", "nv")),  # what the controller measured (scara.sensors)
+    "dq_meas": ArraySpec(("N", "nv")),
     # NaN marks a whole array as "not available"; the package never writes a partly-NaN one
     "x": ArraySpec(("N", 4), values="all_or_no_nan"),  # all NaN for arms that are not a SCARA
     "x_ref": ArraySpec(("N", 4), values="all_or_no_nan"),  # all NaN: a controller without a pose

@@ -34,6 +34,8 @@ from scara.errors import (
 from scara.plant import PlantOptions
 from scara.robot import Robot
 from scara.runfile import load_npz, save_npz
+from scara.sensors import SensorOptions
+from scara.sensors import sense as _sense
 from scara.validate import as_int, as_numbers, as_positions, as_robot, as_scalar, check_memory
 
 RUN_KEYS = ("t", "q", "dq", "ddq", "tau", "x", "x_ref")
@@ -67,6 +69,8 @@ class SimResult:
         plant_options: the plant's limits (:meth:`scara.plant.PlantOptions.describe`).
         plant: which plant ran: ``{"urdf": path, "payload": kg}`` (rebuild it with
             ``scara.load_robot(urdf, payload=payload)``); empty in an older run file.
+        q_meas, dq_meas: (N, nv) what the controller measured, with sensors
+            (:class:`scara.sensors.SensorOptions`, described in ``sensors``); else None.
     """
 
     t: np.ndarray
@@ -87,6 +91,9 @@ class SimResult:
     tau_cmd: np.ndarray | None = None
     plant_options: dict = field(default_factory=dict)
     plant: dict = field(default_factory=dict)
+    q_meas: np.ndarray | None = None
+    dq_meas: np.ndarray | None = None
+    sensors: dict = field(default_factory=dict)
 
     def error(self) -> np.ndarray:
         """(N, 4) pose error x_ref - x (orientation wrapped)."""
@@ -128,13 +135,16 @@ class SimResult:
         arrays = {k: getattr(self, k) for k in RUN_KEYS + ("q_ref", "effort_limit")}
         arrays["joint_limit_steps"] = self.joint_limit_steps
         arrays["torque_limit_steps"] = self.torque_limit_steps
-        if self.tau_cmd is not None:
-            arrays["tau_cmd"] = self.tau_cmd
+        for key in ("tau_cmd", "q_meas", "dq_meas"):
+            if getattr(self, key) is not None:
+                arrays[key] = getattr(self, key)
         meta = {"name": self.name, "controller": self.controller, "gains": self.gains}
         if self.plant_options:
             meta["plant_options"] = self.plant_options
         if self.plant:
             meta["plant"] = self.plant
+        if self.sensors:
+            meta["sensors"] = self.sensors
         arrays["meta"] = np.array(json.dumps(meta))
         for k, v in self.logs.items():
             arrays[f"log_{k}"] = v
@@ -154,7 +164,8 @@ class SimResult:
         a = load_npz(path, RUN_KEYS + ("tau", "meta"))
         meta = json.loads(str(a["meta"]))  # a JSON object: checked by load_npz
         for key, kind in (("name", str), ("controller", str), ("gains", dict),
-                          ("plant_options", dict), ("plant", dict)):  # fmt: skip
+                          ("plant_options", dict), ("plant", dict),
+                          ("sensors", dict)):  # fmt: skip
             if key in meta and not isinstance(meta[key], kind):
                 raise RunFileError(f"{path}: array 'meta': {key!r} must be a {kind.__name__}")
         nv = a["q"].shape[1]
@@ -177,6 +188,9 @@ class SimResult:
             tau_cmd=a.get("tau_cmd"),
             plant_options=meta.get("plant_options", {}),
             plant=meta.get("plant", {}),
+            q_meas=a.get("q_meas"),
+            dq_meas=a.get("dq_meas"),
+            sensors=meta.get("sensors", {}),
         )
 
 
@@ -193,6 +207,7 @@ def simulate(
     name: str = "",
     disturbance: np.ndarray | None = None,
     plant_options: PlantOptions | None = None,
+    sensors: SensorOptions | None = None,
 ) -> SimResult:
     """Run ``controller`` on ``plant`` along ``reference`` with control step ``dt`` [s].
 
@@ -208,6 +223,8 @@ def simulate(
         name: the run's name, in the progress bar, the result and every error message.
         plant_options: actuator saturation (on by default), torque rate limit, hard stops
             (:class:`scara.plant.PlantOptions`).
+        sensors: what the controller measures (:class:`scara.sensors.SensorOptions`:
+            quantisation, noise, filtered velocity, delay); default the true state.
 
     Raises:
         InputError: a wrong argument (type, shape, non-finite), a plant with other joints
@@ -250,6 +267,17 @@ def simulate(
             f"plant_options must be a scara.plant.PlantOptions, got {type(opts).__name__}"
         )
     limits = opts.arrays(plant, q, dt, substeps)
+    sens = SensorOptions() if sensors is None else sensors
+    if not isinstance(sens, SensorOptions):
+        raise InputError(
+            f"sensors must be a scara.sensors.SensorOptions, got {type(sens).__name__}"
+        )
+    sensing = sens.active
+    if sensing:
+        check_memory(8.0 * n * 3 * nv, f"run {label!r}: the sensors' {n} measurements")
+        C, NOISE = sens.arrays(plant, n, dt)
+        QM, DQM = np.zeros((n, nv)), np.zeros((n, nv))
+        delay, sense = int(sens.delay), _sense
     Q, DQ, DDQ, TAU, TCMD = (np.zeros((n, nv)) for _ in range(5))
     Q[0], DQ[0] = q, dq
     h = dt / substeps
@@ -294,10 +322,18 @@ def simulate(
     # costs nothing per step; it puts the run's name into a divergence raised inside.
     k = 0
     try:
-        tau = _as_torque(torque(0, Q[0], DQ[0]), nv, who)
+        if sensing:
+            j = sense(0, Q, DQ, C, NOISE, QM, DQM, dt, delay)
+            tau = _as_torque(torque(0, QM[j], DQM[j]), nv, who)
+        else:
+            tau = _as_torque(torque(0, Q[0], DQ[0]), nv, who)
         for k in steps:
             if k:
-                tau = torque(k, Q[k], DQ[k])
+                if sensing:
+                    j = sense(k, Q, DQ, C, NOISE, QM, DQM, dt, delay)
+                    tau = torque(k, QM[j], DQM[j])
+                else:
+                    tau = torque(k, Q[k], DQ[k])
                 if type(tau) is not np.ndarray or tau.dtype != f64 or tau.shape != shape:
                     tau = _as_torque(tau, nv, who)
             hold(S, tau, TAU, TCMD, k)
@@ -353,6 +389,9 @@ def simulate(
         tau_cmd=TCMD,
         plant_options=opts.describe(),
         plant={"urdf": str(plant.urdf_path), "payload": float(plant.payload)},
+        q_meas=QM if sensing else None,
+        dq_meas=DQM if sensing else None,
+        sensors=sens.describe() if sensing else {},
         logs=controller.logs(),
         name=name or controller.name,
         controller=controller.name,

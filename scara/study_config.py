@@ -12,11 +12,14 @@ SCARA), the tables ``[study]``, ``[kinematics]``, ``[clik.<scheme>]`` and ``[con
     payload = 3.0                             # optional [kg]: the plant's; default study.payload
     disturbance = [0, 0, -5, 0]               # optional: constant joint torque on the plant
     plant = { hard_stops = true }             # optional: scara.plant.PlantOptions' fields
+    sensors = { counts = 4096, delay = 1 }    # optional: scara.sensors.SensorOptions' fields
+    control_rate = 250.0                      # optional [Hz]: 1 / study.dt by default
     sweep = { p = [1, 5, 20] }                # optional: the same run for each value of a gain
 
-Any table or key left out takes the seed study's value; ``runs``, when given, replaces the
-seed's runs. A trajectory scenario (a file with ``waypoints``) is accepted too: it is run with
-the seed study's settings.
+Top-level ``[plant]`` and ``[sensors]`` tables give every run's defaults (a run's own
+``plant``/``sensors`` keys override them). Any table or key left out takes the seed study's
+value; ``runs``, when given, replaces the seed's runs. A trajectory scenario (a file with
+``waypoints``) is accepted too: it is run with the seed study's settings.
 
 Everything is checked before any work, each failure a one-line :class:`ScenarioError` that
 names the key (``runs[2].gains.kp``):
@@ -72,7 +75,18 @@ POSITIVE = {
 }
 NONNEGATIVE = {"study.payload", "clik.pseudoinverse.k0"}
 CHOICES = {"control.reference": SCHEMES}
-RUN_KEYS = ("name", "controller", "gains", "reference", "payload", "disturbance", "plant", "sweep")
+RUN_KEYS = (
+    "name",
+    "controller",
+    "gains",
+    "reference",
+    "payload",
+    "disturbance",
+    "plant",
+    "sensors",
+    "control_rate",
+    "sweep",
+)
 
 # Floats (8 bytes) per time sample that the study holds at its peak, counted from the code:
 TRAJECTORY_SAMPLES = 13  # study._run: t and x, xdot, xddot of the whole path, kept throughout
@@ -100,6 +114,9 @@ class RunSpec:
         disturbance: constant external joint torque on the plant [N m, N], or None.
         plant: keyword arguments of :class:`scara.plant.PlantOptions` (saturation, hard
             stops, ...); empty for the defaults (saturation on, no hard stops).
+        sensors: keyword arguments of :class:`scara.sensors.SensorOptions`; empty: the
+            controller reads the true state.
+        substeps: plant steps (of ``study.dt``) per control period (``control_rate``).
         sweep: (gain, values): the same run once per value of that gain (the study's
             figure and table of its effect), or None.
         search_path: the study file's folder, where a plug-in's module is looked up too.
@@ -112,8 +129,16 @@ class RunSpec:
     payload: float = 0.0
     disturbance: tuple[float, ...] | None = None
     plant: dict[str, Any] = field(default_factory=dict)
+    sensors: dict[str, Any] = field(default_factory=dict)
+    substeps: int = 1
     sweep: tuple[str, tuple[float, ...]] | None = None
     search_path: str | None = None
+
+    def sensor_options(self):
+        """What the controller measures (:class:`scara.sensors.SensorOptions`) in this run."""
+        from scara.sensors import SensorOptions
+
+        return SensorOptions(**self.sensors)
 
     def plant_options(self):
         """The plant's limits (:class:`scara.plant.PlantOptions`) of this run."""
@@ -221,12 +246,14 @@ def load_study(
     bare = "waypoints" in data
     if bare:  # a bare trajectory scenario
         merged, raw_runs, file_urdf = copy.deepcopy(seed), seed_runs, None
+        defaults = {"plant": {}, "sensors": {}}
         path_file = src
         runs_src = SEED_STUDY
     else:
         data = dict(data)
         file_urdf = data.pop("urdf", None)
         raw_runs = data.pop("runs", None)
+        defaults = {key: data.pop(key, {}) for key in ("plant", "sensors")}
         merged = _checked(data, seed, "", src)
         own_path = isinstance(data.get("study"), dict) and "path" in data["study"]
         base = src.parent if own_path else SEED_STUDY.parent  # the seed's path by default
@@ -241,7 +268,11 @@ def load_study(
     if float(st["dt"]) < MIN_DT:
         raise ScenarioError(f"{src}: study.dt = {st['dt']:g} s is below the {MIN_DT:g} s allowed")
     urdf_path = _urdf_path(urdf, file_urdf, src)
-    runs = _runs(raw_runs, runs_src, float(st["payload"]), merged["control"]["reference"])
+    for key, table in defaults.items():
+        if not isinstance(table, dict):
+            raise ScenarioError(f"{src}: {key} must be a table, got {_kind(table)}")
+    runs = _runs(raw_runs, runs_src, float(st["payload"]), merged["control"]["reference"],
+                 defaults, float(st["dt"]))  # fmt: skip
     duration = _path_duration(path_file, src, bare)
     dt = float(st["dt"])
     steps = duration / dt
@@ -300,7 +331,9 @@ def _urdf_path(override: str | Path | None, in_file: Any, src: Path) -> Path | N
     return (src.parent / in_file).resolve()
 
 
-def _runs(raw: Any, src: Path, payload: float, reference: str) -> tuple[RunSpec, ...]:
+def _runs(
+    raw: Any, src: Path, payload: float, reference: str, defaults: dict, dt: float
+) -> tuple[RunSpec, ...]:
     """The ``[[runs]]`` entries checked (keys, types, names, controller, gains' keywords)."""
     if not isinstance(raw, list) or not all(isinstance(r, dict) for r in raw):
         raise ScenarioError(
@@ -312,14 +345,16 @@ def _runs(raw: Any, src: Path, payload: float, reference: str) -> tuple[RunSpec,
         raise ScenarioError(f"{src}: {len(raw)} [[runs]] entries, at most {MAX_RUNS} allowed")
     out: list[RunSpec] = []
     for i, entry in enumerate(raw):
-        spec = _run(entry, f"{src}: runs[{i}]", src, payload, reference)
+        spec = _run(entry, f"{src}: runs[{i}]", src, payload, reference, defaults, dt)
         if any(r.name == spec.name for r in out):
             raise ScenarioError(f"{src}: runs[{i}]: the name {spec.name!r} is used twice")
         out.append(spec)
     return tuple(out)
 
 
-def _run(entry: dict, where: str, src: Path, payload: float, reference: str) -> RunSpec:
+def _run(
+    entry: dict, where: str, src: Path, payload: float, reference: str, defaults: dict, dt: float
+) -> RunSpec:
     unknown = sorted(set(entry) - set(RUN_KEYS))
     if unknown:
         raise ScenarioError(f"{where}: unknown key {unknown[0]!r}; allowed: {', '.join(RUN_KEYS)}")
@@ -381,7 +416,26 @@ def _run(entry: dict, where: str, src: Path, payload: float, reference: str) -> 
                 f"{where}.disturbance must be a list of numbers (one per joint), got {_kind(d)}"
             )
         dist = tuple(number(v, f"{where}.disturbance[{j}]") for j, v in enumerate(d))
-    plant = _plant(entry.get("plant", {}), f"{where}.plant")
+    for key in ("plant", "sensors"):
+        if not isinstance(entry.get(key, {}), dict):
+            raise ScenarioError(f"{where}.{key} must be a table, got {_kind(entry[key])}")
+    plant = _options(
+        {**defaults["plant"], **entry.get("plant", {})}, f"{where}.plant", "PlantOptions"
+    )
+    sensors = _options(
+        {**defaults["sensors"], **entry.get("sensors", {})}, f"{where}.sensors", "SensorOptions"
+    )
+    substeps = 1
+    if "control_rate" in entry:
+        rate = number(entry["control_rate"], f"{where}.control_rate", positive=True)
+        ratio = 1.0 / (rate * dt)
+        substeps = int(round(ratio))
+        if substeps < 1 or abs(ratio - substeps) > 1e-9 * ratio:
+            raise ScenarioError(
+                f"{where}.control_rate = {rate:g} Hz: the control period must be a whole number "
+                f"of plant steps (study.dt = {dt:g} s), e.g. {1 / dt:g}, {0.5 / dt:g} or "
+                f"{0.25 / dt:g} Hz"
+            )
     sweep = None
     if "sweep" in entry:
         sweep = _sweep(entry["sweep"], f"{where}.sweep", accepted, entry["controller"])
@@ -393,29 +447,38 @@ def _run(entry: dict, where: str, src: Path, payload: float, reference: str) -> 
         payload=float(load),
         disturbance=dist,
         plant=plant,
+        sensors=sensors,
+        substeps=substeps,
         sweep=sweep,
         search_path=str(src.parent.resolve()),
     )
 
 
-def _plant(value: Any, where: str) -> dict[str, Any]:
-    """A run's ``plant`` table: fields of PlantOptions with values of their types."""
+def _options(value: Any, where: str, kind: str) -> dict[str, Any]:
+    """A ``plant`` or ``sensors`` table: fields of scara.plant.PlantOptions or
+    scara.sensors.SensorOptions, each a boolean, a whole number, a number or a list of
+    numbers as its default is."""
     import dataclasses
 
     from scara.plant import PlantOptions
+    from scara.sensors import SensorOptions
 
-    if not isinstance(value, dict):
-        raise ScenarioError(f"{where} must be a table, got {_kind(value)}")
-    fields = {f.name: f for f in dataclasses.fields(PlantOptions)}
+    cls = {"PlantOptions": PlantOptions, "SensorOptions": SensorOptions}[kind]
+    fields = {f.name: f for f in dataclasses.fields(cls)}
     out: dict[str, Any] = {}
     for key, v in value.items():
         if key not in fields:
             raise ScenarioError(f"{where}: unknown key {key!r}; allowed: {', '.join(fields)}")
-        if isinstance(fields[key].default, bool):
+        default = fields[key].default
+        if isinstance(default, bool):
             if not isinstance(v, bool):
                 raise ScenarioError(f"{where}.{key} must be true or false, got {_kind(v)}")
             out[key] = v
-        elif key == "torque_rate_limit" and isinstance(v, list):
+        elif key in ("counts", "seed", "delay"):
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise ScenarioError(f"{where}.{key} must be a whole number, got {_kind(v)}")
+            out[key] = v
+        elif isinstance(v, list):
             out[key] = tuple(_gain(v, f"{where}.{key}"))
         else:
             out[key] = _gain(v, f"{where}.{key}")
@@ -546,9 +609,14 @@ def check_gains(cfg: StudyConfig, model: Any) -> None:
             cls = spec.controller_class()
             try:
                 mid = 0.5 * (model.q_lower + model.q_upper)
-                spec.plant_options().arrays(model, np.where(np.isfinite(mid), mid, 0.0), cfg.dt, 1)
+                q_mid = np.where(np.isfinite(mid), mid, 0.0)
+                spec.plant_options().arrays(model, q_mid, cfg.dt, 1)
             except ScaraError as exc:
                 raise ScenarioError(f"{where}.plant: {one_line(str(exc), 400)}") from None
+            try:
+                spec.sensor_options().arrays(model, cfg.n_samples, cfg.dt * spec.substeps)
+            except ScaraError as exc:
+                raise ScenarioError(f"{where}.sensors: {one_line(str(exc), 400)}") from None
             try:
                 ctrl = cls(model, **spec.gains)
                 ctrl.prepare(ref if cls.reference_kind == "joint" else traj, t)

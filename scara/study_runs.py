@@ -80,8 +80,10 @@ class ControlTask:
         else:
             ref = _trajectory(self.trajectory)
         dist = None if run.disturbance is None else np.array(run.disturbance)
-        return simulate(plant, ctrl, ref, dt=self.dt, progress=False, name=run.name,
-                        disturbance=dist, plant_options=run.plant_options())  # fmt: skip
+        return simulate(plant, ctrl, ref, dt=self.dt * run.substeps, substeps=run.substeps,
+                        progress=False, name=run.name, disturbance=dist,
+                        plant_options=run.plant_options(),
+                        sensors=run.sensor_options())  # fmt: skip
 
 
 @functools.lru_cache(maxsize=8)

@@ -204,6 +204,7 @@ def write_variant(
     d0: float | None = None,
     masses: Mapping[str, float] | None = None,
     motors: Mapping[str, Mapping[str, float]] | None = None,
+    coulomb: Mapping[str, float] | None = None,
 ) -> Path:
     """Write a copy of a SCARA URDF with changed link lengths, masses or motor data.
 
@@ -215,6 +216,8 @@ def write_variant(
         d0: new height of the base column [m].
         masses: link name -> new mass [kg]; the inertia tensor scales with the mass.
         motors: joint name -> {"mechanicalReduction"|"rotorInertia"|"viscousFriction": value}.
+        coulomb: joint name -> Coulomb friction [N m or N], written as the joint's
+            ``<dynamics friction>`` (the plant's alone: scara.control.Controller.friction_model).
 
     The geometry is edited through yourdfpy; the transmissions, which yourdfpy does not
     keep, are copied from the source and edited with lxml.
@@ -256,6 +259,16 @@ def write_variant(
     for name in motors or {}:
         if name not in joints:
             raise UrdfError(f"no joint {name!r} for motor data", src)
+    for name, value in (coulomb or {}).items():
+        if name not in joints:
+            raise UrdfError(f"no joint {name!r} for Coulomb friction", src)
+        if not (np.isfinite(value) and value >= 0):
+            raise UrdfError(f"Coulomb friction of {name!r} must be >= 0, got {value!r}", src)
+        joint = joints[name]
+        if joint.dynamics is None:
+            joint.dynamics = yourdfpy.Dynamics(damping=None, friction=float(value))
+        else:
+            joint.dynamics.friction = float(value)
 
     tree = u.write_xml()
     root = tree.getroot() if hasattr(tree, "getroot") else tree
@@ -269,7 +282,30 @@ def write_variant(
             el.text = repr(float(value))
         root.append(tr)
     out = Path(out)
-    out.write_bytes(etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="utf-8"))
+    flat = etree.tostring(root, encoding="utf-8")  # re-parsed without blanks: indented anew
+    tidy = etree.fromstring(flat, etree.XMLParser(remove_blank_text=True))
+    out.write_bytes(etree.tostring(tidy, pretty_print=True, xml_declaration=True, encoding="utf-8"))
+    return out
+
+
+COULOMB_HEADER = """<!-- Generated, do not edit: the reference SCARA (scara.urdf) with Coulomb friction on its
+     joints, the plant of the demanding scenario (scenarios/fast_cycle.toml). Made by
+     scara.urdf.write_coulomb_variant(out): write_variant(out, coulomb=COULOMB_VARIANT) with
+     scara.data.COULOMB_VARIANT [N m, N m, N, N m], about 3 % of each effort limit;
+     tests/test_plant.py checks that this file is what it writes. The controllers' model never
+     knows Coulomb friction (scara.control.Controller.friction_model). -->
+"""
+
+
+def write_coulomb_variant(out: str | Path) -> Path:
+    """Write the shipped ``robots/scara/scara_coulomb.urdf`` (:data:`scara.data.URDF_COULOMB`):
+    the reference SCARA with the Coulomb friction of :data:`scara.data.COULOMB_VARIANT`."""
+    from scara import data
+
+    out = write_variant(out, coulomb=data.COULOMB_VARIANT)
+    text = out.read_text()
+    i = text.index("?>") + 2
+    out.write_text(text[:i] + "\n" + COULOMB_HEADER + text[i:].lstrip("\n"))
     return out
 
 

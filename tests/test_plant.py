@@ -191,3 +191,31 @@ def test_anti_windup_holds_the_integral_while_the_quill_is_saturated() -> None:
     assert abs(i_wound[-1]) > 20 * abs(i_held[-1])
     first = int(np.argmax(held.tau_cmd[:, 2] != held.tau[:, 2]))  # saturation begins
     assert np.all(i_held[first + 1 :] == i_held[first + 1])  # held from there on
+
+
+def test_the_shipped_coulomb_variant_is_what_write_coulomb_variant_writes(tmp_path) -> None:
+    """robots/scara/scara_coulomb.urdf is generated: the reference SCARA with Coulomb friction
+    (scara.data.COULOMB_VARIANT); regenerated, it is the same file byte for byte, and it
+    differs from the reference only there."""
+    from scara import data
+    from scara.urdf import write_coulomb_variant
+
+    shipped = data.path(data.URDF_COULOMB)
+    assert write_coulomb_variant(tmp_path / "c.urdf").read_bytes() == shipped.read_bytes()
+    variant, reference = scara.load_robot(shipped), scara.load_robot()
+    assert variant.coulomb_friction.tolist() == list(data.COULOMB_VARIANT.values())
+    assert np.array_equal(dyn.parameters(variant), dyn.parameters(reference))
+    for key in ("q_lower", "q_upper", "effort_limit", "gear_ratio", "viscous_friction"):
+        assert np.array_equal(getattr(variant, key), getattr(reference, key)), key
+
+
+def test_coulomb_friction_is_the_plants_alone(arm) -> None:
+    """Every registered controller compensates the model's viscous friction and no Coulomb
+    friction, even when its model's URDF has some."""
+    from scara import data
+    from scara.control import CONTROLLERS
+
+    model = scara.load_robot(data.path(data.URDF_COULOMB))
+    for cls in CONTROLLERS.values():
+        F = cls(model).friction_model()
+        assert F[0].tolist() == model.viscous_friction.tolist() and not F[1].any(), cls.name

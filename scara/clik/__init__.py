@@ -6,8 +6,10 @@ All schemes run in discrete time on the grid t_k = k dt with the error
 * ``inverse``: dq = J_A^-1 (xdot_d + K e), default K = 100 I.
 * ``transpose``: dq = J_A^T K e, default K = I.
 * ``pseudoinverse``: x relaxed, J = rows (y, z, phi) of J_A;
-  dq = J^+ (xdot_d + K e) + (I - J^+ J) k0 (dw/dq)^T with w = sqrt(det(J J^T)),
-  default K = I, k0 = 1.
+  dq = J^+ (xdot_d + K e) + (I - J^+ J) (k0 (dw_m/dq)^T + k_range (dw_r/dq)^T) with
+  w_m = sqrt(det(J J^T)) the reduced manipulability and
+  w_r = -1/(2n) sum_i ((q_i - qbar_i) / (q_iM - q_im))^2 the distance from the URDF joint
+  limits (Siciliano eq. 3.58), default K = I, k0 = 1, k_range = 0 (manipulability alone).
 * ``second_order``: ddq = J_A^-1 (xddot_d + KD edot + KP e - Jdot_A dq), edot = xdot_d - J_A dq,
   defaults KP = 50 I, KD = 150 I.
 
@@ -100,8 +102,12 @@ def solve(
         sin_min: singularity threshold on |sin th2|.
         progress: show a tqdm progress bar.
         duration: run only the first ``duration`` seconds [s] (default: the whole trajectory).
-        gains: ``K`` (and ``k0`` for the pseudoinverse), or ``KP`` and ``KD``; scalars mean a
-            multiple of the identity. Missing gains take :data:`DEFAULT_GAINS`.
+        gains: ``K`` (and ``k0``, ``k_range`` for the pseudoinverse), or ``KP`` and ``KD``;
+            scalars mean a multiple of the identity. Missing gains take :data:`DEFAULT_GAINS`.
+            ``k0`` and ``k_range`` (scalars >= 0) weight the pseudoinverse's null-space
+            objectives, the reduced manipulability and the joint-range distance (eq. 3.58):
+            ``k0 > 0, k_range = 0`` (the default) the first alone, ``k0 = 0, k_range > 0`` the
+            second alone, both > 0 their weighted sum.
 
     Raises:
         InputError: a wrong argument (type, shape, non-finite; an unknown scheme).
@@ -138,11 +144,14 @@ def solve(
             raise GainError(f"damping must be > 0 m (or None), got {damping!r}")
     g = {**DEFAULT_GAINS[scheme], **gains}
     cls = SCHEMES[scheme]
-    mats = {k: as_gain_matrix(v, cls.task_size, k) for k, v in g.items() if k != "k0"}
-    k0 = gain_scalar(g.get("k0", 0.0), "k0")
-    if k0 < 0:
-        raise GainError(f"k0 must be >= 0, got {k0!r}")
-    law = cls(robot, mats, k0, dt, sin_min, damping)
+    weights = {}  # the pseudoinverse's null-space weights: scalars >= 0, not gain matrices
+    for name in ("k0", "k_range"):
+        weights[name] = gain_scalar(g.get(name, 0.0), name)
+        if weights[name] < 0:
+            raise GainError(f"{name} must be >= 0, got {weights[name]!r}")
+    mats = {k: as_gain_matrix(v, cls.task_size, k) for k, v in g.items() if k not in weights}
+    extra = {"k_range": weights["k_range"]} if "k_range" in g else {}
+    law = cls(robot, mats, weights["k0"], dt, sin_min, damping, **extra)
     law.check_gains()
 
     span = trajectory.duration

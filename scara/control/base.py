@@ -115,6 +115,14 @@ class Controller(ABC):
         self.t = np.zeros(0)
         self.dt = 0.0
 
+    def friction_model(self) -> np.ndarray:
+        """The friction the controller compensates, ``[F_v; F_c]`` (2, nv): the model's
+        viscous friction (the motors' data sheet, reflected through the gears) and no
+        Coulomb friction. Coulomb friction (the URDF's ``<dynamics friction>``) belongs to
+        the plant alone: the controllers' model does not know it."""
+        nv = self.model.model.nv
+        return np.vstack([self.model.viscous_friction, np.zeros(nv)])
+
     @abstractmethod
     def prepare(self, reference: object, t: np.ndarray) -> None:
         """Precompute the reference on the control grid ``t`` (N,) [s]."""

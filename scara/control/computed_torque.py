@@ -59,7 +59,7 @@ class ComputedTorqueController(JointPDController):
         check_acceleration_gains(self.kp, self.kd, self.dt, "computed-torque controller")
         self._R = np.hstack([self.q_d, self.dq_d, self.ddq_d])
         self._y = np.zeros(self.model.model.nv)
-        self._F = np.vstack([self.model.viscous_friction, self.model.coulomb_friction])
+        self._F = self.friction_model()
         self._hot = (self.model.model, self.data, self._R, self.kp, self.kd, self._y, self._F)
 
     def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:

@@ -164,7 +164,7 @@ class OperationalSpaceController(Controller):
         # the compiled law's arguments: the reference stack R = [x_d, xdot_d, xddot_d], y
         self._R = np.hstack([self.x_d, self.xdot_d, self.xddot_d])
         self._y = np.zeros(4)
-        self._F = np.vstack([self.model.viscous_friction, self.model.coulomb_friction])
+        self._F = self.friction_model()
         placement = self.data.oMf[self.model.ee_frame_id]  # a live view into self.data
         constants = law_constants(np.diag(self.kp), np.diag(self.kd), self.ki,
                                   kin.heading_coefficients(self.model),

@@ -119,7 +119,7 @@ class RobustController(JointSpaceController):
         self._R = np.hstack([self.q_d, self.dq_d, self.ddq_d])
         self._y = np.zeros(self.model.model.nv)
         self._z = np.zeros(self.model.model.nv)
-        self._F = np.vstack([self.model.viscous_friction, self.model.coulomb_friction])
+        self._F = self.friction_model()
         # what a step touches, in one tuple: one attribute lookup per step
         DtQ = np.ascontiguousarray(self.DtQ)
         self._hot = (self.model.model, self.data, self._R, DtQ, self.kp, self.kd, self.rho,

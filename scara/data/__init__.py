@@ -23,6 +23,11 @@ from scara.errors import InputError
 
 #: The reference SCARA, relative to the data folder.
 URDF = "robots/scara/scara.urdf"
+#: The reference SCARA with Coulomb friction on its joints (the demanding scenario's plant),
+#: made by :func:`scara.urdf.write_variant` with ``coulomb=COULOMB_VARIANT`` [N m, N m, N, N m]
+#: (about 3 % of each effort limit).
+URDF_COULOMB = "robots/scara/scara_coulomb.urdf"
+COULOMB_VARIANT = {"joint1": 6.0, "joint2": 3.0, "joint3": 10.0, "joint4": 0.6}
 #: The seed study and its path, relative to the data folder.
 SEED_STUDY = "scenarios/seed_study.toml"
 SEED_PATH = "scenarios/seed_path.toml"

@@ -1,0 +1,1 @@
+../../scara/data/robots/scara/scara_coulomb.urdf

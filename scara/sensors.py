@@ -1,0 +1,135 @@
+"""What the controller measures: encoders, noise, velocity estimation and delay.
+
+Between the plant and the controller (:func:`scara.simulation.simulate`), at every control
+step k, with all options off (the default) the controller reads the true state. Otherwise:
+
+* **Encoder quantisation**: ``counts`` per motor revolution; the motor turns k_r times its
+  joint, so the joint's resolution is ``r = 2 pi / (counts |k_r|)`` [rad, or m for a screw
+  whose k_r is in rad/m] and the encoder reads ``r round(q / r)``.
+* **Noise**: additive white Gaussian noise of standard deviation ``noise_std`` [rad or m]
+  per joint on the position, from NumPy's generator seeded with ``seed`` (the same seed, the
+  same noise).
+* **Velocity**: with ``velocity_cutoff`` [Hz], the velocity is the finite difference of the
+  measured position, ``(q_m,k - q_m,k-1) / dt``, through a first-order low-pass
+  ``v_k = a v_k-1 + (1 - a) diff``, ``a = exp(-2 pi f_c dt)`` (started at the true initial
+  velocity); without it, the true velocity (with the delay).
+* **Delay**: ``delay`` whole control periods: at step k the controller reads the measurement
+  of step k - delay (of step 0 before that).
+
+The measured positions and velocities are logged in the run (``q_meas``, ``dq_meas``): what
+a real controller would have logged.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from scara.errors import InputError
+from scara.robot import Robot
+
+#: Rows of the sensors' constants (nv columns): joint resolution (0: none), noise standard
+#: deviation, and in row 2, column 0 the filter coefficient a (-1: true velocity).
+SENSOR_ROWS = ("resolution", "noise_std", "filter")
+
+
+@dataclass(frozen=True)
+class SensorOptions:
+    """The sensor model (see the module docstring); every option off by default.
+
+    Attributes:
+        counts: encoder counts per motor revolution (None: no quantisation).
+        noise_std: position noise [rad or m], one number or one per joint (0: none).
+        seed: seed of the noise generator.
+        velocity_cutoff: [Hz] filtered finite-difference velocity (None: the true one).
+        delay: whole control periods between measurement and use.
+    """
+
+    counts: int | None = None
+    noise_std: float | tuple[float, ...] = 0.0
+    seed: int = 0
+    velocity_cutoff: float | None = None
+    delay: int = 0
+
+    @property
+    def active(self) -> bool:
+        """Whether the controller reads anything but the true state."""
+        noise = np.any(np.asarray(self.noise_std, dtype=float) != 0.0)
+        return bool(
+            self.counts is not None or noise or self.velocity_cutoff is not None or self.delay
+        )
+
+    def arrays(self, robot: Robot, n: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """(C, NOISE): the constants (:data:`SENSOR_ROWS`, nv columns) and the noise of each
+        step (n, nv), drawn here from the seeded generator.
+
+        Raises:
+            InputError: a value out of range (names the option).
+        """
+        nv = robot.model.nv
+        C = np.zeros((len(SENSOR_ROWS), nv))
+        if self.counts is not None:
+            c = self.counts
+            if isinstance(c, bool) or not isinstance(c, int | np.integer) or not 1 <= c <= 2**40:
+                raise InputError(f"sensor option counts must be a whole number >= 1, got {c!r}")
+            C[0] = 2.0 * math.pi / (c * np.abs(robot.gear_ratio))
+        std = np.atleast_1d(np.asarray(self.noise_std, dtype=float))
+        std = np.full(nv, float(std[0])) if std.size == 1 else std
+        if std.shape != (nv,) or not np.all(np.isfinite(std)) or np.any(std < 0):
+            raise InputError(
+                f"sensor option noise_std must be >= 0 (one number or {nv}), got {self.noise_std!r}"
+            )
+        C[1] = std
+        for key, v in (("seed", self.seed), ("delay", self.delay)):
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 0:
+                raise InputError(f"sensor option {key} must be a whole number >= 0, got {v!r}")
+        if self.delay >= n:
+            raise InputError(
+                f"sensor option delay = {self.delay} is longer than the run ({n} steps)"
+            )
+        C[2, 0] = -1.0
+        if self.velocity_cutoff is not None:
+            f = self.velocity_cutoff
+            if not (isinstance(f, int | float) and math.isfinite(f) and f > 0):
+                raise InputError(f"sensor option velocity_cutoff must be > 0 Hz, got {f!r}")
+            C[2, 0] = math.exp(-2.0 * math.pi * f * dt)
+        noise = np.zeros((n, nv))
+        if np.any(std > 0):
+            noise = np.random.default_rng(self.seed).standard_normal((n, nv)) * std
+        return C, noise
+
+    def describe(self) -> dict[str, object]:
+        return {
+            "counts": self.counts,
+            "noise_std": self.noise_std,
+            "seed": int(self.seed),
+            "velocity_cutoff": self.velocity_cutoff,
+            "delay": int(self.delay),
+        }
+
+
+@njit(cache=True)
+def sense(k, Q, DQ, C, NOISE, QM, DQM, dt, delay):
+    """The measurement of step k into QM[k], DQM[k]; returns the row the controller reads,
+    max(0, k - delay).
+
+    ``q_m = r round(q / r) + noise`` (r = 0: no quantisation); the velocity is the true one
+    (C[2, 0] < 0) or ``a v_k-1 + (1 - a) (q_m,k - q_m,k-1) / dt`` (a = C[2, 0]), started at
+    the true velocity at k = 0.
+    """
+    a = C[2, 0]
+    for i in range(Q.shape[1]):
+        r = C[0, i]
+        q = Q[k, i]
+        qm = r * np.round(q / r) if r > 0.0 else q
+        qm = qm + NOISE[k, i]
+        QM[k, i] = qm
+        if a < 0.0 or k == 0:
+            DQM[k, i] = DQ[k, i]
+        else:
+            DQM[k, i] = a * DQM[k - 1, i] + (1.0 - a) * (qm - QM[k - 1, i]) / dt
+    j = k - delay
+    return j if j > 0 else 0
