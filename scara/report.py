@@ -295,6 +295,19 @@ def _control_sections(
                 "",
             ]
         out += [_fig(file, caption) for file, caption in captions.get(controller, [])]
+    from scara import comparison
+
+    out += [
+        "## 7. The controllers side by side",
+        "",
+        "Every run of the study on the same plant, the best value of each column in bold "
+        "(smallest; the boundary-layer fraction describes the robust law and is not ranked):",
+        "",
+        *comparison.markdown(ct),
+        "",
+        _fig("comparison_errors.png", "Position error of every controller"),
+        _fig("comparison_bars.png", "The comparison table's columns as bars"),
+    ]
     out += [
         "## Replays",
         "",

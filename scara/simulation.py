@@ -125,6 +125,8 @@ class SimResult:
         out["saturated_steps"] = saturated.tolist()
         out["saturated_fraction"] = (saturated / len(self.t)).tolist()
         out["peak_commanded_torque"] = np.abs(cmd).max(axis=0).tolist()
+        dt = np.diff(self.t)
+        out["torque_squared_integral"] = float(np.sum(self.tau[:-1] ** 2 * dt[:, None]))
         if np.all(np.isfinite(self.q_ref)):
             out["max_joint_error"] = np.abs(self.q_ref - self.q).max(axis=0).tolist()
         return out

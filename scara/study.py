@@ -149,6 +149,11 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
             "gains": run.gains,
         }
 
+    from scara import comparison
+
+    table = comparison.rows(summary["control"])
+    summary["comparison"] = {"runs": table, "best": comparison.best(table)}
+
     if figures:
         step("figures")
         for spec in cfg.runs:
@@ -164,6 +169,8 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
                 for (label, r), v in zip(sweep.items(), spec.sweep[1])
             }
         captions = _control_figures(cfg, ctrl_runs, results, model, fig_dir)
+        plots.save(comparison.error_figure(ctrl_runs), fig_dir / "comparison_errors.png")
+        plots.save(comparison.bar_figure(summary["control"]), fig_dir / "comparison_bars.png")
         step("Meshcat replays")
         from scara.replay import write_replays
 

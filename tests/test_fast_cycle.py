@@ -1,0 +1,103 @@
+"""The demanding scenario (scenarios/fast_cycle.toml) and the comparison table.
+
+The cycle must demand what the issue asks of it, measured on its joint reference (the
+second-order CLIK result) with the plant's inverse dynamics: one joint above 60 % of its
+effort limit and above 50 % of its velocity limit. Its study runs every registered
+controller on one plant with saturation, hard stops, sensors and Coulomb friction the
+controllers do not know, and its comparison table marks the best value of each column.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import scara
+from scara import clik, comparison
+from scara import dynamics as dyn
+from scara.cli import main
+from scara.control import CONTROLLERS
+from scara.simulation import SimResult
+from scara.study_config import load_study
+
+FAST = scara.data_path("scenarios/fast_cycle.toml")
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return load_study(FAST)
+
+
+def test_the_cycle_needs_over_60_percent_effort_and_50_percent_velocity(cfg) -> None:
+    model = scara.load_robot(cfg.urdf)
+    plant = scara.load_robot(cfg.urdf, payload=cfg.payload)
+    ref = clik.solve(model, scara.trajectory.load(cfg.path_file), "second_order", dt=cfg.dt)
+    speed = np.abs(ref.dq).max(axis=0) / model.velocity_limit
+    tau = np.array([dyn.inverse_dynamics(plant, q, v, a)
+                    for q, v, a in zip(ref.q[::2], ref.dq[::2], ref.ddq[::2])])  # fmt: skip
+    effort = np.abs(tau).max(axis=0) / model.effort_limit
+    demanding = (effort > 0.6) & (speed > 0.5)
+    assert demanding.any(), (effort.round(3).tolist(), speed.round(3).tolist())
+    assert np.all(speed <= 1.0)  # and the reference itself stays within the velocity limits
+
+
+def test_every_registered_controller_runs_on_one_realistic_plant(cfg) -> None:
+    controllers = {r.controller for r in cfg.runs}
+    assert controllers == set(CONTROLLERS)
+    assert {r.name for r in cfg.runs if r.controller == "robust"} == {
+        "robust_eps_0.005", "robust_eps_0.001", "robust_eps_0.01"
+    }  # fmt: skip
+    plant = scara.load_robot(cfg.urdf)
+    assert np.all(plant.coulomb_friction > 0)  # the plant's; the controllers compensate none
+    for run in cfg.runs:
+        opts, sensors = run.plant_options(), run.sensor_options()
+        assert opts.saturation and opts.hard_stops, run.name
+        assert sensors.active and sensors.counts and sensors.delay >= 1, run.name
+        assert run.sensors == cfg.runs[0].sensors and run.payload == cfg.payload  # the same
+
+
+def test_the_fast_cycle_study_writes_measured_and_applied_torques(tmp_path) -> None:
+    out = tmp_path / "fast"
+    argv = ["study", "--scenario", str(FAST), "--out", str(out), "--no-figures", "--quiet"]
+    assert main(argv) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert list(summary["control"]) == [r.name for r in load_study(FAST).runs]
+    saturated = [max(m["saturated_fraction"]) for m in summary["control"].values()]
+    assert max(saturated) > 0  # the plant said no at least once
+    run = SimResult.load(out / "control" / "robust_eps_0.001.npz")
+    assert run.q_meas is not None and run.tau_cmd is not None
+    assert np.all(np.abs(run.tau) <= run.effort_limit)
+    assert run.sensors["delay"] == 1 and run.plant_options["hard_stops"]
+    table = summary["comparison"]["runs"]
+    assert set(table) == set(summary["control"])
+
+
+def _metrics(err: float, sat: float, chatter: float) -> dict:
+    return {
+        "rms_position_error_m": err, "max_position_error_m": 2 * err,
+        "final_position_error_m": err / 2, "max_orientation_error_rad": 0.01,
+        "peak_torque_fraction_of_limit": [0.2, 0.9, 0.1, 0.3], "saturated_fraction": [0, sat, 0, 0],
+        "torque_squared_integral": 100.0, "torque_variation_per_s": [chatter, 1.0, 1.0, 1.0],
+    }  # fmt: skip
+
+
+def test_the_comparison_table_marks_the_best_of_each_column_ties_included() -> None:
+    control = {
+        "a": _metrics(0.01, 0.0, 5.0),
+        "b": {**_metrics(0.002, 0.3, 50.0), "outside_boundary_layer_fraction": 0.4},
+        "c": _metrics(0.02, 0.0, 1.0),
+    }
+    table = comparison.rows(control)
+    assert table["a"]["peak_torque_fraction"] == 0.9  # the largest over the joints
+    assert table["b"]["torque_variation_per_s"] == 53.0  # summed over the joints
+    assert table["a"]["outside_boundary_layer_fraction"] is None
+    top = comparison.best(table)
+    assert top["rms_position_error_m"] == ["b"] and top["saturated_fraction"] == ["a", "c"]
+    assert top["torque_variation_per_s"] == ["c"] and "outside_boundary_layer_fraction" not in top
+    lines = comparison.markdown(control)
+    row_b = next(line for line in lines if line.startswith("| b |"))
+    assert "**0.002**" in row_b and "| 0.4 |" in row_b
+    row_a = next(line for line in lines if line.startswith("| a |"))
+    assert row_a.count("**0**") == 1  # a tie on time saturated is marked for both a and c
