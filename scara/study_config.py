@@ -271,6 +271,8 @@ def load_study(
     for key, table in defaults.items():
         if not isinstance(table, dict):
             raise ScenarioError(f"{src}: {key} must be a table, got {_kind(table)}")
+        kind = "PlantOptions" if key == "plant" else "SensorOptions"
+        defaults[key] = _options(table, f"{src}: {key}", kind)  # the file's own, named so
     runs = _runs(raw_runs, runs_src, float(st["payload"]), merged["control"]["reference"],
                  defaults, float(st["dt"]))  # fmt: skip
     duration = _path_duration(path_file, src, bare)

@@ -592,3 +592,26 @@ def test_a_run_is_a_small_picklable_description_that_runs_anywhere(tmp_path) -> 
     here, there = tasks["pd"](), _spawned(tasks["pd"])
     for key in ("q", "dq", "tau", "x"):
         assert np.array_equal(getattr(here, key), getattr(there, key)), key
+
+
+def test_a_run_at_250_hz_controls_every_4_ms_on_the_1_ms_plant(tmp_path) -> None:
+    """control_rate = 250 with study.dt = 1 ms: the controller's grid is 4 ms, the plant
+    takes four 1 ms RK4 steps per control period; the run tracks like the 1 kHz one, a little
+    worse (largest error within 2x of it, both finite)."""
+    runs = PD_RUN + PD_RUN.replace('name = "pd"', 'name = "pd_250"').replace(
+        "gains =", "control_rate = 250.0\ngains ="
+    )
+    scenario = write_study(tmp_path, runs)
+    from scara.study_config import load_study
+
+    specs = {r.name: r for r in load_study(scenario).runs}
+    assert specs["pd_250"].substeps == 4 and specs["pd"].substeps == 1
+    assert main(study(scenario, tmp_path / "out", "--jobs", "1")) == 0
+    from scara.simulation import SimResult
+
+    fast = SimResult.load(tmp_path / "out" / "control" / "pd.npz")
+    slow = SimResult.load(tmp_path / "out" / "control" / "pd_250.npz")
+    assert np.allclose(np.diff(slow.t), 0.004) and np.allclose(np.diff(fast.t), 0.001)
+    e_fast = fast.metrics()["max_position_error_m"]
+    e_slow = slow.metrics()["max_position_error_m"]
+    assert e_fast <= 2 * e_slow and e_slow <= 2 * e_fast, (e_fast, e_slow)
