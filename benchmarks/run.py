@@ -38,6 +38,8 @@ from scara.control import (  # noqa: E402
     PDGravityController,
     RobustController,
 )
+from scara.plant import PlantOptions  # noqa: E402
+from scara.sensors import SensorOptions  # noqa: E402
 from scara.simulation import simulate  # noqa: E402
 from scara.study import run_study  # noqa: E402
 
@@ -192,6 +194,17 @@ def main() -> None:
     for name, make, reference, calls in controllers:
         run = lambda mk=make, r=reference: simulate(plant, mk(), r, dt=dt, progress=False)  # noqa: E731
         cases.append((name, run, calls))
+    # the realistic plant and sensors of the demanding scenario, on the seed path: the cost
+    # of the options per step against the same run without them (robust eps=0.005 above)
+    realistic = {
+        "plant_options": PlantOptions(hard_stops=True, torque_rate_limit=1e5),
+        "sensors": SensorOptions(counts=4096, noise_std=5e-6, velocity_cutoff=100.0, delay=1),
+    }
+    cases.append((
+        "robust eps=0.005, plant + sensors on",
+        lambda: simulate(plant, RobustController(model), ref, dt=dt, progress=False, **realistic),
+        "RP",
+    ))  # fmt: skip
 
     times: dict[str, list[float]] = {name: [] for name, _, _ in cases}
     ratios: dict[str, list[float]] = {name: [] for name, _, _ in cases}
