@@ -253,6 +253,11 @@ def build_markdown(
         "",
     ]
     out += _control_sections(s, cfg, captions or {})
+    from scara import deviations
+    from scara.robot import load_robot
+    from scara.trajectory import load as load_path
+
+    out += deviations.section(load_robot(cfg.urdf), load_path(cfg.path_file), s)
     return "\n".join(out) + "\n"
 
 
