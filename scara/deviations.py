@@ -103,9 +103,9 @@ TEXT = {
         "z = {q21} e + {q22} de per joint at p = {p_used}"),
     "adaptive_kpi": ("adaptive K_pi (left open)",
         "K_pi^-1 = gamma I, gamma = {gamma}",
-        "a mass-like estimate lags by KD / (gamma g^2): short against the path, long against "
-        "the control period",
-        "KD / (gamma g^2) = {lag}; path {t_all} s, period {dt}"),
+        "the payload's base parameter m3 + m4 lags by (KD + F_v3) / (2 gamma g^2) "
+        "(scara/control/adaptive.py): short against the path, long against the control period",
+        "(KD + F_v3) / (2 gamma g^2) = {lag}; path {t_all} s, period {dt}"),
     "clik_k0": ("null-space gain k0 (left open)",
         "k0 = {k0}",
         "the seed gives no value; any k0 > 0 climbs w, and the scheme's unit default is kept "
@@ -270,6 +270,8 @@ def _gains(summary: dict) -> dict[str, str]:
     k0 and what it does, the operational-space gains and their closed-loop poles [1/s]."""
     ag, og = _run_gains(summary, "adaptive"), _run_gains(summary, "operational_space")
     gamma, kd = _num(ag.get("K_pi_inv")), _num(ag.get("KD"))
+    fv = _sub(summary, "dynamics").get("viscous_friction")
+    fv3 = float(fv[2]) if isinstance(fv, list) and len(fv) > 2 else 0.0  # the quill's F_v
     ps, inv = _sub(summary, "clik", "pseudoinverse"), _sub(summary, "clik", "inverse")
     kp, kd_os, ki = (_num(og.get(k)) for k in ("KP", "KD", "KI"))
     roots = None if None in (kp, kd_os, ki) else np.roots([1.0, kd_os, kp, ki])
@@ -278,7 +280,8 @@ def _gains(summary: dict) -> dict[str, str]:
     dt = _num(_sub(summary, "study").get("dt"))
     return {"gamma": _g(gamma), "k0": _g(_sub(ps, "gains").get("k0")),
             "dt": f"{_g(dt * 1e3)} ms" if dt else MISSING,
-            "lag": f"{_g(kd / (gamma * GRAVITY**2), 3)} s" if gamma and kd else MISSING,
+            "lag": f"{_g((kd + fv3) / (2 * gamma * GRAVITY**2), 3)} s"
+            if gamma and kd else MISSING,
             "w_inv": _g(inv.get("mean_manipulability_reduced"), 3),
             "w_ps": _g(ps.get("mean_manipulability_reduced"), 3),
             "x_drift": drift if drift == MISSING else f"{drift} m",

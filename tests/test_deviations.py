@@ -119,7 +119,7 @@ def test_section_rows_and_numbers(robot, seed_path, table):
     )
     assert "seed 0, toolkit" in table["lyapunov_h"].number  # the seed's H: no Lyapunov solution
     assert "z = 0.2 e + 0.068 de per joint at p = 20" in table["robust_p"].number
-    assert "KD / (gamma g^2) = 1.3 s" in table["adaptive_kpi"].number
+    assert "(KD + F_v3) / (2 gamma g^2) = 0.649 s" in table["adaptive_kpi"].number
     assert "[-10.0]" in table["opspace_gains"].number  # the triple pole at -10 rad/s
     assert "-0.025 kg m^2 neglected" in table["rotor_coupling"].number
 

@@ -5,13 +5,52 @@
 with Y the regressor of :func:`scara.dynamics.regressor` and pi^ integrated by explicit
 Euler at the control rate.
 
-Choice of K_pi (:data:`DEFAULT_GAMMA`, K_pi^-1 = gamma I): for a mass-like parameter whose
-regressor entry is gravity g, the estimate obeys d(m^)/dt = gamma g^2 (m - m^) / KD, a first
-order lag with time constant KD / (gamma g^2). With KD = 1250 and gamma = 10 it is 1.3 s,
-short against the 60 s path and long against the 1 ms step, so the discrete update stays
-smooth. The sampled loop on joint i goes unstable near KD dt / B_ii = 2; KD is refused above
+Choice of K_pi (:data:`DEFAULT_GAMMA`, K_pi^-1 = gamma I). With the plant's parameters pi
+and the error pi~ = pi^ - pi, the plant ``B ddq + C dq + F_v dq + g = u`` and
+``Y pi = B ddq_r + C dq_r + F_v dq_r + g`` give the closed loop
+
+    B sigma' + (C + F_v + KD) sigma = -Y pi~,        pi~' = K_pi^-1 Y^T sigma.
+
+sigma settles in B_ii / KD (at most 15 ms along the seed path), fast against the
+adaptation, so on the adaptation's time scale sigma ~ -(KD + F_v)^-1 Y pi~. The torque sees
+pi~ only through the base parameters (:func:`scara.dynamics.base_parameters`: ``Y pi = Y_b pi_b`` with
+``pi_b = pi[independent] + beta pi[dependent]``, ``Y_b = Y[:, independent]``,
+``Y[:, dependent] = Y_b beta``), and the law moves them as
+
+    pi~_b' = gamma (I + beta beta^T) Y_b^T sigma
+           ~ -gamma (I + beta beta^T) Y_b^T (KD + F_v)^-1 Y_b pi~_b,
+
+closed in pi~_b: the base errors decay with the rates of this matrix averaged along the path
+(:func:`estimate_study` computes each one's own time constant, the others held right), and
+the other coordinates pi[dependent] only follow (pi~_dep' = gamma beta^T Y_b^T sigma), by a
+change fixed by the gains, not by the data. The payload is a point mass on the last body (at
+the flange, the origin of joint 4's frame), so it changes one base parameter, m3 + m4 (the
+quill's and the flange's masses have the same column of Y): its row of beta holds a 1 for
+m4, hence the factor 1 + 1 = 2, and its column is g + ddq_r3 on the quill (the arm's rows add
+little), so its time constant is
+
+    tau(m3 + m4) ~ (KD + F_v3) / (2 gamma g^2) = 1251 / (2 * 10 * 9.81^2) = 0.650 s,
+
+not KD / (gamma g^2) = 1.3 s (that is one mass alone: here both masses adapt, at the same
+rate). Keeping sigma's own dynamics, the quill's loop is B_33 s^2 + (KD + F_v3) s +
+2 gamma g^2 = 0, whose slow root, with the plant's B_33 = 5 + 4 + 1.97 = 10.97 kg, is
+-1 / 0.641 s. Measured in the seed run (``scara study``, run "adaptive", K_pi^-1 = 10 I):
+the error of m^3 + m^4 decays from -3 kg with a log-slope time constant of 0.641 s (fit over
+0.5 to 3 s), stays within 1/e of its start from t = 0.648 s on (the start lags by sigma's
+build-up, B_33 / KD = 9 ms) and within 10 % from 1.48 s on; the study's predicted own time
+constant along the run is 0.650 s. m^3 and m^4 end at 6.5 and 2.5 kg against the true 5 and
+4 kg: only their sum is identifiable, and the split is the gains' (half each). The time
+constant is short against the 60 s path and long against the 1 ms step, so the discrete
+update stays smooth. The other 14 base parameters are excited by the path too, but at these
+gains their own time constants are 600 s and longer: they do not adapt within a run.
+
+The sampled loop on joint i goes unstable near KD dt / B_ii = 2; KD is refused above
 that estimate divided by the margin, with B_ii the smallest diagonal inertia over the joint
 range.
+
+Study hooks (:meth:`AdaptiveController.metrics`, :meth:`~AdaptiveController.report`,
+:meth:`~AdaptiveController.figures`): the estimates against the plant's true parameters (the
+run records its plant), projected onto the base parameters (:func:`estimate_study`).
 """
 
 from __future__ import annotations
@@ -171,6 +210,16 @@ class AdaptiveController(JointSpaceController):
         return 12 * nv  # pi_hat: 10 inertial parameters, armature and friction per joint
 
     @classmethod
+    def metrics(cls, run) -> dict[str, object]:
+        """The estimates against the plant's true parameters
+        (:meth:`scara.estimates.EstimateStudy.metrics`:
+        flat, finite numbers); none when the run does not record its plant or pi^."""
+        from scara.estimates import estimate_study
+
+        study = estimate_study(run)
+        return {} if study is None else study.metrics()
+
+    @classmethod
     def figures(cls, runs: dict, model: Robot, prefix: str) -> list[tuple[str, str, object]]:
         from scara import plots
         from scara.dynamics import parameter_names
@@ -179,21 +228,32 @@ class AdaptiveController(JointSpaceController):
         names = parameter_names(model)
         for name, run in runs.items():
             file = f"{prefix}_parameters.png" if len(runs) == 1 else f"{name}_parameters.png"
-            caption = f"{cls.title}: parameter estimates" + ("" if len(runs) == 1 else f", {name}")
-            out.append((file, caption, plots.parameter_estimate_figure(run, names)))
+            caption = (
+                f"{cls.title}: parameter estimates (solid) against the plant's true values "
+                "(dashed)" + ("" if len(runs) == 1 else f", {name}")
+            )
+            out.append((file, caption, plots.parameter_estimate_figure(run, names, model=model)))
         return out
 
     @classmethod
     def report(cls, runs: dict[str, dict], summary: dict) -> list[str]:
+        """Per run: the base parameters' errors (a table) and what converged, the drift of
+        the non-identifiable coordinates, then the error by thirds; every number from the
+        run's metrics (:meth:`metrics`; the payload is the run's plant's, else the study's
+        ``payload_kg``)."""
+        from scara.estimates import estimate_paragraph
+
         out = []
-        payload = summary.get("study", {}).get("payload_kg", 0.0)
-        why = " as the estimates take up the payload" if payload else ""
+        payload = float(summary.get("study", {}).get("payload_kg", 0.0) or 0.0)
         for name, m in runs.items():
-            thirds = m["max_position_error_by_third_m"]
             who = "" if len(runs) == 1 else f" ({name})"
+            lines, why = estimate_paragraph(m, float(m.get("pi_payload_kg", payload)), who)
+            out += lines
+            thirds = m["max_position_error_by_third_m"]
+            trend = "falls from" if thirds[-1] < thirds[0] else "does not fall: it goes from"
             out += [
-                f"**Conclusion{who}.** The maximum position error falls from {thirds[0]:.3g} m in "
-                f"the first third of the run to {thirds[-1]:.3g} m in the last{why}.",
+                f"**Conclusion{who}.** The maximum position error {trend} {thirds[0]:.3g} m "
+                f"in the first third of the run to {thirds[-1]:.3g} m in the last{why}.",
                 "",
             ]
         return out
