@@ -66,7 +66,8 @@ def test_adaptive_error_shrinks_as_the_estimates_adapt(model, seed_ref) -> None:
     run = simulate(plant, AdaptiveController(model), seed_ref, duration=20.0)
     e = np.linalg.norm(run.error()[:, :3], axis=1)
     assert e[15000:].max() < 0.01 * e[:5000].max()
-    # gravity on the quill sees the total mass on it: the estimates take up the 3 kg
+    # gravity on the quill sees the total mass on it: the sum m3 + m4 takes up the 3 kg (the
+    # split between the two is not identifiable: see scara.estimates)
     pi = run.logs["pi_hat"]
     i3, i4 = 20, 30  # masses of bodies 3 and 4 in pi
     assert pi[-1, i3] + pi[-1, i4] - (pi[0, i3] + pi[0, i4]) == pytest.approx(3.0, rel=0.02)
