@@ -84,6 +84,25 @@ def _joint_range_warnings(ck: dict[str, Any], k: dict[str, Any], cfg) -> list[st
     return out
 
 
+def _joint_range_conclusion(ck: dict[str, Any]) -> list[str]:
+    """The pseudoinverse run whose null space keeps the joints in range, against the seed's."""
+    jr, ps = ck.get("pseudoinverse_joint_range"), ck.get("pseudoinverse")
+    if jr is None or ps is None:
+        return []
+    out_ps = sum(ps.get("joint_limit_samples") or [0])
+    out_jr = sum(jr.get("joint_limit_samples") or [0])
+    g = jr.get("gains", {})
+    return [
+        f"With the joint-range objective in its null space instead (Siciliano eq. 3.58, "
+        f"k_range = {g.get('k_range', 0):g}, k0 = {g.get('k0', 0):g}), the same scheme tracks "
+        f"y, z, phi to {_e(jr['max_position_error_m'])} m with {out_jr} samples outside the "
+        f"joint limits (against {out_ps}) and a mean manipulability of its task of "
+        f"{jr['mean_manipulability_reduced']:.3f}"
+        + (": a joint reference the arm can follow." if out_jr == 0 else "."),
+        "",
+    ]
+
+
 def build_markdown(
     s: dict[str, Any], cfg, captions: dict[str, list[tuple[str, str]]] | None = None
 ) -> str:
@@ -213,8 +232,9 @@ def build_markdown(
             else "."
         ),
         "",
+        *_joint_range_conclusion(ck),
         _fig("clik_errors.png", "CLIK position and orientation errors"),
-        _fig("clik_manipulability.png", "Manipulability: inverse against pseudoinverse"),
+        _fig("clik_manipulability.png", "Manipulability: inverse against the pseudoinverse runs"),
         "## 6. Motion control",
         "### 6.1 Dynamic model",
         f"B(q) from CRBA with the reflected rotor inertias k_r^2 I_m = {[round(a, 3) for a in dyn['armature']]} on its "

@@ -124,7 +124,8 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
     summary["clik"] = {k: {**r.metrics(), "gains": r.gains} for k, r in runs.items()}
     if figures:
         plots.save(plots.clik_error_figure(runs), fig_dir / "clik_errors.png")
-        pair = {k: runs[k] for k in ("inverse", "pseudoinverse")}
+        pair = {k: runs[k] for k in ("inverse", "pseudoinverse", "pseudoinverse_joint_range")
+                if k in runs}  # fmt: skip
         plots.save(plots.clik_manipulability_figure(pair), fig_dir / "clik_manipulability.png")
 
     step("dynamic model")

@@ -73,8 +73,18 @@ POSITIVE = {
     "clik.second_order.KP",
     "clik.second_order.KD",
 }
-NONNEGATIVE = {"study.payload", "clik.pseudoinverse.k0"}
-CHOICES = {"control.reference": SCHEMES}
+NONNEGATIVE = {
+    "study.payload",
+    "clik.pseudoinverse.k0",
+    "clik.pseudoinverse.k_range",
+    "clik.pseudoinverse_joint_range.k0",
+    "clik.pseudoinverse_joint_range.k_range",
+}
+POSITIVE |= {"clik.pseudoinverse_joint_range.K"}
+CLIK_RUNS = SCHEMES + ("pseudoinverse_joint_range",)  # every [clik.<name>] of the seed
+CHOICES = {"control.reference": CLIK_RUNS}
+#: CLIK runs of the study besides one per scheme: name -> its scheme (``[clik.<name>]``)
+CLIK_VARIANTS = {"pseudoinverse_joint_range": "pseudoinverse"}
 RUN_KEYS = (
     "name",
     "controller",
@@ -212,7 +222,7 @@ def memory_estimate(cfg: StudyConfig, jobs: int = 1, sweep: bool = True) -> floa
     """
     runs = cfg.all_runs(sweep)
     logs = [r.controller_class().log_columns(cfg.nv) for r in runs]
-    held = TRAJECTORY_SAMPLES + len(SCHEMES) * CLIK_RESULT
+    held = TRAJECTORY_SAMPLES + len(cfg.clik) * CLIK_RESULT
     held += sum(SIM_RESULT + n for n in logs)
     busy = max(1, min(int(jobs), len(runs)))
     working = busy * max(CLIK_WORKING, SIM_WORKING + CLIK_RESULT + max(logs, default=0))
@@ -300,7 +310,7 @@ def load_study(
         dt=dt,
         payload=float(st["payload"]),
         ellipsoid_th2_deg=[float(v) for v in merged["kinematics"]["ellipsoid_th2_deg"]],
-        clik={s: {k: float(v) for k, v in merged["clik"][s].items()} for s in SCHEMES},
+        clik={s: {k: float(v) for k, v in merged["clik"][s].items()} for s in CLIK_RUNS},
         reference_scheme=merged["control"]["reference"],
         runs=runs,
         source=src,
@@ -311,7 +321,7 @@ def load_study(
     )
     what = (
         f"{src}: the study ({duration:g} s at study.dt = {dt:g} s: {steps + 1:.3g} samples "
-        f"per run, {len(SCHEMES)} CLIK and {len(cfg.control_runs())} control runs)"
+        f"per run, {len(cfg.clik)} CLIK and {len(cfg.control_runs())} control runs)"
     )
     check_memory(memory_estimate(cfg, jobs or 1), what)
     _check_discrete_bounds(cfg, src)
@@ -396,9 +406,9 @@ def _run(
     ref = entry.get("reference")
     if cls.reference_kind == "joint":
         ref = reference if ref is None else ref
-        if not isinstance(ref, str) or ref not in SCHEMES:
+        if not isinstance(ref, str) or ref not in CLIK_RUNS:
             raise ScenarioError(
-                f"{where}.reference must be one of {', '.join(SCHEMES)}, got {_kind(ref)}"
+                f"{where}.reference must be one of {', '.join(CLIK_RUNS)}, got {_kind(ref)}"
             )
     elif ref is not None:
         raise ScenarioError(
@@ -654,7 +664,7 @@ def _check_discrete_bounds(cfg: StudyConfig, src: Path) -> None:
     so = cfg.clik["second_order"]
     checks: list[tuple[str, Callable[..., None], tuple]] = [
         (f"clik.{s}.K", check_first_order_bound, (cfg.clik[s]["K"] * eye, cfg.dt, "K"))
-        for s in ("inverse", "pseudoinverse")
+        for s in ("inverse", "pseudoinverse", "pseudoinverse_joint_range")
     ]
     checks.append(
         (

@@ -305,10 +305,16 @@ def _watch_parent(parent: int) -> None:
 
 
 def clik_tasks(cfg) -> dict[str, ClikTask]:
-    """The study's CLIK runs, one per scheme of :data:`scara.clik.SCHEMES`."""
+    """The study's CLIK runs: one per scheme of :data:`scara.clik.SCHEMES`, and the variants
+    of :data:`scara.study_config.CLIK_VARIANTS` (a scheme with other gains)."""
+    from scara.study_config import CLIK_VARIANTS
+
     urdf = None if cfg.urdf is None else str(cfg.urdf)
     return {
-        s: ClikTask(urdf, str(cfg.path_file), cfg.dt, s, dict(cfg.clik[s])) for s in clik.SCHEMES
+        name: ClikTask(
+            urdf, str(cfg.path_file), cfg.dt, CLIK_VARIANTS.get(name, name), dict(gains)
+        )  # fmt: skip
+        for name, gains in cfg.clik.items()
     }
 
 

@@ -13,7 +13,7 @@ from scara.clik import ClikResult
 from scara.simulation import SimResult
 from scara.study import control_metrics
 
-CLIK_RUNS = ["inverse", "transpose", "pseudoinverse", "second_order"]
+CLIK_RUNS = ["inverse", "transpose", "pseudoinverse", "second_order", "pseudoinverse_joint_range"]
 CONTROL_RUNS = [
     "robust_eps_0.005",
     "robust_eps_0.001",
