@@ -273,7 +273,9 @@ def test_installed_package_runs_the_study_from_a_folder_outside_the_checkout(ins
             == hashlib.sha256((PACKAGE / "data" / name).read_bytes()).hexdigest()
         )
     assert prov["git"] is None and "not run from a git checkout" in prov["git_null_reason"]
-    assert sorted(summary["clik"]) == sorted(scara.clik.SCHEMES)
+    from scara.study_config import CLIK_RUNS
+
+    assert sorted(summary["clik"]) == sorted(CLIK_RUNS)  # a run per scheme, and the variant
     assert len(summary["control"]) >= 6
     assert not (out / "figures").exists() and (out / "control" / "adaptive.npz").is_file()
 
