@@ -16,6 +16,7 @@ import pytest
 from scara.control.adaptive import SLOTINE_LI_ROWS, slotine_li_references, slotine_li_update
 from scara.control.computed_torque import computed_torque_acceleration
 from scara.control.operational_space import (
+    finish_torque,
     integrate_error,
     law_constants,
     operational_space_acceleration,
@@ -192,3 +193,16 @@ def test_pd_gravity_torque_is_the_pd_law_plus_gravity(seed) -> None:
     pd_gravity_torque(k, R, q, dq, kp, kd, g, tau)
     expected = np.diag(kp) @ (R[k, :n] - q) + np.diag(kd) @ (R[k, n:] - dq) + g
     assert rel_err(tau, expected) < 1e-12
+
+
+def test_finish_torque_adds_the_friction_then_integrates_with_anti_windup() -> None:
+    """tau += F_v dq + F_c sign(dq); then the integral advances by dt e unless the torque,
+    friction included, exceeds a limit (here joint 2: 99.5 + 0.64 * 1 > 100)."""
+    F = np.array([[1.0, 0.64, 0.98, 0.25], [0.0, 0.0, 0.0, 0.0]])
+    dq, e, limit, dt = np.array([0.5, 1.0, -0.2, 0.0]), np.ones(4), np.full(4, 100.0), 1e-3
+    for base, advances in ((10.0, True), (99.5, False)):
+        tau = np.array([0.0, base, 0.0, 0.0])
+        integral, log = np.zeros(4), np.zeros((2, 4))
+        assert finish_torque(0, tau, dq, F, e, limit, dt, integral, log) == advances
+        np.testing.assert_allclose(tau, np.array([0.0, base, 0.0, 0.0]) + F[0] * dq, rtol=1e-15)
+        np.testing.assert_array_equal(integral, dt * e if advances else np.zeros(4))

@@ -111,6 +111,15 @@ def integrate_error(k, e, tau, limit, dt, integral, log):
     return advance
 
 
+@njit(cache=True)
+def finish_torque(k, tau, dq, F, e, limit, dt, integral, log):
+    """The step's end in one compiled call: ``tau += F_v dq + F_c sign(dq)`` (the model's
+    friction compensation, :func:`scara._kernels.add_friction`), then the error integral's
+    step with anti-windup on that torque (:func:`integrate_error`)."""
+    add_friction(tau, dq, F)
+    return integrate_error(k, e, tau, limit, dt, integral, log)
+
+
 class OperationalSpaceController(Controller):
     """Inverse dynamics in operational space, optionally with integral action."""
 
@@ -172,6 +181,7 @@ class OperationalSpaceController(Controller):
         self._e = np.zeros(4)
         law = (self._R, constants, self.integral, self._e, self._y)
         limit = self.model.effort_limit if self.antiwindup else np.full(self.model.nq, np.inf)
+        # finish_torque's arguments after (k, tau, dq, F)
         integral = (self._e, np.ascontiguousarray(limit, dtype=float), self.dt, self.integral,
                     self.integral_log)  # fmt: skip
         # what a step touches, in one tuple: one attribute lookup per step
@@ -210,8 +220,7 @@ class OperationalSpaceController(Controller):
                 f"q = {np.round(q, 6).tolist()} (|sin th2| = {s:.2e})"
             )
         tau = pin.rnea(m, d, q, dq, y)
-        add_friction(tau, dq, F)
-        integrate_error(k, integral[0], tau, *integral[1:])
+        finish_torque(k, tau, dq, F, *integral)
         return tau
 
     def logs(self) -> dict[str, np.ndarray]:
