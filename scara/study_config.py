@@ -326,6 +326,7 @@ def load_study(
     check_memory(memory_estimate(cfg, jobs or 1), what)
     _check_discrete_bounds(cfg, src)
     _check_transpose_bound(cfg, model, src)
+    _check_null_space_weights(cfg, model, src)
     check_path_feasible(cfg, model, bare)
     check_gains(cfg, model)
     return cfg
@@ -582,6 +583,18 @@ def _check_transpose_bound(cfg: StudyConfig, model: Any, src: Path) -> None:
         )
     except ScaraError as exc:
         raise ScenarioError(f"{src}: clik.transpose.K: {one_line(str(exc), 400)}") from None
+
+
+def _check_null_space_weights(cfg: StudyConfig, model: Any, src: Path) -> None:
+    """The pseudoinverse runs' k0 and k_range against the bounds clik.solve checks."""
+    from scara.clik import check_null_space_weights as check
+
+    for name, gains in cfg.clik.items():
+        if "k0" in gains or "k_range" in gains:
+            try:
+                check(model, gains, cfg.dt)
+            except ScaraError as exc:
+                raise ScenarioError(f"{src}: clik.{name}: {one_line(str(exc), 400)}") from None
 
 
 def check_gains(cfg: StudyConfig, model: Any) -> None:

@@ -1413,6 +1413,8 @@ STUDY_CASES = [
     ("[clik.inverse]\nK = " + "9" * 400, "clik.inverse.K"),
     ("[clik.second_order]\nKD = 1e5", "clik.second_order"),
     ("[clik.pseudoinverse]\nk0 = -1.0", "clik.pseudoinverse.k0"),
+    ("[clik.pseudoinverse]\nk0 = 1e6", r"clik.pseudoinverse: k0 = 1e\+06 is too large"),
+    ("[clik.pseudoinverse_joint_range]\nk_range = 1e9", r"clik.pseudoinverse_joint_range: k_r"),
     ("[clik]\ninverse = [1, 2]", "clik.inverse"),
     ("[clik.euler]\nK = 1.0", "clik.euler"),
     ("[kinematics]\nellipsoid_th2_deg = 90.0", "kinematics.ellipsoid_th2_deg"),
@@ -2420,6 +2422,18 @@ GAINS: list[Case] = [
         "KP",
     ),
     ("clik k0 string", lambda a, t, r: clik.solve(a, t, "pseudoinverse", k0="1"), GainError, "k0"),
+    (
+        "clik k0 huge",
+        lambda a, t, r: clik.solve(a, t, "pseudoinverse", k0=1e300),
+        GainError,
+        r"k0 = 1e\+300 is too large for dt = 0.001 s: k0 dt = 1e\+297 must be at most 1",
+    ),
+    (
+        "clik k_range huge",
+        lambda a, t, r: clik.solve(a, t, "pseudoinverse", k_range=1e7),
+        GainError,
+        r"k_range = 1e\+07 is beyond the stability bound",
+    ),
     (
         "clik damping NaN",
         lambda a, t, r: clik.solve(a, t, "inverse", damping=np.nan),

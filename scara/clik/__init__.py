@@ -149,6 +149,7 @@ def solve(
         weights[name] = gain_scalar(g.get(name, 0.0), name)
         if weights[name] < 0:
             raise GainError(f"{name} must be >= 0, got {weights[name]!r}")
+    check_null_space_weights(robot, weights, dt)
     mats = {k: as_gain_matrix(v, cls.task_size, k) for k, v in g.items() if k not in weights}
     extra = {"k_range": weights["k_range"]} if "k_range" in g else {}
     law = cls(robot, mats, weights["k0"], dt, sin_min, damping, **extra)
@@ -220,6 +221,33 @@ def solve(
         q_lower=robot.q_lower.copy(),
         q_upper=robot.q_upper.copy(),
     )
+
+
+def check_null_space_weights(robot: Robot, weights: dict[str, float], dt: float) -> None:
+    """Upper bounds on the pseudoinverse's null-space weights at ``dt``.
+
+    The null-space term is a gradient ascent of its objective by explicit Euler, q += dt k
+    dw/dq. For the joint-range objective (quadratic, curvature 1 / (n range_i^2)) it is
+    stable iff ``k_range dt < 2 n range_i^2`` on every joint with a finite range; for the
+    manipulability, whose curvature on the arm is of order one per rad^2, ``k0 dt`` is held
+    below 1 (one step moves q by at most the gradient itself). Beyond either, the run would
+    only diverge or chatter.
+    """
+    k0, kr = weights.get("k0", 0.0), weights.get("k_range", 0.0)
+    if k0 * dt > 1.0:
+        raise GainError(
+            f"k0 = {k0:g} is too large for dt = {dt:g} s: k0 dt = {k0 * dt:.3g} must be at most "
+            f"1 (the largest k0 here is {1.0 / dt:.4g})"
+        )
+    span = robot.q_upper - robot.q_lower
+    span = span[np.isfinite(span) & (span > 0)]
+    if kr and span.size:
+        k_max = 2.0 * robot.nq * float(np.min(span)) ** 2 / dt
+        if kr >= k_max:
+            raise GainError(
+                f"k_range = {kr:g} is beyond the stability bound of the joint-range ascent at "
+                f"dt = {dt:g} s: k_range < 2 n min(range^2) / dt = {k_max:.4g}"
+            )
 
 
 def _check_finite(scheme: str, t: np.ndarray, Q: np.ndarray, DQ: np.ndarray, robot: Robot) -> None:
