@@ -30,11 +30,11 @@ from scara.estimates import (
     CONVERGED_FRACTION,
     base_combinations,
     estimate_study,
-    metric_entries,
     null_space_basis,
     reduce_rows,
     true_parameters,
 )
+from scara.estimates_report import metric_entries
 from scara.robot import GRAVITY
 from scara.simulation import simulate
 from scara.study import control_metrics

@@ -241,7 +241,7 @@ class AdaptiveController(JointSpaceController):
         the non-identifiable coordinates, then the error by thirds; every number from the
         run's metrics (:meth:`metrics`; the payload is the run's plant's, else the study's
         ``payload_kg``)."""
-        from scara.estimates import estimate_paragraph
+        from scara.estimates_report import estimate_paragraph
 
         out = []
         payload = float(summary.get("study", {}).get("payload_kg", 0.0) or 0.0)
