@@ -171,9 +171,7 @@ def load_robot(
         raise FrameNotFoundError(ee_frame, [f.name for f in model.frames])
     fid = model.getFrameId(ee_frame)
     if payload > 0.0:
-        frame = model.frames[fid]
-        point_mass = pin.Inertia(payload, np.zeros(3), np.zeros((3, 3)))
-        model.inertias[frame.parentJoint] += frame.placement.act(point_mass)
+        add_payload(model, fid, payload)
     check_model_finite(model, path, note)
 
     return Robot(
@@ -195,6 +193,21 @@ def load_robot(
         payload=float(payload),
         link_masses={ln.name: float(ln.inertial.mass) for ln in doc.links if ln.inertial},
     )
+
+
+def payload_inertia(model: pin.Model, frame_id: int, mass: float) -> tuple[int, pin.Inertia]:
+    """A point mass [kg] at frame ``frame_id``: (the joint carrying it, its inertia in that
+    joint's frame). Its dynamic parameters are linear in the mass."""
+    frame = model.frames[frame_id]
+    point_mass = pin.Inertia(float(mass), np.zeros(3), np.zeros((3, 3)))
+    return int(frame.parentJoint), frame.placement.act(point_mass)
+
+
+def add_payload(model: pin.Model, frame_id: int, mass: float) -> None:
+    """Add a point mass [kg] at frame ``frame_id`` to the body that carries it (in place):
+    how :func:`load_robot` adds its ``payload``."""
+    joint, inertia = payload_inertia(model, frame_id, mass)
+    model.inertias[joint] += inertia
 
 
 def _check_joint_kinds(model: pin.Model, doc: object, path: Path, note: str) -> None:
