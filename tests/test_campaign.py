@@ -1,0 +1,105 @@
+"""The campaign runner on Dask (scara.campaign.runner): reproducible tables, percentiles
+recomputed from the table, failed runs as rows, bad configs as one-line errors.
+
+Each campaign here is 4 samples of two runs on a 3 s path (a LocalCluster of processes on
+127.0.0.1 starts in a few seconds), so the whole file takes about half a minute.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from scara.campaign.runner import PERCENTILES, load_campaign, run_campaign, summarise
+from scara.errors import ScenarioError
+from tests.conftest import SHORT_PATH
+
+STUDY = """
+[study]
+path = "short.toml"
+[[runs]]
+name = "ct"
+controller = "computed_torque"
+[[runs]]
+name = "pd"
+controller = "pd_gravity"
+"""
+CAMPAIGN = """
+[campaign]
+study = "study.toml"
+samples = 4
+seed = 3
+[uncertainty]
+mass_scale = { dist = "truncnormal", mean = 1.0, std = 0.1, low = 0.7, high = 1.3 }
+payload = { dist = "uniform", low = 0.0, high = 2.0 }
+"""
+
+
+def _files(tmp_path, campaign: str = CAMPAIGN, study: str = STUDY):
+    (tmp_path / "short.toml").write_text(SHORT_PATH)
+    (tmp_path / "study.toml").write_text(study)
+    (tmp_path / "camp.toml").write_text(campaign)
+    return tmp_path / "camp.toml"
+
+
+@pytest.fixture(scope="module")
+def tables(tmp_path_factory):
+    """The same campaign with 1 and with 2 local workers."""
+    root = tmp_path_factory.mktemp("campaign")
+    cfg = load_campaign(_files(root))
+    out = {}
+    for workers in (1, 2):
+        work = root / f"w{workers}"
+        work.mkdir()
+        out[workers] = run_campaign(cfg, work, workers=workers)
+    return cfg, out
+
+
+def test_the_table_does_not_depend_on_the_number_of_workers(tables) -> None:
+    cfg, out = tables
+    assert len(out[1]) == cfg.samples * len(cfg.runs) == 8
+    assert out[1] == out[2]
+    assert all(r["status"] == "ok" for r in out[1])
+    masses = {r["sample"]: r["mass_scale"] for r in out[1]}
+    assert len(set(masses.values())) == 4 and all(0.7 <= m <= 1.3 for m in masses.values())
+
+
+def test_the_summary_percentiles_are_those_of_the_table(tables) -> None:
+    cfg, out = tables
+    summary = summarise(cfg, out[1])
+    for run in ("ct", "pd"):
+        values = [r["rms_position_error_m"] for r in out[1] if r["run"] == run]
+        expected = np.percentile(values, PERCENTILES)
+        got = summary[run]["rms_position_error_m"]
+        assert [got[f"p{p}"] for p in PERCENTILES] == pytest.approx(expected, rel=1e-12)
+        assert got["worst"] == max(values) and summary[run]["samples"] == 4
+
+
+def test_a_run_that_diverges_is_a_row_not_a_crash(tmp_path) -> None:
+    """A 500 kg payload: 4.9 kN on a quill whose motor saturates at 300 N; the quill falls
+    far beyond its limit and the simulator stops the run. The row says diverged and why."""
+    campaign = CAMPAIGN.replace("samples = 4", "samples = 1").replace(
+        'payload = { dist = "uniform", low = 0.0, high = 2.0 }', "payload = 500.0"
+    )
+    cfg = load_campaign(_files(tmp_path, campaign))
+    rows = run_campaign(cfg, tmp_path, workers=1)
+    for row in rows:
+        assert row["status"] == "diverged", row
+        assert f"run '{row['run']}'" in row["message"] and "far beyond its limits" in row["message"]
+
+
+@pytest.mark.parametrize(
+    "campaign, message",
+    [
+        ("[campaign]\nsamples = 3", r"must name its study file"),
+        ('[campaign]\nstudy = "study.toml"\nsamples = 0', r"campaign.samples must be a whole"),
+        ('[campaign]\nstudy = "study.toml"\nruns = ["nope"]', r"no run 'nope' in .*runs: ct, pd"),
+        ('[campaign]\nstudy = "study.toml"\ncolour = 1', r"unknown key 'campaign.colour'"),
+        ('[campaign]\nstudy = "study.toml"\n[uncertainty]\npayload = { dist = "beta" }', "beta"),
+        ('[campaign]\nstudy = "study.toml"\n[bogus]\nx = 1', r"unknown key 'bogus'"),
+    ],
+)
+def test_bad_campaign_files_are_one_line_errors(tmp_path, campaign, message) -> None:
+    with pytest.raises(ScenarioError, match=message) as info:
+        load_campaign(_files(tmp_path, campaign))
+    assert "\n" not in str(info.value)
