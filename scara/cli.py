@@ -57,7 +57,8 @@ def _campaign(args: argparse.Namespace) -> int:
 
     cfg = load_campaign(args.config, samples=args.samples, seed=args.seed)
     with outdir.replacing(args.out, overwrite=args.overwrite, kind="campaign") as work:
-        rows = run_campaign(cfg, work, workers=args.workers, scheduler=args.scheduler)
+        rows = run_campaign(cfg, work, workers=args.workers, scheduler=args.scheduler,
+                            progress=not args.quiet)  # fmt: skip
         write_table(rows, work / "runs.parquet")
         write_json(work / "summary.json", {"campaign": {"samples": cfg.samples,
                    "seed": cfg.seed, "runs": [r.name for r in cfg.runs]},

@@ -103,3 +103,73 @@ def test_bad_campaign_files_are_one_line_errors(tmp_path, campaign, message) -> 
     with pytest.raises(ScenarioError, match=message) as info:
         load_campaign(_files(tmp_path, campaign))
     assert "\n" not in str(info.value)
+
+
+def test_the_worst_sample_of_each_run_is_kept_as_a_run_file(tables) -> None:
+    """work/worst/<run>.npz is the ok sample with the largest RMS error, run again in the
+    client: its metric is that row's (to 1e-12), and it loads as a normal run file."""
+    from pathlib import Path
+
+    from scara.simulation import SimResult
+
+    cfg, out = tables
+    root = Path(cfg.source).parent / "w1"  # the fixture's campaign with 1 worker
+    for run in ("ct", "pd"):
+        rows = [r for r in out[1] if r["run"] == run]
+        worst = max(r["rms_position_error_m"] for r in rows)
+        saved = SimResult.load(root / "worst" / f"{run}.npz")
+        assert saved.metrics()["rms_position_error_m"] == pytest.approx(worst, rel=1e-12)
+
+
+@pytest.mark.slow
+def test_an_external_cluster_gives_the_same_table(tables, tmp_path) -> None:
+    """`dask scheduler` and `dask worker` started here as subprocesses on 127.0.0.1 (and
+    stopped by their ids): the campaign on that scheduler gives the table of the local one."""
+    import socket
+    import subprocess
+    import sys
+    import time
+
+    cfg, out = tables
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    procs = [subprocess.Popen([*dask, "--host", "127.0.0.1", "--port", str(port),
+                               "--dashboard-address", "127.0.0.1:0"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]  # fmt: skip
+    try:
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:  # the scheduler listens
+            with socket.socket() as sock:
+                if sock.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            time.sleep(0.2)
+        worker = [sys.executable, "-m", "distributed.cli.dask_worker", address,
+                  "--nthreads", "1", "--nworkers", "1", "--host", "127.0.0.1",
+                  "--dashboard-address", "127.0.0.1:0"]  # fmt: skip
+        procs.append(subprocess.Popen(worker, stdout=subprocess.DEVNULL,
+                                      stderr=subprocess.DEVNULL))  # fmt: skip
+        rows = run_campaign(cfg, tmp_path, scheduler=address)
+        assert rows == out[1]
+    finally:
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(5)
+
+
+def test_the_shipped_example_campaign_has_every_controller() -> None:
+    import scara
+    from scara.control import CONTROLLERS
+
+    cfg = load_campaign(scara.data_path("scenarios/campaign.toml"))
+    assert {r.controller for r in cfg.runs} == set(CONTROLLERS) and cfg.samples == 200
+    first = cfg.uncertainty.draw(cfg.seed, 0)
+    assert set(first) == {"mass_scale", "payload_kg", "viscous_scale"}
+    assert 0.7 <= first["mass_scale"] <= 1.3 and 0.0 <= first["payload_kg"] <= 5.0

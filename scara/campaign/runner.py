@@ -189,13 +189,20 @@ def tasks(cfg: CampaignConfig, clik_dir: Path) -> list[SampleTask]:
 
 
 def run_campaign(
-    cfg: CampaignConfig, work: Path, workers: int = 2, scheduler: str | None = None
+    cfg: CampaignConfig,
+    work: Path,
+    workers: int = 2,
+    scheduler: str | None = None,
+    progress: bool = False,
 ) -> list[dict[str, Any]]:
     """Run the campaign on Dask; returns its rows sorted by (sample, run order).
 
     The CLIK references go to ``work/clik`` first (a shared folder: on an external cluster
     the workers must see it). Without ``scheduler`` a LocalCluster of ``workers`` processes
-    on 127.0.0.1 runs the tasks and is closed at the end.
+    on 127.0.0.1 runs the tasks and is closed at the end. ``progress``: a tqdm bar with the
+    runs done, the failures, the rate and the time left. The worst sample of each run (the
+    largest RMS position error among its ``ok`` rows) is run again here and kept as
+    ``work/worst/<run>.npz``, a normal run file (``scara replay`` shows it).
     """
     from distributed import Client, LocalCluster, as_completed
 
@@ -214,17 +221,37 @@ def run_campaign(
     else:
         cluster, client = None, Client(scheduler)
     rows = []
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(todo), desc="campaign", unit="run", disable=not progress, leave=False)
     try:
         futures = client.map(_call, todo, pure=False)
+        failed = 0
         for future in as_completed(futures):
             rows.append(future.result())
             future.release()
+            failed += rows[-1]["status"] != "ok"
+            bar.set_postfix(failures=failed, refresh=False)
+            bar.update()
     finally:
+        bar.close()
         client.close()
         if cluster is not None:
             cluster.close()
     order = {r.name: k for k, r in enumerate(cfg.runs)}
-    return sorted(rows, key=lambda r: (r["sample"], order[r["run"]]))
+    rows.sort(key=lambda r: (r["sample"], order[r["run"]]))
+    _keep_worst(todo, rows, work / "worst")
+    return rows
+
+
+def _keep_worst(todo: list[SampleTask], rows: list[dict[str, Any]], folder: Path) -> None:
+    """Run each run's worst sample again in this process and save its run file."""
+    by_key = {(t.sample, t.run.name): t for t in todo}
+    for name in dict.fromkeys(r["run"] for r in rows):
+        ok = [r for r in rows if r["run"] == name and r["status"] == "ok"]
+        if ok:
+            worst = max(ok, key=lambda r: r["rms_position_error_m"])
+            by_key[(worst["sample"], name)]._simulate().save(folder / f"{name}.npz")
 
 
 def _call(task: SampleTask) -> dict[str, Any]:
