@@ -9,6 +9,7 @@ checked against :data:`RUN_SCHEMA` by :func:`check_run_arrays`.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -82,11 +83,12 @@ LOG_PREFIX = "log_"  # controller logs: (N, ...) floats, never +-inf
 # The logs the package's controllers write (Controller.logs()): computed from the finite
 # state of a run that did not diverge, so never NaN. Other logs (a user's controller) may
 # mark "not available" with NaN, but a log that holds no number at all is refused.
-def _package_logs() -> set[str]:
+@functools.lru_cache(maxsize=1)
+def _package_logs() -> frozenset[str]:
     """``log_<key>`` of every log key the registered controllers declare."""
     from scara.control import CONTROLLERS
 
-    return {f"log_{k}" for cls in CONTROLLERS.values() for k in cls.log_keys}
+    return frozenset(f"log_{k}" for cls in CONTROLLERS.values() for k in cls.log_keys)
 
 
 LOG_SPEC = ArraySpec(("N",), values="nan_ok")

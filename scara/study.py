@@ -157,19 +157,15 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
 
     if figures:
         step("figures")
-        for spec in cfg.runs:
-            if spec.sweep is None:
-                continue
-            cls, key = spec.controller_class(), spec.sweep[0]
-            sweep: dict[str, SimResult] = {}
-            for value in spec.sweep[1]:
-                label = f"{key} = {value:g}"
-                sweep[label] = results.get(label, ctrl_runs[spec.name])  # the run's own value
+        sweeps = {s.name: _sweep(s, results, ctrl_runs) for s in cfg.runs if s.sweep}
+        for name, sweep in sweeps.items():
+            spec = next(s for s in cfg.runs if s.name == name)
+            cls, (key, values) = spec.controller_class(), spec.sweep
             summary[f"{spec.controller}_{key}_sweep"] = {
                 label: {**_scalar_gains(spec.gains), key: float(v), **control_metrics(r, cls)}
-                for (label, r), v in zip(sweep.items(), spec.sweep[1])
+                for (label, r), v in zip(sweep.items(), values)
             }
-        captions = _control_figures(cfg, ctrl_runs, results, model, fig_dir)
+        captions = _control_figures(cfg, ctrl_runs, sweeps, model, fig_dir)
         plots.save(comparison.error_figure(ctrl_runs), fig_dir / "comparison_errors.png")
         plots.save(comparison.bar_figure(summary["control"]), fig_dir / "comparison_bars.png")
         step("Meshcat replays")
@@ -272,11 +268,19 @@ def figure_prefix(cls: type, controller: str, used: set[str]) -> str:
     return prefix
 
 
+def _sweep(spec, results: dict, runs: dict[str, SimResult]) -> dict[str, SimResult]:
+    """A run's sweep, ``"<gain> = <value>"`` -> result in the order of its values (the run
+    itself where the value is its own gain)."""
+    key, values = spec.sweep
+    return {f"{key} = {v:g}": results.get(f"{key} = {v:g}", runs[spec.name]) for v in values}
+
+
 def _control_figures(
-    cfg: StudyConfig, runs: dict[str, SimResult], results: dict, model, fig_dir: Path
+    cfg: StudyConfig, runs: dict[str, SimResult], sweeps: dict, model, fig_dir: Path
 ) -> dict[str, list[tuple[str, str]]]:
     """Each controller's figures of its runs (its class's :meth:`figures` hook) and the
-    sweeps' figures; returns controller -> [(file name, caption)] for the report."""
+    sweeps' figures (``sweeps``: run name -> :func:`_sweep`); returns controller ->
+    [(file name, caption)] for the report."""
     specs = {s.name: s for s in cfg.runs}
     out: dict[str, list[tuple[str, str]]] = {}
     used: set[str] = set()
@@ -287,12 +291,8 @@ def _control_figures(
         for file, caption, fig in cls.figures({n: runs[n] for n in names}, model, prefix):
             plots.save(fig, fig_dir / file)
             figs.append((file, caption))
-        for n in names:
-            spec = specs[n]
-            if spec.sweep is None:
-                continue
-            key, values = spec.sweep
-            sweep = {f"{key} = {v:g}": results.get(f"{key} = {v:g}", runs[n]) for v in values}
+        for n in (n for n in names if n in sweeps):
+            key, sweep = specs[n].sweep[0], sweeps[n]
             caption = f"{cls.title}: effect of {key} ({n}, the other gains fixed)"
             file = f"{prefix}_{key}_sweep.png"
             plots.save(plots.control_error_figure(sweep, caption), fig_dir / file)

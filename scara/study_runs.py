@@ -66,24 +66,38 @@ class ControlTask:
     run: RunSpec
     reference_file: str | None = None  # a ClikResult .npz (joint-space controllers)
 
-    def __call__(self) -> Any:
-        from scara.simulation import simulate
+    def plant(self) -> Any:
+        """The run's plant: its URDF with its payload (built once per process)."""
+        return _robot(self.urdf, self.run.payload)
 
+    def parts(self, plant=None) -> tuple[Any, Any, object]:
+        """(plant, controller, reference) of the run: the plant of the run's URDF and payload
+        unless one is given (a campaign's perturbed plant), the controller built on the
+        model with the run's gains, its reference (the CLIK result or the path)."""
         run = self.run
         cls = run.controller_class()
-        model, plant = _robot(self.urdf, 0.0), _robot(self.urdf, run.payload)
-        ctrl = cls(model, **run.gains)
+        plant = self.plant() if plant is None else plant
+        ctrl = cls(_robot(self.urdf, 0.0), **run.gains)
         if cls.reference_kind == "joint":
             if self.reference_file is None:
                 raise ScaraError(f"run {run.name!r}: a joint-space controller needs a reference")
-            ref: object = _reference(self.reference_file)
-        else:
-            ref = _trajectory(self.trajectory)
+            return plant, ctrl, _reference(self.reference_file)
+        return plant, ctrl, _trajectory(self.trajectory)
+
+    def run_on(self, plant=None) -> Any:
+        """The run (a SimResult) on its plant, or on ``plant``."""
+        from scara.simulation import simulate
+
+        run = self.run
+        plant, ctrl, ref = self.parts(plant)
         dist = None if run.disturbance is None else np.array(run.disturbance)
         return simulate(plant, ctrl, ref, dt=self.dt * run.substeps, substeps=run.substeps,
                         progress=False, name=run.name, disturbance=dist,
                         plant_options=run.plant_options(),
                         sensors=run.sensor_options())  # fmt: skip
+
+    def __call__(self) -> Any:
+        return self.run_on()
 
 
 @functools.lru_cache(maxsize=8)
@@ -125,16 +139,9 @@ def warm_up(tasks: dict[str, Callable[[], Any]]) -> None:
             from scara.simulation import simulate
 
             seen.add(task.run.controller)
-            cls = task.run.controller_class()
-            model, plant = _robot(task.urdf, 0.0), _robot(task.urdf, task.run.payload)
-            if cls.reference_kind == "joint":
-                if task.reference_file is None:
-                    continue
-                ref: object = _reference(task.reference_file)
-            else:
-                ref = _trajectory(task.trajectory)
-            simulate(plant, cls(model, **task.run.gains), ref, dt=task.dt,
-                     duration=2 * task.dt, progress=False)  # fmt: skip
+            if task.run.reference is not None and task.reference_file is None:
+                continue
+            simulate(*task.parts(), dt=task.dt, duration=2 * task.dt, progress=False)
     _WARM = True
 
 

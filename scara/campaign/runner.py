@@ -24,7 +24,6 @@ per-sample sensor seeds, figures and report, the worst sample's run file.
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,6 +34,7 @@ import numpy as np
 from scara.campaign.uncertainty import Uncertainty, perturbed_plant
 from scara.errors import ScaraError, ScenarioError, SimulationError
 from scara.study_config import RunSpec, StudyConfig, load_study
+from scara.study_runs import ControlTask
 from scara.trajectory.scenario import read_toml
 
 METRICS = (
@@ -108,71 +108,37 @@ def _whole(v: Any, key: str, src: Path, low: int) -> int:
 
 @dataclass(frozen=True)
 class SampleTask:
-    """One (sample, run) as a worker receives it: the files, the run, the sample."""
+    """One (sample, run) as a worker receives it: the study's task of the run
+    (:class:`scara.study_runs.ControlTask`: the files and the run's entry) and the sample."""
 
-    urdf: str | None
-    trajectory: str
-    dt: float
-    run: RunSpec
-    reference_file: str | None
+    task: ControlTask
     sample: int
     params: tuple[tuple[str, float], ...]
 
     def __call__(self) -> dict[str, Any]:
-        row: dict[str, Any] = {"sample": self.sample, "run": self.run.name, **dict(self.params)}
+        row: dict[str, Any] = {
+            "sample": self.sample,
+            "run": self.task.run.name,
+            **dict(self.params),
+        }
         try:
-            result = self._simulate()
+            result = self.simulate()
         except SimulationError as exc:
             return {**row, "status": "diverged", "message": str(exc)[:500]}
         except ScaraError as exc:
             return {**row, "status": "error", "message": str(exc)[:500]}
         m = result.metrics()
         row.update(status="ok", message="")
-        row["rms_position_error_m"] = m["rms_position_error_m"]
-        row["max_position_error_m"] = m["max_position_error_m"]
-        row["max_orientation_error_rad"] = m["max_orientation_error_rad"]
+        for key in ("rms_position_error_m", "max_position_error_m", "max_orientation_error_rad",
+                    "torque_squared_integral"):  # fmt: skip
+            row[key] = m[key]
         row["peak_torque_fraction"] = max(m["peak_torque_fraction_of_limit"])
         row["saturated_fraction"] = max(m["saturated_fraction"])
-        row["torque_squared_integral"] = m["torque_squared_integral"]
         return row
 
-    def _simulate(self):
-        from scara.simulation import simulate
-
-        run, params = self.run, dict(self.params)
-        cls = run.controller_class()
-        model = _robot(self.urdf, 0.0)
-        plant = perturbed_plant(_robot(self.urdf, run.payload), params)
-        if cls.reference_kind == "joint" and self.reference_file is not None:
-            ref: object = _reference(self.reference_file)
-        else:
-            ref = _trajectory(self.trajectory)
-        dist = None if run.disturbance is None else np.array(run.disturbance)
-        return simulate(plant, cls(model, **run.gains), ref, dt=self.dt * run.substeps,
-                        substeps=run.substeps, progress=False, name=run.name, disturbance=dist,
-                        plant_options=run.plant_options(),
-                        sensors=run.sensor_options())  # fmt: skip
-
-
-@functools.lru_cache(maxsize=8)
-def _robot(urdf: str | None, payload: float):
-    from scara.robot import load_robot
-
-    return load_robot(urdf, payload=payload)
-
-
-@functools.lru_cache(maxsize=4)
-def _trajectory(path: str):
-    from scara.trajectory import load
-
-    return load(path)
-
-
-@functools.lru_cache(maxsize=8)
-def _reference(path: str):
-    from scara.clik import ClikResult
-
-    return ClikResult.load(path)
+    def simulate(self):
+        """The run on the sampled plant (a SimResult)."""
+        return self.task.run_on(perturbed_plant(self.task.plant(), dict(self.params)))
 
 
 def tasks(cfg: CampaignConfig, clik_dir: Path) -> list[SampleTask]:
@@ -184,7 +150,7 @@ def tasks(cfg: CampaignConfig, clik_dir: Path) -> list[SampleTask]:
         params = tuple(cfg.uncertainty.draw(cfg.seed, i).items())
         for run in cfg.runs:
             ref = None if run.reference is None else str(clik_dir / f"{run.reference}.npz")
-            out.append(SampleTask(urdf, str(st.path_file), st.dt, run, ref, i, params))
+            out.append(SampleTask(ControlTask(urdf, str(st.path_file), st.dt, run, ref), i, params))
     return out
 
 
@@ -246,12 +212,12 @@ def run_campaign(
 
 def _keep_worst(todo: list[SampleTask], rows: list[dict[str, Any]], folder: Path) -> None:
     """Run each run's worst sample again in this process and save its run file."""
-    by_key = {(t.sample, t.run.name): t for t in todo}
+    by_key = {(t.sample, t.task.run.name): t for t in todo}
     for name in dict.fromkeys(r["run"] for r in rows):
         ok = [r for r in rows if r["run"] == name and r["status"] == "ok"]
         if ok:
             worst = max(ok, key=lambda r: r["rms_position_error_m"])
-            by_key[(worst["sample"], name)]._simulate().save(folder / f"{name}.npz")
+            by_key[(worst["sample"], name)].simulate().save(folder / f"{name}.npz")
 
 
 def _call(task: SampleTask) -> dict[str, Any]:
