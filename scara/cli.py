@@ -51,20 +51,13 @@ def _study(args: argparse.Namespace) -> int:
 
 
 def _campaign(args: argparse.Namespace) -> int:
-    from scara import outdir
-    from scara.campaign.runner import load_campaign, run_campaign, summarise, write_table
-    from scara.io import write_json
+    from scara.campaign.runner import load_campaign, run_campaign
 
     cfg = load_campaign(args.config, samples=args.samples, seed=args.seed)
-    with outdir.replacing(args.out, overwrite=args.overwrite, kind="campaign") as work:
-        rows = run_campaign(cfg, work, workers=args.workers, scheduler=args.scheduler,
-                            progress=not args.quiet)  # fmt: skip
-        write_table(rows, work / "runs.parquet")
-        write_json(work / "summary.json", {"campaign": {"samples": cfg.samples,
-                   "seed": cfg.seed, "runs": [r.name for r in cfg.runs]},
-                   "runs": summarise(cfg, rows)})  # fmt: skip
+    run_campaign(cfg, args.out, workers=args.workers, scheduler=args.scheduler,
+                 overwrite=args.overwrite, progress=not args.quiet)  # fmt: skip
     if not args.quiet:
-        print(f"campaign written to {args.out}", file=sys.stderr)
+        print(f"campaign written to {args.out} (report: {args.out}/report.html)", file=sys.stderr)
     return 0
 
 
@@ -142,16 +135,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=_study)
 
-    p = sub.add_parser(
-        "campaign", help="Monte-Carlo runs of a study on sampled plants, on Dask (in progress)"
-    )
+    p = sub.add_parser("campaign", help="Monte-Carlo runs of a study on sampled plants, on Dask")
     p.add_argument("config", help="campaign TOML ([campaign] study, samples, seed; [uncertainty])")
     p.add_argument("--out", default="results/campaign", help="output folder")
     p.add_argument("--samples", type=_jobs, default=None, help="samples (default: the file's)")
     p.add_argument("--seed", type=int, default=None, help="seed (default: the file's)")
-    p.add_argument("--workers", type=_jobs, default=2, help="local worker processes (default 2)")
+    p.add_argument("--workers", type=_jobs, default=None,
+                   help="local worker processes (default: one per usable core)")  # fmt: skip
     p.add_argument("--scheduler", default=None, help="an existing Dask scheduler, tcp://HOST:PORT")
-    p.add_argument("--overwrite", action="store_true", help="replace a previous campaign")
+    p.add_argument("--overwrite", action="store_true",
+                   help="start afresh: drop an interrupted campaign's rows, replace a complete "
+                   "one (without it an interrupted campaign resumes)")  # fmt: skip
     p.add_argument("--quiet", action="store_true", help="no messages")
     p.set_defaults(func=_campaign)
 

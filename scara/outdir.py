@@ -336,12 +336,9 @@ def _new_work_folder(target: Path, kind: str) -> Path:
 
 
 @contextlib.contextmanager
-def replacing(out: str | Path, overwrite: bool = False, kind: str = "study") -> Iterator[Path]:
-    """Lock ``out``, yield an empty hidden build folder beside it, and on success swap it in.
-
-    On any error (or interrupt) the build folder is deleted and a previous result under
-    ``out`` is left as it was; a full disk is reported as :class:`OutputError`.
-    """
+def locked(out: str | Path) -> Iterator[Path]:
+    """Resolve ``out`` (refusing a file or others' folder), lock it and tidy the leftovers of
+    an interrupted run; yield its absolute path while the lock is held."""
     target = resolve_target(out)
     check_target(out, target, overwrite=True)  # refuse a file or others' folder before anything
     try:
@@ -349,29 +346,50 @@ def replacing(out: str | Path, overwrite: bool = False, kind: str = "study") -> 
     except OSError as exc:
         raise OutputError(f"cannot write the output folder {out}: {exc.strerror}") from None
     fd = _lock(out, target)
-    work: Path | None = None
     try:
         try:
             recover(target)
         except OSError as exc:
             raise OutputError(f"cannot tidy the output folder {out}: {exc.strerror}") from None
-        had_old = check_target(out, target, overwrite)
-        try:
-            work = _new_work_folder(target, kind)
-            yield work
-            _write_marker(work, kind, complete=True)
-            _test_hook("before_swap")
-            _swap_in(work, target)
-            work = None
-        except OSError as exc:
-            if exc.errno in DISK_FULL or _within(exc.filename, target.parent):
-                raise _output_error(out, exc, had_old) from None
-            raise
+        yield target
+    finally:
+        _unlock(fd, target)
+
+
+@contextlib.contextmanager
+def building(out: str | Path, target: Path, kind: str, had_old: bool) -> Iterator[Path]:
+    """With ``target`` locked (:func:`locked`): yield an empty hidden build folder beside it
+    and on success swap it in. On any error (or interrupt) the build folder is deleted and a
+    previous result under ``out`` is left as it was; a full disk is an :class:`OutputError`."""
+    work: Path | None = None
+    try:
+        work = _new_work_folder(target, kind)
+        yield work
+        _write_marker(work, kind, complete=True)
+        _test_hook("before_swap")
+        _swap_in(work, target)
+        work = None
+    except OSError as exc:
+        if exc.errno in DISK_FULL or _within(exc.filename, target.parent):
+            raise _output_error(out, exc, had_old) from None
+        raise
     finally:
         if work is not None and os.path.lexists(work):
             with contextlib.suppress(OSError):
                 _remove(work)
-        _unlock(fd, target)
+
+
+@contextlib.contextmanager
+def replacing(out: str | Path, overwrite: bool = False, kind: str = "study") -> Iterator[Path]:
+    """Lock ``out``, yield an empty hidden build folder beside it, and on success swap it in.
+
+    On any error (or interrupt) the build folder is deleted and a previous result under
+    ``out`` is left as it was; a full disk is reported as :class:`OutputError`.
+    """
+    with locked(out) as target:
+        had_old = check_target(out, target, overwrite)
+        with building(out, target, kind, had_old) as work:
+            yield work
 
 
 def _within(filename: object, folder: Path) -> bool:

@@ -36,7 +36,15 @@ from scara.robot import Robot
 from scara.runfile import load_npz, save_npz
 from scara.sensors import SensorOptions
 from scara.sensors import sense as _sense
-from scara.validate import as_int, as_numbers, as_positions, as_robot, as_scalar, check_memory
+from scara.validate import (
+    as_int,
+    as_numbers,
+    as_positions,
+    as_robot,
+    as_scalar,
+    as_vector,
+    check_memory,
+)
 
 RUN_KEYS = ("t", "q", "dq", "ddq", "tau", "x", "x_ref")
 ENERGY_FACTOR = 100.0
@@ -210,6 +218,7 @@ def simulate(
     disturbance: np.ndarray | None = None,
     plant_options: PlantOptions | None = None,
     sensors: SensorOptions | None = None,
+    q0_offset: np.ndarray | None = None,
 ) -> SimResult:
     """Run ``controller`` on ``plant`` along ``reference`` with control step ``dt`` [s].
 
@@ -227,6 +236,8 @@ def simulate(
             (:class:`scara.plant.PlantOptions`).
         sensors: what the controller measures (:class:`scara.sensors.SensorOptions`:
             quantisation, noise, filtered velocity, delay); default the true state.
+        q0_offset: added to the initial position (``q0`` or the controller's) [rad or m]:
+            a campaign's error in the initial state; the reference is unchanged.
 
     Raises:
         InputError: a wrong argument (type, shape, non-finite), a plant with other joints
@@ -246,6 +257,8 @@ def simulate(
     q_init, dq_init = controller.initial_state()
     q = np.array(q_init if q_start is None else q_start, dtype=float)
     dq = np.array(dq_init if dq_start is None else dq_start, dtype=float)
+    if q0_offset is not None:
+        q = q + as_vector(q0_offset, plant.model.nv, "q0_offset")
     model, data = plant.model, plant.model.createData()
     if (
         q.shape != (nv,)

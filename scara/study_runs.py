@@ -84,17 +84,24 @@ class ControlTask:
             return plant, ctrl, _reference(self.reference_file)
         return plant, ctrl, _trajectory(self.trajectory)
 
-    def run_on(self, plant=None) -> Any:
-        """The run (a SimResult) on its plant, or on ``plant``."""
+    def run_on(self, plant=None, q0_offset=None, noise_seed: int | None = None) -> Any:
+        """The run (a SimResult) on its plant, or on ``plant``; ``q0_offset`` [rad or m] is
+        added to its initial position and ``noise_seed`` replaces its sensors' seed (a
+        campaign's sample; a run without sensors ignores it)."""
+        import dataclasses
+
         from scara.simulation import simulate
 
         run = self.run
         plant, ctrl, ref = self.parts(plant)
         dist = None if run.disturbance is None else np.array(run.disturbance)
+        sensors = run.sensor_options()
+        if noise_seed is not None and sensors.active:
+            sensors = dataclasses.replace(sensors, seed=int(noise_seed))
         return simulate(plant, ctrl, ref, dt=self.dt * run.substeps, substeps=run.substeps,
                         progress=False, name=run.name, disturbance=dist,
-                        plant_options=run.plant_options(),
-                        sensors=run.sensor_options())  # fmt: skip
+                        plant_options=run.plant_options(), sensors=sensors,
+                        q0_offset=q0_offset)  # fmt: skip
 
     def __call__(self) -> Any:
         return self.run_on()

@@ -49,9 +49,7 @@ def tables(tmp_path_factory):
     cfg = load_campaign(_files(root))
     out = {}
     for workers in (1, 2):
-        work = root / f"w{workers}"
-        work.mkdir()
-        out[workers] = run_campaign(cfg, work, workers=workers)
+        out[workers] = run_campaign(cfg, root / f"w{workers}", workers=workers, report=False)
     return cfg, out
 
 
@@ -82,7 +80,7 @@ def test_a_run_that_diverges_is_a_row_not_a_crash(tmp_path) -> None:
         'payload = { dist = "uniform", low = 0.0, high = 2.0 }', "payload = 500.0"
     )
     cfg = load_campaign(_files(tmp_path, campaign))
-    rows = run_campaign(cfg, tmp_path, workers=1)
+    rows = run_campaign(cfg, tmp_path / "out", workers=1, report=False)
     for row in rows:
         assert row["status"] == "diverged", row
         assert f"run '{row['run']}'" in row["message"] and "far beyond its limits" in row["message"]
@@ -97,6 +95,18 @@ def test_a_run_that_diverges_is_a_row_not_a_crash(tmp_path) -> None:
         ('[campaign]\nstudy = "study.toml"\ncolour = 1', r"unknown key 'campaign.colour'"),
         ('[campaign]\nstudy = "study.toml"\n[uncertainty]\npayload = { dist = "beta" }', "beta"),
         ('[campaign]\nstudy = "study.toml"\n[bogus]\nx = 1', r"unknown key 'bogus'"),
+        (
+            '[campaign]\nstudy = "study.toml"\n[uncertainty]\npayload = { dist = "uniform", '
+            "low = -1.0, high = 2.0 }",
+            r"uncertainty.payload: must stay >= 0",
+        ),
+        (
+            '[campaign]\nstudy = "study.toml"\n[uncertainty]\nmass_scale = { dist = "normal", '
+            "mean = 1.0, std = 0.1 }",
+            r"mass_scale: must stay > 0.*truncnormal",
+        ),
+        ('[campaign]\nstudy = "study.toml"\nsaturated_out = 2', r"saturated_out must be a fr"),
+        ('[campaign]\nstudy = "missing.toml"', r"missing.toml"),
     ],
 )
 def test_bad_campaign_files_are_one_line_errors(tmp_path, campaign, message) -> None:
@@ -151,7 +161,7 @@ def test_an_external_cluster_gives_the_same_table(tables, tmp_path) -> None:
                   "--dashboard-address", "127.0.0.1:0"]  # fmt: skip
         procs.append(subprocess.Popen(worker, stdout=subprocess.DEVNULL,
                                       stderr=subprocess.DEVNULL))  # fmt: skip
-        rows = run_campaign(cfg, tmp_path, scheduler=address)
+        rows = run_campaign(cfg, tmp_path / "out", scheduler=address, report=False)
         assert rows == out[1]
     finally:
         for p in procs:

@@ -25,6 +25,9 @@ per-sample sensor seeds, figures and report, the worst sample's run file.
 from __future__ import annotations
 
 import math
+import os
+import signal
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -47,6 +50,7 @@ METRICS = (
 )
 PERCENTILES = (5, 50, 95, 99)
 MAX_SAMPLES = 1_000_000
+SATURATED_OUT = 0.25  # a run whose most saturated joint is at its limit longer is saturated-out
 
 
 @dataclass(frozen=True)
@@ -57,6 +61,7 @@ class CampaignConfig:
     uncertainty: Uncertainty
     runs: tuple[RunSpec, ...]
     source: Path
+    saturated_out: float = SATURATED_OUT
 
 
 def load_campaign(path: str | Path, samples: int | None = None, seed: int | None = None):
@@ -74,7 +79,7 @@ def load_campaign(path: str | Path, samples: int | None = None, seed: int | None
     camp = data.get("campaign", {})
     if not isinstance(camp, dict) or "study" not in camp:
         raise ScenarioError(f"{src}: the [campaign] table must name its study file (study = ...)")
-    allowed = {"study", "samples", "seed", "runs"}
+    allowed = {"study", "samples", "seed", "runs", "saturated_out"}
     extra = sorted(set(camp) - allowed)
     if extra:
         raise ScenarioError(
@@ -95,7 +100,13 @@ def load_campaign(path: str | Path, samples: int | None = None, seed: int | None
                 f"{src}: campaign.runs: no run {name!r} in {study.source}; runs: {', '.join(known)}"
             )
     unc = Uncertainty.from_dict(data.get("uncertainty", {}), study.nv)
-    return CampaignConfig(study, n, s, unc, tuple(known[x] for x in names), src)
+    sat = camp.get("saturated_out", SATURATED_OUT)
+    if isinstance(sat, bool) or not isinstance(sat, int | float) or not 0.0 <= sat <= 1.0:
+        raise ScenarioError(
+            f"{src}: campaign.saturated_out must be a fraction of the run in [0, 1], got {sat!r}"
+        )
+    runs = tuple(known[x] for x in names)
+    return CampaignConfig(study, n, s, unc, runs, src, float(sat))
 
 
 def _whole(v: Any, key: str, src: Path, low: int) -> int:
@@ -109,11 +120,13 @@ def _whole(v: Any, key: str, src: Path, low: int) -> int:
 @dataclass(frozen=True)
 class SampleTask:
     """One (sample, run) as a worker receives it: the study's task of the run
-    (:class:`scara.study_runs.ControlTask`: the files and the run's entry) and the sample."""
+    (:class:`scara.study_runs.ControlTask`: the files and the run's entry), the sample and
+    its parameters, and the saturated-time fraction above which the run is ``saturated-out``."""
 
     task: ControlTask
     sample: int
     params: tuple[tuple[str, float], ...]
+    saturated_out: float = SATURATED_OUT
 
     def __call__(self) -> dict[str, Any]:
         row: dict[str, Any] = {
@@ -123,22 +136,51 @@ class SampleTask:
         }
         try:
             result = self.simulate()
+            row.update(metrics_row(result, self.task.run.controller_class()))
         except SimulationError as exc:
-            return {**row, "status": "diverged", "message": str(exc)[:500]}
+            return {**row, "status": "diverged", "message": _short(exc)}
         except ScaraError as exc:
-            return {**row, "status": "error", "message": str(exc)[:500]}
-        m = result.metrics()
-        row.update(status="ok", message="")
-        for key in ("rms_position_error_m", "max_position_error_m", "max_orientation_error_rad",
-                    "torque_squared_integral"):  # fmt: skip
-            row[key] = m[key]
-        row["peak_torque_fraction"] = max(m["peak_torque_fraction_of_limit"])
-        row["saturated_fraction"] = max(m["saturated_fraction"])
+            return {**row, "status": "error", "message": _short(exc)}
+        if row["saturated_fraction"] > self.saturated_out:
+            frac = row["saturated_fraction"]
+            row.update(status="saturated-out", message=(
+                f"run {self.task.run.name!r}: a joint was at its effort limit {frac:.0%} of the "
+                f"time (above {self.saturated_out:.0%})"))  # fmt: skip
+        else:
+            row.update(status="ok", message="")
         return row
 
     def simulate(self):
-        """The run on the sampled plant (a SimResult)."""
-        return self.task.run_on(perturbed_plant(self.task.plant(), dict(self.params)))
+        """The run on the sampled plant and initial state (a SimResult)."""
+        p = dict(self.params)
+        nv = len(self.task.plant().q_lower)
+        offset = [p.get(f"q0_offset_{k + 1}", 0.0) for k in range(nv)]
+        seed = p.get("noise_seed")
+        return self.task.run_on(
+            perturbed_plant(self.task.plant(), p),
+            q0_offset=offset if any(offset) else None,
+            noise_seed=None if seed is None else int(seed),
+        )
+
+
+def _short(exc: Exception) -> str:
+    return " ".join(str(exc).split())[:500]
+
+
+def metrics_row(result, cls) -> dict[str, float]:
+    """A run's metrics as table columns: the six of :data:`METRICS` (the largest over the
+    joints for ``peak_torque_fraction`` and ``saturated_fraction``), then every finite
+    scalar the run's controller adds (``cls.metrics``), under its own name."""
+    m = result.metrics()
+    out = {k: float(m[k]) for k in ("rms_position_error_m", "max_position_error_m",
+                                     "max_orientation_error_rad", "torque_squared_integral")}  # fmt: skip
+    out["peak_torque_fraction"] = float(max(m["peak_torque_fraction_of_limit"]))
+    out["saturated_fraction"] = float(max(m["saturated_fraction"]))
+    for key, value in cls.metrics(result).items():
+        if isinstance(value, int | float) and not isinstance(value, bool) and key not in out:
+            if math.isfinite(value):
+                out[str(key)] = float(value)
+    return out
 
 
 def tasks(cfg: CampaignConfig, clik_dir: Path) -> list[SampleTask]:
@@ -150,71 +192,226 @@ def tasks(cfg: CampaignConfig, clik_dir: Path) -> list[SampleTask]:
         params = tuple(cfg.uncertainty.draw(cfg.seed, i).items())
         for run in cfg.runs:
             ref = None if run.reference is None else str(clik_dir / f"{run.reference}.npz")
-            out.append(SampleTask(ControlTask(urdf, str(st.path_file), st.dt, run, ref), i, params))
+            task = ControlTask(urdf, str(st.path_file), st.dt, run, ref)
+            out.append(SampleTask(task, i, params, cfg.saturated_out))
     return out
+
+
+def campaign_key(cfg: CampaignConfig) -> str:
+    """The fingerprint of everything that decides the campaign's rows except the number of
+    samples (sample i does not depend on it): the toolkit's version, the seed, the
+    uncertainty, the runs' entries and the study's files (URDF, path)."""
+    from scara import __version__
+    from scara.campaign.store import fingerprint
+
+    st = cfg.study
+    urdf = None if st.urdf is None else Path(st.urdf)
+    return fingerprint([__version__, cfg.seed, cfg.uncertainty, cfg.runs, cfg.saturated_out,
+                        st.dt, Path(st.path_file), urdf or "reference SCARA"])  # fmt: skip
 
 
 def run_campaign(
     cfg: CampaignConfig,
-    work: Path,
-    workers: int = 2,
+    out: str | Path,
+    workers: int | None = None,
     scheduler: str | None = None,
+    overwrite: bool = False,
     progress: bool = False,
+    batch_rows: int | None = None,
+    report: bool = True,
 ) -> list[dict[str, Any]]:
-    """Run the campaign on Dask; returns its rows sorted by (sample, run order).
+    """Run the campaign on Dask into the folder ``out``; returns its rows sorted by (sample,
+    run order).
 
-    The CLIK references go to ``work/clik`` first (a shared folder: on an external cluster
-    the workers must see it). Without ``scheduler`` a LocalCluster of ``workers`` processes
-    on 127.0.0.1 runs the tasks and is closed at the end. ``progress``: a tqdm bar with the
-    runs done, the failures, the rate and the time left. The worst sample of each run (the
-    largest RMS position error among its ``ok`` rows) is run again here and kept as
-    ``work/worst/<run>.npz``, a normal run file (``scara replay`` shows it).
+    ``out`` ends up holding ``runs.parquet``, ``summary.json``, ``worst/<run>.npz`` and (with
+    ``report``) ``figures/`` and ``report.md``/``.html``; it replaces a previous result only
+    when complete (:mod:`scara.outdir`). Until then rows go in batches to a partial folder
+    beside it (:mod:`scara.campaign.store`): an interrupted campaign started again on the
+    same ``out`` computes only the missing pairs; ``overwrite`` starts afresh (and allows
+    replacing a complete campaign).
+
+    Without ``scheduler`` a LocalCluster of ``workers`` processes (default: the usable cores)
+    on 127.0.0.1 runs the tasks and is closed at the end; with one, the workers of that
+    cluster must see ``out``'s folder (the CLIK references are there). ``progress``: a tqdm
+    bar with the runs done, the failures, the rate and the time left. ``batch_rows``: rows
+    per batch file (default: about 1/50 of the campaign, 1 to 64; a batch is also written
+    every 10 s).
     """
-    from distributed import Client, LocalCluster, as_completed
+    from scara import outdir
+    from scara.campaign.store import Partial
 
+    total = cfg.samples * len(cfg.runs)
+    rows_per_batch = batch_rows or min(64, max(1, total // 50))
+    with outdir.locked(out) as target:
+        partial, resumed = Partial.open(out, target, campaign_key(cfg), overwrite, rows_per_batch)
+        done = partial.rows()
+        if not resumed:
+            had_old = outdir.check_target(out, target, overwrite)
+        else:
+            had_old = os.path.lexists(target)
+        todo = tasks(cfg, partial.folder / "clik")
+        have = {(int(r["sample"]), str(r["run"])) for r in done}
+        missing = [t for t in todo if (t.sample, t.task.run.name) not in have]
+        if progress and resumed:
+            print(f"scara: resuming the campaign in {out}: {total - len(missing)} of {total} "
+                  "runs already done", file=sys.stderr)  # fmt: skip
+        if missing:
+            _write_references(cfg, partial.folder / "clik")
+            _compute(missing, partial, workers, scheduler, progress)
+        rows = _final_rows(cfg, partial.rows())
+        with outdir.building(out, target, "campaign", had_old) as work:
+            finish(cfg, rows, work, todo, report=report)
+        partial.remove()
+    return rows
+
+
+def _write_references(cfg: CampaignConfig, folder: Path) -> None:
+    """The study's CLIK references the runs track, once, for every worker to read."""
     from scara.study_runs import clik_tasks
 
     needed = {r.reference for r in cfg.runs if r.reference is not None}
-    clik_dir = work / "clik"
     for name, task in clik_tasks(cfg.study).items():
         if name in needed:
-            task().save(clik_dir / f"{name}.npz")
-    todo = tasks(cfg, clik_dir)
+            task().save(folder / f"{name}.npz")
+
+
+def default_workers() -> int:
+    """The usable cores of this process."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _compute(missing, partial, workers, scheduler, progress) -> None:
+    """Run ``missing`` on Dask; each row goes to ``partial`` as it arrives."""
+    from distributed import Client, LocalCluster, as_completed
+    from tqdm import tqdm
+
     if scheduler is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+        n = workers or default_workers()
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                host="127.0.0.1", dashboard_address="127.0.0.1:0")  # fmt: skip
         client = Client(cluster)
     else:
         cluster, client = None, Client(scheduler)
-    rows = []
-    from tqdm import tqdm
-
-    bar = tqdm(total=len(todo), desc="campaign", unit="run", disable=not progress, leave=False)
+    bar = tqdm(total=len(missing), desc="campaign", unit="run", disable=not progress,
+               leave=False, dynamic_ncols=True)  # fmt: skip
     try:
-        futures = client.map(_call, todo, pure=False)
+        futures = client.map(_call, missing, pure=False)
         failed = 0
         for future in as_completed(futures):
-            rows.append(future.result())
+            row = future.result()
             future.release()
-            failed += rows[-1]["status"] != "ok"
+            partial.add(row)
+            _test_hook(partial)
+            failed += row["status"] != "ok"
             bar.set_postfix(failures=failed, refresh=False)
             bar.update()
+        partial.flush()
     finally:
         bar.close()
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _test_hook(partial) -> None:
+    """Tests only: ``SCARA_TEST_KILL_AFTER_BATCHES=k`` kills this process with SIGKILL once
+    ``k`` batch files are written."""
+    k = os.environ.get("SCARA_TEST_KILL_AFTER_BATCHES")
+    if k is not None and partial.count >= int(k):
+        os.kill(os.getpid(), signal.SIGKILL)
+
+
+def _final_rows(cfg: CampaignConfig, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The rows of the campaign's pairs, each once, sorted by (sample, run order)."""
     order = {r.name: k for k, r in enumerate(cfg.runs)}
+    rows = [r for r in rows if r["run"] in order and 0 <= r["sample"] < cfg.samples]
     rows.sort(key=lambda r: (r["sample"], order[r["run"]]))
-    _keep_worst(todo, rows, work / "worst")
     return rows
+
+
+def finish(cfg: CampaignConfig, rows, work: Path, todo, report: bool = True) -> dict[str, Any]:
+    """Write the complete campaign into ``work``: the table, the summary, the worst sample of
+    each run, and (with ``report``) the figures and the report. Returns the summary."""
+    from scara.io import write_json
+
+    write_table(rows, work / "runs.parquet", columns=columns(cfg, rows))
+    summary = {"campaign": _info(cfg), "runs": summarise(cfg, rows), "provenance": _provenance(cfg)}
+    write_json(work / "summary.json", summary)
+    _keep_worst(todo, rows, work / "worst")
+    if report:
+        from scara.campaign.figures import campaign_figures
+        from scara.campaign.report import write_report
+
+        labels = run_labels(cfg.runs)
+        figures = campaign_figures(rows, labels, work)
+        write_report(work, summary, rows, labels, figures, info=_info(cfg))
+    return summary
+
+
+_SYMBOLS = {"eps": "ε", "rho": "ρ", "lam": "λ", "gamma": "γ", "kp": "k_p", "kd": "k_d",
+            "ki": "k_i"}  # fmt: skip
+
+
+def run_labels(runs: tuple[RunSpec, ...]) -> list[tuple[str, str]]:
+    """(name, label) per run: the controller's title, and where several runs share a
+    controller, the gains in which they differ (``Robust control, ε = 0.005``)."""
+    out = []
+    for run in runs:
+        label = run.controller_class().title
+        peers = [r for r in runs if r.controller == run.controller]
+        if len(peers) > 1:
+            keys = sorted({k for r in peers for k in r.gains})
+            differ = [k for k in keys if len({repr(r.gains.get(k)) for r in peers}) > 1]
+            parts = [f"{_SYMBOLS.get(k, k)} = {run.gains[k]:g}" for k in differ if k in run.gains]
+            label += ", " + ", ".join(parts) if parts else f" ({run.name})"
+        out.append((run.name, label))
+    return out
+
+
+def _provenance(cfg: CampaignConfig) -> dict[str, Any]:
+    """The study's provenance record (:func:`scara.provenance.collect`), the campaign file's
+    and the versions of Dask and pyarrow."""
+    from importlib.metadata import version
+
+    from scara import provenance
+    from scara.robot import load_robot
+
+    st = cfg.study
+    urdf = load_robot(None if st.urdf is None else st.urdf).urdf_path
+    out = provenance.collect(urdf, st.source, st.path_file)
+    out["campaign_file"] = provenance.file_record(cfg.source)
+    for lib in ("dask", "distributed", "pyarrow"):
+        out[lib] = version(lib)
+    return out
+
+
+def _info(cfg: CampaignConfig) -> dict[str, Any]:
+    return {
+        "samples": cfg.samples,
+        "seed": cfg.seed,
+        "runs": [r.name for r in cfg.runs],
+        "parameters": list(cfg.uncertainty.draw(cfg.seed, 0)),
+        "saturated_out": cfg.saturated_out,
+        "config": str(cfg.source),
+    }
+
+
+def columns(cfg: CampaignConfig, rows: list[dict[str, Any]]) -> list[str]:
+    """The table's columns in a fixed order: sample, run, status, message, the sampled
+    parameters, the metrics, then the controllers' own metrics sorted by name."""
+    first = ["sample", "run", "status", "message", *cfg.uncertainty.draw(cfg.seed, 0), *METRICS]
+    rest = sorted({k for r in rows for k in r} - set(first))
+    return first + rest
 
 
 def _keep_worst(todo: list[SampleTask], rows: list[dict[str, Any]], folder: Path) -> None:
     """Run each run's worst sample again in this process and save its run file."""
     by_key = {(t.sample, t.task.run.name): t for t in todo}
     for name in dict.fromkeys(r["run"] for r in rows):
-        ok = [r for r in rows if r["run"] == name and r["status"] == "ok"]
+        ok = [r for r in rows if r["run"] == name and "rms_position_error_m" in r]
         if ok:
             worst = max(ok, key=lambda r: r["rms_position_error_m"])
             by_key[(worst["sample"], name)].simulate().save(folder / f"{name}.npz")
@@ -224,19 +421,24 @@ def _call(task: SampleTask) -> dict[str, Any]:
     return task()
 
 
+FAILURES = ("diverged", "saturated-out", "error")
+
+
 def summarise(cfg: CampaignConfig, rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """Per run: samples, failures by class, and the 5/50/95/99 percentiles and the worst case
-    of each metric over its ``ok`` rows."""
+    """Per run: samples, failures by class (:data:`FAILURES`), and the 5/50/95/99 percentiles
+    and the worst case (largest) of each metric over the rows that have it: the ``ok`` and
+    the ``saturated-out`` ones (a diverged or failed run has no metrics)."""
     out: dict[str, Any] = {}
     for run in cfg.runs:
         mine = [r for r in rows if r["run"] == run.name]
-        ok = [r for r in mine if r["status"] == "ok"]
         entry: dict[str, Any] = {
             "samples": len(mine),
-            "failures": {s: sum(r["status"] == s for r in mine) for s in ("diverged", "error")},
+            "ok": sum(r["status"] == "ok" for r in mine),
+            "failures": {s: sum(r["status"] == s for r in mine) for s in FAILURES},
         }
         for key in METRICS:
-            values = np.array([r[key] for r in ok if math.isfinite(r[key])])
+            values = np.array([r[key] for r in mine if r.get(key) is not None])
+            values = values[np.isfinite(values)]
             if values.size:
                 pct = np.percentile(values, PERCENTILES)
                 entry[key] = {f"p{p}": float(v) for p, v in zip(PERCENTILES, pct)}
@@ -245,17 +447,25 @@ def summarise(cfg: CampaignConfig, rows: list[dict[str, Any]]) -> dict[str, Any]
     return out
 
 
-def write_table(rows: list[dict[str, Any]], path: Path) -> None:
-    """The rows as a Parquet table (pyarrow), written atomically."""
+def write_table(rows: list[dict[str, Any]], path: Path, columns: list[str] | None = None) -> None:
+    """The rows as a Parquet table (pyarrow), written atomically; ``columns`` in that order
+    (default: as they first appear)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     from scara.io import atomic_path
 
-    keys: list[str] = []
+    keys: list[str] = list(columns or [])
     for r in rows:
         keys += [k for k in r if k not in keys]
     table = pa.Table.from_pylist([{k: r.get(k) for k in keys} for r in rows])
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(path) as tmp:
         pq.write_table(table, tmp)
+
+
+def read_table(path: str | Path) -> list[dict[str, Any]]:
+    """The rows of a ``runs.parquet`` (absent values left out of each row)."""
+    import pyarrow.parquet as pq
+
+    return [{k: v for k, v in r.items() if v is not None} for r in pq.read_table(path).to_pylist()]

@@ -1,0 +1,133 @@
+"""A campaign killed and started again (scara.campaign.store), and what a sample changes in
+a run: the initial-state offsets, the sensors' noise seed, the saturated-out status.
+
+The campaign is the one of tests/test_campaign.py (4 samples of two runs on a 3 s path),
+run through the command line as a user runs it.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from scara.campaign.runner import load_campaign, read_table, run_campaign, tasks
+from scara.errors import OutputError
+from tests.test_campaign import CAMPAIGN, STUDY, _files
+
+
+def _cli(config, out, *extra, kill_after: int | None = None) -> subprocess.CompletedProcess:
+    env = dict(os.environ)
+    env.pop("SCARA_TEST_KILL_AFTER_BATCHES", None)
+    if kill_after is not None:
+        env["SCARA_TEST_KILL_AFTER_BATCHES"] = str(kill_after)
+    cmd = [sys.executable, "-c", "from scara.cli import main; raise SystemExit(main())"]
+    return subprocess.run([*cmd, "campaign", str(config), "--out", str(out), "--workers", "2",
+                           "--quiet", *extra], env=env, capture_output=True, text=True,
+                          timeout=300)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The campaign run once without interruption (its table, read back from Parquet)."""
+    root = tmp_path_factory.mktemp("whole")
+    cfg = load_campaign(_files(root))
+    run_campaign(cfg, root / "out", workers=2, report=False)
+    return read_table(root / "out" / "runs.parquet")
+
+
+def test_a_killed_campaign_resumes_with_each_pair_once(tmp_path, reference) -> None:
+    """SIGKILL after 3 batch files (one row each): 3 of the 8 pairs are kept; started again
+    on the same --out it computes the other 5 and its table is the uninterrupted one."""
+    config = _files(tmp_path)
+    out = tmp_path / "out"
+    killed = _cli(config, out, kill_after=3)
+    assert killed.returncode == -9, killed.stderr
+    partial = tmp_path / ".scara-partial.out"
+    batches = sorted((partial / "batches").glob("batch-*.parquet"))
+    assert len(batches) == 3 and not out.exists()
+    kept = [r for b in batches for r in read_table(b)]
+    assert len(kept) == 3
+    done = _cli(config, out)
+    assert done.returncode == 0, done.stderr
+    rows = read_table(out / "runs.parquet")
+    pairs = [(r["sample"], r["run"]) for r in rows]
+    assert len(pairs) == len(set(pairs)) == 8
+    assert rows == reference
+    assert not partial.exists() and (out / "summary.json").is_file()
+
+
+def test_resuming_another_campaign_is_refused_and_overwrite_starts_afresh(tmp_path) -> None:
+    config = _files(tmp_path)
+    out = tmp_path / "out"
+    assert _cli(config, out, kill_after=2).returncode == -9
+    other = _files(tmp_path, CAMPAIGN.replace("seed = 3", "seed = 4"))
+    refused = _cli(other, out)
+    assert refused.returncode == 2
+    assert "interrupted campaign of another configuration" in refused.stderr
+    assert refused.stderr.count("\n") == 1
+    fresh = _cli(other, out, "--overwrite")
+    assert fresh.returncode == 0, fresh.stderr
+    rows = read_table(out / "runs.parquet")
+    assert len(rows) == 8 and not (tmp_path / ".scara-partial.out").exists()
+    again = _cli(other, out)  # a complete campaign is replaced only with --overwrite
+    assert again.returncode == 2 and "--overwrite" in again.stderr
+
+
+def test_the_initial_offset_and_the_noise_seed_of_a_sample_reach_the_run(tmp_path) -> None:
+    """Sample i's q0_offset_k is the run's q(0) minus the reference's start (to 1e-15), and
+    its noise_seed is the seed of the run's sensors; a run without sensors ignores it."""
+    study = STUDY.replace(
+        'controller = "pd_gravity"',
+        'controller = "pd_gravity"\nsensors = { noise_std = [1e-4, 1e-4, 1e-5, 1e-4] }',
+    )
+    campaign = CAMPAIGN + (
+        'q0_offset = { dist = "normal", mean = 0.0, std = 0.01 }\nnoise_seed = true\n'
+    )
+    cfg = load_campaign(_files(tmp_path, campaign, study))
+    from scara.campaign.runner import _write_references
+
+    _write_references(cfg, tmp_path / "clik")
+    todo = tasks(cfg, tmp_path / "clik")
+    seeds = set()
+    for t in todo[:4]:  # samples 0 and 1, both runs
+        p = dict(t.params)
+        result = t.simulate()
+        offset = np.array([p[f"q0_offset_{k}"] for k in range(1, 5)])
+        start = t.task.parts()[2].q[0]
+        assert np.abs(result.q[0] - start - offset).max() <= 1e-15
+        if t.task.run.name == "pd":
+            assert result.sensors["seed"] == int(p["noise_seed"])
+            seeds.add(result.sensors["seed"])
+        else:
+            assert not result.sensors
+    assert len(seeds) == 2
+
+
+def test_a_run_at_its_torque_limit_too_long_is_saturated_out(tmp_path) -> None:
+    """An 18 kg payload: the quill's motor (300 N) still holds the arm under PD control but
+    is at its limit about 7 % of the time, above campaign.saturated_out = 5 %: that row is
+    saturated-out, its metrics kept and its message naming the fraction; computed torque
+    never reaches the limit there and its row is ok."""
+    campaign = CAMPAIGN.replace("samples = 4", "samples = 1\nsaturated_out = 0.05").replace(
+        'payload = { dist = "uniform", low = 0.0, high = 2.0 }', "payload = 18.0"
+    )
+    cfg = load_campaign(_files(tmp_path, campaign))
+    ct, pd = run_campaign(cfg, tmp_path / "out", workers=1, report=False)
+    assert ct["status"] == "ok" and ct["saturated_fraction"] == 0.0, ct
+    assert pd["status"] == "saturated-out" and pd["saturated_fraction"] > 0.05, pd
+    assert f"{pd['saturated_fraction']:.0%} of the time (above 5%)" in pd["message"]
+    assert np.isfinite(pd["rms_position_error_m"])
+
+
+def test_a_campaign_refuses_an_output_folder_of_other_files(tmp_path) -> None:
+    config = _files(tmp_path)
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("keep me")
+    cfg = load_campaign(config)
+    with pytest.raises(OutputError, match="not a result of scara"):
+        run_campaign(cfg, tmp_path / "mine", workers=1, report=False)
+    assert (tmp_path / "mine" / "notes.txt").read_text() == "keep me"
