@@ -108,21 +108,31 @@ def null_space_basis(base: BaseParameters) -> np.ndarray:
     return N
 
 
-def plant_of(run) -> Robot | None:
-    """The run's plant rebuilt from ``run.plant`` (``{"urdf", "payload"}``), or None when the
-    run does not record it or its URDF no longer loads."""
+def plant_of(run, payload: bool = True) -> Robot | None:
+    """The run's plant rebuilt from ``run.plant`` (``{"urdf", "payload"}``, and a campaign's
+    ``"sample"``: :func:`scara.campaign.uncertainty.perturbed_plant` applies it), without
+    its payloads if not ``payload``; None when the run does not record it or its URDF no
+    longer loads."""
     from scara.errors import ScaraError
     from scara.robot import load_robot
 
     plant = getattr(run, "plant", None) or {}
     if "urdf" not in plant:
         return None
-    payload = float(plant.get("payload", 0.0))
+    mass = float(plant.get("payload", 0.0)) if payload else 0.0
+    sample = dict(plant.get("sample") or {})
+    if not payload:
+        sample.pop("payload_kg", None)
     for strict in (True, False):
         try:
-            return load_robot(plant["urdf"], payload=payload, strict=strict)
+            robot = load_robot(plant["urdf"], payload=mass, strict=strict)
         except ScaraError:
             continue
+        if sample:
+            from scara.campaign.uncertainty import perturbed_plant
+
+            robot = perturbed_plant(robot, sample)
+        return robot
     return None
 
 
@@ -336,7 +346,6 @@ def estimate_study(run, model: Robot | None = None) -> EstimateStudy | None:
     that loads. ``model``: whose :func:`scara.dynamics.base_parameters` to use (default the
     plant without its payload: the study's model; the base depends on the kinematics only)."""
     from scara.dynamics import base_parameters, parameter_names, regressor
-    from scara.robot import load_robot
 
     P = (getattr(run, "logs", None) or {}).get("pi_hat")
     plant = plant_of(run)
@@ -346,9 +355,7 @@ def estimate_study(run, model: Robot | None = None) -> EstimateStudy | None:
     pi_true = parameters(plant)
     if P.ndim != 2 or P.shape[1] != len(pi_true):
         return None
-    unloaded = (
-        load_robot(plant.urdf_path, strict=False) if plant.payload else plant
-    )  # lenient: the plant loaded already, only its payload is dropped
+    unloaded = plant_of(run, payload=False) if plant.payload else plant
     model = model if model is not None else unloaded
     base = base_parameters(model)
     names, groups = parameter_names(plant), parameter_groups(plant)

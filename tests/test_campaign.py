@@ -116,19 +116,43 @@ def test_bad_campaign_files_are_one_line_errors(tmp_path, campaign, message) -> 
 
 
 def test_the_worst_sample_of_each_run_is_kept_as_a_run_file(tables) -> None:
-    """work/worst/<run>.npz is the ok sample with the largest RMS error, run again in the
-    client: its metric is that row's (to 1e-12), and it loads as a normal run file."""
+    """work/worst/<run>.npz is the sample with the largest RMS error, as a worker ran it:
+    its metric is that row's (to 1e-12), it loads as a normal run file, and it records the
+    sampled plant (scara.estimates.plant_of rebuilds its masses to 1e-12)."""
     from pathlib import Path
 
+    from scara.campaign.uncertainty import perturbed_plant
+    from scara.estimates import plant_of
+    from scara.robot import load_robot
     from scara.simulation import SimResult
 
     cfg, out = tables
     root = Path(cfg.source).parent / "w1"  # the fixture's campaign with 1 worker
     for run in ("ct", "pd"):
         rows = [r for r in out[1] if r["run"] == run]
-        worst = max(r["rms_position_error_m"] for r in rows)
+        worst = max(rows, key=lambda r: r["rms_position_error_m"])
         saved = SimResult.load(root / "worst" / f"{run}.npz")
-        assert saved.metrics()["rms_position_error_m"] == pytest.approx(worst, rel=1e-12)
+        got = saved.metrics()["rms_position_error_m"]
+        assert got == pytest.approx(worst["rms_position_error_m"], rel=1e-12)
+        sample = {k: worst[k] for k in ("mass_scale", "payload_kg")}
+        expected = perturbed_plant(load_robot(payload=cfg.runs[0].payload), sample)
+        rebuilt = plant_of(saved)
+        for a, b in zip(rebuilt.model.inertias, expected.model.inertias):
+            assert a.mass == pytest.approx(b.mass, rel=1e-12, abs=1e-12)
+
+
+def test_the_worst_runs_come_from_the_workers_not_a_second_run(tmp_path, monkeypatch) -> None:
+    """In a campaign that is not resumed every worst run is the one a worker kept: running a
+    sample again in the client (SampleTask.simulate, patched here to fail) never happens."""
+    from scara.campaign import runner
+
+    def no_rerun(self):
+        raise AssertionError("the client ran a sample again")
+
+    monkeypatch.setattr(runner.SampleTask, "simulate", no_rerun)
+    cfg = load_campaign(_files(tmp_path))
+    run_campaign(cfg, tmp_path / "out", workers=2, report=False)
+    assert sorted(p.name for p in (tmp_path / "out" / "worst").iterdir()) == ["ct.npz", "pd.npz"]
 
 
 @pytest.mark.slow

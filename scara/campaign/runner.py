@@ -129,6 +129,11 @@ class SampleTask:
     saturated_out: float = SATURATED_OUT
 
     def __call__(self) -> dict[str, Any]:
+        return self.evaluate()[0]
+
+    def evaluate(self) -> tuple[dict[str, Any], Any]:
+        """(row, SimResult or None): the run's row (its status, message, parameters and
+        metrics) and the run itself when it has metrics."""
         row: dict[str, Any] = {
             "sample": self.sample,
             "run": self.task.run.name,
@@ -138,9 +143,9 @@ class SampleTask:
             result = self.simulate()
             row.update(metrics_row(result, self.task.run.controller_class()))
         except SimulationError as exc:
-            return {**row, "status": "diverged", "message": _short(exc)}
+            return {**row, "status": "diverged", "message": _short(exc)}, None
         except ScaraError as exc:
-            return {**row, "status": "error", "message": _short(exc)}
+            return {**row, "status": "error", "message": _short(exc)}, None
         if row["saturated_fraction"] > self.saturated_out:
             frac = row["saturated_fraction"]
             row.update(status="saturated-out", message=(
@@ -148,7 +153,7 @@ class SampleTask:
                 f"time (above {self.saturated_out:.0%})"))  # fmt: skip
         else:
             row.update(status="ok", message="")
-        return row
+        return row, result
 
     def simulate(self):
         """The run on the sampled plant and initial state (a SimResult)."""
@@ -156,11 +161,16 @@ class SampleTask:
         nv = len(self.task.plant().q_lower)
         offset = [p.get(f"q0_offset_{k + 1}", 0.0) for k in range(nv)]
         seed = p.get("noise_seed")
-        return self.task.run_on(
-            perturbed_plant(self.task.plant(), p),
+        nominal = self.task.plant()
+        result = self.task.run_on(
+            perturbed_plant(nominal, p),
             q0_offset=offset if any(offset) else None,
             noise_seed=None if seed is None else int(seed),
         )
+        # the plant as it can be rebuilt (scara.estimates.plant_of): nominal, then the sample
+        sample = {k: v for k, v in p.items() if not k.startswith(("q0_offset", "noise_seed"))}
+        result.plant = {**result.plant, "payload": float(nominal.payload), "sample": sample}
+        return result
 
 
 def _short(exc: Exception) -> str:
@@ -242,8 +252,9 @@ def run_campaign(
 
     total = cfg.samples * len(cfg.runs)
     rows_per_batch = batch_rows or min(64, max(1, total // 50))
+    key = campaign_key(cfg)
     with outdir.locked(out) as target:
-        partial, resumed = Partial.open(out, target, campaign_key(cfg), overwrite, rows_per_batch)
+        partial, resumed = Partial.open(out, target, key, overwrite, rows_per_batch)
         done = partial.rows()
         if not resumed:
             had_old = outdir.check_target(out, target, overwrite)
@@ -255,12 +266,13 @@ def run_campaign(
         if progress and resumed:
             print(f"scara: resuming the campaign in {out}: {total - len(missing)} of {total} "
                   "runs already done", file=sys.stderr)  # fmt: skip
+        kept: dict[str, Any] = {}
         if missing:
             _write_references(cfg, partial.folder / "clik")
-            _compute(missing, partial, workers, scheduler, progress)
+            kept = _compute(cfg, missing, partial, key, workers, scheduler, progress)
         rows = _final_rows(cfg, partial.rows())
         with outdir.building(out, target, "campaign", had_old) as work:
-            finish(cfg, rows, work, todo, report=report)
+            finish(cfg, rows, work, todo, report=report, kept=kept)
         partial.remove()
     return rows
 
@@ -283,8 +295,9 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _compute(missing, partial, workers, scheduler, progress) -> None:
-    """Run ``missing`` on Dask; each row goes to ``partial`` as it arrives."""
+def _compute(cfg, missing, partial, key, workers, scheduler, progress) -> dict[str, Any]:
+    """Run ``missing`` on Dask; each row goes to ``partial`` as it arrives. Returns the
+    worst sample's run of each run that the workers kept (:func:`_fetch_worst`)."""
     from distributed import Client, LocalCluster, as_completed
     from tqdm import tqdm
 
@@ -298,7 +311,7 @@ def _compute(missing, partial, workers, scheduler, progress) -> None:
     bar = tqdm(total=len(missing), desc="campaign", unit="run", disable=not progress,
                leave=False, dynamic_ncols=True)  # fmt: skip
     try:
-        futures = client.map(_call, missing, pure=False)
+        futures = client.map(_call, missing, campaign=key, pure=False)
         failed = 0
         for future in as_completed(futures):
             row = future.result()
@@ -309,6 +322,8 @@ def _compute(missing, partial, workers, scheduler, progress) -> None:
             bar.set_postfix(failures=failed, refresh=False)
             bar.update()
         partial.flush()
+        bar.close()
+        return _fetch_worst(client, key, _final_rows(cfg, partial.rows()))
     finally:
         bar.close()
         client.close()
@@ -332,7 +347,9 @@ def _final_rows(cfg: CampaignConfig, rows: list[dict[str, Any]]) -> list[dict[st
     return rows
 
 
-def finish(cfg: CampaignConfig, rows, work: Path, todo, report: bool = True) -> dict[str, Any]:
+def finish(
+    cfg: CampaignConfig, rows, work: Path, todo, report: bool = True, kept=None
+) -> dict[str, Any]:
     """Write the complete campaign into ``work``: the table, the summary, the worst sample of
     each run, and (with ``report``) the figures and the report. Returns the summary."""
     from scara.io import write_json
@@ -340,7 +357,7 @@ def finish(cfg: CampaignConfig, rows, work: Path, todo, report: bool = True) -> 
     write_table(rows, work / "runs.parquet", columns=columns(cfg, rows))
     summary = {"campaign": _info(cfg), "runs": summarise(cfg, rows), "provenance": _provenance(cfg)}
     write_json(work / "summary.json", summary)
-    _keep_worst(todo, rows, work / "worst")
+    _keep_worst(todo, rows, work / "worst", kept)
     if report:
         from scara.campaign.figures import campaign_figures
         from scara.campaign.report import write_report
@@ -407,18 +424,75 @@ def columns(cfg: CampaignConfig, rows: list[dict[str, Any]]) -> list[str]:
     return first + rest
 
 
-def _keep_worst(todo: list[SampleTask], rows: list[dict[str, Any]], folder: Path) -> None:
-    """Run each run's worst sample again in this process and save its run file."""
+_WORST: dict[tuple[str, str], tuple[float, int, Any]] = {}
+"""In each worker: (campaign key, run) -> (RMS error, sample, SimResult) of the worst sample
+it ran, so that the client need not run it again (:func:`_keep_worst`)."""
+
+
+def _call(task: SampleTask, campaign: str = "") -> dict[str, Any]:
+    """A worker's task: the row; the run kept if it is this worker's worst of its run (the
+    largest RMS error, the lowest sample on a tie, as :func:`_keep_worst` chooses)."""
+    row, result = task.evaluate()
+    if result is not None:
+        slot = (campaign, row["run"])
+        rms = row["rms_position_error_m"]
+        old = _WORST.get(slot)
+        if old is None or rms > old[0] or (rms == old[0] and row["sample"] < old[1]):
+            _WORST[slot] = (rms, row["sample"], result)
+    return row
+
+
+def _worst_index(key: str) -> dict[str, tuple[float, int]]:
+    """In a worker: run -> (RMS error, sample) of the worst runs it keeps for ``key``."""
+    return {run: (v[0], v[1]) for (k, run), v in _WORST.items() if k == key}
+
+
+def _take_worst(key: str, run: str | None = None) -> Any:
+    """In a worker: the kept SimResult of ``run`` (removed), or with ``run`` None forget
+    every kept run of ``key``."""
+    if run is not None:
+        return _WORST.pop((key, run))[2]
+    for slot in [s for s in _WORST if s[0] == key]:
+        del _WORST[slot]
+    return None
+
+
+def _fetch_worst(client, key: str, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """run -> SimResult of the worst sample of each run that a worker kept: one result moves
+    per run, from the worker that has it; the others are dropped."""
+    want = _worst_rows(rows)
+    out: dict[str, Any] = {}
+    for addr, index in client.run(_worst_index, key).items():
+        for run, (_, sample) in index.items():
+            if run in want and want[run]["sample"] == sample and run not in out:
+                out[run] = client.run(_take_worst, key, run, workers=[addr])[addr]
+    client.run(_take_worst, key)
+    return out
+
+
+def _worst_rows(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """run -> its worst row: the largest RMS position error among the rows with metrics, the
+    lowest sample on a tie."""
+    out: dict[str, dict[str, Any]] = {}
+    for r in rows:
+        if "rms_position_error_m" in r:
+            best = out.get(r["run"])
+            key = (r["rms_position_error_m"], -r["sample"])
+            if best is None or key > (best["rms_position_error_m"], -best["sample"]):
+                out[r["run"]] = r
+    return out
+
+
+def _keep_worst(todo, rows, folder: Path, kept: dict[str, Any] | None = None) -> None:
+    """Save each run's worst sample (:func:`_worst_rows`) as ``folder/<run>.npz``: the run a
+    worker kept (``kept``: run -> SimResult of that sample) or, if none did (a resumed
+    campaign), the sample run again here."""
     by_key = {(t.sample, t.task.run.name): t for t in todo}
-    for name in dict.fromkeys(r["run"] for r in rows):
-        ok = [r for r in rows if r["run"] == name and "rms_position_error_m" in r]
-        if ok:
-            worst = max(ok, key=lambda r: r["rms_position_error_m"])
-            by_key[(worst["sample"], name)].simulate().save(folder / f"{name}.npz")
-
-
-def _call(task: SampleTask) -> dict[str, Any]:
-    return task()
+    for name, worst in _worst_rows(rows).items():
+        result = (kept or {}).get(name)
+        if result is None:
+            result = by_key[(worst["sample"], name)].simulate()
+        result.save(folder / f"{name}.npz")
 
 
 FAILURES = ("diverged", "saturated-out", "error")
