@@ -1,6 +1,7 @@
 """Timings of the toolkit, side by side with a bare Pinocchio floor and the Robotics Toolbox.
 
-Run: python benchmarks/run.py [--repeats N] [--no-rtb]
+Run: python benchmarks/run.py [--repeats N] [--no-rtb] [--campaign-samples N | --no-campaign]
+     python benchmarks/run.py --only-campaign      (the campaign's throughput alone)
 
 Every figure is the median of N repeats after one warm-up, all in this one process, so the
 ratios (real-time factor, overhead against the floor, speed-up over the toolbox) compare
@@ -162,7 +163,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--no-rtb", action="store_true", help="skip the Robotics Toolbox comparison")
+    ap.add_argument("--campaign-samples", type=int, default=10,
+                    help="samples of the campaign throughput (each: every seed run)")  # fmt: skip
+    ap.add_argument("--campaign-rounds", type=int, default=3, help="rounds of the campaign timing")
+    ap.add_argument("--no-campaign", action="store_true", help="skip the campaign throughput")
+    ap.add_argument("--only-campaign", action="store_true", help="only the campaign throughput")
     args = ap.parse_args()
+    if args.only_campaign:
+        campaign_benchmark(args.campaign_samples, args.campaign_rounds)
+        return
     R = args.repeats
     model, plant = scara.load_robot(), scara.load_robot(payload=3.0)
     traj = scara.trajectory.load(SEED_PATH)
@@ -273,6 +282,8 @@ def main() -> None:
         f"  memory: peak {peak / 1e6:.1f} MB for 10 s at 1 kHz = {peak / 10.0 / 1e6:.2f} MB per simulated s"
     )
 
+    if not args.no_campaign:
+        campaign_benchmark(args.campaign_samples, args.campaign_rounds)
     if args.no_rtb:
         return
     try:
@@ -298,6 +309,90 @@ def main() -> None:
         f"computed-torque loop, {m_steps} steps: toolbox {t_rtb / m_steps * 1e6:.1f} us/step, "
         f"ours {t_ours / m_steps * 1e6:.1f} us/step: speed-up {t_rtb / t_ours:.1f}x"
     )
+
+
+CAMPAIGN = ROOT / "scenarios" / "campaign.toml"
+DIRECT = """
+import pickle, sys
+from pathlib import Path
+from scara.campaign.runner import _write_references, load_campaign, tasks
+cfg = load_campaign(sys.argv[1], samples=int(sys.argv[2]))
+out = Path(sys.argv[3])
+_write_references(cfg, out / "clik")
+rows = [task.evaluate()[0] for task in tasks(cfg, out / "clik")]
+(out / "rows.pkl").write_bytes(pickle.dumps(rows))
+"""
+THROUGH = """
+import sys
+from scara.campaign.runner import load_campaign, run_campaign
+cfg = load_campaign(sys.argv[1], samples=int(sys.argv[2]))
+if __name__ == "__main__":
+    run_campaign(cfg, sys.argv[3], workers=int(sys.argv[4]), report=False)
+"""
+
+
+def campaign_benchmark(samples: int, rounds: int = 3) -> None:
+    """The campaign's machinery against the runs themselves, and its scaling with workers.
+
+    The same ``samples`` samples of every run of scenarios/campaign.toml (the seed study's
+    runs on sampled plants), each way in a fresh Python process timed from outside (so each
+    pays its imports, its compiled laws' loading and the CLIK references once):
+
+    * direct: one process computes the references and calls every (sample, run) in turn
+      (the run and its metrics, SampleTask.evaluate), keeping the rows in memory;
+    * ``run_campaign`` on a LocalCluster of 1, then of 2 workers: the cluster's start and
+      stop, the tasks' trips, the batch files, the table, the summary and the worst runs'
+      files (the figures and the report are left out: they do not grow with the runs).
+
+    ``rounds`` rounds of the three, back to back, so that a slow spell of this shared
+    machine falls on all three; the ratios are the medians of each round's ratios. The
+    tables are checked equal to the direct rows.
+    """
+    import pickle
+    import subprocess
+
+    from scara.campaign.runner import load_campaign, read_table
+
+    cfg = load_campaign(CAMPAIGN, samples=samples)
+    n_runs = samples * len(cfg.runs)
+    wall: dict[object, list[float]] = {"direct": [], 1: [], 2: []}
+    for _ in tqdm(range(rounds), desc="campaign rounds", leave=False,
+                  disable=not sys.stderr.isatty()):  # fmt: skip
+        with tempfile.TemporaryDirectory() as tmp:
+            root = Path(tmp)
+            for way in wall:
+                out = root / str(way)
+                script, extra = (DIRECT, []) if way == "direct" else (THROUGH, [str(way)])
+                if way == "direct":
+                    out.mkdir()
+                (root / f"{way}.py").write_text(script)
+                cmd = [sys.executable, str(root / f"{way}.py"), str(CAMPAIGN), str(samples),
+                       str(out), *extra]  # fmt: skip
+                t0 = time.perf_counter()
+                subprocess.run(cmd, check=True, stderr=subprocess.DEVNULL)
+                wall[way].append(time.perf_counter() - t0)
+            direct = pickle.loads((root / "direct" / "rows.pkl").read_bytes())
+            for way in (1, 2):
+                assert read_table(root / str(way) / "runs.parquet") == direct, way
+    med = statistics.median
+    overhead = med(a / b - 1 for a, b in zip(wall[1], wall["direct"]))
+    speedup = med(a / b for a, b in zip(wall[1], wall[2]))
+    t = {k: med(v) for k, v in wall.items()}
+    print(f"\ncampaign: {samples} samples x {len(cfg.runs)} seed runs = {n_runs} runs of 60 s, "
+          f"each way a fresh process; medians of {rounds} rounds")  # fmt: skip
+    for way, label in (("direct", "direct, one process"), (1, "campaign, 1 worker"),
+                       (2, "campaign, 2 workers")):  # fmt: skip
+        ts = wall[way]
+        print(f"  {label:22s} {t[way]:7.1f} s  (range {min(ts):.1f}-{max(ts):.1f} s; "
+              f"{n_runs / t[way]:.2f} runs/s)")  # fmt: skip
+    print(f"  overhead of the campaign on 1 worker: {100 * overhead:+.1f} % of the direct time")
+    print(f"  2 workers: {speedup:.2f}x the runs per second of 1 worker")
+    big = 10_000 * len(cfg.runs)
+    eff = speedup / 2.0
+    hours = big * t[1] / n_runs / 3600.0
+    print(f"  extrapolated: 10,000 samples x {len(cfg.runs)} runs = {big:,} runs take "
+          f"{hours:.1f} h on one worker; on a 64-core cluster of this machine's cores at the "
+          f"measured 2-worker efficiency ({eff:.0%}) about {60 * hours / (64 * eff):.0f} min")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -205,5 +205,6 @@ def test_the_shipped_example_campaign_has_every_controller() -> None:
     cfg = load_campaign(scara.data_path("scenarios/campaign.toml"))
     assert {r.controller for r in cfg.runs} == set(CONTROLLERS) and cfg.samples == 200
     first = cfg.uncertainty.draw(cfg.seed, 0)
-    assert set(first) == {"mass_scale", "payload_kg", "viscous_scale"}
+    offsets = {f"q0_offset_{k}" for k in range(1, 5)}
+    assert set(first) == {"mass_scale", "payload_kg", "viscous_scale"} | offsets
     assert 0.7 <= first["mass_scale"] <= 1.3 and 0.0 <= first["payload_kg"] <= 5.0

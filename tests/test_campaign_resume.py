@@ -131,3 +131,36 @@ def test_a_campaign_refuses_an_output_folder_of_other_files(tmp_path) -> None:
     with pytest.raises(OutputError, match="not a result of scara"):
         run_campaign(cfg, tmp_path / "mine", workers=1, report=False)
     assert (tmp_path / "mine" / "notes.txt").read_text() == "keep me"
+
+
+@pytest.mark.parametrize(
+    "address", ["localhost:8786", "tcp://:8786", "tcp://host:port", "tcp://h:0"]
+)
+def test_a_malformed_scheduler_address_is_a_one_line_error(tmp_path, address) -> None:
+    from scara.errors import InputError
+
+    cfg = load_campaign(_files(tmp_path))
+    with pytest.raises(InputError, match="PROTOCOL://HOST:PORT") as info:
+        run_campaign(cfg, tmp_path / "out", scheduler=address)
+    assert "\n" not in str(info.value) and not (tmp_path / "out").exists()
+
+
+def test_an_unreachable_scheduler_is_a_clear_error(tmp_path, monkeypatch) -> None:
+    """A port where nothing listens: the campaign stops with an error naming the address
+    (after the connection timeout, 2 s here); no output folder is made, and the partial
+    folder holds no rows (a retry on the right address starts from there)."""
+    import socket
+
+    from scara.campaign import runner
+    from scara.errors import ScaraError
+
+    monkeypatch.setattr(runner, "SCHEDULER_TIMEOUT", 2.0)
+    with socket.socket() as sock:  # a free port, closed again
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    cfg = load_campaign(_files(tmp_path))
+    address = f"tcp://127.0.0.1:{port}"
+    with pytest.raises(ScaraError, match=f"cannot reach the Dask scheduler {address}"):
+        run_campaign(cfg, tmp_path / "out", scheduler=address)
+    assert not (tmp_path / "out").exists()
+    assert not list((tmp_path / ".scara-partial.out" / "batches").iterdir())

@@ -18,12 +18,12 @@ Results stream back as they finish (``as_completed``): one row each, metrics and
 failed run a row (``diverged`` or ``error``), never a crashed campaign. Sample ``i`` draws
 from ``SeedSequence([seed, i])``, so the table does not depend on the workers or the order.
 
-Not yet here (issue 15): resuming an interrupted campaign, the initial-state offsets and
-per-sample sensor seeds, figures and report, the worst sample's run file.
+The output folder, the resumable batches and the worst runs: :func:`run_campaign`.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import signal
@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from scara.campaign.uncertainty import Uncertainty, perturbed_plant
-from scara.errors import ScaraError, ScenarioError, SimulationError
+from scara.errors import InputError, ScaraError, ScenarioError, SimulationError
 from scara.study_config import RunSpec, StudyConfig, load_study
 from scara.study_runs import ControlTask
 from scara.trajectory.scenario import read_toml
@@ -250,6 +250,7 @@ def run_campaign(
     from scara import outdir
     from scara.campaign.store import Partial
 
+    check_scheduler(scheduler)
     total = cfg.samples * len(cfg.runs)
     rows_per_batch = batch_rows or min(64, max(1, total // 50))
     key = campaign_key(cfg)
@@ -267,12 +268,14 @@ def run_campaign(
             print(f"scara: resuming the campaign in {out}: {total - len(missing)} of {total} "
                   "runs already done", file=sys.stderr)  # fmt: skip
         kept: dict[str, Any] = {}
-        if missing:
-            _write_references(cfg, partial.folder / "clik")
-            kept = _compute(cfg, missing, partial, key, workers, scheduler, progress)
-        rows = _final_rows(cfg, partial.rows())
-        with outdir.building(out, target, "campaign", had_old) as work:
-            finish(cfg, rows, work, todo, report=report, kept=kept)
+        with _Cluster(workers, scheduler) if missing else contextlib.nullcontext() as cluster:
+            if missing:  # the cluster starts while the references are computed
+                _write_references(cfg, partial.folder / "clik")
+                kept = _compute(cfg, missing, partial, key, cluster.client(), progress)
+                cluster.close_soon()  # while the outputs are written
+            rows = _final_rows(cfg, partial.rows())
+            with outdir.building(out, target, "campaign", had_old) as work:
+                finish(cfg, rows, work, todo, report=report, kept=kept)
         partial.remove()
     return rows
 
@@ -287,6 +290,40 @@ def _write_references(cfg: CampaignConfig, folder: Path) -> None:
             task().save(folder / f"{name}.npz")
 
 
+SCHEDULER_TIMEOUT = 20.0  # [s] to connect to an existing scheduler
+
+
+def check_scheduler(address: str | None) -> None:
+    """A scheduler address is ``PROTOCOL://HOST:PORT`` (``tcp://10.0.0.5:8786``).
+
+    Raises:
+        InputError: it is not.
+    """
+    if address is None:
+        return
+    proto, _, rest = str(address).partition("://")
+    host, _, port = rest.rpartition(":")
+    if not (proto and host and port.isdigit() and 0 < int(port) < 65536):
+        raise InputError(
+            f"--scheduler must be a Dask scheduler address PROTOCOL://HOST:PORT such as "
+            f"tcp://127.0.0.1:8786, got {address!r}"
+        )
+
+
+QUIET_WORKERS = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.admin.system-monitor.gil.enabled": False,
+    "distributed.worker.memory.monitor-interval": "5s",
+}
+"""Dask settings of the local workers: a run is a Python loop that holds the GIL, and the
+worker's own thread (its statistical profiler every 10 ms, its event-loop tick every 20 ms,
+its monitors) takes the GIL from it: with Dask's defaults a run took 16-25 % longer in a
+worker than in the worker's main thread, with these 0-6 % (benchmarks/run.py measures the
+whole campaign). The dashboard's profile page stays empty."""
+
+
 def default_workers() -> int:
     """The usable cores of this process."""
     try:
@@ -295,19 +332,77 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _compute(cfg, missing, partial, key, workers, scheduler, progress) -> dict[str, Any]:
-    """Run ``missing`` on Dask; each row goes to ``partial`` as it arrives. Returns the
-    worst sample's run of each run that the workers kept (:func:`_fetch_worst`)."""
-    from distributed import Client, LocalCluster, as_completed
+class _Cluster:
+    """A Dask client started in a thread (so that it starts while the references are
+    computed): without ``scheduler`` on a new LocalCluster of ``workers`` processes (one
+    thread each, 127.0.0.1, :data:`QUIET_WORKERS`), else on that scheduler; its workers
+    import the toolkit at once. :meth:`close_soon` closes it in that thread (while the
+    outputs are written); leaving the ``with`` block waits for that, and closes whatever is
+    still open whatever happened."""
+
+    def __init__(self, workers: int | None, scheduler: str | None) -> None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        self.workers, self.scheduler = workers, scheduler
+        self.made: list[Any] = []
+        self.pool = ThreadPoolExecutor(1, thread_name_prefix="scara-cluster")
+        self.started = self.pool.submit(self._start)
+
+    def _start(self):
+        from distributed import Client, LocalCluster
+
+        if self.scheduler is None:
+            import dask
+
+            n = self.workers or default_workers()
+            with dask.config.set(QUIET_WORKERS):  # the workers take the config they start with
+                self.made.append(LocalCluster(n_workers=n, threads_per_worker=1,
+                                              processes=True, host="127.0.0.1",
+                                              dashboard_address="127.0.0.1:0"))  # fmt: skip
+            self.made.append(Client(self.made[0]))
+        else:
+            try:
+                self.made.append(Client(self.scheduler, timeout=SCHEDULER_TIMEOUT))
+            except OSError as exc:
+                raise ScaraError(
+                    f"cannot reach the Dask scheduler {self.scheduler}: {exc}; is it running "
+                    "(dask scheduler), and is the address right?"
+                ) from None
+        self.made[-1].run(_prepare_worker)
+        return self.made[-1]
+
+    def client(self):
+        """The client, once started (its start's error raised here)."""
+        return self.started.result()
+
+    def _close(self) -> None:
+        while self.made:
+            with contextlib.suppress(Exception):
+                self.made.pop().close()
+
+    def close_soon(self) -> None:
+        self.pool.submit(self._close)
+
+    def __enter__(self) -> _Cluster:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.pool.shutdown(wait=True)  # a start or a close under way ends first
+        self._close()
+
+
+def _prepare_worker() -> None:
+    """In each worker as it joins: import what the runs need (the controllers' modules)."""
+    import scara.control  # noqa: F401
+    import scara.simulation  # noqa: F401
+
+
+def _compute(cfg, missing, partial, key, client, progress) -> dict[str, Any]:
+    """Run ``missing`` on ``client``'s cluster; each row goes to ``partial`` as it arrives.
+    Returns the worst sample's run of each run that the workers kept (:func:`_fetch_worst`)."""
+    from distributed import as_completed
     from tqdm import tqdm
 
-    if scheduler is None:
-        n = workers or default_workers()
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address="127.0.0.1:0")  # fmt: skip
-        client = Client(cluster)
-    else:
-        cluster, client = None, Client(scheduler)
     bar = tqdm(total=len(missing), desc="campaign", unit="run", disable=not progress,
                leave=False, dynamic_ncols=True)  # fmt: skip
     try:
@@ -326,9 +421,6 @@ def _compute(cfg, missing, partial, key, workers, scheduler, progress) -> dict[s
         return _fetch_worst(client, key, _final_rows(cfg, partial.rows()))
     finally:
         bar.close()
-        client.close()
-        if cluster is not None:
-            cluster.close()
 
 
 def _test_hook(partial) -> None:
