@@ -146,12 +146,13 @@ def most_influential(
 
 
 def run_styles(runs: Sequence[tuple[str, str]]) -> dict[str, tuple[str, str]]:
-    """Run name -> (colour, line style): the palette in order, then again dashed, dotted."""
-    colors = _safe_colors()
-    styles = ("-", "--", ":", "-.")
+    """Run name -> (colour, line style): Okabe and Ito's palette, then three of Paul Tol's
+    (wine, olive, teal) so that ten runs get ten colours; solid, dashed, dash-dotted and
+    dotted lines in turn."""
+    colors = [*_safe_colors(), "#882255", "#999933", "#44AA99"]
+    styles = ("-", "--", "-.", ":")  # in turn, so that curves that coincide stay visible
     return {
-        name: (colors[i % len(colors)], styles[(i // len(colors)) % len(styles)])
-        for i, (name, _) in enumerate(runs)
+        name: (colors[i % len(colors)], styles[i % len(styles)]) for i, (name, _) in enumerate(runs)
     }
 
 
@@ -252,6 +253,11 @@ def metric_figure(rows: Sequence[Row], runs: Sequence[tuple[str, str]], key: str
     log = _log_scale(every)
     ax.set_xscale("log" if log else "linear")
     ax.set_xlabel(_axis_label(spec, unit, log))
+    if every.size and not log and every.min() >= 0.0:  # a non-negative metric starts at 0
+        top = float(every.max() * factor) * 1.05
+        ax.set_xlim(left=0.0, right=top if top > 0.0 else 1.0)
+        if every.max() == 0.0:
+            _note(ax, f"every sample: {spec.title} = 0", 0.5, 0.97, ax.transAxes, va="top")
     ax.grid(True, axis="x", alpha=0.3)
     ax.grid(True, axis="x", which="minor", alpha=0.1)
     ax.set_title(f"{_capital(spec.title)}: {len({r.get('sample') for r in rows})} sampled plants")
@@ -365,8 +371,10 @@ def influence_figure(
     axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
     for ax in axes[len(runs) :]:
         ax.set_visible(False)
+    import textwrap
+
     for ax, (name, label) in zip(axes, runs):
-        ax.set_title(label, fontsize=10)
+        ax.set_title("\n".join(textwrap.wrap(label, 34)), fontsize=10)
         _influence_panel(ax, rows, name, key, styles[name][0], factor, unit)
     if any(r.get("status") == "saturated-out" for r in rows):
         _marks_legend(fig)

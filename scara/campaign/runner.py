@@ -24,6 +24,7 @@ The output folder, the resumable batches and the worst runs: :func:`run_campaign
 from __future__ import annotations
 
 import contextlib
+import itertools
 import math
 import os
 import signal
@@ -398,7 +399,9 @@ def _prepare_worker() -> None:
 
 
 def _compute(cfg, missing, partial, key, client, progress) -> dict[str, Any]:
-    """Run ``missing`` on ``client``'s cluster; each row goes to ``partial`` as it arrives.
+    """Run ``missing`` on ``client``'s cluster, a bounded window of tasks in flight (so that
+    the client's memory does not grow with the campaign); each row goes to ``partial`` as it
+    arrives.
     Returns the worst sample's run of each run that the workers kept (:func:`_fetch_worst`)."""
     from distributed import as_completed
     from tqdm import tqdm
@@ -406,11 +409,16 @@ def _compute(cfg, missing, partial, key, client, progress) -> dict[str, Any]:
     bar = tqdm(total=len(missing), desc="campaign", unit="run", disable=not progress,
                leave=False, dynamic_ncols=True)  # fmt: skip
     try:
-        futures = client.map(_call, missing, campaign=key, pure=False)
+        pending = iter(missing)
+        window = max(64, 4 * sum(client.nthreads().values()))  # tasks in flight at most
+        first = [t for _, t in zip(range(window), pending)]
+        running = as_completed(client.map(_call, first, campaign=key, pure=False))
         failed = 0
-        for future in as_completed(futures):
+        for future in running:
             row = future.result()
             future.release()
+            for task in itertools.islice(pending, 1):  # keep the window full
+                running.add(client.submit(_call, task, campaign=key, pure=False))
             partial.add(row)
             _test_hook(partial)
             failed += row["status"] != "ok"
