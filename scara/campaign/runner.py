@@ -369,7 +369,7 @@ class _Cluster:
                     f"cannot reach the Dask scheduler {self.scheduler}: {exc}; is it running "
                     "(dask scheduler), and is the address right?"
                 ) from None
-        self.made[-1].run(_prepare_worker)
+        self.made[-1].register_plugin(_PrepareWorker())  # each worker, also those joining later
         return self.made[-1]
 
     def client(self):
@@ -393,9 +393,32 @@ class _Cluster:
 
 
 def _prepare_worker() -> None:
-    """In each worker as it joins: import what the runs need (the controllers' modules)."""
+    """In each worker as it joins: import what the runs need (the controllers' modules), and
+    remove Dask's garbage-collector diagnosis, a Python callback on every collection (the
+    runs make many short-lived objects; in one experiment runs were 6-7 % faster without it,
+    though the whole campaign's overhead in benchmarks/run.py did not move measurably). Only
+    Dask's log lines about long collections are lost."""
+    from distributed.gc import disable_gc_diagnosis
+
     import scara.control  # noqa: F401
     import scara.simulation  # noqa: F401
+
+    disable_gc_diagnosis(force=True)
+
+
+def _plugin_base() -> type:
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    return WorkerPlugin
+
+
+class _PrepareWorker(_plugin_base()):  # type: ignore[misc]
+    """The worker plugin that runs :func:`_prepare_worker` on each worker."""
+
+    name = "scara-campaign-prepare"
+
+    def setup(self, worker) -> None:
+        _prepare_worker()
 
 
 def _compute(cfg, missing, partial, key, client, progress) -> dict[str, Any]:
