@@ -159,10 +159,9 @@ class SampleTask:
     def simulate(self):
         """The run on the sampled plant and initial state (a SimResult)."""
         p = dict(self.params)
-        nv = len(self.task.plant().q_lower)
-        offset = [p.get(f"q0_offset_{k + 1}", 0.0) for k in range(nv)]
-        seed = p.get("noise_seed")
         nominal = self.task.plant()
+        offset = [p.get(f"q0_offset_{k + 1}", 0.0) for k in range(nominal.model.nv)]
+        seed = p.get("noise_seed")
         result = self.task.run_on(
             perturbed_plant(nominal, p),
             q0_offset=offset if any(offset) else None,
@@ -272,9 +271,12 @@ def run_campaign(
         with _Cluster(workers, scheduler) if missing else contextlib.nullcontext() as cluster:
             if missing:  # the cluster starts while the references are computed
                 _write_references(cfg, partial.folder / "clik")
-                kept = _compute(cfg, missing, partial, key, cluster.client(), progress)
-                cluster.close_soon()  # while the outputs are written
+                client = cluster.client()
+                _compute(missing, partial, key, client, progress)
             rows = _final_rows(cfg, partial.rows())
+            if missing:
+                kept = _fetch_worst(client, key, rows)
+                cluster.close_soon()  # while the outputs are written
             with outdir.building(out, target, "campaign", had_old) as work:
                 finish(cfg, rows, work, todo, report=report, kept=kept)
         partial.remove()
@@ -321,8 +323,9 @@ QUIET_WORKERS = {
 """Dask settings of the local workers: a run is a Python loop that holds the GIL, and the
 worker's own thread (its statistical profiler every 10 ms, its event-loop tick every 20 ms,
 its monitors) takes the GIL from it: with Dask's defaults a run took 16-25 % longer in a
-worker than in the worker's main thread, with these 0-6 % (benchmarks/run.py measures the
-whole campaign). The dashboard's profile page stays empty."""
+worker's task thread than in its main thread, with these about the same (a run in a worker
+is still slower than in a plain process: benchmarks/run.py measures the whole campaign). The
+dashboard's profile page stays empty."""
 
 
 def default_workers() -> int:
@@ -421,11 +424,10 @@ class _PrepareWorker(_plugin_base()):  # type: ignore[misc]
         _prepare_worker()
 
 
-def _compute(cfg, missing, partial, key, client, progress) -> dict[str, Any]:
+def _compute(missing, partial, key, client, progress) -> None:
     """Run ``missing`` on ``client``'s cluster, a bounded window of tasks in flight (so that
     the client's memory does not grow with the campaign); each row goes to ``partial`` as it
-    arrives.
-    Returns the worst sample's run of each run that the workers kept (:func:`_fetch_worst`)."""
+    arrives, and the last ones when all are done."""
     from distributed import as_completed
     from tqdm import tqdm
 
@@ -448,8 +450,6 @@ def _compute(cfg, missing, partial, key, client, progress) -> dict[str, Any]:
             bar.set_postfix(failures=failed, refresh=False)
             bar.update()
         partial.flush()
-        bar.close()
-        return _fetch_worst(client, key, _final_rows(cfg, partial.rows()))
     finally:
         bar.close()
 
@@ -478,7 +478,8 @@ def finish(
     from scara.io import write_json
 
     write_table(rows, work / "runs.parquet", columns=columns(cfg, rows))
-    summary = {"campaign": _info(cfg), "runs": summarise(cfg, rows), "provenance": _provenance(cfg)}
+    info = _info(cfg)
+    summary = {"campaign": info, "runs": summarise(cfg, rows), "provenance": _provenance(cfg)}
     write_json(work / "summary.json", summary)
     _keep_worst(todo, rows, work / "worst", kept)
     if report:
@@ -487,7 +488,7 @@ def finish(
 
         labels = run_labels(cfg.runs)
         figures = campaign_figures(rows, labels, work)
-        write_report(work, summary, rows, labels, figures, info=_info(cfg))
+        write_report(work, summary, rows, labels, figures, info=info)
     return summary
 
 
@@ -558,10 +559,9 @@ def _call(task: SampleTask, campaign: str = "") -> dict[str, Any]:
     row, result = task.evaluate()
     if result is not None:
         slot = (campaign, row["run"])
-        rms = row["rms_position_error_m"]
         old = _WORST.get(slot)
-        if old is None or rms > old[0] or (rms == old[0] and row["sample"] < old[1]):
-            _WORST[slot] = (rms, row["sample"], result)
+        if old is None or _badness(row) > (old[0], -old[1]):
+            _WORST[slot] = (row["rms_position_error_m"], row["sample"], result)
     return row
 
 
@@ -600,10 +600,14 @@ def _worst_rows(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     for r in rows:
         if "rms_position_error_m" in r:
             best = out.get(r["run"])
-            key = (r["rms_position_error_m"], -r["sample"])
-            if best is None or key > (best["rms_position_error_m"], -best["sample"]):
+            if best is None or _badness(r) > _badness(best):
                 out[r["run"]] = r
     return out
+
+
+def _badness(row: dict[str, Any]) -> tuple[float, int]:
+    """The order of the worst rows: the RMS position error, then the lower sample."""
+    return row["rms_position_error_m"], -row["sample"]
 
 
 def _keep_worst(todo, rows, folder: Path, kept: dict[str, Any] | None = None) -> None:

@@ -116,12 +116,11 @@ class Partial:
 
     def rows(self) -> list[dict[str, Any]]:
         """Every row of the written batches, the first of each (sample, run) pair."""
-        import pyarrow.parquet as pq
+        from scara.campaign.runner import read_table
 
         seen: dict[tuple[int, str], dict[str, Any]] = {}
         for path in self._batches():
-            for row in pq.read_table(path).to_pylist():
-                row = {k: v for k, v in row.items() if v is not None}
+            for row in read_table(path):
                 seen.setdefault((int(row["sample"]), str(row["run"])), row)
         return list(seen.values())
 
