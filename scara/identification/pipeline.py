@@ -1,0 +1,357 @@
+"""``scara identify``: the whole identification of an arm, from excitation to validation.
+
+:func:`identify` runs it in memory and returns an :class:`Identification`;
+:func:`run_identify` writes it to an output folder (atomically, like the study):
+``identification.json``, ``identified.urdf``, the run files of every experiment (replayable
+with ``scara replay``) and their logs, figures and ``report.md``/``report.html``.
+
+The arm of ``urdf`` is the truth of the simulation (the plant) and also the nominal model:
+the estimator uses only the model's structure, and the "true" column of the results is the
+plant's, which a real arm would not give.
+
+Steps: (1) the seed path's condition number, then the optimised Fourier excitation
+(:mod:`.excitation`); (2) the excitation on the plant in closed loop with sensors, logged
+(:mod:`.measurement`), once without and once with the payload; (3) the estimates
+(:mod:`.estimation`); (4) their physical consistency, and the closest consistent full
+parameter set as ``identified.urdf`` (:mod:`.consistency`); (5) the payload from the two
+experiments, the torque predicted along the seed study's and the demanding cycle's paths,
+and computed torque on the nominal, identified and true models on the plant with the
+payload, along the seed path (:mod:`.validation`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from scara import dynamics as dyn
+from scara.errors import InputError, NotScaraError
+from scara.identification import consistency, estimation, excitation, measurement, validation
+from scara.robot import Robot, load_robot
+from scara.validate import as_int, as_scalar
+
+#: The other trajectories: the seed study's path and the demanding cycle's (their joint
+#: references by the studies' CLIK scheme and gains; the computed-torque gains of the seed
+#: study for the tracking comparison).
+VALIDATION_STUDIES = {"seed_path": "scenarios/seed_study.toml",
+                      "fast_cycle": "scenarios/fast_cycle.toml"}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class IdentifyOptions:
+    """Settings of :func:`identify` (the CLI's options).
+
+    Attributes:
+        urdf: the arm (None: the reference SCARA).
+        payload: [kg] of the second experiment's unknown payload (0: no second experiment).
+        noise_scale: times the default sensor noise (0: none; quantisation is ``counts``).
+        counts: encoder counts per motor revolution (None: no quantisation).
+        seed: of the noise and of the unoptimised excitation.
+        harmonics, base_frequency, periods: the excitation (``periods / base_frequency`` s).
+        dt: control period [s].
+        coulomb: identify Coulomb friction (None: when the URDF gives the arm some).
+        validation: which of :data:`VALIDATION_STUDIES` to validate on.
+        tracking: run the computed-torque comparison.
+        max_iterations: of the excitation's optimiser.
+    """
+
+    urdf: str | None = None
+    payload: float = 3.0
+    noise_scale: float = 1.0
+    counts: int | None = 4096
+    seed: int = 0
+    harmonics: int = 5
+    base_frequency: float = 0.1
+    periods: int = 2
+    dt: float = 1e-3
+    coulomb: bool | None = None
+    validation: tuple[str, ...] = ("seed_path", "fast_cycle")
+    tracking: bool = True
+    max_iterations: int = 150
+
+    def checked(self) -> IdentifyOptions:
+        """The options, each checked (InputError naming the option)."""
+        p = as_scalar(self.payload, "payload")
+        if not 0.0 <= p <= 1e3:
+            raise InputError(f"payload must be in [0, 1000] kg, got {p:g}")
+        s = as_scalar(self.noise_scale, "noise scale")
+        if not 0.0 <= s <= 1e3:
+            raise InputError(f"the noise scale must be in [0, 1000], got {s:g}")
+        if self.counts is not None:
+            as_int(self.counts, "counts", minimum=1)
+        dt = as_scalar(self.dt, "dt", positive=True)
+        if dt > 0.01:
+            raise InputError(f"dt must be at most 0.01 s, got {dt:g}")
+        for key in self.validation:
+            if key not in VALIDATION_STUDIES:
+                raise InputError(
+                    f"unknown validation trajectory {key!r}; known: {', '.join(VALIDATION_STUDIES)}"
+                )
+        return dataclasses.replace(self, payload=p, noise_scale=s, dt=dt)
+
+
+@dataclass
+class Identification:
+    """The results of :func:`identify`: ``summary`` (what identification.json holds) and the
+    objects behind it, for figures, reports and notebooks."""
+
+    summary: dict[str, Any]
+    model: Robot
+    design: excitation.ExcitationDesign
+    estimate: estimation.Estimate
+    estimate_loaded: estimation.Estimate | None
+    reconstruction: consistency.Reconstruction
+    runs: dict[str, Any] = field(default_factory=dict)  # name -> SimResult
+    logs: dict[str, measurement.MeasurementLog] = field(default_factory=dict)
+    validations: dict[str, dict] = field(default_factory=dict)
+    true_base: np.ndarray | None = None
+    identified_urdf: Path | None = None
+
+
+class _Stages:
+    """A progress bar over the stages (tqdm on stderr), or nothing."""
+
+    def __init__(self, total: int, enabled: bool) -> None:
+        self.bar = None
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, desc="identify", unit="stage", leave=False)
+
+    def __call__(self, label: str) -> None:
+        if self.bar is not None:
+            self.bar.set_postfix_str(label)
+            self.bar.update(1)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _reference(model: Robot, study_file: str, dt: float):
+    """The joint reference of a study's path (its CLIK scheme and gains) and the study."""
+    from scara import clik
+    from scara import data as shipped
+    from scara.study_config import load_study
+    from scara.trajectory import load as load_trajectory
+
+    cfg = load_study(shipped.path(study_file))
+    scheme = cfg.reference_scheme
+    ref = clik.solve(model, load_trajectory(cfg.path_file), scheme, dt=dt, **cfg.clik[scheme])
+    return ref, cfg
+
+
+def _ct_gains(cfg) -> dict[str, float]:
+    for run in cfg.runs:
+        if run.controller == "computed_torque":
+            return dict(run.gains)
+    from scara.control.computed_torque import DEFAULT_GAINS
+
+    return dict(DEFAULT_GAINS)
+
+
+def identify(options: IdentifyOptions | None = None, out: Path | None = None,
+             progress: bool = False) -> Identification:  # fmt: skip
+    """Identify the arm (see the module docstring); ``out``: where ``identified.urdf`` is
+    written (a temporary folder if None)."""
+    import tempfile
+
+    from scara.control.computed_torque import ComputedTorqueController
+    from scara.simulation import simulate
+
+    o = (options or IdentifyOptions()).checked()
+    timing: dict[str, float] = {}
+    clock = time.perf_counter()
+    stages = _Stages(7 + (o.payload > 0) + len(o.validation) + o.tracking, progress)
+    model = load_robot(o.urdf)
+    coulomb = bool(np.any(model.coulomb_friction > 0)) if o.coulomb is None else bool(o.coulomb)
+    basis = dyn.base_parameters(model)
+    truth = validation.true_base(model, basis)
+    stages("base parameters")
+
+    # 1. excitation
+    cond_seed = None
+    refs: dict[str, tuple] = {}
+    for key in o.validation:
+        try:
+            refs[key] = _reference(model, VALIDATION_STUDIES[key], o.dt)
+        except NotScaraError:
+            continue
+    if "seed_path" in refs:
+        r = refs["seed_path"][0]
+        every = max(1, int(round(0.01 / o.dt)))  # 100 Hz, as fine as the design grid
+        cond_seed = excitation.condition_number(model, r.q[::every], r.dq[::every],
+                                                r.ddq[::every], basis)  # fmt: skip
+    stages("seed path")
+    design = excitation.design(model, o.harmonics, o.base_frequency, o.periods, o.seed,
+                               max_iterations=o.max_iterations, progress=progress,
+                               basis=basis)  # fmt: skip
+    ex = design.excitation
+    timing["excitation_design_s"] = design.seconds
+    stages("excitation")
+
+    # 2. measurement
+    mopts = dataclasses.replace(measurement.MeasurementOptions(counts=o.counts, seed=o.seed))
+    mopts = mopts.scaled(o.noise_scale)
+    if o.noise_scale == 0 and o.counts is None:  # the true state: no sensor model at all
+        mopts = dataclasses.replace(mopts, velocity_cutoff=None, delay=0)
+    reference = ex.reference(model, o.dt)
+    runs, logs = {}, {}
+    t0 = time.perf_counter()
+    logs["excitation"], runs["excitation"] = measurement.measure(model, model, reference, mopts)
+    stages("experiment")
+    plant_p = None
+    if o.payload > 0:
+        plant_p = load_robot(o.urdf, payload=o.payload)
+        logs["excitation_payload"], runs["excitation_payload"] = measurement.measure(
+            plant_p, model, reference, mopts, name="excitation_payload", seed_offset=1
+        )
+        stages("payload experiment")
+    timing["experiments_s"] = time.perf_counter() - t0
+
+    # 3. estimation
+    t0 = time.perf_counter()
+    est = estimation.estimate(model, logs["excitation"], ex.bandwidth, basis, coulomb=coulomb)
+    est_p = None
+    if plant_p is not None:
+        est_p = estimation.estimate(model, logs["excitation_payload"], ex.bandwidth, basis,
+                                    coulomb=coulomb)  # fmt: skip
+    timing["estimation_s"] = time.perf_counter() - t0
+    stages("estimation")
+
+    # 4. consistency and the identified URDF
+    checks = consistency.checks(model, basis, est.base, est.names, est.coulomb_friction)
+    rec = consistency.reconstruct(model, basis, est.base)
+    folder = Path(out) if out is not None else Path(tempfile.mkdtemp(prefix="scara-identify-"))
+    urdf_out = consistency.write_urdf(
+        model, rec.pi, folder / "identified.urdf", coulomb=est.coulomb_friction,
+        header=" Identified by scara identify: the parameters closest to "
+        f"{Path(model.urdf_path).name} that reproduce the identified base parameters ",
+    )
+    identified = load_robot(urdf_out)
+    stages("consistency")
+
+    # 5. validation
+    payload = None
+    if est_p is not None:
+        payload = {"true": o.payload, **validation.identify_payload(model, est, est_p)}
+    vals, val_summary = {}, {}
+    t0 = time.perf_counter()
+    for i, (key, (ref, _cfg)) in enumerate(refs.items()):
+        name = f"validation_{key}"
+        logs[name], runs[name] = measurement.measure(model, model, ref, mopts, name=name,
+                                                     seed_offset=2 + i)  # fmt: skip
+        vals[key] = validation.torque_validation(model, est, logs[name])
+        val_summary[key] = {k: vals[key][k] for k in
+                            ("rms_torque_error", "rms_torque", "relative", "moves")}  # fmt: skip
+        stages(f"validation {key}")
+    tracking = None
+    if o.tracking and "seed_path" in refs and plant_p is not None:
+        ref, cfg = refs["seed_path"]
+        gains = _ct_gains(cfg)
+        id_loaded = load_robot(urdf_out, payload=max(payload["estimate"], 0.0))
+        tracking = {}
+        for label, ctrl_model in (("nominal", model), ("identified", id_loaded),
+                                  ("true", plant_p)):  # fmt: skip
+            name = f"tracking_{label}"
+            run = simulate(plant_p, ComputedTorqueController(ctrl_model, **gains), ref, dt=o.dt,
+                           progress=False, name=name, sensors=mopts.sensors(10))  # fmt: skip
+            runs[name] = run
+            m = run.metrics()
+            tracking[label] = {k: m[k] for k in ("rms_position_error_m", "max_position_error_m",
+                                                 "max_orientation_error_rad")}  # fmt: skip
+        tracking["gains"] = gains
+        stages("tracking")
+    timing["validation_s"] = time.perf_counter() - t0
+    timing["total_s"] = time.perf_counter() - clock
+
+    rows = []
+    for i, name in enumerate(est.names):
+        tv = float(truth[i]) if i < basis.rank else float(model.coulomb_friction[i - basis.rank])
+        rows.append({"name": name, "true": tv, "estimate": float(est.theta[i]),
+                     "std": float(est.std[i]), "rel_std": float(est.rel_std[i]),
+                     "well_excited": bool(est.rel_std[i] < estimation.WELL_EXCITED)})  # fmt: skip
+    f = est.filtered
+    summary: dict[str, Any] = {
+        "condition_number": {"seed_path": cond_seed, "initial": design.condition_initial,
+                             "optimised": design.condition_optimised},  # fmt: skip
+        "base_parameters": rows,
+        "validation": val_summary,
+        "payload_kg": payload,
+        "tracking": tracking,
+        "consistency": {
+            "checks": [c.to_dict() for c in checks],
+            "all_checks_hold": all(c.holds for c in checks),
+            "reconstruction": {"consistent": rec.consistent, "base_residual": rec.base_residual,
+                               "min_pseudo_inertia_eigenvalue": rec.min_eigenvalue,
+                               "message": rec.message},  # fmt: skip
+        },
+        "excitation": design.summary(),
+        "estimation": {"cutoff_hz": f.cutoff, "decimation": f.decimation, "rows": est.rows,
+                       "outliers": est.outliers, "sigma": est.sigma.tolist(),
+                       "residual_rms": est.residual_rms.tolist(),
+                       "condition_number": est.condition_number, "coulomb": coulomb},  # fmt: skip
+        "measurement": {**mopts.describe(), "saturated_steps": logs["excitation"].info[
+            "saturated_steps"]},  # fmt: skip
+        "options": {k: (list(v) if isinstance(v, tuple) else v)
+                    for k, v in dataclasses.asdict(o).items()},  # fmt: skip
+        "timing": timing,
+    }
+    if est_p is not None:
+        summary["base_parameters_payload"] = [
+            {"name": n, "estimate": float(v), "std": float(s)}
+            for n, v, s in zip(est_p.names, est_p.theta, est_p.std)
+        ]
+    stages.close()
+    return Identification(summary, model, design, est, est_p, rec, runs, logs, vals, truth,
+                          urdf_out)  # fmt: skip
+
+
+def run_identify(options: IdentifyOptions | None = None, out: str | Path = "results/identify",
+                 overwrite: bool = False, progress: bool = False,
+                 figures: bool = True) -> Identification:  # fmt: skip
+    """:func:`identify`, written to ``out`` (replaced atomically with ``overwrite``)."""
+    from scara import outdir, provenance
+    from scara import data as shipped
+
+    o = (options or IdentifyOptions()).checked()
+    with outdir.replacing(out, overwrite=overwrite, kind="identify") as work:
+        result = identify(o, out=work, progress=progress)
+        model = result.model
+        result.summary["provenance"] = provenance.collect(
+            model.urdf_path, shipped.path(VALIDATION_STUDIES["seed_path"]),
+            shipped.path(shipped.SEED_PATH))  # fmt: skip
+        runs_dir = work / "runs"
+        runs_dir.mkdir()
+        for name, run in result.runs.items():
+            run.save(runs_dir / f"{name}.npz")
+        for name, log in result.logs.items():
+            log.save(runs_dir / f"{name}_log.npz")
+        result.summary["files"] = {
+            "identified_urdf": "identified.urdf",
+            "runs": sorted(f"runs/{p.name}" for p in runs_dir.iterdir()),
+        }
+        if figures:
+            from scara.identification import report
+
+            result.summary["figures"] = report.write_figures(result, work)
+            report.write_report(result, work)
+        text = json.dumps(result.summary, indent=2, allow_nan=False, default=_jsonable)
+        (work / "identification.json").write_text(text + "\n")
+    return result
+
+
+def _jsonable(x: object) -> object:
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, Path):
+        return str(x)
+    raise TypeError(f"not JSON: {type(x).__name__}")
