@@ -1,4 +1,4 @@
-"""The ``scara`` command: ``info``, ``study`` and ``replay``.
+"""The ``scara`` command: ``info``, ``study``, ``campaign``, ``identify`` and ``replay``.
 
 Every failure is one line on stderr: exit status 2 for bad input, refused or unwritable
 output and resource limits, 3 for an internal error (``SCARA_DEBUG=1`` shows its
@@ -61,6 +61,28 @@ def _campaign(args: argparse.Namespace) -> int:
     return 0
 
 
+def _identify(args: argparse.Namespace) -> int:
+    from scara.identification.pipeline import IdentifyOptions, run_identify
+
+    opts = IdentifyOptions(urdf=args.urdf, payload=args.payload, noise_scale=args.noise_scale,
+                           counts=args.counts or None, seed=args.seed, harmonics=args.harmonics,
+                           base_frequency=args.base_frequency, periods=args.periods)  # fmt: skip
+    result = run_identify(opts, args.out, overwrite=args.overwrite, progress=not args.quiet,
+                          figures=not args.no_figures)  # fmt: skip
+    if not args.quiet:
+        s = result.summary
+        c = s["condition_number"]
+        seed = "" if c["seed_path"] is None else f"seed path {c['seed_path']:.4g}, "
+        line = f"condition number: {seed}start {c['initial']:.4g}, optimised {c['optimised']:.4g}"
+        if s["payload_kg"]:
+            p = s["payload_kg"]
+            line += f"; payload {p['estimate']:.4g} +- {p['std']:.2g} kg (true {p['true']:g})"
+        print(line, file=sys.stderr)
+        print(f"identification written to {args.out} ({s['timing']['total_s']:.0f} s)",
+              file=sys.stderr)  # fmt: skip
+    return 0
+
+
 def _replay(args: argparse.Namespace) -> int:
     from scara.replay import replay_file
 
@@ -93,6 +115,40 @@ def _jobs(text: str) -> int:
         ) from None
     if n < 1:
         raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {n}")
+    return n
+
+
+def _number(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if v != v or v in (float("inf"), float("-inf")):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return v
+
+
+def _non_negative(text: str) -> float:
+    v = _number(text)
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
+    return v
+
+
+def _positive(text: str) -> float:
+    v = _number(text)
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
+    return v
+
+
+def _counts(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text!r}") from None
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {n}")
     return n
 
 
@@ -148,6 +204,28 @@ def build_parser() -> argparse.ArgumentParser:
                    "one (without it an interrupted campaign resumes)")  # fmt: skip
     p.add_argument("--quiet", action="store_true", help="no messages")
     p.set_defaults(func=_campaign)
+
+    p = sub.add_parser("identify", help="identify the dynamic parameters from simulated "
+                       "experiments: excitation, estimation, validation")  # fmt: skip
+    p.add_argument("--urdf", default=None, help="the arm (default: the reference SCARA)")
+    p.add_argument("--payload", type=_non_negative, default=3.0,
+                   help="[kg] unknown payload of the second experiment (0: none; default 3)")
+    p.add_argument("--noise-scale", type=_non_negative, default=1.0,
+                   help="times the default sensor and current noise (0: none; default 1)")
+    p.add_argument("--counts", type=_counts, default=4096,
+                   help="encoder counts per motor revolution (0: no quantisation; default 4096)")
+    p.add_argument("--seed", type=_counts, default=0, help="seed of the noise (default 0)")
+    p.add_argument("--harmonics", type=_jobs, default=5,
+                   help="harmonics of the Fourier excitation (default 5)")
+    p.add_argument("--base-frequency", type=_positive, default=0.1,
+                   help="[Hz] of the excitation (its period is 1 / f; default 0.1)")
+    p.add_argument("--periods", type=_jobs, default=2,
+                   help="periods of the excitation in each experiment (default 2)")
+    p.add_argument("--out", default="results/identify", help="output folder")
+    p.add_argument("--overwrite", action="store_true", help="replace a previous result")
+    p.add_argument("--no-figures", action="store_true", help="skip figures and report")
+    p.add_argument("--quiet", action="store_true", help="no progress display or summary")
+    p.set_defaults(func=_identify)
 
     p = sub.add_parser("replay", help="replay a saved run in Meshcat (live or standalone HTML)")
     p.add_argument("run", help="a run file (.npz) written by the study")

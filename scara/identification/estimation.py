@@ -5,8 +5,10 @@ The classical offline pipeline (Gautier and Khalil; Swevers et al. 1997):
 1. **Filter.** The measured positions and the torques go through the same zero-phase
    low-pass filter, a Butterworth of order :data:`FILTER_ORDER` applied forwards and
    backwards (SciPy's ``sosfiltfilt``), whose cut-off is :data:`CUTOFF_FACTOR` times the
-   excitation's bandwidth (its highest harmonic): its gain there differs from 1 by
-   ``(1 / CUTOFF_FACTOR)^(2 order) = 1e-8``. The torque is held over each control period,
+   excitation's bandwidth (its highest harmonic). The filter is what limits a noise-free
+   identification (measured on the SCARA's one-period excitation: the largest relative error
+   of a base parameter is 1e-6 with a cut-off of 10 times the bandwidth, 4e-9 with 20, 3e-10
+   with 40), while the estimate's scatter under the default noise is the same at 10 and 20. The torque is held over each control period,
    and filtering it like the positions turns the staircase into the torque the plant
    integrated, except for a delay: the staircase of samples held over [t_k, t_k+1) is the
    band-limited signal through the samples delayed by half a period ``h / 2``, which the
@@ -22,7 +24,10 @@ The classical offline pipeline (Gautier and Khalil; Swevers et al. 1997):
    after dropping :data:`TRIM_PERIODS` cut-off periods at each end.
 4. **Least squares** on the base parameters (the columns of
    :func:`scara.dynamics.base_parameters` of the regressor), and the Coulomb friction of each
-   joint (a column ``sign(dq_j)``) when asked. The residuals of an ordinary least squares
+   joint when asked: its column is ``sign(dq_j)`` through the same filter as the torque
+   (the friction's jump at a reversal is smeared in the filtered torque; a sharp sign
+   against it biased joint 3's 10 N by a quarter), and a joint's equations where it moves
+   slower than :data:`SLOW` of its peak speed are left out (it may stick there). The residuals of an ordinary least squares
    give each joint's noise level ``sigma_j``; equations whose residual exceeds
    ``outlier_threshold sigma_j`` are dropped as outliers, and weighted least squares with
    weights ``1 / sigma_j`` gives the estimate and its covariance
@@ -45,17 +50,22 @@ from scara.identification.regressor import base_regressor, coulomb_columns, stac
 from scara.robot import Robot
 from scara.validate import as_scalar
 
-CUTOFF_FACTOR = 10.0  # cut-off / excitation bandwidth
+CUTOFF_FACTOR = 20.0  # cut-off / excitation bandwidth
 FILTER_ORDER = 4
 TRIM_PERIODS = 3.0  # cut-off periods dropped at each end
-OUTLIER_THRESHOLD = 4.0  # residual / sigma_j above which an equation is an outlier
+OUTLIER_THRESHOLD = 4.0
+#: with Coulomb friction, equations of a joint slower than this fraction of its peak speed
+#: are left out (where the joint may stick, its friction is not F_c sign(dq))
+SLOW = 0.05  # residual / sigma_j above which an equation is an outlier
 #: relative standard deviation below which a base parameter counts as well excited
 WELL_EXCITED = 0.05
 
 
 @dataclass
 class Filtered:
-    """The filtered, differentiated and decimated log: t (n,), q, dq, ddq, tau (n, nv)."""
+    """The filtered, differentiated and decimated log: t (n,), q, dq, ddq, tau (n, nv), and
+    ``sign_dq`` (n, nv), the sign of the velocity through the same filter (the Coulomb
+    friction's regressor column, filtered like the torque it explains)."""
 
     t: np.ndarray
     q: np.ndarray
@@ -64,6 +74,7 @@ class Filtered:
     tau: np.ndarray
     cutoff: float
     decimation: int
+    sign_dq: np.ndarray
 
 
 def _central(x: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
@@ -125,8 +136,9 @@ def filter_log(
     tau = sosfiltfilt(sos, log.tau, axis=0, padtype="constant", padlen=pad)
     tau = held_torque(tau)
     dq, ddq = _central(q, dt)
+    sign = sosfiltfilt(sos, np.sign(dq), axis=0, padtype="constant", padlen=pad)
     keep = np.arange(trim, len(log.t) - trim, r)
-    return Filtered(log.t[keep], q[keep], dq[keep], ddq[keep], tau[keep], fc, r)
+    return Filtered(log.t[keep], q[keep], dq[keep], ddq[keep], tau[keep], fc, r, sign[keep])
 
 
 def base_names(robot: Robot, basis: dyn.BaseParameters) -> list[str]:
@@ -193,11 +205,14 @@ class Estimate:
         """Mask of the entries whose relative standard deviation is below ``threshold``."""
         return self.rel_std < threshold
 
-    def torque(self, robot: Robot, q, dq, ddq) -> np.ndarray:
-        """(N, nv) the torque the identified model predicts along (q, dq, ddq)."""
+    def torque(self, robot: Robot, q, dq, ddq, sign_dq=None) -> np.ndarray:
+        """(N, nv) the torque the identified model predicts along (q, dq, ddq); ``sign_dq``
+        (N, nv) replaces ``sign(dq)`` in the Coulomb term (e.g. :attr:`Filtered.sign_dq`,
+        to compare with a filtered torque)."""
         W = base_regressor(stacked_regressor(robot, q, dq, ddq), self.basis)
         if self.coulomb:
-            W = np.hstack([W, coulomb_columns(np.asarray(dq))])
+            S = np.sign(np.asarray(dq)) if sign_dq is None else np.asarray(sign_dq)
+            W = np.hstack([W, coulomb_columns(S)])
         return (W @ self.theta).reshape(-1, robot.model.nv)
 
 
@@ -236,7 +251,7 @@ def estimate(
     f = filter_log(log, bandwidth, cutoff)
     W = base_regressor(stacked_regressor(robot, f.q, f.dq, f.ddq), basis)
     if coulomb:
-        W = np.hstack([W, coulomb_columns(f.dq)])
+        W = np.hstack([W, coulomb_columns(f.sign_dq)])
     y = f.tau.ravel()
     n, p = len(f.t), W.shape[1]
     rank = np.linalg.matrix_rank(W)
@@ -258,10 +273,14 @@ def estimate(
         return np.maximum(s, 1e-15 * np.maximum(scale, 1.0))
 
     keep = np.ones(y.size, bool)
+    if coulomb:  # near a reversal the plant may stick: sign(dq) says nothing of its friction
+        speed = np.abs(f.dq)
+        keep = (speed > SLOW * speed.max(axis=0)).ravel()
+        theta_ols = _lstsq(W[keep], y[keep])
     res = y - W @ theta_ols
     sigma = sigmas(res, keep)
     if math.isfinite(outlier_threshold):
-        keep = np.abs(res) <= outlier_threshold * sigma[joint]
+        keep &= np.abs(res) <= outlier_threshold * sigma[joint]
         theta_ols_kept = _lstsq(W[keep], y[keep])
         sigma = sigmas(y - W @ theta_ols_kept, keep)
     w = 1.0 / sigma[joint] if weighted else np.ones(y.size)

@@ -222,6 +222,26 @@ class _Problem:
         return self.cons
 
 
+def _feasible(problem: _Problem, z: np.ndarray, steps: int = 8) -> np.ndarray | None:
+    """``z``, or its coefficients scaled down (offsets kept) until every limit holds (a
+    bisection on the scale); None if even a small scale does not. Evaluates ``problem`` at
+    the returned point last."""
+    nv = problem.nv
+    if np.min(problem.constraints(z)) >= 0.0:
+        return z.copy()
+    lo, hi, good = 0.0, 1.0, None
+    for _ in range(steps):
+        s = 0.5 * (lo + hi)
+        zs = np.concatenate([z[:nv], s * z[nv:]])
+        if np.min(problem.constraints(zs)) >= 0.0:
+            lo, good = s, zs
+        else:
+            hi = s
+    if good is not None:
+        problem.constraints(good)
+    return good
+
+
 def condition_number(robot: Robot, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray,
                      basis: dyn.BaseParameters | None = None) -> float:  # fmt: skip
     """Condition number of the base regressor stacked over the samples (N, nv) given."""
@@ -319,9 +339,15 @@ def design(
 
         bar = tqdm(total=max_iterations, desc="excitation", unit="it", leave=False)
     iterations = [0]
+    # SLSQP's iterates may leave the limits far behind (the first steps by 100 times):
+    # each iterate, scaled back inside if need be, is a candidate, and the best is kept
+    best = [cond0, z0.copy()]
 
-    def step(_z: np.ndarray) -> None:
+    def step(z: np.ndarray) -> None:
         iterations[0] += 1
+        zf = _feasible(problem, z)
+        if zf is not None and problem.cond < best[0]:
+            best[0], best[1] = problem.cond, zf
         if bar is not None:
             bar.update(1)
             bar.set_postfix(cond=f"{problem.cond:.4g}")
@@ -339,16 +365,16 @@ def design(
     if bar is not None:
         bar.close()
     z = res.x
-    if np.min(problem.constraints(z)) < -1e-6:  # SLSQP ended outside: keep its best inside
-        z = z0
+    if np.min(problem.constraints(z)) < 0.0 or problem.cond > best[0]:
+        z = best[1]
     problem.constraints(z)
-    best = problem.excitation(z, duration)
+    optimised = problem.excitation(z, duration)
     return ExcitationDesign(
-        excitation=best,
+        excitation=optimised,
         initial=initial,
         condition_initial=cond0,
         condition_optimised=problem.cond,
-        limits_used=limits_used(robot, best),
+        limits_used=limits_used(robot, optimised),
         iterations=iterations[0],
         seconds=seconds,
         converged=bool(res.success),

@@ -168,7 +168,7 @@ def identify(options: IdentifyOptions | None = None, out: Path | None = None,
     o = (options or IdentifyOptions()).checked()
     timing: dict[str, float] = {}
     clock = time.perf_counter()
-    stages = _Stages(7 + (o.payload > 0) + len(o.validation) + o.tracking, progress)
+    stages = _Stages(6 + (o.payload > 0) + len(o.validation) + o.tracking, progress)
     model = load_robot(o.urdf)
     coulomb = bool(np.any(model.coulomb_friction > 0)) if o.coulomb is None else bool(o.coulomb)
     basis = dyn.base_parameters(model)
@@ -229,12 +229,14 @@ def identify(options: IdentifyOptions | None = None, out: Path | None = None,
     checks = consistency.checks(model, basis, est.base, est.names, est.coulomb_friction)
     rec = consistency.reconstruct(model, basis, est.base)
     folder = Path(out) if out is not None else Path(tempfile.mkdtemp(prefix="scara-identify-"))
-    urdf_out = consistency.write_urdf(
-        model, rec.pi, folder / "identified.urdf", coulomb=est.coulomb_friction,
-        header=" Identified by scara identify: the parameters closest to "
-        f"{Path(model.urdf_path).name} that reproduce the identified base parameters ",
-    )
-    identified = load_robot(urdf_out)
+    urdf_out = identified = None
+    if rec.consistent:  # else no full parameter set is physical: no URDF to write
+        urdf_out = consistency.write_urdf(
+            model, rec.pi, folder / "identified.urdf", coulomb=est.coulomb_friction,
+            header=" Identified by scara identify: the parameters closest to "
+            f"{Path(model.urdf_path).name} that reproduce the identified base parameters ",
+        )
+        identified = load_robot(urdf_out)
     stages("consistency")
 
     # 5. validation
@@ -247,18 +249,22 @@ def identify(options: IdentifyOptions | None = None, out: Path | None = None,
         name = f"validation_{key}"
         logs[name], runs[name] = measurement.measure(model, model, ref, mopts, name=name,
                                                      seed_offset=2 + i)  # fmt: skip
-        vals[key] = validation.torque_validation(model, est, logs[name])
-        val_summary[key] = {k: vals[key][k] for k in
-                            ("rms_torque_error", "rms_torque", "relative", "moves")}  # fmt: skip
+        vals[key] = validation.torque_validation(model, est, logs[name], plant=model)
+        val_summary[key] = {k: vals[key][k] for k in ("rms_torque_error", "rms_torque", "relative",
+                            "relative_true_model", "moves", "cutoff_hz")}  # fmt: skip
         stages(f"validation {key}")
     tracking = None
     if o.tracking and "seed_path" in refs and plant_p is not None:
         ref, cfg = refs["seed_path"]
         gains = _ct_gains(cfg)
-        id_loaded = load_robot(urdf_out, payload=max(payload["estimate"], 0.0))
         tracking = {}
-        for label, ctrl_model in (("nominal", model), ("identified", id_loaded),
-                                  ("true", plant_p)):  # fmt: skip
+        models = [("nominal", model), ("true", plant_p)]
+        if identified is not None:
+            models.insert(1, ("identified", load_robot(urdf_out, payload=max(payload["estimate"],
+                                                                               0.0))))  # fmt: skip
+        else:
+            tracking["identified"] = None  # no consistent parameter set: no model to run
+        for label, ctrl_model in models:
             name = f"tracking_{label}"
             run = simulate(plant_p, ComputedTorqueController(ctrl_model, **gains), ref, dt=o.dt,
                            progress=False, name=name, sensors=mopts.sensors(10))  # fmt: skip
@@ -272,8 +278,9 @@ def identify(options: IdentifyOptions | None = None, out: Path | None = None,
     timing["total_s"] = time.perf_counter() - clock
 
     rows = []
+    truth_all = validation.true_base(model, basis, coulomb=coulomb)
     for i, name in enumerate(est.names):
-        tv = float(truth[i]) if i < basis.rank else float(model.coulomb_friction[i - basis.rank])
+        tv = float(truth_all[i])
         rows.append({"name": name, "true": tv, "estimate": float(est.theta[i]),
                      "std": float(est.std[i]), "rel_std": float(est.rel_std[i]),
                      "well_excited": bool(est.rel_std[i] < estimation.WELL_EXCITED)})  # fmt: skip
@@ -334,7 +341,7 @@ def run_identify(options: IdentifyOptions | None = None, out: str | Path = "resu
         for name, log in result.logs.items():
             log.save(runs_dir / f"{name}_log.npz")
         result.summary["files"] = {
-            "identified_urdf": "identified.urdf",
+            "identified_urdf": "identified.urdf" if result.identified_urdf else None,
             "runs": sorted(f"runs/{p.name}" for p in runs_dir.iterdir()),
         }
         if figures:

@@ -23,7 +23,9 @@ def stacked_regressor(robot: Robot, Q: np.ndarray, DQ: np.ndarray, DDQ: np.ndarr
     d = m.createData()
     nv, n = m.nv, len(Q)
     n_in = N_INERTIAL * (m.njoints - 1)
-    check_memory(8.0 * n * nv * (n_in + 2 * nv), f"the regressor of {n} samples")
+    size = 8.0 * n * nv * (n_in + 2 * nv)
+    if size > 2**26:  # reading the free memory costs more than a small regressor
+        check_memory(size, f"the regressor of {n} samples")
     W = np.zeros((n, nv, n_in + 2 * nv))
     reg = pin.computeJointTorqueRegressor
     for k in range(n):
@@ -39,12 +41,13 @@ def base_regressor(W: np.ndarray, basis: BaseParameters) -> np.ndarray:
     return W[:, basis.independent]
 
 
-def coulomb_columns(DQ: np.ndarray) -> np.ndarray:
-    """(N nv, nv): the Coulomb friction columns, ``sign(dq_j)`` on joint j's rows."""
-    n, nv = DQ.shape
+def coulomb_columns(S: np.ndarray) -> np.ndarray:
+    """(N nv, nv): the Coulomb friction columns, ``S[:, j]`` on joint j's rows, where S
+    (N, nv) is ``sign(dq)`` or a filtered sign (:attr:`.estimation.Filtered.sign_dq`)."""
+    n, nv = S.shape
     C = np.zeros((n, nv, nv))
     diag = np.arange(nv)
-    C[:, diag, diag] = np.sign(DQ)
+    C[:, diag, diag] = S
     return C.reshape(n * nv, nv)
 
 

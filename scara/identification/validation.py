@@ -12,8 +12,10 @@ from scara import dynamics as dyn
 from scara.identification.consistency import projection
 from scara.identification.estimation import CUTOFF_FACTOR, Estimate, filter_log
 from scara.identification.measurement import MeasurementLog
+from scara.identification.regressor import stacked_regressor
 from scara.robot import Robot, payload_inertia
 
+VALIDATION_CUTOFF_FACTOR = 10.0  # validation filter's cut-off / the excitation's bandwidth
 MOVES = 0.01  # a joint moves when its peak speed exceeds this fraction of its limit
 PAYLOAD_ITERATIONS = 5  # of the point mass's second moments (fixed point)
 
@@ -75,33 +77,51 @@ def arm_cov(e: Estimate) -> np.ndarray:
     return np.diag(e.std**2) if e.covariance is None else e.covariance
 
 
-def torque_validation(robot: Robot, estimate: Estimate, log: MeasurementLog) -> dict[str, list]:
+def torque_validation(robot: Robot, estimate: Estimate, log: MeasurementLog,
+                      plant: Robot | None = None, cutoff: float | None = None) -> dict[str, list]:  # fmt: skip
     """The torque the identified model predicts along a logged motion against the logged
-    torque, both through the identification's filter: per joint the RMS error, the RMS
-    torque, their ratio, and whether the joint moves (peak speed above
-    :data:`MOVES` of its limit).
+    torque, both through the identification's filter design: per joint the RMS error, the
+    RMS torque, their ratio, and whether the joint moves (peak speed above :data:`MOVES` of
+    its limit).
+
+    The cut-off is :data:`VALIDATION_CUTOFF_FACTOR` times the excitation's bandwidth unless
+    given: a torque comparison needs no 1e-9 passband, and the current noise that passes
+    grows with the cut-off. With ``plant`` (a simulation's truth), the same comparison for
+    the plant's own model gives the floor that noise and filtering alone leave.
 
     Returns:
         ``{"rms_torque_error": [...], "rms_torque": [...], "relative": [...],
-        "moves": [...], "t", "measured", "predicted"}`` (the last three arrays, for figures).
+        "moves": [...], "cutoff_hz", "t", "measured", "predicted"}`` (the last three arrays,
+        for figures), and ``"relative_true_model"`` with ``plant``.
     """
-    fc = estimate.filtered.cutoff
-    f = filter_log(log, fc / CUTOFF_FACTOR, cutoff=fc, decimation=1)
-    pred = estimate.torque(robot, f.q, f.dq, f.ddq)
-    err = np.sqrt(np.mean((pred - f.tau) ** 2, axis=0))
+    bandwidth = estimate.filtered.cutoff / CUTOFF_FACTOR
+    fc = VALIDATION_CUTOFF_FACTOR * bandwidth if cutoff is None else float(cutoff)
+    f = filter_log(log, bandwidth, cutoff=fc, decimation=1)
+    pred = estimate.torque(robot, f.q, f.dq, f.ddq, f.sign_dq)
     rms = np.sqrt(np.mean(f.tau**2, axis=0))
+
+    def relative_error(p: np.ndarray) -> np.ndarray:
+        return np.sqrt(np.mean((p - f.tau) ** 2, axis=0))
+
+    err = relative_error(pred)
     moves = np.abs(f.dq).max(axis=0) > MOVES * robot.velocity_limit
-    return {
+    out = {
         "rms_torque_error": err.tolist(),
         "rms_torque": rms.tolist(),
         "relative": (err / np.maximum(rms, 1e-300)).tolist(),
         "moves": moves.tolist(),
-        "t": f.t,
-        "measured": f.tau,
-        "predicted": pred,
+        "cutoff_hz": fc,
     }
+    if plant is not None:
+        W = stacked_regressor(plant, f.q, f.dq, f.ddq)
+        true = (W @ dyn.parameters(plant)).reshape(-1, plant.model.nv)
+        true += plant.coulomb_friction * f.sign_dq
+        out["relative_true_model"] = (relative_error(true) / np.maximum(rms, 1e-300)).tolist()
+    return {**out, "t": f.t, "measured": f.tau, "predicted": pred}
 
 
-def true_base(robot: Robot, basis: dyn.BaseParameters) -> np.ndarray:
-    """The base parameters of a (simulated) plant: the truth an estimate is judged by."""
-    return basis.reduce(dyn.parameters(robot))
+def true_base(robot: Robot, basis: dyn.BaseParameters, coulomb: bool = False) -> np.ndarray:
+    """The base parameters of a (simulated) plant, then its Coulomb friction if ``coulomb``:
+    the truth an estimate (:attr:`Estimate.theta`) is judged by."""
+    base = basis.reduce(dyn.parameters(robot))
+    return np.concatenate([base, robot.coulomb_friction]) if coulomb else base
