@@ -310,3 +310,60 @@ def test_identify_end_to_end_short(tmp_path) -> None:
     assert (tmp_path / "identified.urdf").exists()
     json.dumps(s, allow_nan=False, default=lambda x: x.tolist())
     assert math.isfinite(s["timing"]["total_s"])
+
+
+# --- command line --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--payload", "-1"], "--payload: must be >= 0"),
+        (["--noise-scale", "nan"], "--noise-scale: must be a finite number"),
+        (["--counts", "-3"], "--counts: must be a whole number >= 0"),
+        (["--base-frequency", "0"], "--base-frequency: must be > 0"),
+        (["--harmonics", "x"], "--harmonics"),
+        (["--urdf", "/nonexistent.urdf"], "nonexistent.urdf"),
+    ],
+)
+def test_identify_refuses_bad_input_in_one_line(argv, words, tmp_path, capsys) -> None:
+    from scara.cli import main
+
+    status = main(["identify", "--out", str(tmp_path / "out"), "--quiet", *argv])
+    err = capsys.readouterr().err.strip()
+    assert status == 2
+    assert len(err.splitlines()) == 1 and words in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_identify_harmonics_below_two_is_refused(tmp_path, capsys) -> None:
+    from scara.cli import main
+
+    assert main(["identify", "--out", str(tmp_path / "o"), "--quiet", "--harmonics", "1"]) == 2
+    assert "harmonics" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_identify_command_writes_its_outputs(tmp_path) -> None:
+    """The whole `scara identify` (the full excitation, both paths, figures and report)."""
+    from scara.cli import main
+
+    out = tmp_path / "id"
+    assert main(["identify", "--out", str(out), "--quiet"]) == 0
+    s = json.loads((out / "identification.json").read_text())
+    assert set(s) >= {"condition_number", "base_parameters", "validation", "payload_kg",
+                      "tracking", "provenance"}  # fmt: skip
+    assert s["condition_number"]["optimised"] * 10 <= s["condition_number"]["seed_path"]
+    assert abs(s["payload_kg"]["estimate"] - 3.0) < 0.06
+    for key in ("seed_path", "fast_cycle"):
+        v = s["validation"][key]
+        assert max(r for r, m in zip(v["relative"], v["moves"]) if m) < 0.05, (key, v)
+    back = scara.load_robot(out / "identified.urdf")
+    assert back.model.nv == 4
+    for name in s["files"]["runs"]:
+        assert (out / name).stat().st_size > 0
+    from scara.simulation import SimResult
+
+    SimResult.load(out / "runs" / "excitation.npz")  # a run file scara replay reads
+    assert (out / "report.html").exists() and (out / "report.md").exists()
+    assert s["figures"] and all((out / f).exists() for f in s["figures"])

@@ -11,11 +11,12 @@ from nbclient import NotebookClient
 NOTEBOOKS = sorted((Path(__file__).resolve().parent.parent / "notebooks").glob("*.ipynb"))
 
 
-def test_there_are_three_notebooks() -> None:
+def test_there_are_four_notebooks() -> None:
     assert [p.name for p in NOTEBOOKS] == [
         "01_kinematics.ipynb",
         "02_trajectory_clik.ipynb",
         "03_dynamics_control.ipynb",
+        "04_identification.ipynb",
     ]
 
 

@@ -6,33 +6,33 @@ The classical offline pipeline (Gautier and Khalil; Swevers et al. 1997):
    low-pass filter, a Butterworth of order :data:`FILTER_ORDER` applied forwards and
    backwards (SciPy's ``sosfiltfilt``), whose cut-off is :data:`CUTOFF_FACTOR` times the
    excitation's bandwidth (its highest harmonic). The filter is what limits a noise-free
-   identification (measured on the SCARA's one-period excitation: the largest relative error
-   of a base parameter is 1e-6 with a cut-off of 10 times the bandwidth, 4e-9 with 20, 3e-10
-   with 40), while the estimate's scatter under the default noise is the same at 10 and 20. The torque is held over each control period,
-   and filtering it like the positions turns the staircase into the torque the plant
-   integrated, except for a delay: the staircase of samples held over [t_k, t_k+1) is the
-   band-limited signal through the samples delayed by half a period ``h / 2``, which the
-   discrete filter does not know, and attenuated by ``sinc(w h / 2)``. Left alone, the
-   delay turns the inertia of each joint into a negative viscous friction
-   ``-B w^2 h / 2`` (1 % of joint 4's F_v at 1 kHz) and the droop costs 1.5e-6 of the
-   inertias; :func:`held_torque` applies both to the filtered torque. The log is padded
-   with its end values (the arm rests before and after).
+   identification (measured on the SCARA's one-period excitation: the largest relative
+   error of a base parameter is 1e-6 with a cut-off of 10 times the bandwidth, 4e-9 with
+   20, 3e-10 with 40), while the estimate's scatter under the default noise is the same at
+   10 and 20. The torque is held over each control period, and filtering it like the
+   positions turns the staircase into the torque the plant integrated, except for a delay:
+   the staircase of samples held over [t_k, t_k+1) is the band-limited signal through the
+   samples delayed by half a period ``h / 2``, which the discrete filter does not know, and
+   attenuated by ``sinc(w h / 2)``. Left alone, the delay turns the inertia of each joint
+   into a negative viscous friction ``-B w^2 h / 2`` (1 % of joint 4's F_v at 1 kHz) and
+   the droop costs 1.5e-6 of the inertias; :func:`held_torque` applies both to the
+   filtered torque. The log is padded with its end values (the arm rests before and after).
 2. **Differentiate.** Velocities and accelerations are fourth-order central differences of
    the filtered positions (truncation error ``(w h)^4 / 30`` and ``(w h)^4 / 90``).
 3. **Decimate.** Every ``r``-th sample is kept, ``r`` such that the rows are about half a
    cut-off period apart (the filtered noise is then nearly uncorrelated from row to row),
    after dropping :data:`TRIM_PERIODS` cut-off periods at each end.
 4. **Least squares** on the base parameters (the columns of
-   :func:`scara.dynamics.base_parameters` of the regressor), and the Coulomb friction of each
-   joint when asked: its column is ``sign(dq_j)`` through the same filter as the torque
-   (the friction's jump at a reversal is smeared in the filtered torque; a sharp sign
-   against it biased joint 3's 10 N by a quarter), and a joint's equations where it moves
-   slower than :data:`SLOW` of its peak speed are left out (it may stick there). The residuals of an ordinary least squares
-   give each joint's noise level ``sigma_j``; equations whose residual exceeds
-   ``outlier_threshold sigma_j`` are dropped as outliers, and weighted least squares with
-   weights ``1 / sigma_j`` gives the estimate and its covariance
-   ``s^2 (W^T W)^-1`` (``s^2`` the weighted residual's variance), whence each estimate's
-   standard deviation and relative standard deviation ``std / |estimate|``.
+   :func:`scara.dynamics.base_parameters` of the regressor), and the Coulomb friction of
+   each joint when asked: its column is ``sign(dq_j)`` through the same filter as the
+   torque (the friction's jump at a reversal is smeared in the filtered torque; a sharp
+   sign against it biased joint 3's 10 N by a quarter), and a joint's equations where it
+   moves slower than :data:`SLOW` of its peak speed are left out (it may stick there). The
+   residuals of an ordinary least squares give each joint's noise level ``sigma_j``;
+   equations whose residual exceeds ``outlier_threshold sigma_j`` are dropped as outliers,
+   and weighted least squares with weights ``1 / sigma_j`` gives the estimate and its
+   covariance ``s^2 (W^T W)^-1`` (``s^2`` the weighted residual's variance), whence each
+   estimate's standard deviation and relative standard deviation ``std / |estimate|``.
 """
 
 from __future__ import annotations
@@ -101,7 +101,10 @@ def held_torque(x: np.ndarray) -> np.ndarray:
 
 
 def filter_log(
-    log: MeasurementLog, bandwidth: float, cutoff: float | None = None, decimation: int | None = None
+    log: MeasurementLog,
+    bandwidth: float,
+    cutoff: float | None = None,
+    decimation: int | None = None,
 ) -> Filtered:
     """Steps 1 to 3 of the module docstring.
 
@@ -170,7 +173,8 @@ class Estimate:
         theta_ols: the ordinary least-squares estimate (before weights and outliers).
         sigma: (nv,) each joint's residual standard deviation [N m or N].
         residual_rms: (nv,) RMS of the final residual per joint, unweighted [N m or N].
-        rows, outliers: equations used, and dropped as outliers.
+        rows, outliers, slow: equations used, dropped as outliers, and left out as too slow
+            for the Coulomb model (:data:`SLOW`; 0 without Coulomb friction).
         condition_number: of the (weighted) regressor the estimate solves.
         basis: the base parameters; ``coulomb``: whether friction columns were added.
         filtered: what the regression used.
@@ -189,6 +193,7 @@ class Estimate:
     condition_number: float
     basis: dyn.BaseParameters
     coulomb: bool
+    slow: int = 0
     filtered: Filtered | None = field(default=None, repr=False)
     covariance: np.ndarray | None = field(default=None, repr=False)
 
@@ -277,6 +282,7 @@ def estimate(
         speed = np.abs(f.dq)
         keep = (speed > SLOW * speed.max(axis=0)).ravel()
         theta_ols = _lstsq(W[keep], y[keep])
+    slow = int((~keep).sum())
     res = y - W @ theta_ols
     sigma = sigmas(res, keep)
     if math.isfinite(outlier_threshold):
@@ -294,9 +300,7 @@ def estimate(
         rel = np.where(theta != 0, std / np.abs(theta), np.inf)
     final = y - W @ theta
     res_rms = np.array([np.sqrt(np.mean(final[joint == j] ** 2)) for j in range(nv)])
-    names = base_names(robot, basis) + (
-        [f"{j}.Fc" for j in robot.joint_names] if coulomb else []
-    )
+    names = base_names(robot, basis) + ([f"{j}.Fc" for j in robot.joint_names] if coulomb else [])
     return Estimate(
         names=names,
         theta=theta,
@@ -306,7 +310,8 @@ def estimate(
         sigma=sigma,
         residual_rms=res_rms,
         rows=int(keep.sum()),
-        outliers=int((~keep).sum()),
+        outliers=int((~keep).sum()) - slow,
+        slow=slow,
         condition_number=float(np.linalg.cond(Ww)),
         basis=basis,
         coulomb=coulomb,

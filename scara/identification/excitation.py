@@ -318,7 +318,8 @@ def design(
     # the unoptimised start: random coefficients decaying with the harmonic, offsets at the
     # middle of the ranges, scaled until every limit is at most half used
     rng = np.random.default_rng(seed)
-    span = np.minimum(problem.vmax, np.where(np.isfinite(problem.half), problem.half * 2 * math.pi * f, np.inf))
+    reach = np.where(np.isfinite(problem.half), problem.half * 2 * math.pi * f, np.inf)
+    span = np.minimum(problem.vmax, reach)
     span = np.where(np.isfinite(span), span, 1.0)
     af = rng.uniform(-1, 1, (nv, H - 1)) * span[:, None] / np.arange(1, H)
     bf = rng.uniform(-1, 1, (nv, H - 1)) * span[:, None] / np.arange(1, H)

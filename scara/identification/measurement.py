@@ -150,9 +150,10 @@ def measure(
     if opts.torque_noise > 0:
         rng = np.random.default_rng([opts.seed + seed_offset, 1])
         tau = tau + rng.standard_normal(tau.shape) * (opts.torque_noise * plant.effort_limit)
+    cmd = run.tau if run.tau_cmd is None else run.tau_cmd
     info = {
         "measurement": opts.describe(),
-        "saturated_steps": np.sum(np.abs(run.tau_cmd) > plant.effort_limit, axis=0).tolist(),
+        "saturated_steps": np.sum(np.abs(cmd) > plant.effort_limit, axis=0).tolist(),
         "joint_limit_steps": run.joint_limit_steps.tolist(),
     }
     return MeasurementLog(run.t.copy(), q, tau, info), run

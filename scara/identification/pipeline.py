@@ -232,7 +232,10 @@ def identify(options: IdentifyOptions | None = None, out: Path | None = None,
     urdf_out = identified = None
     if rec.consistent:  # else no full parameter set is physical: no URDF to write
         urdf_out = consistency.write_urdf(
-            model, rec.pi, folder / "identified.urdf", coulomb=est.coulomb_friction,
+            model,
+            rec.pi,
+            folder / "identified.urdf",
+            coulomb=est.coulomb_friction,
             header=" Identified by scara identify: the parameters closest to "
             f"{Path(model.urdf_path).name} that reproduce the identified base parameters ",
         )
@@ -240,7 +243,7 @@ def identify(options: IdentifyOptions | None = None, out: Path | None = None,
     stages("consistency")
 
     # 5. validation
-    payload = None
+    payload: dict[str, Any] | None = None
     if est_p is not None:
         payload = {"true": o.payload, **validation.identify_payload(model, est, est_p)}
     vals, val_summary = {}, {}
@@ -253,15 +256,15 @@ def identify(options: IdentifyOptions | None = None, out: Path | None = None,
         val_summary[key] = {k: vals[key][k] for k in ("rms_torque_error", "rms_torque", "relative",
                             "relative_true_model", "moves", "cutoff_hz")}  # fmt: skip
         stages(f"validation {key}")
-    tracking = None
+    tracking: dict[str, Any] | None = None
     if o.tracking and "seed_path" in refs and plant_p is not None:
         ref, cfg = refs["seed_path"]
         gains = _ct_gains(cfg)
         tracking = {}
         models = [("nominal", model), ("true", plant_p)]
-        if identified is not None:
-            models.insert(1, ("identified", load_robot(urdf_out, payload=max(payload["estimate"],
-                                                                               0.0))))  # fmt: skip
+        if identified is not None and payload is not None:
+            loaded = load_robot(urdf_out, payload=max(float(payload["estimate"]), 0.0))
+            models.insert(1, ("identified", loaded))
         else:
             tracking["identified"] = None  # no consistent parameter set: no model to run
         for label, ctrl_model in models:
@@ -285,9 +288,13 @@ def identify(options: IdentifyOptions | None = None, out: Path | None = None,
                      "std": float(est.std[i]), "rel_std": float(est.rel_std[i]),
                      "well_excited": bool(est.rel_std[i] < estimation.WELL_EXCITED)})  # fmt: skip
     f = est.filtered
+    assert f is not None  # estimate() always keeps it
     summary: dict[str, Any] = {
-        "condition_number": {"seed_path": cond_seed, "initial": design.condition_initial,
-                             "optimised": design.condition_optimised},  # fmt: skip
+        "condition_number": {
+            "seed_path": cond_seed,
+            "initial": design.condition_initial,
+            "optimised": design.condition_optimised,
+        },  # fmt: skip
         "base_parameters": rows,
         "validation": val_summary,
         "payload_kg": payload,
@@ -295,19 +302,38 @@ def identify(options: IdentifyOptions | None = None, out: Path | None = None,
         "consistency": {
             "checks": [c.to_dict() for c in checks],
             "all_checks_hold": all(c.holds for c in checks),
-            "reconstruction": {"consistent": rec.consistent, "base_residual": rec.base_residual,
-                               "min_pseudo_inertia_eigenvalue": rec.min_eigenvalue,
-                               "message": rec.message},  # fmt: skip
+            "reconstruction": {
+                "consistent": rec.consistent,
+                "base_residual": rec.base_residual,
+                "min_pseudo_inertia_eigenvalue": rec.min_eigenvalue,
+                "message": rec.message,
+            },  # fmt: skip
         },
-        "excitation": design.summary(),
-        "estimation": {"cutoff_hz": f.cutoff, "decimation": f.decimation, "rows": est.rows,
-                       "outliers": est.outliers, "sigma": est.sigma.tolist(),
-                       "residual_rms": est.residual_rms.tolist(),
-                       "condition_number": est.condition_number, "coulomb": coulomb},  # fmt: skip
-        "measurement": {**mopts.describe(), "saturated_steps": logs["excitation"].info[
-            "saturated_steps"]},  # fmt: skip
-        "options": {k: (list(v) if isinstance(v, tuple) else v)
-                    for k, v in dataclasses.asdict(o).items()},  # fmt: skip
+        "excitation": {**design.summary(), "margins": dict(excitation.DEFAULT_MARGINS)},
+        "estimation": {
+            "cutoff_hz": f.cutoff,
+            "decimation": f.decimation,
+            "rows": est.rows,
+            "outliers": est.outliers,
+            "slow_equations": est.slow,
+            "sigma": est.sigma.tolist(),
+            "residual_rms": est.residual_rms.tolist(),
+            "condition_number": est.condition_number,
+            "coulomb": coulomb,
+        },  # fmt: skip
+        "measurement": {
+            **mopts.describe(),
+            "controller": "computed_torque",
+            "gains": dict(measurement.EXPERIMENT_GAINS),
+            "saturated_steps": {
+                k: logs[k].info["saturated_steps"]
+                for k in ("excitation", "excitation_payload")
+                if k in logs
+            },
+        },  # fmt: skip
+        "options": {
+            k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(o).items()
+        },  # fmt: skip
         "timing": timing,
     }
     if est_p is not None:
@@ -324,8 +350,8 @@ def run_identify(options: IdentifyOptions | None = None, out: str | Path = "resu
                  overwrite: bool = False, progress: bool = False,
                  figures: bool = True) -> Identification:  # fmt: skip
     """:func:`identify`, written to ``out`` (replaced atomically with ``overwrite``)."""
-    from scara import outdir, provenance
     from scara import data as shipped
+    from scara import outdir, provenance
 
     o = (options or IdentifyOptions()).checked()
     with outdir.replacing(out, overwrite=overwrite, kind="identify") as work:

@@ -5,6 +5,7 @@ it predicts on other trajectories, and the computed-torque controller built on i
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -78,7 +79,8 @@ def arm_cov(e: Estimate) -> np.ndarray:
 
 
 def torque_validation(robot: Robot, estimate: Estimate, log: MeasurementLog,
-                      plant: Robot | None = None, cutoff: float | None = None) -> dict[str, list]:  # fmt: skip
+                      plant: Robot | None = None,
+                      cutoff: float | None = None) -> dict[str, Any]:  # fmt: skip
     """The torque the identified model predicts along a logged motion against the logged
     torque, both through the identification's filter design: per joint the RMS error, the
     RMS torque, their ratio, and whether the joint moves (peak speed above :data:`MOVES` of
@@ -94,6 +96,7 @@ def torque_validation(robot: Robot, estimate: Estimate, log: MeasurementLog,
         "moves": [...], "cutoff_hz", "t", "measured", "predicted"}`` (the last three arrays,
         for figures), and ``"relative_true_model"`` with ``plant``.
     """
+    assert estimate.filtered is not None  # estimate() always keeps it
     bandwidth = estimate.filtered.cutoff / CUTOFF_FACTOR
     fc = VALIDATION_CUTOFF_FACTOR * bandwidth if cutoff is None else float(cutoff)
     f = filter_log(log, bandwidth, cutoff=fc, decimation=1)
