@@ -367,3 +367,50 @@ def test_identify_command_writes_its_outputs(tmp_path) -> None:
     SimResult.load(out / "runs" / "excitation.npz")  # a run file scara replay reads
     assert (out / "report.html").exists() and (out / "report.md").exists()
     assert s["figures"] and all((out / f).exists() for f in s["figures"])
+
+
+# --- bad settings, refused up front ---------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "changes, words",
+    [
+        ({"harmonics": 21}, "at most 20"),
+        ({"harmonics": 1}, "harmonics"),
+        ({"periods": 1000}, "at most 600 s"),
+        ({"base_frequency": 5.0}, "Nyquist"),
+        ({"counts": 2**41}, r"2\^40"),
+    ],
+)
+def test_options_refused_before_any_work(changes, words) -> None:
+    with pytest.raises(InputError, match=words):
+        IdentifyOptions(**changes).checked()
+
+
+def test_a_base_frequency_too_low_for_the_validation_paths_is_refused_before_the_design(
+    monkeypatch,
+) -> None:
+    called = []
+    monkeypatch.setattr(excitation, "design", lambda *a, **k: called.append(1))
+    with pytest.raises(InputError, match="validation filter"):
+        identify(IdentifyOptions(base_frequency=0.01, validation=("fast_cycle",)))
+    assert called == []
+
+
+def test_payload_offset_is_not_reported_for_a_mass_lost_in_noise(arm, noisy) -> None:
+    est, _, _ = noisy
+    p = validation.identify_payload(arm, est, est)  # no change: no payload
+    assert abs(p["estimate"]) < 1e-9
+    assert p["com_offset_m"] == [None, None, None]
+
+
+def test_excitation_reference_of_an_arm_that_is_not_a_scara_has_finite_poses(arm, design) -> None:
+    """The reference pose is the end-effector frame's position and yaw for any arm; on the
+    SCARA its position is the SCARA's pose."""
+    from scara.identification.excitation import _frame_poses
+    from scara.simulation import poses
+
+    q = design.excitation.sample(np.linspace(0, 10, 50))[0]
+    x = _frame_poses(arm, q)
+    assert np.isfinite(x).all()
+    np.testing.assert_allclose(x[:, :3], poses(arm, q)[:, :3], atol=1e-12)

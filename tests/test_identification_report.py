@@ -95,3 +95,25 @@ def test_units_and_numbers(identification):
     assert report.to_std(17.6, 0.5) == "17.6"
     assert report.to_std(0.0, 1e-3) == "0"
     assert report.to_std(2.99950371, 5.9e-4) == "2.9995"
+
+
+def test_report_without_a_consistent_parameter_set(identification, tmp_path):
+    """When no physical parameter set reproduces the estimate, the pipeline writes no
+    identified.urdf and runs no identified model: the report says so instead of failing."""
+    import copy
+
+    result, _ = identification
+    broken = copy.copy(result)
+    s = copy.deepcopy(result.summary)
+    s["consistency"]["reconstruction"]["consistent"] = False
+    s["tracking"].pop("identified")
+    broken.summary = s
+    broken.runs = {k: v for k, v in result.runs.items() if k != "tracking_identified"}
+    broken.identified_urdf = None
+    figures = report.write_figures(broken, tmp_path)
+    broken.summary["figures"] = figures
+    report.write_report(broken, tmp_path)
+    md = (tmp_path / "report.md").read_text(encoding="utf-8")
+    assert "no identified.urdf is written" in md
+    tracking = md.split("## Tracking")[1]
+    assert "nominal" in tracking and "| identified" not in tracking

@@ -2,20 +2,21 @@
 
 The classical offline pipeline (Gautier and Khalil; Swevers et al. 1997):
 
-1. **Filter.** The measured positions and the torques go through the same zero-phase
-   low-pass filter, a Butterworth of order :data:`FILTER_ORDER` applied forwards and
-   backwards (SciPy's ``sosfiltfilt``), whose cut-off is :data:`CUTOFF_FACTOR` times the
-   excitation's bandwidth (its highest harmonic). The filter is what limits a noise-free
-   identification (measured on the SCARA's one-period excitation: the largest relative
-   error of a base parameter is 1e-6 with a cut-off of 10 times the bandwidth, 4e-9 with
-   20, 3e-10 with 40), while the estimate's scatter under the default noise is the same at
-   10 and 20. The torque is held over each control period, and filtering it like the
-   positions turns the staircase into the torque the plant integrated, except for a delay:
-   the staircase of samples held over [t_k, t_k+1) is the band-limited signal through the
-   samples delayed by half a period ``h / 2``, which the discrete filter does not know, and
-   attenuated by ``sinc(w h / 2)``. Left alone, the delay turns the inertia of each joint
-   into a negative viscous friction ``-B w^2 h / 2`` (1 % of joint 4's F_v at 1 kHz) and
-   the droop costs 1.5e-6 of the inertias; :func:`held_torque` applies both to the
+1. **Filter.** The measured positions and the torques go through the same zero-phase low-
+   pass filter, a Butterworth of order :data:`FILTER_ORDER` applied forwards and backwards
+   (SciPy's ``sosfiltfilt``), whose cut-off is :data:`CUTOFF_FACTOR` times the excitation's
+   bandwidth (its highest harmonic). The filter is what limits a noise-free identification
+   (measured on the SCARA's one-period excitation: the largest relative error of a base
+   parameter of 1e-2 or more is 1e-6 with a cut-off of 10 times the bandwidth, 4e-9 with 20,
+   3e-10 with 40; of the flange's 8e-4 kg m^2 inertia, seen only through the reaction on
+   joints 1 and 2, 1.5e-7 at 20), while the estimate's scatter under the default noise is
+   the same at 10 and 20. The torque is held over each control period, and filtering it like
+   the positions turns the staircase into the torque the plant integrated, except for a
+   delay: the staircase of samples held over [t_k, t_k+1) is the band-limited signal through
+   the samples delayed by half a period ``h / 2``, which the discrete filter does not know,
+   and attenuated by ``sinc(w h / 2)``. Left alone, the delay turns the inertia of each
+   joint into a negative viscous friction ``-B w^2 h / 2`` (1 % of joint 4's F_v at 1 kHz)
+   and the droop costs 1.5e-6 of the inertias; :func:`held_torque` applies both to the
    filtered torque. The log is padded with its end values (the arm rests before and after).
 2. **Differentiate.** Velocities and accelerations are fourth-order central differences of
    the filtered positions (truncation error ``(w h)^4 / 30`` and ``(w h)^4 / 90``).
@@ -53,10 +54,11 @@ from scara.validate import as_scalar
 CUTOFF_FACTOR = 20.0  # cut-off / excitation bandwidth
 FILTER_ORDER = 4
 TRIM_PERIODS = 3.0  # cut-off periods dropped at each end
-OUTLIER_THRESHOLD = 4.0
+OUTLIER_THRESHOLD = 4.0  # residual / sigma_j above which an equation is an outlier
+MIN_ROWS = 10  # decimated samples a log must leave after the filter's ends are dropped
 #: with Coulomb friction, equations of a joint slower than this fraction of its peak speed
 #: are left out (where the joint may stick, its friction is not F_c sign(dq))
-SLOW = 0.05  # residual / sigma_j above which an equation is an outlier
+SLOW = 0.05
 #: relative standard deviation below which a base parameter counts as well excited
 WELL_EXCITED = 0.05
 
@@ -100,6 +102,13 @@ def held_torque(x: np.ndarray) -> np.ndarray:
     return z
 
 
+def log_needed(cutoff: float, dt: float) -> float:
+    """The shortest log [s] :func:`filter_log` accepts at this cut-off [Hz] and step [s]."""
+    r = max(1, int(1.0 / (2.0 * cutoff * dt)))
+    trim = max(3, int(math.ceil(TRIM_PERIODS / (cutoff * dt))))
+    return (2 * trim + MIN_ROWS * r) * dt
+
+
 def filter_log(
     log: MeasurementLog,
     bandwidth: float,
@@ -128,10 +137,10 @@ def filter_log(
         )
     r = max(1, int(fs / (2.0 * fc))) if decimation is None else int(decimation)
     trim = max(3, int(math.ceil(TRIM_PERIODS / (fc * dt))))
-    if len(log.t) < 2 * trim + 10 * r:
+    if len(log.t) < 2 * trim + MIN_ROWS * r:
         raise InputError(
             f"the log is too short for a {fc:g} Hz filter: {len(log.t)} samples, at least "
-            f"{2 * trim + 10 * r} needed"
+            f"{2 * trim + MIN_ROWS * r} needed"
         )
     sos = butter(FILTER_ORDER, fc, fs=fs, output="sos")
     pad = min(len(log.t) - 1, 3 * trim)

@@ -16,8 +16,10 @@ last harmonic's coefficients are set from the others, ``a_iH = -sum_l<H a_il`` a
 regressor stacked over one period (:mod:`scara.identification.regressor`), subject to the
 URDF's position, velocity and effort limits, each with a margin, checked on the sampled
 period with the model's torque (its regressor times its parameters, Coulomb friction
-included). The objective and the constraints of one candidate share one evaluation (the
-regressor along the period is computed once per candidate, about 10 us per sample).
+included). The objective and the constraints of a candidate come from one evaluation (the
+regressor along the period, one Pinocchio call of about 10 us per sample), kept for the
+last :data:`CACHE_SIZE` candidates: SLSQP's finite differences ask for the objective and
+the constraints at the same points, so each point is computed once.
 """
 
 from __future__ import annotations
@@ -40,6 +42,9 @@ from scara.validate import as_int, as_robot, as_scalar
 #: for the tracking controller's corrections).
 DEFAULT_MARGINS = {"position": 0.85, "velocity": 0.8, "effort": 0.6}
 SAMPLES_PER_PERIOD_OF_TOP_HARMONIC = 24  # design grid: samples per period of harmonic H
+#: candidates whose objective and constraints are kept: SLSQP's finite differences ask for
+#: the objective and the constraints at the same points, one after the other
+CACHE_SIZE = 256
 
 
 @dataclass(frozen=True)
@@ -114,9 +119,27 @@ class FourierExcitation:
         t = np.arange(n) * dt
         q, dq, ddq = self.sample(t)
         x = poses(robot, q)
+        if not np.isfinite(x).all():  # not a SCARA: the frame's position and its yaw
+            x = _frame_poses(robot, q)
         zero = np.zeros(n)
         return ClikResult("excitation", t, q, dq, ddq, x, x.copy(), zero, zero,
                           q_lower=robot.q_lower, q_upper=robot.q_upper)  # fmt: skip
+
+
+def _frame_poses(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """(N, 4) [x, y, z, yaw] of the end-effector frame along q, for any arm (the yaw
+    unwrapped): what a joint-space controller logs as its reference pose."""
+    import pinocchio as pin
+
+    m, d, fid = robot.model, robot.model.createData(), robot.ee_frame_id
+    out = np.empty((len(q), 4))
+    for k in range(len(q)):
+        pin.framesForwardKinematics(m, d, q[k])
+        M = d.oMf[fid]
+        out[k, :3] = M.translation
+        out[k, 3] = math.atan2(M.rotation[1, 0], M.rotation[0, 0])
+    out[:, 3] = np.unwrap(out[:, 3])
+    return out
 
 
 def _unpack(z: np.ndarray, nv: int, H: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -188,7 +211,7 @@ class _Problem:
         vlim = np.where(np.isfinite(robot.velocity_limit), robot.velocity_limit, np.inf)
         self.vmax = vlim * margins["velocity"]
         self.tmax = robot.effort_limit * margins["effort"]
-        self._z = None
+        self._cache: dict[bytes, tuple[float, np.ndarray]] = {}
         self.evaluations = 0
 
     def excitation(self, z: np.ndarray, duration: float) -> FourierExcitation:
@@ -196,7 +219,9 @@ class _Problem:
         return FourierExcitation(self.f, q0.copy(), a, b, duration)
 
     def _evaluate(self, z: np.ndarray) -> None:
-        if self._z is not None and np.array_equal(z, self._z):
+        key = z.tobytes()
+        if key in self._cache:  # SLSQP asks for the objective and the constraints apart
+            self.cond, self.cons = self._cache[key]
             return
         self.evaluations += 1
         ex = self.excitation(z, 1.0 / self.f)
@@ -211,7 +236,9 @@ class _Problem:
         vel = np.abs(dq).max(axis=0) / self.vmax
         eff = np.abs(tau).max(axis=0) / self.tmax
         self.cons = 1.0 - np.concatenate([pos, vel, eff])
-        self._z = z.copy()
+        if len(self._cache) >= CACHE_SIZE:
+            self._cache.pop(next(iter(self._cache)))
+        self._cache[key] = (self.cond, self.cons)
 
     def objective(self, z: np.ndarray) -> float:
         self._evaluate(z)

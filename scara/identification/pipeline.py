@@ -41,6 +41,8 @@ from scara.validate import as_int, as_scalar
 #: study for the tracking comparison).
 VALIDATION_STUDIES = {"seed_path": "scenarios/seed_study.toml",
                       "fast_cycle": "scenarios/fast_cycle.toml"}  # fmt: skip
+MAX_HARMONICS = 20
+MAX_EXPERIMENT_S = 600.0  # [s] per experiment (two are kept in memory with their runs)
 
 
 @dataclass(frozen=True)
@@ -74,9 +76,14 @@ class IdentifyOptions:
     validation: tuple[str, ...] = ("seed_path", "fast_cycle")
     tracking: bool = True
     max_iterations: int = 150
+    lenient: bool = False
+    ee_frame: str = "flange"
 
     def checked(self) -> IdentifyOptions:
-        """The options, each checked (InputError naming the option)."""
+        """The options, each checked (InputError naming the option), before any work: also
+        what the filters need (the estimation's cut-off below the Nyquist frequency) and
+        what the experiments cost (at most :data:`MAX_HARMONICS` harmonics, experiments of
+        at most :data:`MAX_EXPERIMENT_S`)."""
         p = as_scalar(self.payload, "payload")
         if not 0.0 <= p <= 1e3:
             raise InputError(f"payload must be in [0, 1000] kg, got {p:g}")
@@ -88,6 +95,29 @@ class IdentifyOptions:
         dt = as_scalar(self.dt, "dt", positive=True)
         if dt > 0.01:
             raise InputError(f"dt must be at most 0.01 s, got {dt:g}")
+        if self.counts is not None and self.counts > 2**40:
+            raise InputError(f"counts must be at most 2^40 per motor revolution, got {self.counts}")
+        h = as_int(self.harmonics, "harmonics", minimum=2)
+        if h > MAX_HARMONICS:
+            raise InputError(
+                f"harmonics = {h}: at most {MAX_HARMONICS} (the design's cost grows with the cube "
+                f"of the harmonics: {MAX_HARMONICS} take about a minute)"
+            )
+        f = as_scalar(self.base_frequency, "base frequency", positive=True)
+        periods = as_int(self.periods, "periods", minimum=1)
+        if periods / f > MAX_EXPERIMENT_S:
+            raise InputError(
+                f"{periods} periods of {1 / f:.4g} s make an experiment of {periods / f:.4g} s; "
+                f"at most {MAX_EXPERIMENT_S:g} s (fewer periods or a higher base frequency)"
+            )
+        fc = estimation.CUTOFF_FACTOR * h * f
+        if fc >= 0.5 / dt:
+            raise InputError(
+                f"{h} harmonics of {f:g} Hz reach {h * f:g} Hz: the estimation's filter at "
+                f"{estimation.CUTOFF_FACTOR:g} times that ({fc:g} Hz) must stay below the "
+                f"Nyquist frequency {0.5 / dt:g} Hz; use a base frequency below "
+                f"{0.5 / dt / (estimation.CUTOFF_FACTOR * h):.3g} Hz"
+            )
         for key in self.validation:
             if key not in VALIDATION_STUDIES:
                 raise InputError(
@@ -159,9 +189,19 @@ def _ct_gains(cfg) -> dict[str, float]:
 def identify(options: IdentifyOptions | None = None, out: Path | None = None,
              progress: bool = False) -> Identification:  # fmt: skip
     """Identify the arm (see the module docstring); ``out``: where ``identified.urdf`` is
-    written (a temporary folder if None)."""
+    written (if None, a temporary folder removed before returning: the result's
+    ``identified_urdf`` is then None)."""
     import tempfile
 
+    if out is not None:
+        return _identify(options, Path(out), progress)
+    with tempfile.TemporaryDirectory(prefix="scara-identify-") as tmp:
+        result = _identify(options, Path(tmp), progress)
+    result.identified_urdf = None
+    return result
+
+
+def _identify(options: IdentifyOptions | None, folder: Path, progress: bool) -> Identification:
     from scara.control.computed_torque import ComputedTorqueController
     from scara.simulation import simulate
 
@@ -169,7 +209,7 @@ def identify(options: IdentifyOptions | None = None, out: Path | None = None,
     timing: dict[str, float] = {}
     clock = time.perf_counter()
     stages = _Stages(6 + (o.payload > 0) + len(o.validation) + o.tracking, progress)
-    model = load_robot(o.urdf)
+    model = load_robot(o.urdf, ee_frame=o.ee_frame, strict=not o.lenient)
     coulomb = bool(np.any(model.coulomb_friction > 0)) if o.coulomb is None else bool(o.coulomb)
     basis = dyn.base_parameters(model)
     truth = validation.true_base(model, basis)
@@ -183,6 +223,16 @@ def identify(options: IdentifyOptions | None = None, out: Path | None = None,
             refs[key] = _reference(model, VALIDATION_STUDIES[key], o.dt)
         except NotScaraError:
             continue
+    fc_val = validation.VALIDATION_CUTOFF_FACTOR * o.harmonics * o.base_frequency
+    for key, (ref, _cfg) in refs.items():
+        need = estimation.log_needed(fc_val, o.dt)
+        if ref.t[-1] < need:
+            raise InputError(
+                f"{o.harmonics} harmonics of {o.base_frequency:g} Hz set the validation filter "
+                f"at {fc_val:.3g} Hz, which needs a log of {need:.3g} s; the path of "
+                f"{VALIDATION_STUDIES[key]} lasts {ref.t[-1]:.3g} s: use a base frequency of "
+                f"at least {o.base_frequency * need / ref.t[-1]:.3g} Hz"
+            )
     if "seed_path" in refs:
         r = refs["seed_path"][0]
         every = max(1, int(round(0.01 / o.dt)))  # 100 Hz, as fine as the design grid
@@ -208,7 +258,7 @@ def identify(options: IdentifyOptions | None = None, out: Path | None = None,
     stages("experiment")
     plant_p = None
     if o.payload > 0:
-        plant_p = load_robot(o.urdf, payload=o.payload)
+        plant_p = load_robot(o.urdf, payload=o.payload, ee_frame=o.ee_frame, strict=not o.lenient)
         logs["excitation_payload"], runs["excitation_payload"] = measurement.measure(
             plant_p, model, reference, mopts, name="excitation_payload", seed_offset=1
         )
@@ -228,8 +278,16 @@ def identify(options: IdentifyOptions | None = None, out: Path | None = None,
     # 4. consistency and the identified URDF
     checks = consistency.checks(model, basis, est.base, est.names, est.coulomb_friction)
     rec = consistency.reconstruct(model, basis, est.base)
-    folder = Path(out) if out is not None else Path(tempfile.mkdtemp(prefix="scara-identify-"))
     urdf_out = identified = None
+    if not rec.consistent:
+        import warnings
+
+        warnings.warn(
+            "no physically consistent parameter set reproduces the estimate (a poor "
+            "excitation or too much noise): no identified.urdf, and no tracking run with an "
+            "identified model",
+            stacklevel=2,
+        )
     if rec.consistent:  # else no full parameter set is physical: no URDF to write
         urdf_out = consistency.write_urdf(
             model,
@@ -239,7 +297,7 @@ def identify(options: IdentifyOptions | None = None, out: Path | None = None,
             header=" Identified by scara identify: the parameters closest to "
             f"{Path(model.urdf_path).name} that reproduce the identified base parameters ",
         )
-        identified = load_robot(urdf_out)
+        identified = load_robot(urdf_out, ee_frame=o.ee_frame, strict=not o.lenient)
     stages("consistency")
 
     # 5. validation
@@ -263,10 +321,9 @@ def identify(options: IdentifyOptions | None = None, out: Path | None = None,
         tracking = {}
         models = [("nominal", model), ("true", plant_p)]
         if identified is not None and payload is not None:
-            loaded = load_robot(urdf_out, payload=max(float(payload["estimate"]), 0.0))
+            loaded = load_robot(urdf_out, payload=max(float(payload["estimate"]), 0.0),
+                                ee_frame=o.ee_frame, strict=not o.lenient)  # fmt: skip
             models.insert(1, ("identified", loaded))
-        else:
-            tracking["identified"] = None  # no consistent parameter set: no model to run
         for label, ctrl_model in models:
             name = f"tracking_{label}"
             run = simulate(plant_p, ComputedTorqueController(ctrl_model, **gains), ref, dt=o.dt,

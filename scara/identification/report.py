@@ -706,8 +706,14 @@ def _consistency_section(result) -> list[str]:
             ["check", "base parameter", "estimate", "estimate / std", "holds"], rows, numeric_from=2
         ),  # fmt: skip
         "",
-        f"{verdict}: the parameters closest to the nominal URDF's, written as "
-        f"[identified.urdf](identified.urdf). Largest relative base residual "
+        (
+            f"{verdict}: the parameters closest to the nominal URDF's, written as "
+            "[identified.urdf](identified.urdf)."
+            if r["consistent"]
+            else f"{verdict} (the closest found is not physical: no identified.urdf is written, "
+            "and the tracking comparison has no identified model)."
+        )
+        + " Largest relative base residual "
         f"{number(r['base_residual'])}; smallest eigenvalue of each link's pseudo-inertia "
         f"{eig}; optimiser: {r['message']}.",
         "",

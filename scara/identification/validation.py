@@ -19,6 +19,7 @@ from scara.robot import Robot, payload_inertia
 VALIDATION_CUTOFF_FACTOR = 10.0  # validation filter's cut-off / the excitation's bandwidth
 MOVES = 0.01  # a joint moves when its peak speed exceeds this fraction of its limit
 PAYLOAD_ITERATIONS = 5  # of the point mass's second moments (fixed point)
+PAYLOAD_RESOLVED = 5.0  # a payload's offset is given when its mass exceeds this many std
 
 
 def identify_payload(robot: Robot, arm: Estimate, loaded: Estimate) -> dict[str, object]:
@@ -34,7 +35,8 @@ def identify_payload(robot: Robot, arm: Estimate, loaded: Estimate) -> dict[str,
 
     Returns:
         ``{"estimate": kg, "std": kg, "com_offset_m": [x, y, z] or None per axis (None:
-        unobservable), "observable": [...]}``, the offset from the end-effector frame.
+        unobservable, or a mass within :data:`PAYLOAD_RESOLVED` std of 0), "observable":
+        [...]}``, the offset from the end-effector frame.
     """
     P = projection(arm.basis)
     jid, unit = payload_inertia(robot.model, robot.ee_frame_id, 1.0)
@@ -61,10 +63,14 @@ def identify_payload(robot: Robot, arm: Estimate, loaded: Estimate) -> dict[str,
         x = np.linalg.solve(N, A_m.T @ Ci @ d)
         m = x[0]
         r = r_frame.copy()
+        if abs(m) <= PAYLOAD_RESOLVED * math.sqrt(max(np.linalg.inv(N)[0, 0], 0.0)):
+            break  # the mass is noise: no offset to follow
         for i, k in enumerate(keep[1:]):
-            r[k - 1] = x[i + 1] / m if m != 0 else 0.0
+            r[k - 1] = x[i + 1] / m
     cov = np.linalg.inv(N)
-    offset = [float(r[k] - r_frame[k]) if observable[k] else None for k in range(3)]
+    # the offset is m r / m: meaningless where the mass is lost in its noise
+    resolved = abs(x[0]) > PAYLOAD_RESOLVED * math.sqrt(max(cov[0, 0], 0.0))
+    offset = [float(r[k] - r_frame[k]) if observable[k] and resolved else None for k in range(3)]
     return {
         "estimate": float(x[0]),
         "std": float(math.sqrt(max(cov[0, 0], 0.0))),
