@@ -5,12 +5,20 @@ keeps a tree of the last command per path and pours it, with the viewer's ``main
 into one HTML page. :class:`RecordingWindow` takes the same commands as meshcat's
 ``ViewerWindow`` (``send(command)``), keeps the same tree (``meshcat.servers.tree``) with the
 server's rules, and writes the same page, so a ``meshcat.Visualizer(window=RecordingWindow())``
-is used unchanged. ``tests/test_replay.py`` compares its page with the server's.
+is used unchanged. ``tests/test_replay_servers.py`` compares its page with the server's.
+
+:func:`add_overlay` then writes the run's name, its clock and a legend over the view: a
+``<div>`` whose time the page updates from the animation player's own clock
+(``viewer.animator.time``, the playback time the scrubber shows), so it follows play, pause
+and scrubbing.
 """
 
 from __future__ import annotations
 
 import base64
+import html
+import json
+from collections.abc import Mapping
 from pathlib import Path
 
 import meshcat
@@ -99,3 +107,70 @@ class RecordingWindow:
             blobs += [node.animation] if node.animation is not None else []
         commands = "".join(COMMAND.format(base64.b64encode(b).decode("utf-8")) for b in blobs)
         return PAGE.format(mainminjs=MAIN_MIN_JS.read_text(encoding="utf-8"), commands=commands)
+
+
+OVERLAY = """<div id="scara-overlay" style="position: absolute; left: 12px; top: 12px;
+     padding: 8px 12px; border-radius: 6px; background: rgba(0, 0, 0, 0.55); color: #fff;
+     font: 14px/1.45 system-ui, sans-serif; pointer-events: none; z-index: 10;">
+  <div id="scara-title" style="font-weight: 600; font-size: 16px;">{title}</div>
+  <div id="scara-run-name" style="font-size: 13px;">{name}</div>
+  <div id="scara-time" style="font-variant-numeric: tabular-nums;">{clock}</div>
+  <div style="font-size: 12px; opacity: 0.9;">{legend}</div>
+</div>
+<script>
+(function () {{
+  var clock = {clock_json};  // the run's time at the first and the last frame [s]
+  var el = document.getElementById("scara-time");
+  function text(t) {{
+    return "t = " + t.toFixed(2) + " s of " + clock.t_end.toFixed(2) + " s" + clock.speed;
+  }}
+  function tick() {{
+    var played = Math.min(1, Math.max(0, viewer.animator.time * clock.fps / (clock.frames - 1)));
+    el.textContent = text(clock.t_start + played * (clock.t_end - clock.t_start));
+    requestAnimationFrame(tick);
+  }}
+  tick();
+}})();
+</script>
+"""
+SWATCH = '<span style="color: #{color:06x};">&#9632;</span> {label}'
+
+
+def add_overlay(
+    page: str,
+    name: str,
+    title: str,
+    t_start: float,
+    t_end: float,
+    frames: int,
+    fps: int,
+    speed: float = 1.0,
+    legend: Mapping[str, int] | None = None,
+) -> str:
+    """``page`` with the run's ``title`` and ``name``, its clock and a ``legend`` over the view.
+
+    The clock reads ``t = T s of t_end s``: frame ``f`` of ``frames`` (played at ``fps``)
+    shows the run at ``t_start + f / (frames - 1) (t_end - t_start)`` [s]; `` (x speed)`` is
+    added when the replay is not at speed 1. ``legend``: label -> colour 0xRRGGBB. The
+    page's title becomes ``name``.
+    """
+    clock = {
+        "t_start": float(t_start),
+        "t_end": float(t_end),
+        "frames": max(2, int(frames)),
+        "fps": int(fps),
+        "speed": "" if speed == 1 else f" (\u00d7{speed:g})",
+    }
+    first = f"t = {t_start:.2f} s of {t_end:.2f} s{clock['speed']}"  # before the script runs
+    overlay = OVERLAY.format(
+        title=html.escape(title),
+        name=html.escape(f"run {name}"),
+        clock=html.escape(first),
+        legend=" &nbsp; ".join(
+            SWATCH.format(color=c, label=html.escape(k)) for k, c in (legend or {}).items()
+        ),
+        clock_json=json.dumps(clock).replace("</", "<\\/"),
+    )
+    titled = page.replace("<title>MeshCat</title>", f"<title>{html.escape(name)}</title>", 1)
+    at = titled.rindex("</body>")
+    return titled[:at] + overlay + titled[at:]

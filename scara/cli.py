@@ -9,6 +9,7 @@ study's workers are stopped and its temporary folder removed first).
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import re
 import signal
@@ -22,6 +23,18 @@ from scara import __version__
 from scara.errors import ScaraError
 
 EXIT_ERROR, EXIT_INTERNAL = 2, 3
+log = logging.getLogger("scara")
+
+
+def _setup_logging(args: argparse.Namespace) -> None:
+    """Messages as ``scara: ...`` on stderr: INFO by default, DEBUG with -v, WARNING with -q."""
+    verbose, quiet = getattr(args, "verbose", False), getattr(args, "quiet", False)
+    level = logging.DEBUG if verbose else logging.WARNING if quiet else logging.INFO
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("scara: %(message)s"))
+    log.handlers[:] = [handler]
+    log.setLevel(level)
+    log.propagate = False
 
 
 def _info(args: argparse.Namespace) -> int:
@@ -35,18 +48,40 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _output(args: argparse.Namespace, kind: str) -> tuple[str, bool]:
+    """(--out, overwrite): a folder the user names is replaced only with --overwrite; the
+    default folder is replaced when it holds a previous result of the same command (so
+    that the quick start can be run again), and refused otherwise."""
+    if args.out is not None:
+        return args.out, args.overwrite
+    from pathlib import Path
+
+    from scara.outdir import read_marker
+
+    out = DEFAULT_OUT[kind]
+    marker = read_marker(Path(out))
+    previous = marker is not None and marker.get("kind") == kind
+    if previous and not args.overwrite:
+        log.info("replacing the previous %s in %s (the default folder)", kind, out)
+    return out, args.overwrite or previous
+
+
 def _study(args: argparse.Namespace) -> int:
     from scara.study import run_study
 
+    out, overwrite = _output(args, "study")
+    log.debug("study: scenario %s, urdf %s, out %s, jobs %s", args.scenario or "the seed study",
+              args.urdf or "the study file's", out, args.jobs or "all cores")  # fmt: skip
     run_study(
         scenario=args.scenario,
-        out=args.out,
+        out=out,
         figures=not args.no_figures,
-        overwrite=args.overwrite,
+        overwrite=overwrite,
         progress=not args.quiet,
         jobs=args.jobs,
         urdf=args.urdf,
     )
+    print(f"report: {out}/report.html" if not args.no_figures else f"summary: {out}/summary.json")
     return 0
 
 
@@ -56,30 +91,32 @@ def _campaign(args: argparse.Namespace) -> int:
     cfg = load_campaign(args.config, samples=args.samples, seed=args.seed)
     run_campaign(cfg, args.out, workers=args.workers, scheduler=args.scheduler,
                  overwrite=args.overwrite, progress=not args.quiet)  # fmt: skip
-    if not args.quiet:
-        print(f"campaign written to {args.out} (report: {args.out}/report.html)", file=sys.stderr)
+    print(f"report: {args.out}/report.html")
     return 0
 
 
 def _identify(args: argparse.Namespace) -> int:
     from scara.identification.pipeline import IdentifyOptions, run_identify
 
+    out, overwrite = _output(args, "identify")
     opts = IdentifyOptions(urdf=args.urdf, payload=args.payload, noise_scale=args.noise_scale,
                            counts=args.counts or None, seed=args.seed, harmonics=args.harmonics,
-                           base_frequency=args.base_frequency, periods=args.periods)  # fmt: skip
-    result = run_identify(opts, args.out, overwrite=args.overwrite, progress=not args.quiet,
+                           base_frequency=args.base_frequency, periods=args.periods,
+                           lenient=args.lenient, ee_frame=args.ee_frame)  # fmt: skip
+    log.debug("identify: %s, out %s", opts, out)
+    result = run_identify(opts, out, overwrite=overwrite, progress=not args.quiet,
                           figures=not args.no_figures)  # fmt: skip
-    if not args.quiet:
-        s = result.summary
-        c = s["condition_number"]
-        seed = "" if c["seed_path"] is None else f"seed path {c['seed_path']:.4g}, "
-        line = f"condition number: {seed}start {c['initial']:.4g}, optimised {c['optimised']:.4g}"
-        if s["payload_kg"]:
-            p = s["payload_kg"]
-            line += f"; payload {p['estimate']:.4g} +- {p['std']:.2g} kg (true {p['true']:g})"
-        print(line, file=sys.stderr)
-        print(f"identification written to {args.out} ({s['timing']['total_s']:.0f} s)",
-              file=sys.stderr)  # fmt: skip
+    s = result.summary
+    c = s["condition_number"]
+    seed = "" if c["seed_path"] is None else f"seed path {c['seed_path']:.4g}, "
+    line = f"condition number: {seed}start {c['initial']:.4g}, optimised {c['optimised']:.4g}"
+    if s["payload_kg"]:
+        p = s["payload_kg"]
+        line += f"; payload {p['estimate']:.4g} +- {p['std']:.2g} kg (true {p['true']:g})"
+    log.info(line)
+    log.info("identification written to %s in %.0f s", out, s["timing"]["total_s"])
+    print(f"report: {out}/report.html" if not args.no_figures
+          else f"summary: {out}/identification.json")  # fmt: skip
     return 0
 
 
@@ -142,6 +179,17 @@ def _positive(text: str) -> float:
     return v
 
 
+def _whole(text: str) -> int:
+    """A whole number >= 1 (harmonics, periods)."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {n}")
+    return n
+
+
 def _counts(text: str) -> int:
     try:
         n = int(text)
@@ -152,12 +200,85 @@ def _counts(text: str) -> int:
     return n
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="scara", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
+DEFAULT_OUT = {"study": "results/seed-study", "campaign": "results/campaign",
+               "identify": "results/identify"}  # fmt: skip
 
-    p = sub.add_parser("info", help="print joints, limits, masses, motor data and the DH table")
+EXAMPLES = {
+    "info": """examples:
+  scara info
+  scara info --urdf robots/scara/scara_coulomb.urdf --payload 3
+  scara info --urdf ur5_robot.urdf --ee-frame tool0 --lenient""",
+    "study": """examples:
+  scara study                                       # the seed study into results/seed-study
+  scara study --scenario scenarios/fast_cycle.toml --out results/fast-cycle
+  scara study --urdf my_arm.urdf --out results/my-arm --jobs 1 --no-figures
+
+Without --out, results/seed-study is replaced when it holds a previous study (and only
+then); an --out you name needs --overwrite to replace a previous result.""",
+    "campaign": """examples:
+  scara campaign scenarios/campaign.toml
+  scara campaign scenarios/campaign.toml --samples 20 --workers 2 --out results/camp20
+  scara campaign scenarios/campaign.toml --scheduler tcp://10.0.0.5:8786 --out /shared/camp""",
+    "identify": """examples:
+  scara identify                                    # into results/identify
+  scara identify --noise-scale 0 --counts 0 --out results/id-clean
+  scara identify --urdf robots/scara/scara_coulomb.urdf --payload 5 --out results/id-coulomb
+
+Without --out, results/identify is replaced when it holds a previous identification.""",
+    "replay": """examples:
+  scara replay results/seed-study/control/adaptive.npz
+  scara replay results/seed-study/control/adaptive.npz --html adaptive.html
+  scara replay results/identify/runs/excitation.npz --speed 4 --no-ghost""",
+}
+
+
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Examples kept as written; each option's default shown unless its help says it."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        d = action.default
+        if (
+            "default" in text
+            or d is None
+            or d is False
+            or d is argparse.SUPPRESS
+            or action.nargs == 0
+            or not action.option_strings
+        ):
+            return text
+        return f"{text} (default: %(default)s)"
+
+
+def _common() -> argparse.ArgumentParser:
+    """-v/--verbose and -q/--quiet, shared by every command."""
+    common = argparse.ArgumentParser(add_help=False)
+    group = common.add_argument_group("messages")
+    group.add_argument("-v", "--verbose", action="store_true",
+                       help="diagnostic messages too (logging level DEBUG)")  # fmt: skip
+    group.add_argument("-q", "--quiet", action="store_true",
+                       help="no progress display and no messages but errors and warnings")  # fmt: skip
+    return common
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="scara",
+        description="Analysis and control of a 4-DOF SCARA arm: the study, Monte-Carlo "
+        "campaigns, identification and Meshcat replays.",
+        epilog="Run 'scara COMMAND --help' for a command's options and examples.",
+        formatter_class=_Formatter,
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    common = [_common()]
+
+    def command(name: str, help: str) -> argparse.ArgumentParser:
+        return sub.add_parser(name, help=help, description=help[0].upper() + help[1:] + ".",
+                              epilog=EXAMPLES[name], formatter_class=_Formatter,
+                              parents=common)  # fmt: skip
+
+    p = command("info", "print joints, limits, masses, motor data and the DH table")
     p.add_argument("--urdf", default=None, help="URDF file (default: the reference SCARA)")
     p.add_argument("--payload", type=float, default=0.0, help="point mass at the flange [kg]")
     p.add_argument("--ee-frame", default="flange", help="end-effector frame name")
@@ -166,7 +287,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=_info)
 
-    p = sub.add_parser("study", help="run the whole seed study and write its report")
+    p = command("study", "run the whole seed study and write its report")
     p.add_argument("--scenario", default=None, help="study scenario TOML (default: the seed study)")
     p.add_argument(
         "--urdf",
@@ -175,9 +296,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--out",
-        default="results/seed-study",
-        help="output folder: new, empty, or a previous result (never the current folder, a "
-        "parent of it, or the home folder)",
+        default=None,
+        help=f"output folder (default: {DEFAULT_OUT['study']}): new, empty, or a previous "
+        "result (never the current folder, a parent of it, or the home folder)",
     )
     p.add_argument("--no-figures", action="store_true", help="skip figures, replays and report")
     p.add_argument(
@@ -185,49 +306,51 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="replace a previous result (a folder marked .scara-output) atomically",
     )
-    p.add_argument("--quiet", action="store_true", help="no progress display")
     p.add_argument(
         "--jobs", type=_jobs, default=None, help="worker processes (default and most: all cores)"
     )
     p.set_defaults(func=_study)
 
-    p = sub.add_parser("campaign", help="Monte-Carlo runs of a study on sampled plants, on Dask")
+    p = command("campaign", "Monte-Carlo runs of a study on sampled plants, on Dask")
     p.add_argument("config", help="campaign TOML ([campaign] study, samples, seed; [uncertainty])")
-    p.add_argument("--out", default="results/campaign", help="output folder")
+    p.add_argument("--out", default=DEFAULT_OUT["campaign"], help="output folder")
     p.add_argument("--samples", type=_jobs, default=None, help="samples (default: the file's)")
     p.add_argument("--seed", type=int, default=None, help="seed (default: the file's)")
     p.add_argument("--workers", type=_jobs, default=None,
                    help="local worker processes (default: one per usable core)")  # fmt: skip
-    p.add_argument("--scheduler", default=None, help="an existing Dask scheduler, tcp://HOST:PORT")
+    p.add_argument("--scheduler", default=None,
+                   help="an existing Dask scheduler, tcp://HOST:PORT (default: a local cluster)")  # fmt: skip
     p.add_argument("--overwrite", action="store_true",
                    help="start afresh: drop an interrupted campaign's rows, replace a complete "
                    "one (without it an interrupted campaign resumes)")  # fmt: skip
-    p.add_argument("--quiet", action="store_true", help="no messages")
     p.set_defaults(func=_campaign)
 
-    p = sub.add_parser("identify", help="identify the dynamic parameters from simulated "
-                       "experiments: excitation, estimation, validation")  # fmt: skip
+    p = command("identify", "identify the dynamic parameters from simulated experiments: "
+                "excitation, estimation, validation")  # fmt: skip
     p.add_argument("--urdf", default=None, help="the arm (default: the reference SCARA)")
     p.add_argument("--payload", type=_non_negative, default=3.0,
-                   help="[kg] unknown payload of the second experiment (0: none; default 3)")
+                   help="unknown payload of the second experiment [kg] (0: none)")  # fmt: skip
     p.add_argument("--noise-scale", type=_non_negative, default=1.0,
-                   help="times the default sensor and current noise (0: none; default 1)")
+                   help="times the default sensor and current noise (0: none)")  # fmt: skip
     p.add_argument("--counts", type=_counts, default=4096,
-                   help="encoder counts per motor revolution (0: no quantisation; default 4096)")
-    p.add_argument("--seed", type=_counts, default=0, help="seed of the noise (default 0)")
-    p.add_argument("--harmonics", type=_jobs, default=5,
-                   help="harmonics of the Fourier excitation (default 5)")
+                   help="encoder counts per motor revolution (0: no quantisation)")  # fmt: skip
+    p.add_argument("--seed", type=_counts, default=0, help="seed of the noise")
+    p.add_argument("--harmonics", type=_whole, default=5,
+                   help="harmonics of the Fourier excitation (2 to 20)")  # fmt: skip
     p.add_argument("--base-frequency", type=_positive, default=0.1,
-                   help="[Hz] of the excitation (its period is 1 / f; default 0.1)")
-    p.add_argument("--periods", type=_jobs, default=2,
-                   help="periods of the excitation in each experiment (default 2)")
-    p.add_argument("--out", default="results/identify", help="output folder")
+                   help="base frequency of the excitation [Hz] (its period is 1 / f)")  # fmt: skip
+    p.add_argument("--periods", type=_whole, default=2,
+                   help="periods of the excitation in each experiment")  # fmt: skip
+    p.add_argument("--ee-frame", default="flange", help="end-effector frame name")
+    p.add_argument("--lenient", action="store_true",
+                   help="accept robots without motor data (other arms)")  # fmt: skip
+    p.add_argument("--out", default=None,
+                   help=f"output folder (default: {DEFAULT_OUT['identify']})")  # fmt: skip
     p.add_argument("--overwrite", action="store_true", help="replace a previous result")
     p.add_argument("--no-figures", action="store_true", help="skip figures and report")
-    p.add_argument("--quiet", action="store_true", help="no progress display or summary")
     p.set_defaults(func=_identify)
 
-    p = sub.add_parser("replay", help="replay a saved run in Meshcat (live or standalone HTML)")
+    p = command("replay", "replay a saved run in Meshcat (live or standalone HTML)")
     p.add_argument("run", help="a run file (.npz) written by the study")
     p.add_argument("--html", default=None, help="write a standalone HTML file instead of serving")
     p.add_argument("--speed", type=float, default=1.0, help="playback speed factor")
@@ -236,7 +359,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--host",
         default="127.0.0.1",
-        help="address the live viewer listens on (default 127.0.0.1; others warn)",
+        help="address the live viewer listens on (others warn)",
     )
     p.set_defaults(func=_replay)
     return parser
@@ -303,6 +426,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
     except SystemExit as exc:  # --help, or a usage error already printed on one line
         return exc.code if isinstance(exc.code, int) else EXIT_ERROR
+    _setup_logging(args)
     debug = os.environ.get("SCARA_DEBUG", "") not in ("", "0")
     # batch commands hold warnings back: an error is then the only line on stderr
     shown = _Warnings(hold=args.command != "replay")

@@ -21,6 +21,8 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from scara import plots
+
 #: (key, header, unit, how to get it from a run's metrics, rank: "min" or None)
 COLUMNS: tuple[tuple[str, str, str, Any, str | None], ...] = (
     ("rms_position_error_m", "RMS position error", "m", None, "min"),
@@ -36,8 +38,6 @@ COLUMNS: tuple[tuple[str, str, str, Any, str | None], ...] = (
      lambda m: sum(m["torque_variation_per_s"]), "min"),
     ("outside_boundary_layer_fraction", "outside boundary layer", "-", None, None),
 )  # fmt: skip
-#: Okabe and Ito's colour-blind-safe palette, one colour per run in the order of the study.
-PALETTE = ("#000000", "#E69F00", "#56B4E9", "#009E73", "#F0E442", "#0072B2", "#D55E00", "#CC79A7")
 
 
 def rows(control: dict[str, dict]) -> dict[str, dict[str, float | None]]:
@@ -85,50 +85,72 @@ def markdown(control: dict[str, dict]) -> list[str]:
 
 
 def colours(names: list[str]) -> dict[str, str]:
-    """One colour per run, in the order given (the palette repeats beyond eight runs)."""
-    return {n: PALETTE[i % len(PALETTE)] for i, n in enumerate(names)}
+    """One colour per run (:func:`scara.plots.run_colours`: its place in the study)."""
+    return plots.run_colours(names)
 
 
+@plots.styled
 def error_figure(runs: dict, title: str = "Position error of every controller") -> Figure:
-    """The position error of every run against time on one plot, legend outside the data;
-    the lower limit of the log axis from the data (the 1st percentile after 0.1 s)."""
-    fig = Figure(figsize=(11, 4.8), layout="constrained")
-    ax = fig.subplots()
-    col = colours(list(runs))
-    low = []
-    for name, run in runs.items():
-        e = np.linalg.norm(run.error()[:, :3], axis=1)
-        ax.semilogy(run.t, np.maximum(e, 1e-15), color=col[name], lw=1.3, label=name)
-        late = e[run.t >= min(0.1, run.t[-1] / 2)]
-        if late.size and np.any(late > 0):
-            low.append(np.percentile(late[late > 0], 1))
-    if low:
-        ax.set_ylim(bottom=0.5 * min(low))
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("|position error| [m]")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.set_title(title)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9, frameon=False)
+    """Small multiples: one panel per run, its position error against time in its colour over
+    the other runs' in grey, one log axis for all (its lower limit from the data,
+    :func:`scara.plots.log_lower_limit`); each panel titled with the run in words
+    (:func:`scara.plots.legend_labels`)."""
+    col, labels = colours(list(runs)), plots.legend_labels(runs)
+    curves = {n: (r.t, np.linalg.norm(r.error()[:, :3], axis=1)) for n, r in runs.items()}
+    ncols = 1 if len(runs) < 3 else 2
+    nrows = -(-len(runs) // ncols)
+    fig = Figure(figsize=(6.0 * ncols + 1.0, 1.75 * nrows + 1.0), layout="constrained")
+    axes = fig.subplots(nrows, ncols, sharex=True, sharey=True, squeeze=False)
+    for ax, name in zip(axes.ravel(), curves):
+        for other, (t, e) in curves.items():
+            mine = other == name
+            ax.semilogy(t, np.where(e > 0, e, np.nan), color=col[other] if mine else "0.82",
+                        lw=1.6 if mine else 0.8, zorder=3 if mine else 2)  # fmt: skip
+        ax.set_title(labels[name], loc="left", color=col[name])
+        ax.grid(True, which="major")
+    for ax in axes.ravel()[len(runs) :]:
+        ax.set_visible(False)
+    low = plots.log_lower_limit(curves.values())
+    high = max(float(np.max(e)) for _, e in curves.values())
+    if low is not None and high > low:
+        axes[0, 0].set_ylim(low, 2.0 * high)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("|position error| [m]")
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    fig.suptitle(f"{title} (grey: the other runs)")
     return fig
 
 
+@plots.styled
 def bar_figure(control: dict[str, dict]) -> Figure:
-    """The table's key columns as bars, one panel per column, runs in the study's colours."""
+    """The table's key columns as bars, one panel per column, runs in the study's colours
+    and named once, in words, in a legend (:func:`scara.plots.legend_labels` of each run's
+    controller and gains in ``control``)."""
     table = rows(control)
     keys = [c for c in COLUMNS[:8] if any(r[c[0]] is not None for r in table.values())]
     names = list(table)
     col = colours(names)
-    fig = Figure(figsize=(12, 6.5), layout="constrained")
+    labels = plots.legend_labels(control)
+    fig = Figure(figsize=(13, 6.8), layout="constrained")
     axes = fig.subplots(2, (len(keys) + 1) // 2, squeeze=False).ravel()
     for ax, (key, header, unit, _, _) in zip(axes, keys):
         values = [table[n][key] or 0.0 for n in names]
-        ax.bar(range(len(names)), values, color=[col[n] for n in names])
-        ax.set_title(f"{header} [{unit}]", fontsize=10)
-        ax.set_xticks(range(len(names)), names, rotation=60, ha="right", fontsize=8)
-        ax.grid(True, axis="y", alpha=0.3)
-        if min(values) > 0 and max(values) / min(values) > 50:
+        bars = ax.bar(range(len(names)), values, color=[col[n] for n in names])
+        for bar, n in zip(bars, names):
+            bar.set_label(labels[n])
+        ax.set_title(f"{header} [{unit}]".replace("^2", "²"))
+        ax.set_xticks([])
+        ax.grid(True, axis="y")
+        if max(values) == 0.0:
+            ax.set_yticks([])
+            ax.text(0.5, 0.5, "0 for every run", ha="center", va="center", color="0.35",
+                    transform=ax.transAxes)  # fmt: skip
+        elif min(values) > 0 and max(values) / min(values) > 50:
             ax.set_yscale("log")
     for ax in axes[len(keys) :]:
         ax.set_visible(False)
+    handles, texts = axes[0].get_legend_handles_labels()
+    fig.legend(handles, texts, loc="outside lower center", ncol=4)
     fig.suptitle("The controllers side by side (smaller is better)")
     return fig

@@ -166,11 +166,16 @@ def _num(x: Any) -> float | None:
 
 
 def _g(x: Any, digits: int = 4) -> str:
-    """A number to ``digits`` significant digits ("0" below 1e-12), or :data:`MISSING`."""
+    """A number to ``digits`` significant digits ("0" below 1e-12; where the digits would
+    take an exponent, 3 of them as :func:`scara.campaign.report.number` writes them:
+    ``2.09 × 10⁵``), or :data:`MISSING`."""
+    from scara.campaign.report import number
+
     x = _num(x)
     if x is None:
         return MISSING
-    return "0" if abs(x) < 1e-12 else f"{x:.{digits}g}"
+    text = "0" if abs(x) < 1e-12 else f"{x:.{digits}g}"
+    return number(x) if "e" in text else text
 
 
 def _sub(d: Any, *keys: str) -> dict:

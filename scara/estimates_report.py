@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from scara.campaign.report import number
+
 
 def metric_entries(m: dict, prefix: str) -> dict[tuple[str, str], dict[str, float]]:
     """The per-name entries of :meth:`EstimateStudy.metrics` with ``prefix`` (``pi_base``,
@@ -23,18 +25,32 @@ def metric_entries(m: dict, prefix: str) -> dict[tuple[str, str], dict[str, floa
     return out
 
 
+def _n(x: float, unit: str = "") -> str:
+    """A number for the report, 3 significant digits (:func:`scara.campaign.report.number`:
+    ``0.000259``, ``-2.13 × 10⁻⁸``), with its unit."""
+    return number(x) + (f" {unit}" if unit else "")
+
+
 def _q(x: float, unit: str = "") -> str:
-    """A number for the report, 4 significant digits, with its unit."""
-    return f"{x:.4g}" + (f" {unit}" if unit else "")
+    """A number for the report, 4 significant digits (3, as :func:`_n`, where that would take
+    an exponent), with its unit."""
+    text = f"{x:.4g}"
+    return (_n(x) if "e" in text else text) + (f" {unit}" if unit else "")
 
 
 def _s(x: float) -> str:
     """A time [s] for the report: three decimals below 10 s, else 3 significant digits."""
-    return f"{x:.3f}" if abs(x) < 10.0 else f"{x:.3g}"
+    return f"{x:.3f}" if abs(x) < 10.0 else _n(x)
 
 
 def _pct(x: float) -> str:
-    return f"{100.0 * x:.3g} %"
+    """A measured fraction in per cent, 3 significant digits."""
+    return f"{_n(100.0 * x)} %"
+
+
+def _rule_pct(x: float) -> str:
+    """A set fraction (a rule's threshold) in per cent, as it was set: ``10 %``."""
+    return f"{100.0 * x:g} %"
 
 
 def _join(items: list[str]) -> str:
@@ -65,7 +81,7 @@ def estimate_paragraph(m: dict, payload: float, who: str) -> tuple[list[str], st
     k = m["pi_base_path_identifiable"]
     ident = f"all {n_base} are" if k == n_base else f"{k} of the {n_base} are"
     cond = (
-        f", condition number {m['pi_path_condition']:.3g} with its columns scaled"
+        f", condition number {_n(m['pi_path_condition'])} with its columns scaled"
         if "pi_path_condition" in m
         else ""
     )
@@ -82,9 +98,9 @@ def estimate_paragraph(m: dict, payload: float, who: str) -> tuple[list[str], st
         f"sampled states: {ident} identifiable along the path. Estimate errors pi^ - pi "
         "(pi: the plant's true parameters), projected onto the base parameters:",
         "",
-        "| base parameter | true | initial error | final error | final / initial | "
-        "own time constant [s] | status |",
-        "|---|---|---|---|---|---|---|",
+        "| base parameter | true [row's unit] | initial error [row's unit] | final error "
+        "[row's unit] | final / initial [-] | own time constant [s] | status |",
+        "|---|--:|--:|--:|--:|--:|---|",
     ]
     for (name, unit), v in base.items():
         rel0 = (
@@ -93,7 +109,7 @@ def estimate_paragraph(m: dict, payload: float, who: str) -> tuple[list[str], st
             else ""
         )
         rel1 = f" ({_pct(v['final_relative_error'])})" if "final_relative_error" in v else ""
-        ratio = f"{abs(v['final_error'] / v['initial_error']):.3g}" if "converged" in v else "-"
+        ratio = _n(abs(v["final_error"] / v["initial_error"])) if "converged" in v else "-"
         tau = _s(v["tau_predicted_s"]) if "tau_predicted_s" in v else "not excited"
         if "converged" not in v:
             status = "started right"
@@ -103,15 +119,15 @@ def estimate_paragraph(m: dict, payload: float, who: str) -> tuple[list[str], st
             status += ", carries the payload"
         out.append(
             f"| {name} [{unit}] | {_q(v['true'])} | {_q(v['initial_error'])}{rel0} | "
-            f"{v['final_error']:.3g}{rel1} | {ratio} | {tau} | {status} |"
+            f"{_n(v['final_error'])}{rel1} | {ratio} | {tau} | {status} |"
         )
     out += [
         "",
         f"Rule: a base parameter that started wrong has converged when its final error is at "
-        f"most {_pct(frac)} of its initial error. The own time constant is that of its error "
+        f"most {_rule_pct(frac)} of its initial error. The own time constant is that of its error "
         "if it alone were wrong, averaged along the run (see `scara/control/adaptive.py`): at "
         f"these gains, {m['pi_base_fast']} of the {n_base} would meet the rule within the "
-        f"{m['pi_duration_s']:.3g} s run (time constant x ln 10 within the run).",
+        f"{m['pi_duration_s']:g} s run (time constant x ln 10 within the run).",
         "",
     ]
     # what started wrong and what converged
@@ -133,7 +149,7 @@ def estimate_paragraph(m: dict, payload: float, who: str) -> tuple[list[str], st
             )
             parts.append(
                 f"{name}: error {_q(v['initial_error'], unit)} at the start, "
-                f"{v['final_error']:.3g} {unit} at the end ({done}){meas}{pred}"
+                f"{_n(v['final_error'], unit)} at the end ({done}){meas}{pred}"
             )
         text = (
             f"{m['pi_base_started_wrong']} of the {n_base} started wrong, and "
@@ -170,7 +186,7 @@ def estimate_paragraph(m: dict, payload: float, who: str) -> tuple[list[str], st
             worst, name, unit, v = drift[0]
             text += (
                 f"; at the end the one furthest off, relative to its true value, is {name}: "
-                f"{v['final_error']:.3g} {unit} against {_q(v['true'], unit)} ({_pct(worst)})"
+                f"{_n(v['final_error'], unit)} against {_q(v['true'], unit)} ({_pct(worst)})"
             )
             if len(drift) > 1:
                 text += f", the next {drift[1][1]} ({_pct(drift[1][0])})"
@@ -178,12 +194,12 @@ def estimate_paragraph(m: dict, payload: float, who: str) -> tuple[list[str], st
                 if "final_relative_error" not in v]  # fmt: skip
         if zero:
             e, name, unit = max(zero)
-            text += f"; those whose true value is zero ended within {e:.3g} {unit} of it ({name})"
+            text += f"; those whose true value is zero ended within {_n(e, unit)} of it ({name})"
         text += "."
         if slow:
             text += (
-                f" Their own time constants along this path are {min(slow):.3g} s to "
-                f"{max(slow):.3g} s against the {m['pi_duration_s']:.3g} s run"
+                f" Their own time constants along this path are {_n(min(slow), 's')} to "
+                f"{_n(max(slow), 's')} against the {m['pi_duration_s']:g} s run"
                 + (
                     ": had they started wrong, they would not have converged within it."
                     if min(slow) * np.log(10.0) > m["pi_duration_s"]
@@ -205,7 +221,7 @@ def estimate_paragraph(m: dict, payload: float, who: str) -> tuple[list[str], st
     if ends:
         text += (
             f" Of the {n_par} parameters, {m['pi_shown']} are off their true value or their start "
-            f"by more than {_pct(shown_frac)} of their group's scale at some time: "
+            f"by more than {_rule_pct(shown_frac)} of their group's scale at some time: "
             + _join(ends)
             + "."
         )
@@ -220,7 +236,7 @@ def estimate_paragraph(m: dict, payload: float, who: str) -> tuple[list[str], st
     else:
         text += f" None of the {n_free} dependent coordinates moved that much."
     for (n, u), v in rest.items():
-        text += f" The others changed by at most {v['change']:.3g} {u} ({n})."
+        text += f" The others changed by at most {_n(v['change'], u)} ({n})."
     out += [text, ""]
     why = ""
     loaded_wrong = [(n, v) for (n, _), v in loaded if "converged" in v]

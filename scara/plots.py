@@ -1,86 +1,281 @@
-"""Figures (Matplotlib, object-oriented API: no pyplot state, no display needed)."""
+"""Figures (Matplotlib, object-oriented API: no pyplot state, no display needed).
+
+Every figure the package makes is drawn and saved in one style, the style sheet
+``scara/data/scara.mplstyle`` (:func:`styled`, :func:`save`), with one colour-blind-safe
+palette (:func:`palette`). A run keeps its colour in every figure: :func:`run_colours` colours
+it by its place in the study (:func:`run_order`), and :func:`legend_labels` names it in words
+and symbols (``Robust control, ε = 0.005``), never by its identifier. Log-scale error plots
+take their lower limit from the data (:func:`log_lower_limit`).
+"""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import contextlib
+import functools
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextvars import ContextVar
 from pathlib import Path
+from typing import Any, NamedTuple, TypeVar
 
+import matplotlib.style
 import numpy as np
 from matplotlib.figure import Figure
 
 from scara import kinematics as kin
+from scara.errors import ScaraError, SingularityError
 from scara.io import atomic_path
 from scara.robot import Robot
 
-AXIS_LABELS = ["x [m]", "y [m]", "z [m]", "phi [rad]"]
-COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown"]
+#: The style sheet, a data file of :mod:`scara.data`.
+STYLE_SHEET = "scara.mplstyle"
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+@functools.cache
+def style_params() -> dict[str, Any]:
+    """The style sheet's rcParams (read once)."""
+    from matplotlib import rc_params_from_file
+
+    from scara.data import path
+
+    params = rc_params_from_file(path(STYLE_SHEET), use_default_template=False)
+    return {str(k): v for k, v in params.items()}
+
+
+def styled(func: F) -> F:
+    """Decorate a figure function: it draws inside ``matplotlib.style.context`` of the style
+    sheet, so its figure has the package's look whatever the user's rcParams."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        with matplotlib.style.context(style_params()):
+            return func(*args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]
+
+
+def palette() -> list[str]:
+    """The package's one palette (the style sheet's colour cycle): Okabe and Ito's
+    colour-blind-safe colours without their yellow, then three of Paul Tol's; ten colours."""
+    return list(style_params()["axes.prop_cycle"].by_key()["color"])
+
+
+_ORDER: ContextVar[tuple[tuple[str, ...], ...]] = ContextVar("scara_run_order", default=())
+
+
+@contextlib.contextmanager
+def run_order(*groups: Sequence[str]) -> Iterator[None]:
+    """Within the block, a run of one of ``groups`` (the study's CLIK schemes, its controller
+    runs: each a sequence of names in the study's order) has the colour of its place in its
+    group in every figure (:func:`run_colours`)."""
+    token = _ORDER.set(tuple(tuple(g) for g in groups))
+    try:
+        yield
+    finally:
+        _ORDER.reset(token)
+
+
+def run_colours(names: Iterable[str], default_order: Sequence[str] = ()) -> dict[str, str]:
+    """Run name -> colour of :func:`palette`, by the run's place in the first group of
+    :func:`run_order` (else in ``default_order``) that holds every one of ``names``; when
+    none does, by the place in ``names``. The palette repeats after ten runs."""
+    names, colours = list(names), palette()
+    for group in (*_ORDER.get(), tuple(dict.fromkeys([*default_order, *names]))):
+        if set(names) <= set(group):
+            place = {n: i for i, n in enumerate(group)}
+            return {n: colours[place[n] % len(colours)] for n in names}
+    return {n: colours[i % len(colours)] for i, n in enumerate(names)}
+
+
+def clik_label(name: str) -> str:
+    """A CLIK scheme's name in words: ``second_order`` -> ``second order``,
+    ``pseudoinverse_joint_range`` -> ``pseudoinverse, joint range`` (a scheme's variant)."""
+    from scara.clik import SCHEMES
+
+    base = next((s for s in sorted(SCHEMES, key=len, reverse=True) if name.startswith(s)), "")
+    rest = name[len(base) :].strip("_")
+    words = [w.replace("_", " ") for w in (base, rest) if w]
+    return ", ".join(words) or name
+
+
+def _label_gains(gains: dict) -> dict[str, float]:
+    """A run's recorded gains as the study file spells them: lower-case keys, a list of equal
+    values as one number, other values (flags, mixed lists) left out."""
+    out: dict[str, float] = {}
+    for key, v in gains.items():
+        values = np.ravel(np.asarray(v, dtype=object))
+        numbers = all(isinstance(x, int | float) and not isinstance(x, bool) for x in values)
+        if values.size and numbers and len(set(values.tolist())) == 1:
+            out[key.lower()] = float(values[0])
+    return out
+
+
+def _get(run: Any, key: str) -> Any:
+    """A run's ``controller`` or ``gains``, from a run or from its metrics in summary.json."""
+    return run.get(key) if isinstance(run, dict) else getattr(run, key)
+
+
+def legend_labels(runs: dict) -> dict[str, str]:
+    """Key -> label in words and symbols for a figure's runs (runs, or their metrics in
+    ``summary["control"]``, with its controller and gains): the controller's title and,
+    where several runs share it, the gains in which they differ (``Robust control, ε =
+    0.005``; :func:`scara.study_config.run_labels`), a CLIK scheme's name in words
+    (:func:`clik_label`); a key the helper cannot label, with its underscores as spaces."""
+    if all(hasattr(r, "scheme") for r in runs.values()):
+        return {n: clik_label(n) for n in runs}
+    labels: dict[str, str] = {}
+    try:
+        from scara.study_config import RunSpec, run_labels
+
+        specs = tuple(
+            RunSpec(name=n, controller=_get(r, "controller"), gains=_label_gains(_get(r, "gains")))
+            for n, r in runs.items()
+        )
+        labels = dict(run_labels(specs))
+    except (ScaraError, ImportError, TypeError, ValueError, AttributeError):
+        pass
+    out = {}
+    for n in runs:
+        label = labels.get(n) or n.replace("_", " ")  # run_labels' last resort: " (name)"
+        out[n] = label.replace(f"({n})", f"({n.replace('_', ' ')})")
+    return out
+
+
+def log_lower_limit(
+    curves: Iterable[tuple[np.ndarray, np.ndarray]], skip: float = 0.1, floor: float = 1e-12
+) -> float | None:
+    """The lower limit of a log axis from the data: half the smallest, over the curves
+    ``(t, y)``, of the 1st percentile of each curve's positive values after its first
+    ``skip`` seconds (an error that starts at zero does not squeeze the plot), and at least
+    ``floor`` (an error below 1e-12 m or rad is round-off); None if no curve has a positive
+    value there."""
+    lows = []
+    for t, y in curves:
+        t, y = np.asarray(t, dtype=float), np.abs(np.asarray(y, dtype=float))
+        late = y[(t >= t[0] + min(skip, 0.5 * (t[-1] - t[0]))) & np.isfinite(y) & (y > 0)]
+        if late.size:
+            lows.append(np.percentile(late, 1))
+    return max(0.5 * float(min(lows)), floor) if lows else None
 
 
 def save(fig: Figure, path: Path) -> Path:
-    """Write ``fig`` as PNG atomically (a crash leaves no half-written file)."""
+    """Write ``fig`` as PNG atomically (a crash leaves no half-written file), in the style
+    sheet's resolution."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
+    with atomic_path(path) as tmp, matplotlib.style.context(style_params()):
+        fig.savefig(tmp, format="png")
     return path
 
 
-def _arm_xy(robot: Robot, q: np.ndarray) -> np.ndarray:
+# ---------------------------------------------------------------------------------------------
+# manipulability ellipses
+
+
+class EllipseScale(NamedTuple):
+    """How long an ellipse's semi-axis is drawn, per unit of it [m per (m/s per rad/s)]
+    for the velocity ellipse, [m per (N per N m)] for the force ellipse."""
+
+    velocity: float
+    force: float
+
+
+def _ellipses(robot: Robot, q: np.ndarray) -> list:
+    """The velocity and force ellipses at ``q`` (the force one None at a singularity)."""
+    try:
+        force = kin.force_ellipsoid(robot, q)
+    except SingularityError:
+        force = None
+    return [kin.velocity_ellipsoid(robot, q), force]
+
+
+def ellipse_scale(robot: Robot, qs: Iterable[np.ndarray], longest: float = 0.4) -> EllipseScale:
+    """One scale per kind over the configurations ``qs``: the longest semi-axis among them is
+    drawn ``longest`` metres long."""
+    big = np.zeros(2)
+    for q in qs:
+        for k, ell in enumerate(_ellipses(robot, np.asarray(q, dtype=float))):
+            if ell is not None:
+                big[k] = max(big[k], float(ell.semi_axes.max()))
+    v, f = (longest / b if b > 0 else 1.0 for b in big)
+    return EllipseScale(v, f)
+
+
+def arm_xy(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """(3, 2) the base, the elbow and the end effector in the base plane [m]."""
     geo = kin.geometry(robot)
     u1 = geo.signs[0] * q[0] + geo.offsets[0]
     elbow = geo.base_xy + geo.a1 * np.array([np.cos(u1), np.sin(u1)])
     return np.stack([geo.base_xy, elbow, kin.pose(robot, q)[:2]])
 
 
-def ellipsoid_figure(robot: Robot, q: np.ndarray, title: str = "") -> Figure:
-    """The arm seen from above with its velocity (left) and force (right) ellipses."""
-    fig = Figure(figsize=(10, 4.6), layout="constrained")
-    axes = fig.subplots(1, 2)
-    arm = _arm_xy(robot, q)
-    for ax, ell, color in zip(
-        axes,
-        (kin.velocity_ellipsoid(robot, q), kin.force_ellipsoid(robot, q)),
-        ("tab:blue", "tab:red"),
+@styled
+def ellipsoid_figure(
+    robot: Robot, q: np.ndarray, title: str = "", scale: EllipseScale | None = None
+) -> Figure:
+    """The arm seen from above with its velocity (left) and force (right) ellipses, drawn to
+    ``scale`` (default: this configuration's alone, :func:`ellipse_scale`); both panels'
+    axes fit the arm and the two ellipses."""
+    q = np.asarray(q, dtype=float)
+    scale = scale or ellipse_scale(robot, [q])
+    arm, ells = arm_xy(robot, q), _ellipses(robot, q)
+    colours = palette()[:2]
+    outlines = [None if e is None else e.outline(scale=s) for e, s in zip(ells, scale)]
+    pts = np.vstack([arm, *(o for o in outlines if o is not None)])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    pad = 0.08 * float(max(hi - lo)) + 0.02
+    aspect = (hi[1] - lo[1] + 2 * pad) / (hi[0] - lo[0] + 2 * pad)
+    fig = Figure(figsize=(10.5, float(np.clip(4.9 * aspect + 1.7, 3.8, 7.0))), layout="constrained")
+    units = ("m/s per rad/s", "N per N m")
+    for ax, kind, ell, pts_k, s, unit, color in zip(
+        fig.subplots(1, 2), ("velocity", "force"), ells, outlines, scale, units, colours
     ):
-        finite = np.isfinite(ell.semi_axes)
-        biggest = float(np.max(ell.semi_axes[finite])) if finite.any() else 1.0
-        scale = 0.35 / biggest  # draw the longest semi-axis 0.35 m long
-        ax.plot(arm[:, 0], arm[:, 1], "-o", color="0.3", lw=4, ms=8, label="arm")
-        if finite.all():
-            pts = ell.outline(scale=scale)
-            ax.fill(pts[:, 0], pts[:, 1], color=color, alpha=0.25)
-            ax.plot(
-                pts[:, 0], pts[:, 1], color=color, lw=2, label=f"{ell.kind} ellipse (x{scale:.3g})"
-            )
-        for k in range(2):
-            d = ell.directions[:, k] * min(ell.semi_axes[k], 1e3 * biggest) * scale
-            ax.plot(*np.stack([ell.center - d, ell.center + d]).T, "--", color=color, lw=1)
-        unit = "m/s per rad/s" if ell.kind == "velocity" else "N per N m"
-        ax.set_title(f"{ell.kind}: semi-axes {ell.semi_axes[0]:.3g}, {ell.semi_axes[1]:.3g} {unit}")
-        reach = kin.geometry(robot).a1 + kin.geometry(robot).a2
-        ax.set_xlim(-0.15 * reach, 1.45 * reach)
-        ax.set_ylim(-0.6 * reach, 0.6 * reach)
+        ax.plot(arm[:, 0], arm[:, 1], "-o", color="0.45", lw=3.5, ms=7, label="arm", zorder=1.5)
+        if ell is None:
+            ax.set_title(f"{kind}: unbounded (singular configuration)")
+        else:
+            ax.fill(pts_k[:, 0], pts_k[:, 1], color=color, alpha=0.2, lw=0)
+            ax.plot(*pts_k.T, color=color, lw=2, label=f"{kind} ellipse", gid=f"{kind}-ellipse")
+            for k in range(2):
+                d = ell.directions[:, k] * ell.semi_axes[k] * s
+                ax.plot(*np.stack([ell.center - d, ell.center + d]).T, "--", color=color, lw=1)
+            a, b = ell.semi_axes
+            ax.set_title(f"{kind}: semi-axes {a:.3g} and {b:.3g} {unit}")
+        ax.set_xlim(lo[0] - pad, hi[0] + pad)
+        ax.set_ylim(lo[1] - pad, hi[1] + pad)
         ax.set_aspect("equal")
-        ax.grid(True, alpha=0.3)
+        ax.grid(True)
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
-        ax.legend(loc="lower left", fontsize=8)
-    fig.suptitle(title or f"Manipulability ellipses, q = {np.round(q, 3).tolist()}")
+    handles = {str(h.get_label()): h for ax in fig.axes for h in ax.get_lines()}
+    shown = [h for k, h in handles.items() if not k.startswith("_")]
+    fig.legend(handles=shown, loc="outside lower center", ncol=len(shown))
+    note = (
+        f"drawn to scale: 1 m/s per rad/s as {scale.velocity:.3g} m, "
+        f"1 N per N m as {scale.force:.3g} m"
+    )
+    head = title or f"Manipulability ellipses, q = {np.round(q, 3).tolist()}"
+    fig.suptitle(f"{head}\n{note}")
     return fig
 
 
 def save_ellipsoid_figures(robot: Robot, th2_deg: Sequence[float], out: Path) -> list[Path]:
-    """One figure per th2 value (th1 = 0, mid stroke, th4 = 0)."""
-    paths = []
+    """One figure per th2 value (th1 = 0, mid stroke, th4 = 0), all drawn to one scale
+    (:func:`ellipse_scale` over the configurations), which each title states."""
     mid = 0.5 * (robot.q_lower[2] + robot.q_upper[2])
-    for th2 in th2_deg:
-        q = np.array([0.0, np.radians(th2), mid, 0.0])
+    qs = [np.array([0.0, np.radians(th2), mid, 0.0]) for th2 in th2_deg]
+    scale = ellipse_scale(robot, qs)
+    every = ", ".join(f"{th2:g}" for th2 in th2_deg)
+    paths = []
+    for th2, q in zip(th2_deg, qs):
         w = kin.manipulability(robot, q)
-        fig = ellipsoid_figure(robot, q, f"th2 = {th2:g} deg: w = {w:.4f} m^2")
+        title = f"th2 = {th2:g} deg: w = {w:.4f} m²; one scale for th2 = {every} deg"
+        fig = ellipsoid_figure(robot, q, title, scale=scale)
         paths.append(save(fig, Path(out) / f"ellipsoids_th2_{th2:g}deg.png"))
     return paths
 
 
-def save_manipulability_figure(robot: Robot, out: Path) -> Path:
+@styled
+def manipulability_figure(robot: Robot) -> Figure:
     """w = sqrt(det(J_p J_p^T)) against th2 over its joint range."""
     th2 = np.linspace(robot.q_lower[1], robot.q_upper[1], 721)
     mid = 0.5 * (robot.q_lower[2] + robot.q_upper[2])
@@ -88,15 +283,25 @@ def save_manipulability_figure(robot: Robot, out: Path) -> Path:
     fig = Figure(figsize=(7, 3.8), layout="constrained")
     ax = fig.subplots()
     ax.plot(np.degrees(th2), w, lw=2)
-    ax.axvline(0.0, color="tab:red", ls="--", label="singularity th2 = 0")
+    ax.axvline(0.0, color=palette()[1], ls="--", label="singularity th2 = 0")
     ax.set_xlabel("th2 [deg]")
-    ax.set_ylabel("w [m^2]")
+    ax.set_ylabel("w [m²]")
     ax.set_title("Manipulability of the planar arm (th1 has no effect)")
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    return save(fig, Path(out) / "manipulability_vs_th2.png")
+    ax.grid(True)
+    ax.legend(loc="lower right")
+    return fig
 
 
+def save_manipulability_figure(robot: Robot, out: Path) -> Path:
+    """:func:`manipulability_figure` as ``manipulability_vs_th2.png`` in ``out``."""
+    return save(manipulability_figure(robot), Path(out) / "manipulability_vs_th2.png")
+
+
+# ---------------------------------------------------------------------------------------------
+# paths and time series
+
+
+@styled
 def time_series_figure(
     t: np.ndarray,
     series: dict[str, np.ndarray],
@@ -108,54 +313,93 @@ def time_series_figure(
     n_rows = len(ylabels)
     fig = Figure(figsize=(9, 1.9 * n_rows + 0.8), layout="constrained")
     axes = np.atleast_1d(fig.subplots(n_rows, 1, sharex=True))
-    for (name, values), color in zip(series.items(), COLORS * 4):
+    for (name, values), color in zip(series.items(), palette() * 4):
         v = np.asarray(values).reshape(len(t), -1)
         for j, ax in enumerate(axes[: v.shape[1]]):
             y = np.abs(v[:, j]) if logy else v[:, j]
             (ax.semilogy if logy else ax.plot)(t, y, color=color, lw=1.2, label=name)
     for ax, label in zip(axes, ylabels):
         ax.set_ylabel(label)
-        ax.grid(True, alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize=8, ncol=min(3, len(series)))
+        ax.grid(True)
+    if len(series) > 1:
+        fig.legend(*axes[0].get_legend_handles_labels(), loc="outside right upper")
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(title)
     return fig
 
 
+class WaypointLabel(NamedTuple):
+    """A waypoint's label on the 3-D path: where, its text, whether a blend is among its
+    waypoints."""
+
+    position: np.ndarray
+    text: str
+    blended: bool
+
+
+def waypoint_labels(
+    waypoints: np.ndarray, blended: Iterable[int] = (), tol: float = 1e-3
+) -> list[WaypointLabel]:
+    """One label per place: waypoints (rows x, y, z, ...) within ``tol`` [m] of an earlier
+    one share its label, numbered from 1 (``"1, 24"``); ``blended``: 0-based indices."""
+    blended = set(blended)
+    groups: list[list[int]] = []
+    for k, w in enumerate(np.asarray(waypoints, dtype=float)[:, :3]):
+        home = next((g for g in groups if np.linalg.norm(waypoints[g[0]][:3] - w) <= tol), None)
+        if home is None:
+            groups.append([k])
+        else:
+            home.append(k)
+    return [
+        WaypointLabel(np.asarray(waypoints[g[0]][:3], dtype=float),
+                      ", ".join(str(k + 1) for k in g), any(k in blended for k in g))
+        for g in groups
+    ]  # fmt: skip
+
+
+@styled
 def trajectory_3d_figure(traj, dt: float = 0.01) -> Figure:
-    """The path in 3-D with numbered waypoints (blended ones marked)."""
+    """The path in 3-D with numbered waypoints (coinciding ones share a label; blended ones
+    in the second colour)."""
     t = np.arange(0.0, traj.duration + dt / 2, dt)
     x = traj.sample(t).x
+    blue, red = palette()[:2]
     fig = Figure(figsize=(8, 7), layout="constrained")
     ax = fig.add_subplot(projection="3d")
-    ax.plot(x[:, 0], x[:, 1], x[:, 2], color="tab:blue", lw=1.8, label="path")
+    ax.plot(x[:, 0], x[:, 1], x[:, 2], color=blue, lw=1.8, label="path")
     wps = traj.waypoints
     ax.scatter(wps[:, 0], wps[:, 1], wps[:, 2], color="k", s=14)
-    for k, w in enumerate(wps):
-        color = "tab:red" if k in traj.blended else "k"
-        ax.text(w[0], w[1], w[2] + 0.01, str(k + 1), fontsize=8, color=color)
+    for label in waypoint_labels(wps, traj.blended):
+        p = label.position
+        ax.text(
+            p[0], p[1], p[2] + 0.01, label.text, fontsize=8, color=red if label.blended else "k"
+        )
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
-    ax.set_title(f"{traj.name}: {len(wps)} waypoints, {traj.duration:g} s (red: via-point blends)")
+    ax.set_title(
+        f"{traj.name}: {len(wps)} waypoints, {traj.duration:g} s\n"
+        "(in colour: via-point blends; waypoints at one place share a label)"
+    )
     return fig
 
 
+@styled
 def trajectory_time_figure(traj, dt: float = 0.01) -> Figure:
     """Position, velocity and acceleration against time, one column per quantity."""
     t = np.arange(0.0, traj.duration + dt / 2, dt)
     s = traj.sample(t)
     fig = Figure(figsize=(13, 8), layout="constrained")
     axes = fig.subplots(4, 3, sharex=True)
-    units = [("m", "m/s", "m/s^2")] * 3 + [("rad", "rad/s", "rad/s^2")]
+    units = [("m", "m/s", "m/s²")] * 3 + [("rad", "rad/s", "rad/s²")]
     for row, name in enumerate(["x", "y", "z", "phi"]):
         for col, (values, kind) in enumerate(zip((s.x, s.xdot, s.xddot), ("", "dot ", "ddot "))):
             ax = axes[row, col]
-            ax.plot(t, values[:, row], color=COLORS[row], lw=1.1)
+            ax.plot(t, values[:, row], color=palette()[row], lw=1.1)
             for tk in traj.knot_times:
                 ax.axvline(tk, color="0.85", lw=0.6, zorder=0)
             ax.set_ylabel(f"{name} {kind}[{units[row][col]}]")
-            ax.grid(True, alpha=0.3)
+            ax.grid(True, axis="y")
     for col, title in enumerate(("position", "velocity", "acceleration")):
         axes[0, col].set_title(title)
         axes[-1, col].set_xlabel("t [s]")
@@ -163,43 +407,80 @@ def trajectory_time_figure(traj, dt: float = 0.01) -> Figure:
     return fig
 
 
-def _error_figure(curves: dict, title: str) -> Figure:
-    """Position error norm and |phi error| of several runs (log scale); curves: name ->
-    (t, position error (N,), phi error (N,))."""
-    fig = Figure(figsize=(10, 6), layout="constrained")
+# ---------------------------------------------------------------------------------------------
+# runs: errors, torques, accelerations
+
+
+def _width_over(y: np.ndarray, drawn: list[tuple[np.ndarray, float]], lw: float = 1.6) -> float:
+    """The line width of curve ``y``: ``lw``, or, when it coincides (within 2 % over 90 % of
+    its points) with a curve drawn before, a third of that one's, so that it shows on top."""
+    same = []
+    for other, width in drawn:
+        if other.shape == y.shape:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                close = np.abs(other - y) <= 0.02 * np.maximum(np.abs(y), np.abs(other))
+            if close.mean() >= 0.9:
+                same.append(width)
+    return min(same) / 3.0 if same else lw
+
+
+@styled
+def _error_figure(curves: dict, title: str, labels: dict, colours: dict) -> Figure:
+    """Position error norm and |phi error| of several runs (log scale, the lower limit from
+    the data); curves: name -> (t, position error (N,), phi error (N,))."""
+    fig = Figure(figsize=(10.5, 6), layout="constrained")
     ax_p, ax_o = fig.subplots(2, 1, sharex=True)
-    for (name, (t, ep, ephi)), color in zip(curves.items(), COLORS):
-        ax_p.semilogy(t, np.maximum(ep, 1e-12), color=color, lw=1.1, label=name)
-        ax_o.semilogy(t, np.maximum(np.abs(ephi), 1e-12), color=color, lw=1.1, label=name)
-    ax_p.set_ylabel("|position error| [m]")
-    ax_o.set_ylabel("|phi error| [rad]")
+    drawn: dict = {ax_p: [], ax_o: []}  # (curve, width) per axis, to spot coinciding curves
+    for name, (t, ep, ephi) in curves.items():
+        for ax, e in ((ax_p, ep), (ax_o, ephi)):
+            y = np.abs(np.asarray(e, dtype=float))
+            lw = _width_over(y, drawn[ax])
+            drawn[ax].append((y, lw))
+            ax.semilogy(t, np.where(y > 0, y, np.nan), color=colours[name], lw=lw,
+                        label=labels[name])  # fmt: skip
+    for ax, k, what in ((ax_p, 1, "|position error| [m]"), (ax_o, 2, "|phi error| [rad]")):
+        low = log_lower_limit((c[0], c[k]) for c in curves.values())
+        high = max(float(np.nanmax(np.abs(c[k]), initial=0.0)) for c in curves.values())
+        if low is not None and high > low:
+            ax.set_ylim(low, 2.0 * high)
+        ax.set_ylabel(what)
+        ax.grid(True, which="major")
+        ax.grid(True, which="minor", alpha=0.2)
     ax_o.set_xlabel("t [s]")
-    for ax in (ax_p, ax_o):
-        ax.grid(True, which="both", alpha=0.3)
-    ax_p.legend(ncol=4, fontsize=8, loc="upper right")
+    if len(curves) > 1:
+        fig.legend(*ax_p.get_legend_handles_labels(), loc="outside lower center",
+                   ncol=min(3, len(curves)))  # fmt: skip
     fig.suptitle(title)
     return fig
 
 
 def clik_error_figure(results: dict) -> Figure:
     """CLIK errors per scheme (tracked position components only)."""
+    from scara.clik import SCHEMES
+
     curves = {n: (r.t, r.position_error(), r.error()[:, 3]) for n, r in results.items()}
-    return _error_figure(curves, "CLIK tracking errors (pseudoinverse: y, z only; x is relaxed)")
+    colours = run_colours(results, default_order=list(SCHEMES))
+    title = "CLIK tracking errors (pseudoinverse: y, z only; x is relaxed)"
+    return _error_figure(curves, title, legend_labels(results), colours)
 
 
+@styled
 def clik_manipulability_figure(results: dict) -> Figure:
     """Manipulability along the runs: planar w and the (y, z, phi) w the pseudoinverse climbs."""
-    fig = Figure(figsize=(10, 5.5), layout="constrained")
+    from scara.clik import SCHEMES
+
+    colours, labels = run_colours(results, default_order=list(SCHEMES)), legend_labels(results)
+    fig = Figure(figsize=(10.5, 5.5), layout="constrained")
     ax_w, ax_r = fig.subplots(2, 1, sharex=True)
-    for (name, res), color in zip(results.items(), COLORS):
-        ax_w.plot(res.t, res.manipulability, color=color, lw=1.2, label=name)
-        ax_r.plot(res.t, res.manipulability_reduced, color=color, lw=1.2, label=name)
-    ax_w.set_ylabel("planar w = |a1 a2 sin th2| [m^2]")
+    for name, res in results.items():
+        ax_w.plot(res.t, res.manipulability, color=colours[name], label=labels[name])
+        ax_r.plot(res.t, res.manipulability_reduced, color=colours[name], label=labels[name])
+    ax_w.set_ylabel("planar w = |a1 a2 sin th2| [m²]")
     ax_r.set_ylabel("w of rows y, z, phi [m]")
     ax_r.set_xlabel("t [s]")
     for ax in (ax_w, ax_r):
-        ax.grid(True, alpha=0.3)
-    ax_w.legend(fontsize=8)
+        ax.grid(True)
+    fig.legend(*ax_w.get_legend_handles_labels(), loc="outside lower center", ncol=3)
     fig.suptitle("Manipulability along the CLIK runs")
     return fig
 
@@ -210,41 +491,79 @@ def control_error_figure(runs: dict, title: str) -> Figure:
     for name, run in runs.items():
         e = run.error()
         curves[name] = (run.t, np.linalg.norm(e[:, :3], axis=1), e[:, 3])
-    return _error_figure(curves, title)
+    return _error_figure(curves, title, legend_labels(runs), run_colours(runs))
 
 
-def torque_figure(runs: dict, title: str) -> Figure:
-    """Joint torques of several runs, one row per joint, with the effort limits."""
-    first = next(iter(runs.values()))
-    nv = first.tau.shape[1]
-    fig = Figure(figsize=(10, 1.9 * nv + 0.8), layout="constrained")
-    axes = fig.subplots(nv, 1, sharex=True)
-    units = ["N m", "N m", "N", "N m"]
-    for (name, run), color in zip(runs.items(), COLORS):
-        for j, ax in enumerate(axes):
-            ax.plot(run.t, run.tau[:, j], color=color, lw=0.9, label=name)
-    for j, ax in enumerate(axes):
-        lim = first.effort_limit[j]
-        ax.set_ylabel(f"tau{j + 1} [{units[j] if j < 4 else 'N m'}]")
-        ax.grid(True, alpha=0.3)
-        ax.set_title(f"joint {j + 1}: effort limit {lim:g}", fontsize=8, loc="right")
-    axes[0].legend(fontsize=8, ncol=3, loc="upper left")
-    axes[-1].set_xlabel("t [s]")
+_JOINT_UNITS = ("N m", "N m", "N", "N m")  # the SCARA's R R P R joints' efforts
+
+
+@styled
+def _first_and_differences(
+    runs: dict, field: str, rows: Sequence[tuple[str, str]], title: str, limits=None
+) -> Figure:
+    """A joint per row: the first run's ``field`` (N, nv) on the left, with ``limits`` (nv,)
+    as lines where they fit (else in the axis label); on the right, each other run minus the
+    first (interpolated onto its time grid), so that runs that nearly coincide still differ
+    visibly. ``rows``: (symbol, unit) per joint."""
+    names, labels, colours = list(runs), legend_labels(runs), run_colours(runs)
+    first = runs[names[0]]
+    v0 = np.asarray(getattr(first, field), dtype=float)
+    nv, ncols = v0.shape[1], 1 if len(runs) == 1 else 2
+    fig = Figure(figsize=(6.2 * ncols + 1.5, 1.75 * nv + 1.2), layout="constrained")
+    axes = fig.subplots(nv, ncols, sharex=True, squeeze=False)
+    for j in range(nv):
+        symbol, unit = rows[j] if j < len(rows) else (f"joint {j + 1}", "")
+        ax = axes[j, 0]
+        ax.plot(first.t, v0[:, j], color=colours[names[0]], label=labels[names[0]])
+        label = f"{symbol} [{unit}]"
+        if limits is not None:
+            lim, peak = float(limits[j]), float(np.abs(v0[:, j]).max())
+            if lim <= 1.5 * peak:
+                for sign in (-1, 1):
+                    ax.axhline(sign * lim, color="0.3", ls="--", lw=1, label="effort limit")
+            else:
+                label += f"\nlimit ±{lim:g}, off scale"
+        ax.set_ylabel(label)
+        ax.grid(True)
+        for n in names[1:]:
+            run = runs[n]
+            other = np.interp(first.t, run.t, np.asarray(getattr(run, field))[:, j])
+            axes[j, 1].plot(first.t, other - v0[:, j], color=colours[n], label=labels[n])
+        if ncols == 2:
+            axes[j, 1].set_ylabel(f"Δ{symbol} [{unit}]")
+            axes[j, 1].grid(True)
+    if ncols == 2:
+        axes[0, 0].set_title(labels[names[0]])
+        axes[0, 1].set_title(f"each other run minus {labels[names[0]]}")
+        fig.legend(*axes[0, 1].get_legend_handles_labels(), loc="outside lower center",
+                   ncol=min(3, len(names) - 1), title="difference of")  # fmt: skip
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
     fig.suptitle(title)
     return fig
 
 
-def joint_acceleration_figure(runs: dict, title: str) -> Figure:
-    """Joint accelerations of several runs."""
+def torque_figure(runs: dict, title: str) -> Figure:
+    """Joint torques: the first run's with the effort limits, then the others' differences
+    from it (:func:`_first_and_differences`)."""
     first = next(iter(runs.values()))
-    return time_series_figure(
-        first.t,
-        {name: run.ddq for name, run in runs.items()},
-        ["ddq1 [rad/s^2]", "ddq2 [rad/s^2]", "ddd3 [m/s^2]", "ddq4 [rad/s^2]"],
-        title,
-    )
+    nv = first.tau.shape[1]
+    rows = [(f"τ{j + 1}", _JOINT_UNITS[j] if j < 4 else "N m") for j in range(nv)]
+    return _first_and_differences(runs, "tau", rows, title, limits=first.effort_limit)
 
 
+def joint_acceleration_figure(runs: dict, title: str) -> Figure:
+    """Joint accelerations: the first run's, then the others' differences from it."""
+    nv = next(iter(runs.values())).ddq.shape[1]
+    rows = [(f"ddq{j + 1}", "m/s²" if j == 2 else "rad/s²") for j in range(nv)]
+    return _first_and_differences(runs, "ddq", rows, title)
+
+
+# ---------------------------------------------------------------------------------------------
+# adaptive estimates
+
+
+@styled
 def parameter_estimate_figure(run, names: list[str], model: Robot | None = None) -> Figure:
     """The adaptive estimates pi^(t) (solid) against the plant's true values (dashed, same
     colour), one panel per group of parameters and unit, then the base parameters
@@ -277,16 +596,10 @@ def parameter_estimate_figure(run, names: list[str], model: Robot | None = None)
     return fig
 
 
-def _safe_colors() -> list[str]:
-    """Okabe and Ito's colour-blind-safe palette without its yellow (too pale on white): at
-    most this many curves share a panel, so that no colour repeats within one."""
-    return ["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000"]
-
-
 def _estimate_panels(run, names, study, model=None) -> list[tuple[str, list[tuple]]]:
     """[(panel title, [(label, estimate (N,), true value or None, marker (t, y) or None)])]:
     the groups of pi in the order of :func:`scara.estimates.parameter_groups`, then the
-    base parameters by unit; at most len(_safe_colors()) curves per panel (a group with more
+    base parameters by unit; at most len(palette()) curves per panel (a group with more
     goes on over several panels)."""
     from scara import estimates as adaptive
 
@@ -328,7 +641,7 @@ def _estimate_panels(run, names, study, model=None) -> list[tuple[str, list[tupl
             title = f"base parameters: the combinations of pi the torque depends on [{unit}]"
         else:
             title = adaptive.group_label(group, unit)
-        n = len(_safe_colors())
+        n = len(palette())
         chunks = [curves[k : k + n] for k in range(0, len(curves), n)]
         for c, chunk in enumerate(chunks):
             more = f" ({c + 1} of {len(chunks)})" if len(chunks) > 1 else ""
@@ -372,7 +685,7 @@ def _estimate_panel(ax, t: np.ndarray, curves: list[tuple]) -> None:
     handles, labels = [], []
     widths: list[float] = []
     ts = t[1:] if len(t) > 1 else t
-    for k, ((label, _, true, mark), y, color) in enumerate(zip(curves, values, _safe_colors())):
+    for k, ((label, _, true, mark), y, color) in enumerate(zip(curves, values, palette())):
         same = [widths[i] for i in range(k) if np.abs(values[i] - y).max() < tol]
         lw = 0.6 * min(same) if same else 2.2
         widths.append(lw)

@@ -3,23 +3,36 @@
 The arm is drawn from the URDF's visual geometry (boxes and cylinders, read with yourdfpy)
 and moved with Pinocchio's frame placements; a scrubbable Meshcat animation carries the
 motion. The desired path is a line, the actual end-effector trail a second line, and an
-optional translucent ghost shows the reference configuration. A standalone HTML is built
-in-process (``scara._meshcat_static``, no server); the live viewer's server listens on
-127.0.0.1 and ends with this process (``scara._meshcat_server``). These three modules are the
-only ones that import meshcat.
+optional translucent ghost shows the reference configuration. One camera,
+:func:`replay_camera`, frames the arm over the run and both paths, for the live view and the
+standalone page alike. A standalone HTML is built in-process (``scara._meshcat_static``, no
+server) and shows the run's name and clock over the view; the live viewer's server listens
+on 127.0.0.1 and ends with this process (``scara._meshcat_server``, :class:`LiveViewer`).
+These three modules are the only ones that import meshcat.
+
+Example::
+
+    from scara import load_robot, replay
+    from scara.runfile import load_npz
+
+    run = load_npz("results/seed-study/control/adaptive.npz", ("t", "q"))
+    html = replay.standalone_html(load_robot(), run, "adaptive")  # one page, opens offline
 """
 
 from __future__ import annotations
 
 import contextlib
 import io
+import json
 import os
 import signal
 import sys
 import threading
 import time
 from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -32,11 +45,22 @@ from scara.io import write_text
 from scara.robot import Robot, load_robot
 from scara.runfile import load_npz
 
+if TYPE_CHECKING:
+    from scara.simulation import SimResult
+
 FPS = 25  # animation frames per second of playback
 MAX_FRAMES = 30_000  # 20 min of playback; a frame (arm and ghost) is ~2 kB of HTML, ~1 ms to build
 RX90 = np.array(
     [[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]]
-)  # Meshcat cylinders lie along y
+)  # Meshcat cylinders lie along y; also the camera's "rotated" frame (three.js is y-up)
+FOV = 45.0  # [deg] vertical field of view of the replay's camera (Meshcat's own is 75)
+ASPECT = 4 / 3  # width / height the view is framed for; wider windows show more around it
+MARGIN = 0.85  # the framed points fill at most this fraction of the half-width and half-height
+ELEVATION = 30.0  # [deg] of the camera above the horizontal through its target
+AZIMUTH = -45.0  # [deg] of the camera from the direction base -> centre of the scene
+CAMERA_SAMPLES = 200  # configurations of the run whose arm is framed (evenly spread)
+GHOST_SCALE = 1.03  # the ghost's shapes are drawn this much larger than the arm's
+COLORS = {"desired": 0x2266FF, "actual": 0xFF3322, "ghost": 0x55AAFF}  # paths and ghost
 
 
 def _meshcat():
@@ -54,8 +78,15 @@ def _rgba_hex(rgba) -> tuple[int, float]:
     return (int(r * 255) << 16) + (int(g * 255) << 8) + int(b * 255), float(a)
 
 
-def _visuals(robot: Robot) -> dict[str, list[tuple[object, np.ndarray, int]]]:
-    """link name -> [(meshcat geometry, transform link -> visual, color)]."""
+class _Visual(NamedTuple):
+    shape: object  # meshcat geometry
+    T: np.ndarray  # (4, 4) transform link -> visual
+    color: int  # 0xRRGGBB
+    half: np.ndarray  # (3,) [m] half-extents of the shape's bounding box, in the visual frame
+
+
+def _visuals(robot: Robot) -> dict[str, list[_Visual]]:
+    """link name -> the link's visuals (boxes, cylinders and spheres of the URDF)."""
     mc = _meshcat()
     g = mc.geometry
     doc = yourdfpy.URDF.load(str(robot.urdf_path), build_scene_graph=False, load_meshes=False).robot
@@ -69,13 +100,14 @@ def _visuals(robot: Robot) -> dict[str, list[tuple[object, np.ndarray, int]]]:
             )
             if geo.box is not None:
                 shape = g.Box(list(map(float, geo.box.size)))
+                half = np.asarray(geo.box.size, dtype=float) / 2
             elif geo.cylinder is not None:
-                shape, T = (
-                    g.Cylinder(float(geo.cylinder.length), float(geo.cylinder.radius)),
-                    T @ RX90,
-                )
+                length, radius = float(geo.cylinder.length), float(geo.cylinder.radius)
+                shape, T = g.Cylinder(length, radius), T @ RX90
+                half = np.array([radius, length / 2, radius])  # along y, as Meshcat draws it
             elif geo.sphere is not None:
                 shape = g.Sphere(float(geo.sphere.radius))
+                half = np.full(3, float(geo.sphere.radius))
             else:
                 continue  # meshes are not drawn in the replay
             mat = v.material
@@ -84,7 +116,7 @@ def _visuals(robot: Robot) -> dict[str, list[tuple[object, np.ndarray, int]]]:
                 if mat is not None and mat.color is not None
                 else colors.get(getattr(mat, "name", ""), (0.6, 0.6, 0.6, 1))
             )
-            out.setdefault(link.name, []).append((shape, T, _rgba_hex(rgba)[0]))
+            out.setdefault(link.name, []).append(_Visual(shape, T, _rgba_hex(rgba)[0], half))
     return out
 
 
@@ -100,49 +132,181 @@ def _placements(robot: Robot, links: list[str], q: np.ndarray) -> list[np.ndarra
     return [d.oMf[m.getFrameId(name)].homogeneous.copy() for name in links]
 
 
+@dataclass(frozen=True)
+class Camera:
+    """Where the replay's camera starts, in the robot's world frame (z up).
+
+    Every point it was framed for projects inside the view of a perspective camera at
+    ``position`` looking at ``target`` (up: +z) with vertical field of view ``fov``, in a
+    window of ``aspect`` (width / height) or wider, within ``margin`` of the half-extents.
+    """
+
+    position: np.ndarray  # (3,) [m] the camera
+    target: np.ndarray  # (3,) [m] the point it looks at and orbits about
+    fov: float  # [deg] vertical field of view
+    aspect: float  # width / height of the narrowest window the framing holds for
+    margin: float  # fraction of the half-width and half-height the points fill at most
+
+
+def frame_points(
+    points: np.ndarray,
+    azimuth: float,
+    elevation: float = ELEVATION,
+    fov: float = FOV,
+    aspect: float = ASPECT,
+    margin: float = MARGIN,
+) -> Camera:
+    """The closest camera, seen from ``azimuth`` and ``elevation`` [deg], that holds ``points``.
+
+    ``points`` (M, 3) [m] in the world frame. The target starts at the centre of their bounding
+    box and is moved (three passes) until their projection is centred in the view; the distance
+    is then the smallest at which every point is inside ``margin`` of the frustum:
+    ``|x_i| <= margin tan(fov_h / 2) depth_i`` and the same for ``y_i``.
+
+    Raises:
+        ScaraError: ``points`` is not a non-empty finite (M, 3) array, or ``elevation`` is
+            not within +-89 deg (the view would have no up direction).
+    """
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
+        raise ScaraError(f"the camera frames (M, 3) points, got shape {points.shape}")
+    if not np.all(np.isfinite(points)):
+        raise ScaraError("the camera frames finite points; some are NaN or infinite")
+    if not abs(elevation) <= 89.0:
+        raise ScaraError(f"the camera's elevation must be within +-89 deg, got {elevation!r}")
+    a, e = np.radians(azimuth), np.radians(elevation)
+    back = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])  # target -> camera
+    right = np.cross(-back, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, -back)
+    tan_v = margin * np.tan(np.radians(fov) / 2)
+    tan_h = aspect * tan_v
+    target = (points.min(axis=0) + points.max(axis=0)) / 2
+    for recentre in (True, True, True, False):
+        v = points - target
+        x, y, along = v @ right, v @ up, v @ back
+        dist = max(
+            float(np.max(along + np.abs(x) / tan_h)),
+            float(np.max(along + np.abs(y) / tan_v)),
+            float(np.max(along)) + 0.05,  # every point 5 cm or more in front of the camera
+        )
+        if recentre:
+            depth = dist - along
+            sx, sy = x / (depth * tan_h), y / (depth * tan_v)  # in [-1, 1]: inside the margin
+            shift_x = (sx.max() + sx.min()) / 2 * dist * tan_h
+            shift_y = (sy.max() + sy.min()) / 2 * dist * tan_v
+            target = target + shift_x * right + shift_y * up
+    return Camera(target + dist * back, target, float(fov), float(aspect), float(margin))
+
+
+def replay_camera(
+    robot: Robot, run: Mapping[str, np.ndarray] | SimResult, ghost: bool = True
+) -> Camera:
+    """The camera of every replay, live or standalone: the arm over the run and the paths.
+
+    It frames the bounding boxes of the arm's visuals at :data:`CAMERA_SAMPLES`
+    configurations spread over the run (and the ghost's), the desired path ``x_ref`` and the
+    actual one ``x``, seen from :data:`AZIMUTH` about the direction from the base to their
+    centre and from :data:`ELEVATION` above it.
+    """
+    arrays = as_arrays(run)
+    visuals = _visuals(robot)
+    links = [name for name in visuals if robot.model.existFrame(name)]
+    q = np.asarray(arrays["q"])
+    configurations = [q[np.unique(np.linspace(0, len(q) - 1, CAMERA_SAMPLES).astype(int))]]
+    q_ghost = _ghost_configurations(robot, arrays) if ghost else None
+    if q_ghost is not None:
+        configurations.append(q_ghost[:: max(1, len(q_ghost) // CAMERA_SAMPLES)])
+    signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T  # box corners
+    corners = []
+    for qk in np.concatenate(configurations):
+        for link, oMl in zip(links, _placements(robot, links, qk)):
+            for v in visuals[link]:
+                T = oMl @ v.T
+                corners.append(T[:3, 3] + (signs * v.half) @ T[:3, :3].T)
+    points = [np.concatenate(corners)] if corners else [np.zeros((1, 3))]  # else: the base
+    for key in ("x_ref", "x"):
+        if key in arrays:
+            p = np.asarray(arrays[key])[:, :3]
+            points.append(p[np.all(np.isfinite(p), axis=1)])
+    cloud = np.concatenate(points)
+    centre = (cloud.min(axis=0) + cloud.max(axis=0)) / 2
+    base = kin.geometry(robot).base_xy  # [m] axis of joint 1
+    heading = np.degrees(np.arctan2(centre[1] - base[1], centre[0] - base[0]))
+    return frame_points(cloud, azimuth=heading + AZIMUTH, elevation=ELEVATION)
+
+
+def set_camera(vis, camera: Camera) -> None:
+    """Start ``vis`` (a meshcat Visualizer) at ``camera``.
+
+    Meshcat's orbit controls look at the world origin and orbit about it, whatever the
+    transform of ``/Cameras/default``; so the scene, the grid and the axes are moved by
+    ``-target`` and the camera put at ``position - target``: the view is the same, and a drag
+    orbits about the target.
+    """
+    shift = _translation(-camera.target)
+    for node in (vis, vis["/Grid"], vis["/Axes"]):
+        node.set_transform(shift)
+    vis["/Cameras/default"].set_transform(np.eye(4))
+    lens = vis["/Cameras/default/rotated/<object>"]
+    offset = RX90[:3, :3].T @ (camera.position - camera.target)  # in the y-up "rotated" frame
+    lens.set_property("position", [float(c) for c in offset])
+    lens.set_property("fov", camera.fov)
+
+
+@dataclass(frozen=True)
+class ReplayScene:
+    """What :func:`build_scene` put in the viewer."""
+
+    frames: int  # animation frames, at FPS
+    t_start: float  # [s] time of the run at the first frame
+    t_end: float  # [s] time of the run at the last frame
+    camera: Camera
+
+
 def build_scene(
-    vis, robot: Robot, run: Mapping[str, np.ndarray], speed: float = 1.0, ghost: bool = True
-) -> int:
-    """Fill ``vis`` with the arm, the paths and the animation of ``run``; returns the frame count."""
+    vis,
+    robot: Robot,
+    run: Mapping[str, np.ndarray] | SimResult,
+    speed: float = 1.0,
+    ghost: bool = True,
+) -> ReplayScene:
+    """Fill ``vis`` with the arm, the paths, the camera and the animation of ``run``."""
     mc = _meshcat()
     g = mc.geometry
-    t, q = run["t"], run["q"]
+    arrays = as_arrays(run)
+    t, q = arrays["t"], arrays["q"]
     n_frames = frame_count(t, speed)
     if q.ndim != 2 or q.shape[1] != robot.nq:
         raise ScaraError(f"the run has q of shape {q.shape}; the robot has {robot.nq} joints")
     visuals = _visuals(robot)
     links = [name for name in visuals if robot.model.existFrame(name)]
     vis.delete()
-    q_ghost = _ghost_configurations(robot, run) if ghost else None
+    q_ghost = _ghost_configurations(robot, arrays) if ghost else None
     trees = [("arm", 1.0)] + ([("ghost", 0.25)] if q_ghost is not None else [])
     for tree, opacity in trees:
         for link in links:
-            for i, (shape, T, color) in enumerate(visuals[link]):
+            for i, v in enumerate(visuals[link]):
                 material = g.MeshLambertMaterial(
-                    color=color if tree == "arm" else 0x55AAFF,
+                    color=v.color if tree == "arm" else COLORS["ghost"],
                     opacity=opacity,
                     transparent=opacity < 1,
                 )
-                vis[f"{tree}/{link}/v{i}"].set_object(shape, material)
-                vis[f"{tree}/{link}/v{i}"].set_transform(T)
+                vis[f"{tree}/{link}/v{i}"].set_object(v.shape, material)
+                scale = 1.0 if tree == "arm" else GHOST_SCALE  # no flicker where they overlap
+                vis[f"{tree}/{link}/v{i}"].set_transform(v.T @ np.diag([scale] * 3 + [1.0]))
     stride = max(1, len(t) // 4000)
-    x_ref = run.get("x_ref")
+    x_ref = arrays.get("x_ref")
     if x_ref is not None and np.all(np.isfinite(x_ref[:, :3])):
         pts = np.ascontiguousarray(x_ref[::stride, :3].T, dtype=np.float32)
-        vis["path/desired"].set_object(
-            g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=0x2266FF, linewidth=2))
-        )
-    if "x" in run:
-        pts = np.ascontiguousarray(run["x"][::stride, :3].T, dtype=np.float32)
-        vis["path/actual"].set_object(
-            g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=0xFF3322, linewidth=2))
-        )
-    geo = kin.geometry(robot)
-    reach = geo.a1 + geo.a2
-    vis["/Cameras/default"].set_transform(_translation([0.3 * reach, 0.2 * reach, 0.6 * geo.d0]))
-    vis["/Cameras/default/rotated/<object>"].set_property(
-        "position", [1.4 * reach, 1.0 * geo.d0, 1.8 * reach]
-    )
+        material = g.LineBasicMaterial(color=COLORS["desired"], linewidth=2)
+        vis["path/desired"].set_object(g.Line(g.PointsGeometry(pts), material))
+    if "x" in arrays:
+        pts = np.ascontiguousarray(arrays["x"][::stride, :3].T, dtype=np.float32)
+        material = g.LineBasicMaterial(color=COLORS["actual"], linewidth=2)
+        vis["path/actual"].set_object(g.Line(g.PointsGeometry(pts), material))
+    camera = replay_camera(robot, arrays, ghost=ghost)
+    set_camera(vis, camera)
 
     frame_times = np.linspace(t[0], t[-1], n_frames)
     idx = np.clip(np.searchsorted(t, frame_times), 0, len(t) - 1)
@@ -156,10 +320,11 @@ def build_scene(
                     frame[f"ghost/{link}"].set_transform(T)
     for link, T in zip(links, _placements(robot, links, q[0])):
         vis[f"arm/{link}"].set_transform(T)
-        if q_ghost is not None:
+    if q_ghost is not None:
+        for link, T in zip(links, _placements(robot, links, q_ghost[0])):
             vis[f"ghost/{link}"].set_transform(T)
     vis.set_animation(anim, play=True, repetitions=1)
-    return n_frames
+    return ReplayScene(n_frames, float(t[0]), float(t[-1]), camera)
 
 
 def frame_count(t: np.ndarray, speed: float = 1.0, source: str = "the run") -> int:
@@ -202,6 +367,19 @@ def _ghost_configurations(robot: Robot, run: Mapping[str, np.ndarray]) -> np.nda
     return None
 
 
+def as_arrays(run: Mapping[str, np.ndarray] | SimResult) -> Mapping[str, np.ndarray]:
+    """A run as the replay reads it: a mapping of arrays (a run file's) as it is, or a
+    :class:`~scara.simulation.SimResult`'s ``t``, ``q``, ``x``, ``x_ref``, ``q_ref`` and its
+    name and controller as ``meta``."""
+    if isinstance(run, Mapping):
+        return run
+    keys = ("t", "q", "x", "x_ref", "q_ref")
+    out = {k: np.asarray(getattr(run, k)) for k in keys if getattr(run, k, None) is not None}
+    meta = {"name": getattr(run, "name", ""), "controller": getattr(run, "controller", "")}
+    out["meta"] = np.array(json.dumps(meta))
+    return out
+
+
 def write_replays(
     runs: Mapping[str, Path], out_dir: Path, robot: Robot | None = None
 ) -> list[Path]:
@@ -211,10 +389,59 @@ def write_replays(
     for name, npz in runs.items():
         run = load_npz(npz, ("t", "q"))
         frame_count(run["t"], source=str(npz))  # as build_scene does, with the file's name
-        vis = _static_visualizer()
-        build_scene(vis, robot, run)
-        paths.append(write_text(Path(out_dir) / f"{name}.html", vis.static_html()))
+        page = standalone_html(robot, run, name)
+        paths.append(write_text(Path(out_dir) / f"{name}.html", page))
     return paths
+
+
+def standalone_html(
+    robot: Robot,
+    run: Mapping[str, np.ndarray] | SimResult,
+    name: str,
+    speed: float = 1.0,
+    ghost: bool = True,
+) -> str:
+    """The replay of ``run`` as one HTML page that opens offline, built with no server.
+
+    Over the view: the controller in words and the run's ``name``, the run's time ``t`` [s]
+    as the animation plays (or is scrubbed), and the legend of the paths and the ghost.
+    """
+    from scara._meshcat_static import add_overlay
+
+    arrays = as_arrays(run)
+    vis = _static_visualizer()
+    scene = build_scene(vis, robot, arrays, speed=speed, ghost=ghost)
+    legend = {"desired path": COLORS["desired"], "actual path": COLORS["actual"]}
+    if ghost and _ghost_configurations(robot, arrays) is not None:
+        legend["reference (ghost)"] = COLORS["ghost"]
+    clock = (scene.t_start, scene.t_end, scene.frames, FPS, speed)
+    page = vis.static_html()
+    return add_overlay(page, name, _controller_title(arrays) or name, *clock, legend=legend)
+
+
+def _meta(run: Mapping[str, np.ndarray]) -> dict:
+    """The run file's ``meta`` record (a JSON text the study writes), or {}."""
+    try:
+        meta = json.loads(str(run["meta"]))
+    except (KeyError, TypeError, ValueError):
+        return {}
+    return meta if isinstance(meta, dict) else {}
+
+
+def run_name(run: Mapping[str, np.ndarray], path: str | Path) -> str:
+    """The name a run file gives itself (``meta["name"]``), else its file name without .npz."""
+    name = _meta(run).get("name")
+    return name if isinstance(name, str) and name.strip() else Path(path).stem
+
+
+def _controller_title(run: Mapping[str, np.ndarray]) -> str | None:
+    """The title of the run's controller (``Robust control``), or None if it names none."""
+    from scara.control import controller_class
+
+    try:
+        return controller_class(_meta(run)["controller"]).title
+    except (KeyError, TypeError, ScaraError):
+        return None
 
 
 def _static_visualizer():
@@ -222,6 +449,39 @@ def _static_visualizer():
     from scara._meshcat_static import RecordingWindow
 
     return _meshcat().Visualizer(window=RecordingWindow())
+
+
+class LiveViewer:
+    """A Meshcat viewer served on loopback by a server process of its own.
+
+    ``vis`` is a ``meshcat.Visualizer`` (hand it to Pinocchio's ``MeshcatVisualizer`` as
+    ``initViewer(viewer=...)``), ``url`` where a browser opens it. The web server listens on
+    ``host`` (127.0.0.1 by default), its ZeroMQ port on 127.0.0.1; :meth:`close` (or the end
+    of a ``with`` block) stops the server, which also ends if this process does.
+    """
+
+    def __init__(self, host: str = "127.0.0.1") -> None:
+        self.server = _meshcat_server.start_server(host)
+        try:
+            self.vis = _live_visualizer(self.server.zmq_url)
+        except BaseException:
+            self.server.stop()
+            raise
+
+    @property
+    def url(self) -> str:
+        return self.server.web_url
+
+    def close(self) -> None:
+        """Close the connection and stop the server (its process ends and is reaped)."""
+        self.vis.window.zmq_socket.close(linger=0)
+        self.server.stop()
+
+    def __enter__(self) -> LiveViewer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
 
 def _live_visualizer(zmq_url: str):
@@ -302,9 +562,8 @@ def replay_file(
     loopback = _meshcat_server.is_loopback(host)
     robot = load_robot(urdf)
     if html is not None:
-        vis = _static_visualizer()
-        build_scene(vis, robot, data, speed=speed, ghost=ghost)
-        write_text(html_path, vis.static_html())  # type: ignore[arg-type]
+        page = standalone_html(robot, data, run_name(data, run), speed=speed, ghost=ghost)
+        write_text(html_path, page)  # type: ignore[arg-type]
         print(f"wrote {html} ({n} frames; open it in a browser, works offline)")
         return
     with _sigterm_as_exit():

@@ -1,28 +1,101 @@
 """The study report: Markdown following the seed report's sections, rendered to HTML.
 
-Every number and every conclusion sentence is computed from the summary of the run.
+Every number and every conclusion sentence is computed from the summary of the run. The
+report opens with its contents (a link to each section), the provenance and the key results
+(the headline numbers of each section); its figures are numbered ("Figure 3.", the caption
+once, under the image), every table column holding a quantity states its unit, and numbers
+are written for people (:func:`quantity`: ``2.09 × 10⁵``, ``below 10⁻¹² m``).
 """
 
 from __future__ import annotations
 
+import html
+import math
 from pathlib import Path
 from typing import Any
 
+from scara.campaign.figures import SUPERSCRIPT
+from scara.campaign.report import number
 from scara.io import write_text
 
+#: [m, rad] Lengths and angles below this are round-off: they read "below 10⁻¹² m".
+ROUND_OFF = 1e-12
+#: Units of the gains the report prints by name, per controller, for the controller classes
+#: that do not state them (a ``gain_units`` class attribute, read first).
+GAIN_UNITS = {"robust": {"kp": "s^-2", "kd": "s^-1", "rho": "rad/s^2 or m/s^2", "p": "-"}}
+_CSS = (
+    "body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;"
+    "line-height:1.5;color:#222}h2{border-bottom:1px solid #ddd;padding-bottom:.2em;"
+    "margin-top:2em}table{border-collapse:collapse;font-size:.88em;margin:1em 0}"
+    "td,th{border:1px solid #ccc;padding:3px 7px;vertical-align:top}th{background:#f0f2f5}"
+    "tr:nth-child(even) td{background:#fafafa}figure{margin:1.8em auto;text-align:center}"
+    "figure img{max-width:min(100%,960px);height:auto}figcaption{max-width:900px;"
+    "margin:.5em auto 0;font-size:.92em;color:#333}nav.toc{background:#f6f8fa;"
+    "border:1px solid #ddd;border-radius:4px;padding:.4em 1.2em;margin:1em 0;columns:2}"
+    "nav.toc ul{margin:.2em 0;padding-left:1.2em}nav.toc li{break-inside:avoid}"
+    "nav.toc p{margin:.3em 0}blockquote{border-left:4px solid #d55e00;margin:1em 0;"
+    "padding:.1em 1em;background:#fff6f0}code{font-size:.9em}"
+    'td[style*="right"]{white-space:nowrap}'
+)
 
-def _table(header: list[str], rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
+
+def quantity(v: float | None, unit: str = "", floor: float = ROUND_OFF) -> str:
+    """``v`` for people, with its unit: :func:`scara.campaign.report.number` (``0.00823 m``,
+    ``1.82 × 10⁻⁶ m``, ``2.09 × 10⁵``), or ``below 10⁻¹² m`` when 0 < abs(v) < ``floor``
+    (round-off; ``floor=0`` for none); ``n/a`` for None or a value that is not finite."""
+    text = "n/a" if v is None else number(v)
+    if v is not None and v != 0 and abs(v) < floor:
+        text = "below 10" + str(round(math.log10(floor))).translate(SUPERSCRIPT)
+    return f"{text} {unit}" if unit else text
 
 
-def _e(v: float) -> str:
-    return f"{v:.3g}"
+def _table(header: list[str], rows: list[list[str]], numeric_from: int | None = None) -> str:
+    """A Markdown table; the columns from ``numeric_from`` on are right-aligned."""
+    n = len(header) if numeric_from is None else numeric_from
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * n + "--:|" * (len(header) - n)]
+    return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in rows])
 
 
-def _fig(name: str, caption: str) -> str:
-    return f"![{caption}](figures/{name})\n\n*{caption}*\n"
+def _list(values: list[float], units: list[str] | None = None) -> str:
+    """``0.00823, 1.82 × 10⁻⁶`` or, with units, ``10.0 kg m^2, 1.97 kg``."""
+    units = units or [""] * len(values)
+    return ", ".join(quantity(v, u) for v, u in zip(values, units))
+
+
+class _Figures:
+    """The report's figures, numbered in the order they are placed: the image (alt text
+    "Figure 3") and under it, once, its caption "Figure 3. ..."."""
+
+    def __init__(self) -> None:
+        self.count = 0
+
+    def __call__(self, name: str, caption: str) -> str:
+        self.count += 1
+        n, text = self.count, html.escape(caption.strip(), quote=False)
+        text += "" if text.endswith((".", "?", "!")) else "."
+        return (
+            f'\n<figure id="figure-{n}">\n<img src="figures/{html.escape(name)}" '
+            f'alt="Figure {n}">\n<figcaption><b>Figure {n}.</b> {text}</figcaption>\n'
+            "</figure>\n"
+        )
+
+
+def _contents(lines: list[str]) -> list[str]:
+    """The linked contents: every ``##`` section, its ``###`` subsections nested, with the
+    anchors Python-Markdown's ``toc`` extension gives the headings (in :func:`write_report`)."""
+    from markdown.extensions.toc import slugify, unique
+
+    used: set[str] = set()
+    out = ['<nav class="toc" markdown="1">', "", "**Contents**", ""]
+    for line in lines:
+        level = len(line) - len(line.lstrip("#"))
+        if not (1 <= level <= 3 and line[level:].startswith(" ")):
+            continue
+        text = line[level:].strip()
+        anchor = unique(slugify(text, "-"), used)  # the toc extension's, in document order
+        if level > 1:
+            out.append("    " * (level - 2) + f"- [{text}](#{anchor})")
+    return out + ["", "</nav>", ""]
 
 
 def _provenance(p: dict[str, Any]) -> list[str]:
@@ -49,19 +122,23 @@ def _provenance(p: dict[str, Any]) -> list[str]:
     return ["## Provenance", "", _table(["what", "path or version", "SHA-256"], rows), ""]
 
 
-def _outside(m: dict[str, Any]) -> str:
-    """``0`` or ``4189 (joint 2, up to 0.205)``: samples outside the joint limits."""
+def _outside(m: dict[str, Any], units: list[str]) -> str:
+    """``0`` or ``joint 2: 4189 (by up to 0.205 rad)``: samples outside the joint limits."""
     counts = m.get("joint_limit_samples")
     if counts is None:
         return "not recorded"
     if not any(counts):
         return "0"
     worst = m["joint_limit_excursion"]
-    parts = [f"joint {j + 1}: {c} (by up to {worst[j]:.3g})" for j, c in enumerate(counts) if c]
+    parts = [
+        f"joint {j + 1}: {c} (by up to {quantity(worst[j], units[j])})"
+        for j, c in enumerate(counts)
+        if c
+    ]
     return "**" + "; ".join(parts) + "**"
 
 
-def _joint_range_warnings(ck: dict[str, Any], k: dict[str, Any], cfg) -> list[str]:
+def _joint_range_warnings(ck: dict[str, Any], cfg, units: list[str]) -> list[str]:
     """A loud paragraph for each CLIK result that leaves the joint range, naming the runs
     that track it as their joint reference."""
     out = []
@@ -77,8 +154,8 @@ def _joint_range_warnings(ck: dict[str, Any], k: dict[str, Any], cfg) -> list[st
         out += [
             f"> **Warning: the {name} scheme leaves the joint range.** Joint {j + 1} is outside "
             f"its URDF limits on {counts[j]}{share} samples, by up to "
-            f"{m['joint_limit_excursion'][j]:.3g} (rad or m): the arm cannot follow this joint "
-            f"reference, whatever its tracking error or manipulability says.{users}",
+            f"{quantity(m['joint_limit_excursion'][j], units[j])}: the arm cannot follow this "
+            f"joint reference, whatever its tracking error or manipulability says.{users}",
             "",
         ]
     return out
@@ -95,20 +172,36 @@ def _joint_range_conclusion(ck: dict[str, Any]) -> list[str]:
     return [
         f"With the joint-range objective in its null space instead (Siciliano eq. 3.58, "
         f"k_range = {g.get('k_range', 0):g}, k0 = {g.get('k0', 0):g}), the same scheme tracks "
-        f"y, z, phi to {_e(jr['max_position_error_m'])} m with {out_jr} samples outside the "
-        f"joint limits (against {out_ps}) and a mean manipulability of its task of "
-        f"{jr['mean_manipulability_reduced']:.3f}"
+        f"y, z, phi to {quantity(jr['max_position_error_m'], 'm')} with {out_jr} samples "
+        f"outside the joint limits (against {out_ps}) and a mean manipulability of its task of "
+        f"{quantity(jr['mean_manipulability_reduced'], 'm')}"
         + (": a joint reference the arm can follow." if out_jr == 0 else "."),
         "",
     ]
 
 
+def _joint_units(model) -> tuple[list[str], list[str], list[str], list[str]]:
+    """Per joint, from its kind (R or P): position, effort, viscous friction and reflected
+    inertia units (``rad, N m, N m s/rad, kg m^2`` or ``m, N, N s/m, kg``)."""
+    kinds = [str(c) for c in model.joint_kind_array()]
+    pick = lambda r, p: [r if c == "R" else p for c in kinds]  # noqa: E731
+    return pick("rad", "m"), pick("N m", "N"), pick("N m s/rad", "N s/m"), pick("kg m^2", "kg")
+
+
 def build_markdown(
     s: dict[str, Any], cfg, captions: dict[str, list[tuple[str, str]]] | None = None
 ) -> str:
+    """The report's Markdown from the study's summary ``s`` and its configuration ``cfg``;
+    ``captions``: each controller's figures, [(file name, caption)]."""
+    from scara import deviations
+    from scara.robot import load_robot
+    from scara.trajectory import load as load_path
+
     k, tr, ck, dyn, ct = s["kinematics"], s["trajectory"], s["clik"], s["dynamics"], s["control"]
-    out = [f"# Analysis and control of a SCARA robot: {s['study']['name']} study", ""]
-    out += _provenance(s["provenance"])
+    model = load_robot(cfg.urdf)
+    pos, eff, fv, arm = _joint_units(model)
+    fig = _Figures()
+    out = _provenance(s["provenance"]) + _key_results(s, cfg)
     out += [
         "## 1. Introduction",
         f"A 4-DOF SCARA (joints R R P R) read from its URDF: a1 = {k['a1']:g} m, a2 = {k['a2']:g} m, "
@@ -119,7 +212,7 @@ def build_markdown(
         "DH table, derived from the loaded model:",
         "",
         _table(
-            ["link", "a [m]", "alpha", "d [m]", "theta"],
+            ["link", "a [m]", "alpha [rad]", "d [m]", "theta [rad]"],
             [[r["link"], r["a"], r["alpha"], r["d"], r["theta"]] for r in k["dh_table"]],
         ),
         "",
@@ -128,33 +221,43 @@ def build_markdown(
         "## 3. Manipulability ellipsoids",
         "",
         _table(
-            ["th2 [deg]", "w [m^2]", "velocity semi-axes", "force semi-axes"],
+            [
+                "th2 [deg]",
+                "w [m^2]",
+                "velocity semi-axes [m/s per rad/s]",
+                "force semi-axes [N per N m]",
+            ],
             [
                 [
                     f"{r['th2_deg']:g}",
-                    f"{r['manipulability']:.4f}",
-                    ", ".join(_e(a) for a in r["velocity_semi_axes"]),
-                    ", ".join(_e(a) for a in r["force_semi_axes"]),
+                    quantity(r["manipulability"]),
+                    _list(r["velocity_semi_axes"]),
+                    _list(r["force_semi_axes"]),
                 ]
                 for r in k["ellipsoids"]
             ],
+            numeric_from=0,
         ),
         "",
     ]
     ell = k["ellipsoids"]
     ratio = [max(r["velocity_semi_axes"]) / min(r["velocity_semi_axes"]) for r in ell]
     out += [
-        f"**Conclusion.** From th2 = {ell[0]['th2_deg']:g} deg to {ell[-1]['th2_deg']:g} deg the manipulability "
-        f"falls from {ell[0]['manipulability']:.3f} to {ell[-1]['manipulability']:.3f} m^2 and the velocity "
-        f"ellipse's axis ratio grows from {ratio[0]:.3g} to {ratio[-1]:.3g}: it collapses towards a line as "
-        "the links align, while the force ellipse stretches along the same direction (reciprocal semi-axes).",
+        f"**Conclusion.** From th2 = {ell[0]['th2_deg']:g} deg to {ell[-1]['th2_deg']:g} deg the "
+        f"manipulability falls from {quantity(ell[0]['manipulability'])} to "
+        f"{quantity(ell[-1]['manipulability'], 'm^2')} and the velocity ellipse's axis ratio grows "
+        f"from {quantity(ratio[0])} to {quantity(ratio[-1])}: it collapses towards a line as the "
+        "links align, while the force ellipse stretches along the same direction (reciprocal "
+        "semi-axes).",
         "",
     ]
     out += [
-        _fig(f"ellipsoids_th2_{r['th2_deg']:g}deg.png", f"Ellipses at th2 = {r['th2_deg']:g} deg")
+        fig(f"ellipsoids_th2_{r['th2_deg']:g}deg.png", f"Ellipses at th2 = {r['th2_deg']:g} deg")
         for r in ell
     ]
-    out += [_fig("manipulability_vs_th2.png", "Manipulability against th2")]
+    out += [fig("manipulability_vs_th2.png", "Manipulability against th2")]
+    speed, rate, sin2 = (quantity(tr[key]) for key in ("max_speed_m_s", "max_phi_rate_rad_s",
+                                                       "min_abs_sin_th2"))  # fmt: skip
     out += [
         "## 4. Trajectory planning",
         "",
@@ -166,7 +269,7 @@ def build_markdown(
                 "duration [s]",
                 "peak speed [m/s]",
                 "peak phi rate [rad/s]",
-                "min abs(sin th2)",
+                "min abs(sin th2) [-]",
             ],
             [
                 [
@@ -174,20 +277,21 @@ def build_markdown(
                     str(tr["segments"]),
                     str(tr["blended_waypoints"]),
                     f"{tr['duration_s']:g}",
-                    f"{tr['max_speed_m_s']:.3g}",
-                    f"{tr['max_phi_rate_rad_s']:.3g}",
-                    f"{tr['min_abs_sin_th2']:.3f}",
+                    speed,
+                    rate,
+                    sin2,
                 ]
             ],
+            numeric_from=3,
         ),
         "",
         f"{tr['waypoints']} waypoints, {tr['segments']} segments, via-point blends at waypoints "
-        f"{tr['blended_waypoints']}, {tr['duration_s']:g} s in all. Peak speed {tr['max_speed_m_s']:.3g} m/s, "
-        f"peak phi rate {tr['max_phi_rate_rad_s']:.3g} rad/s. **Conclusion.** Every sample is reachable within "
-        f"the joint limits; the path stays at |sin th2| >= {tr['min_abs_sin_th2']:.3f} from the singularity.",
+        f"{tr['blended_waypoints']}, {tr['duration_s']:g} s in all. Peak speed {speed} m/s, peak "
+        f"phi rate {rate} rad/s. **Conclusion.** Every sample is reachable within the joint "
+        f"limits; the path stays at |sin th2| >= {sin2} from the singularity.",
         "",
-        _fig("trajectory_3d.png", "The path with its numbered waypoints"),
-        _fig("trajectory_time.png", "Position, velocity and acceleration in operational space"),
+        fig("trajectory_3d.png", "The path with its numbered waypoints"),
+        fig("trajectory_time.png", "Position, velocity and acceleration in operational space"),
         "## 5. Inverse kinematics (CLIK)",
         "",
         _table(
@@ -197,34 +301,37 @@ def build_markdown(
                 "max pos. error [m]",
                 "RMS pos. error [m]",
                 "max phi error [rad]",
-                "mean w (y, z, phi rows)",
+                "mean w (y, z, phi rows) [m]",
                 "samples outside the joint limits",
             ],
             [
                 [
                     n,
-                    ", ".join(f"{a}={b}" for a, b in m["gains"].items()),
-                    _e(m["max_position_error_m"]),
-                    _e(m["rms_position_error_m"]),
-                    _e(m["max_orientation_error_rad"]),
-                    f"{m['mean_manipulability_reduced']:.4f}",
-                    _outside(m),
+                    ", ".join(f"{a} = {b:g}" for a, b in m["gains"].items()),
+                    quantity(m["max_position_error_m"]),
+                    quantity(m["rms_position_error_m"]),
+                    quantity(m["max_orientation_error_rad"]),
+                    quantity(m["mean_manipulability_reduced"]),
+                    _outside(m, pos),
                 ]
                 for n, m in ck.items()
             ],
+            numeric_from=2,
         ),
         "",
     ]
-    out += _joint_range_warnings(ck, k, cfg)
-    inv, tp, ps, so = ck["inverse"], ck["transpose"], ck["pseudoinverse"], ck["second_order"]
+    out += _joint_range_warnings(ck, cfg, pos)
+    inv, tp, ps = ck["inverse"], ck["transpose"], ck["pseudoinverse"]
+    err = {n: quantity(m["max_position_error_m"], "m") for n, m in ck.items()}
+    lag = tp["max_position_error_m"] / inv["max_position_error_m"]
     out += [
-        f"**Conclusion.** The inverse and second-order schemes track to {_e(inv['max_position_error_m'])} m and "
-        f"{_e(so['max_position_error_m'])} m. The transpose scheme, without feedforward, lags by up to "
-        f"{_e(tp['max_position_error_m'])} m ({tp['max_position_error_m'] / inv['max_position_error_m']:.3g} times the "
-        "inverse scheme's error). The pseudoinverse scheme tracks y, z, phi to "
-        f"{_e(ps['max_position_error_m'])} m while the relaxed x drifts by {_e(ps.get('max_relaxed_x_deviation_m', 0.0))} m, "
-        f"and raises the mean manipulability of its task from {inv['mean_manipulability_reduced']:.3f} to "
-        f"{ps['mean_manipulability_reduced']:.3f}"
+        f"**Conclusion.** The inverse and second-order schemes track to {err['inverse']} and "
+        f"{err['second_order']}. The transpose scheme, without feedforward, lags by up to "
+        f"{err['transpose']} ({quantity(lag)} times the inverse scheme's error). The "
+        f"pseudoinverse scheme tracks y, z, phi to {err['pseudoinverse']} while the relaxed x "
+        f"drifts by {quantity(ps.get('max_relaxed_x_deviation_m', 0.0), 'm')}, and raises the "
+        f"mean manipulability of its task from {quantity(inv['mean_manipulability_reduced'])} "
+        f"to {quantity(ps['mean_manipulability_reduced'], 'm')}"
         + (
             ", but only by leaving the joint range (see the warning above): as a joint "
             "reference it is unusable."
@@ -233,59 +340,155 @@ def build_markdown(
         ),
         "",
         *_joint_range_conclusion(ck),
-        _fig("clik_errors.png", "CLIK position and orientation errors"),
-        _fig("clik_manipulability.png", "Manipulability: inverse against the pseudoinverse runs"),
+        fig("clik_errors.png", "CLIK position and orientation errors"),
+        fig("clik_manipulability.png", "Manipulability: inverse against the pseudoinverse runs"),
         "## 6. Motion control",
         "### 6.1 Dynamic model",
-        f"B(q) from CRBA with the reflected rotor inertias k_r^2 I_m = {[round(a, 3) for a in dyn['armature']]} on its "
-        f"diagonal, C(q, dq) from Christoffel symbols, F_v = {[round(a, 3) for a in dyn['viscous_friction']]}, g(q) "
-        f"acting on the quill only: {dyn['g_at_start_model'][2]:.2f} N for the model, {dyn['g_at_start_plant'][2]:.2f} N "
-        f"for the plant with its payload. Of the {dyn['n_parameters']} parameters, {dyn['n_base_parameters']} are "
-        "identifiable.",
+        f"B(q) from CRBA with the reflected rotor inertias k_r^2 I_m = "
+        f"{_list(dyn['armature'], arm)} (joints 1 to {len(arm)}) on its diagonal, C(q, dq) from "
+        f"Christoffel symbols, viscous friction F_v = {_list(dyn['viscous_friction'], fv)}, "
+        f"g(q) acting on the quill only: {quantity(dyn['g_at_start_model'][2], 'N')} for the "
+        f"model, {quantity(dyn['g_at_start_plant'][2], 'N')} for the plant with its payload. Of "
+        f"the {dyn['n_parameters']} parameters, {dyn['n_base_parameters']} are identifiable.",
         "",
         "### Control results",
         "",
+        *_control_tables(ct, pos, eff),
+    ]
+    out += _control_sections(s, cfg, captions or {}, fig)
+    out += deviations.section(model, load_path(cfg.path_file), s)
+    title = [f"# Analysis and control of a SCARA robot: {s['study']['name']} study", ""]
+    return "\n".join(title + _contents(title + out) + out) + "\n"
+
+
+def _control_tables(ct: dict[str, dict], pos: list[str], eff: list[str]) -> list[str]:
+    """The runs' tracking errors (operational space, then per joint) and their efforts (peak
+    torque, chatter index per joint); the effort limits under the table when the runs share
+    them, else beside each peak."""
+    j = range(1, len(pos) + 1)
+    limits = {tuple(m["effort_limit"]) for m in ct.values()}
+    shared = len(limits) == 1
+    peak = lambda m: [  # noqa: E731
+        quantity(p) if shared else f"{quantity(p)} ({lim:g})"
+        for p, lim in zip(m["peak_torque"], m["effort_limit"])
+    ]
+    errors = _table(
+        ["run", "max pos. error [m]", "RMS pos. error [m]", "max phi error [rad]"]
+        + [f"max error, joint {i} [{u}]" for i, u in zip(j, pos)],
+        [
+            [n, quantity(m["max_position_error_m"]), quantity(m["rms_position_error_m"]),
+             quantity(m["max_orientation_error_rad"]),
+             *(quantity(e) for e in m.get("max_joint_error", []))]
+            for n, m in ct.items()
+        ],
+        numeric_from=1,
+    )  # fmt: skip
+    efforts = _table(
+        ["run"]
+        + [f"peak torque, joint {i} [{u}]" for i, u in zip(j, eff)]
+        + [f"chatter index, joint {i} [{u}]" for i, u in zip(j, eff)],
+        [[n, *peak(m), *(quantity(c) for c in m["chatter_index"])] for n, m in ct.items()],
+        numeric_from=1,
+    )
+    limit = (
+        "Effort limits: " + ", ".join(f"{v:g} {u}" for v, u in zip(next(iter(limits)), eff)) + "."
+        if shared
+        else "In brackets: the run's effort limit."
+    )
+    return [
+        "Tracking errors:", "", errors, "", "Efforts:", "", efforts, "",
+        f"{limit} Chatter index: the mean absolute second difference of the joint's torque "
+        "from one step to the next.",
+        "",
+    ]  # fmt: skip
+
+
+def _key_results(s: dict[str, Any], cfg) -> list[str]:
+    """The section "Key results": a line per section with its headline numbers, formatted as
+    the section formats them (:func:`quantity`), every one from the summary ``s``."""
+    from scara import comparison
+    from scara.study import groups
+
+    k, tr, ck, dyn, ct = s["kinematics"], s["trajectory"], s["clik"], s["dynamics"], s["control"]
+    ell, q = k["ellipsoids"], quantity
+    ratio = [max(r["velocity_semi_axes"]) / min(r["velocity_semi_axes"]) for r in ell]
+    by_err = sorted(ck, key=lambda n: ck[n]["max_position_error_m"])
+    lo, hi = ck[by_err[0]]["max_position_error_m"], ck[by_err[-1]]["max_position_error_m"]
+    out_of_range = [n for n, m in ck.items() if any(m.get("joint_limit_samples") or [])]
+    lines = [
+        f"**Kinematics**: the manipulability falls from {q(ell[0]['manipulability'], 'm^2')} at "
+        f"th2 = {ell[0]['th2_deg']:g} deg to {q(ell[-1]['manipulability'], 'm^2')} at "
+        f"{ell[-1]['th2_deg']:g} deg; the velocity ellipse's axis ratio grows from "
+        f"{q(ratio[0])} to {q(ratio[-1])}.",
+        f"**Trajectory**: {tr['waypoints']} waypoints, {tr['segments']} segments, "
+        f"{tr['duration_s']:g} s; peak speed {q(tr['max_speed_m_s'], 'm/s')}, abs(sin th2) >= "
+        f"{q(tr['min_abs_sin_th2'])} along the path.",
+        f"**CLIK**: largest position error from {q(lo, 'm')} ({by_err[0]}) to {q(hi, 'm')} "
+        f"({by_err[-1]}, {q(hi / lo) if lo > 0 else 'n/a'} times as much); "
+        + (f"outside the joint range: {', '.join(out_of_range)}." if out_of_range
+           else "every scheme stays within the joint range."),
+        f"**Dynamic model**: {dyn['n_base_parameters']} of the {dyn['n_parameters']} "
+        f"parameters are identifiable; gravity on the quill "
+        f"{q(dyn['g_at_start_model'][2], 'N')} for the model, "
+        f"{q(dyn['g_at_start_plant'][2], 'N')} for the plant with its "
+        f"{s['study']['payload_kg']:g} kg payload.",
+    ]  # fmt: skip
+    specs = {r.name: r for r in cfg.runs}
+    for names in groups(cfg).values():
+        title, runs = specs[names[0]].controller_class().title, {n: ct[n] for n in names}
+        best = min(runs, key=lambda n: runs[n]["max_position_error_m"])
+        worst = max(runs, key=lambda n: runs[n]["max_position_error_m"])
+        m = runs[best]
+        if len(runs) == 1:
+            text = (f"largest position error {q(m['max_position_error_m'], 'm')} (RMS "
+                    f"{q(m['rms_position_error_m'], 'm')})")  # fmt: skip
+        else:
+            text = (f"largest position error from {q(m['max_position_error_m'], 'm')} ({best}) "
+                    f"to {q(runs[worst]['max_position_error_m'], 'm')} ({worst})")  # fmt: skip
+        lines.append(f"**{title}**: {text}.")
+    table = s.get("comparison", {}).get("runs") or comparison.rows(ct)
+    top = s.get("comparison", {}).get("best") or comparison.best(table)
+    best_of = [
+        f"{header} {q(table[top[key][0]][key], unit)} ({', '.join(top[key])})"
+        for key, header, unit, _, _ in comparison.COLUMNS[:3]
+        if top.get(key)
+    ]
+    lines.append("**Side by side**: smallest " + "; smallest ".join(best_of) + ".")
+    return ["## Key results", "", *(f"- {line}" for line in lines), ""]
+
+
+def _sweep_table(cls, controller: str, name: str, key: str, gains: dict, sweep: dict) -> list:
+    """The table of a run's sweep of ``key``, the other gains fixed (named above it)."""
+    units = getattr(cls, "gain_units", None) or GAIN_UNITS.get(controller, {})
+    unit = lambda g: f" {units[g]}" if units.get(g, "-") != "-" else ""  # noqa: E731
+    fixed = [g for g in gains if g != key and isinstance(gains[g], float)]
+    head = f"{key} [{units[key]}]" if key in units else key
+    text = ", ".join(f"{g} = {gains[g]:g}{unit(g)}" for g in fixed)
+    return [
+        f"Run {name} again for each {key}" + (f", with {text}:" if text else ":"),
+        "",
         _table(
-            [
-                "run",
-                "max pos. error [m]",
-                "RMS pos. error [m]",
-                "max phi error [rad]",
-                "max joint error [rad, rad, m, rad]",
-                "peak torque (limit)",
-                "chatter index",
-            ],
+            [head, "max pos. error [m]", "RMS pos. error [m]"],
             [
                 [
-                    n,
-                    _e(m["max_position_error_m"]),
-                    _e(m["rms_position_error_m"]),
-                    _e(m["max_orientation_error_rad"]),
-                    ", ".join(f"{v:.2g}" for v in m.get("max_joint_error", [])),
-                    ", ".join(
-                        f"{p:.3g} ({lim:g})" for p, lim in zip(m["peak_torque"], m["effort_limit"])
-                    ),
-                    ", ".join(f"{c:.2g}" for c in m["chatter_index"]),
+                    f"{m[key]:g}",
+                    quantity(m["max_position_error_m"]),
+                    quantity(m["rms_position_error_m"]),
                 ]
-                for n, m in ct.items()
+                for m in sweep.values()
             ],
+            numeric_from=0,
         ),
         "",
     ]
-    out += _control_sections(s, cfg, captions or {})
-    from scara import deviations
-    from scara.robot import load_robot
-    from scara.trajectory import load as load_path
-
-    out += deviations.section(load_robot(cfg.urdf), load_path(cfg.path_file), s)
-    return "\n".join(out) + "\n"
 
 
 def _control_sections(
-    s: dict[str, Any], cfg, captions: dict[str, list[tuple[str, str]]]
+    s: dict[str, Any], cfg, captions: dict[str, list[tuple[str, str]]], fig: _Figures
 ) -> list[str]:
     """One section per controller, in the order of the study file: its class's paragraph
-    (:meth:`scara.control.Controller.report`), the table of each sweep, its figures."""
+    (:meth:`scara.control.Controller.report`), the table of each sweep, its figures; then the
+    controllers side by side and the replays."""
     from scara.study import groups
 
     ct = s["control"]
@@ -298,42 +501,20 @@ def _control_sections(
         for n in names:
             spec = specs[n]
             sweep = s.get(f"{spec.controller}_{spec.sweep[0]}_sweep") if spec.sweep else None
-            if not sweep:
-                continue
-            key = spec.sweep[0]
-            fixed = [k for k in spec.gains if k != key and isinstance(spec.gains[k], float)]
-            out += [
-                f"Run {n} again for each {key} (the other gains fixed):",
-                "",
-                _table(
-                    [key, *fixed, "max pos. error [m]", "RMS pos. error [m]"],
-                    [
-                        [
-                            f"{m[key]:g}",
-                            *(f"{m[k]:g}" for k in fixed),
-                            _e(m["max_position_error_m"]),
-                            _e(m["rms_position_error_m"]),
-                        ]
-                        for m in sweep.values()
-                    ],  # fmt: skip
-                ),
-                "",
-            ]
-        out += [_fig(file, caption) for file, caption in captions.get(controller, [])]
-    from scara import comparison
-
+            if sweep:
+                out += _sweep_table(cls, controller, n, spec.sweep[0], spec.gains, sweep)
+        out += [fig(file, caption) for file, caption in captions.get(controller, [])]
     out += [
         "## 7. The controllers side by side",
         "",
         "Every run of the study on the same plant, the best value of each column in bold "
-        "(smallest; the boundary-layer fraction describes the robust law and is not ranked):",
+        "(the smallest, and any value that reads the same; the boundary-layer fraction "
+        "describes the robust law and is not ranked):",
         "",
-        *comparison.markdown(ct),
+        _comparison_table(ct),
         "",
-        _fig("comparison_errors.png", "Position error of every controller"),
-        _fig("comparison_bars.png", "The comparison table's columns as bars"),
-    ]
-    out += [
+        fig("comparison_errors.png", "Position error of every controller"),
+        fig("comparison_bars.png", "The comparison table's columns as bars"),
         "## Replays",
         "",
         "Standalone Meshcat replays (open in a browser): "
@@ -341,6 +522,28 @@ def _control_sections(
         "",
     ]
     return out
+
+
+def _comparison_table(ct: dict[str, dict]) -> str:
+    """The table of :mod:`scara.comparison` (its columns, rows and best values), the numbers
+    for people; in bold the best value of each ranked column and every value that reads the
+    same (a tie at the precision shown)."""
+    from scara import comparison
+
+    table = comparison.rows(ct)
+    top = comparison.best(table)
+    keys = [c for c in comparison.COLUMNS if any(r[c[0]] is not None for r in table.values())]
+    shown = {key: quantity(table[names[0]][key]) for key, names in top.items()}
+
+    def cell(v: float | None, key: str) -> str:
+        text = "" if v is None else quantity(v)
+        return f"**{text}**" if v is not None and shown.get(key) == text else text
+
+    return _table(
+        ["run", *(f"{h} [{u}]" for _, h, u, _, _ in keys)],
+        [[n, *(cell(r[key], key) for key, *_ in keys)] for n, r in table.items()],
+        numeric_from=1,
+    )
 
 
 def write_report(
@@ -355,11 +558,16 @@ def write_report(
 
     md = build_markdown(summary, cfg, captions)
     write_text(out / "report.md", md)
-    body = markdown.markdown(md, extensions=["tables"])
-    html = (
-        "<!doctype html><html><head><meta charset='utf-8'><title>SCARA study</title><style>"
-        "body{font-family:sans-serif;max-width:1100px;margin:2em auto;line-height:1.45}"
-        "table{border-collapse:collapse;font-size:0.9em}td,th{border:1px solid #ccc;padding:3px 7px}"
-        "img{max-width:100%}</style></head><body>" + body + "</body></html>"
+    body = markdown.markdown(md, extensions=["tables", "toc", "md_in_html"])
+    body = body.replace(" × ", "\u00a0×\u00a0")  # 2.09 × 10⁵ never breaks across lines
+    title = html.escape(f"SCARA study: {summary['study']['name']}")
+    write_text(
+        out / "report.html",
+        "<!doctype html><html><head><meta charset='utf-8'><title>"
+        + title
+        + "</title><style>"
+        + _CSS
+        + "</style></head><body>"
+        + body
+        + "</body></html>",
     )
-    write_text(out / "report.html", html)

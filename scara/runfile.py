@@ -102,7 +102,7 @@ REPLAY_FRAME_BYTES = 16_000  # [bytes] peak per replay frame: the animation's pe
 
 
 def save_npz(path: str | os.PathLike, arrays: Mapping[str, Any]) -> Path:
-    """Write arrays to ``path`` (.npz) atomically.
+    """Write arrays to ``path`` (.npz, deflate-compressed at :data:`COMPRESS_LEVEL`) atomically.
 
     Raises:
         OutputError: ``path`` is not a path (also an InputError), a folder, a device, ends
@@ -110,9 +110,19 @@ def save_npz(path: str | os.PathLike, arrays: Mapping[str, Any]) -> Path:
     """
     path = check_path_argument(path, "the run file path", output=True)
     with atomic_path(path) as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez(fh, **{k: np.asarray(v) for k, v in arrays.items()})  # type: ignore[arg-type]
+        method = zipfile.ZIP_DEFLATED if COMPRESS_LEVEL else zipfile.ZIP_STORED
+        with zipfile.ZipFile(tmp, "w", compression=method,
+                             compresslevel=COMPRESS_LEVEL or None) as zf:  # fmt: skip
+            for key, value in arrays.items():
+                with zf.open(f"{key}.npy", "w", force_zip64=True) as fh:
+                    np.lib.format.write_array(fh, np.asanyarray(value), allow_pickle=False)
     return path
+
+
+#: zlib level of the run files: 1 halves a run's size (measured: a 60 s adaptive run, 39 MB
+#: stored, 18.6 MB at level 1 in 0.7 s, 18.5 MB at the default level 6 in 1.5 s); the arrays
+#: are float64 as computed (lossless), readable by ``numpy.load``; 0 stores them
+COMPRESS_LEVEL = 1
 
 
 def load_npz(
@@ -145,7 +155,9 @@ def load_npz(
         raise RunFileError(f"{path}: cannot read the run file: {exc.strerror or exc}") from None
     missing = [k for k in required if k not in arrays]
     if missing:
-        raise RunFileError(f"{path}: not a run of this package, missing arrays {missing}")
+        raise RunFileError(
+            f"{path}: not a run of this package, missing arrays {missing}; {EXPECTED}"
+        )
     out = check_run_arrays(arrays, str(path), nv=nv)
     if "t" in out:
         try:
@@ -163,7 +175,7 @@ class RunFilePathError(RunFileError, InputError):
 def _read_npz(path: Path) -> dict[str, np.ndarray]:
     """The arrays of a .npz, each member's header checked before its data is read."""
     if not zipfile.is_zipfile(path):
-        raise RunFileError(f"{path}: not a .npz run file (not a zip archive: empty, truncated?)")
+        raise RunFileError(f"{path}: not a .npz run file ({_what_it_is(path)}); {EXPECTED}")
     try:
         with zipfile.ZipFile(path) as zf:
             infos = zf.infolist()
@@ -184,6 +196,39 @@ def _read_npz(path: Path) -> dict[str, np.ndarray]:
         text = " ".join(f"{type(exc).__name__}: {exc}".split())[:200]
         raise RunFileError(f"{path}: not a .npz run file (corrupt data: {text})") from None
     return arrays
+
+
+EXPECTED = (
+    "expected a run file (.npz) written by the study, e.g. results/seed-study/control/adaptive.npz"
+)
+SIGNATURES = [  # leading bytes -> what a file that is not a zip archive is, for the message
+    (b"\x93NUMPY", "a single .npy array, not a .npz archive of arrays"),
+    (b"\x80", "a Python pickle"),
+    (b"{", "JSON text"),
+    (b"[", "JSON text"),
+    (b"<", "HTML or XML text"),
+    (b"\x89PNG", "a PNG image"),
+    (b"%PDF", "a PDF document"),
+    (b"PK\x03\x04", "a zip archive without its directory: truncated?"),
+]
+
+
+def _what_it_is(path: Path) -> str:
+    """What a file that is not a zip archive is, in a few words, from its first bytes."""
+    with open(path, "rb") as fh:
+        head = fh.read(64)
+    if not head:
+        return "an empty file"
+    for magic, words in SIGNATURES:
+        if head.lstrip().startswith(magic):
+            return words
+    try:
+        text = head.decode("utf-8")
+    except UnicodeDecodeError as exc:  # text, if only a character is cut at the 64th byte
+        text = head[: exc.start].decode("utf-8") if exc.start >= len(head) - 3 else "\0"
+    if any(c < " " and c not in "\t\n\r\f" for c in text):
+        return "not a zip archive: corrupt or of another format"
+    return "text, not a zip archive"
 
 
 def _check_members(path: Path, infos: list[zipfile.ZipInfo]) -> None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import re
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +24,8 @@ from scara.simulation import SimResult
 from scara.study_config import StudyConfig, load_study
 from scara.trajectory import load as load_trajectory
 from scara.validate import as_int
+
+SAVE_THREADS = 2  # run files compressed at once (zlib releases the GIL)
 
 
 class Progress:
@@ -68,9 +71,8 @@ def run_study(
                 f"      --jobs {requested}: only {cores} usable cores, using {cores}",
                 file=sys.stderr,
             )
-        summary = _run(cfg, work, figures, progress, jobs)
-    if progress:
-        print(f"study written to {out}", file=sys.stderr)
+        with plots.run_order([r.name for r in cfg.runs]):  # a run's colour in every figure
+            summary = _run(cfg, work, figures, progress, jobs)
     return summary
 
 
@@ -118,9 +120,11 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
     if show and not _kernels.cached():
         note = "compiling the hot loops once (Numba; about 20 s, cached for later runs)"
         print(f"      {note}", file=sys.stderr, flush=True)
-    runs = study_runs.run_all(study_runs.clik_tasks(cfg), jobs)
-    for scheme, res in runs.items():
-        res.save(out / "clik" / f"{scheme}.npz")
+    runs = study_runs.run_all(study_runs.clik_tasks(cfg), jobs, progress=show, desc="CLIK")
+    with ThreadPoolExecutor(SAVE_THREADS) as saver:  # the controllers read them: wait here
+        done = [saver.submit(r.save, out / "clik" / f"{k}.npz") for k, r in runs.items()]
+    for f in done:
+        f.result()
     summary["clik"] = {k: {**r.metrics(), "gains": r.gains} for k, r in runs.items()}
     if figures:
         plots.save(plots.clik_error_figure(runs), fig_dir / "clik_errors.png")
@@ -138,36 +142,41 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
         f"{', '.join(sweeps)} ({jobs} processes)"
     )
     tasks = study_runs.control_tasks(cfg, sweep=figures, clik_dir=out / "clik")
-    results = study_runs.run_all(tasks, jobs)
+    results = study_runs.run_all(tasks, jobs, progress=show, desc="control runs")
     ctrl_runs: dict[str, SimResult] = {r.name: results[r.name] for r in cfg.runs}
     summary["control"] = {}
-    for spec in cfg.runs:
-        run = ctrl_runs[spec.name]
-        run.save(out / "control" / f"{spec.name}.npz")
-        summary["control"][spec.name] = {
-            **control_metrics(run, spec.controller_class()),
-            "controller": spec.controller,
-            "gains": run.gains,
-        }
-
-    from scara import comparison
-
-    table = comparison.rows(summary["control"])
-    summary["comparison"] = {"runs": table, "best": comparison.best(table)}
-
-    if figures:
-        step("figures")
-        sweeps = {s.name: _sweep(s, results, ctrl_runs) for s in cfg.runs if s.sweep}
-        for name, sweep in sweeps.items():
-            spec = next(s for s in cfg.runs if s.name == name)
-            cls, (key, values) = spec.controller_class(), spec.sweep
-            summary[f"{spec.controller}_{key}_sweep"] = {
-                label: {**_scalar_gains(spec.gains), key: float(v), **control_metrics(r, cls)}
-                for (label, r), v in zip(sweep.items(), values)
+    # the run files are compressed while the figures are drawn (zlib releases the GIL)
+    with ThreadPoolExecutor(SAVE_THREADS) as saver:  # waits for every write, also on error
+        saved = [saver.submit(r.save, out / "control" / f"{n}.npz") for n, r in ctrl_runs.items()]
+        for spec in cfg.runs:
+            run = ctrl_runs[spec.name]
+            summary["control"][spec.name] = {
+                **control_metrics(run, spec.controller_class()),
+                "controller": spec.controller,
+                "gains": run.gains,
             }
-        captions = _control_figures(cfg, ctrl_runs, sweeps, model, fig_dir)
-        plots.save(comparison.error_figure(ctrl_runs), fig_dir / "comparison_errors.png")
-        plots.save(comparison.bar_figure(summary["control"]), fig_dir / "comparison_bars.png")
+
+        from scara import comparison
+
+        table = comparison.rows(summary["control"])
+        summary["comparison"] = {"runs": table, "best": comparison.best(table)}
+
+        if figures:
+            step("figures")
+            sweeps = {s.name: _sweep(s, results, ctrl_runs) for s in cfg.runs if s.sweep}
+            for name, sweep in sweeps.items():
+                spec = next(s for s in cfg.runs if s.name == name)
+                cls, (key, values) = spec.controller_class(), spec.sweep
+                summary[f"{spec.controller}_{key}_sweep"] = {
+                    label: {**_scalar_gains(spec.gains), key: float(v), **control_metrics(r, cls)}
+                    for (label, r), v in zip(sweep.items(), values)
+                }
+            captions = _control_figures(cfg, ctrl_runs, sweeps, model, fig_dir)
+            plots.save(comparison.error_figure(ctrl_runs), fig_dir / "comparison_errors.png")
+            plots.save(comparison.bar_figure(summary["control"]), fig_dir / "comparison_bars.png")
+    for f in saved:
+        f.result()  # a failed write raises here
+    if figures:
         step("Meshcat replays")
         from scara.replay import write_replays
 
@@ -293,7 +302,8 @@ def _control_figures(
             figs.append((file, caption))
         for n in (n for n in names if n in sweeps):
             key, sweep = specs[n].sweep[0], sweeps[n]
-            caption = f"{cls.title}: effect of {key} ({n}, the other gains fixed)"
+            label = plots.legend_labels({m: runs[m] for m in names})[n]
+            caption = f"{cls.title}: effect of {key} ({label}, the other gains fixed)"
             file = f"{prefix}_{key}_sweep.png"
             plots.save(plots.control_error_figure(sweep, caption), fig_dir / file)
             figs.append((file, caption))

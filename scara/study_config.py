@@ -753,3 +753,23 @@ def _kind(value: Any) -> str:
     if isinstance(value, int | float):
         return f"a number ({show(value)})"
     return f"{type(value).__name__} {show(value)}"
+
+
+GAIN_SYMBOLS = {"eps": "ε", "rho": "ρ", "lam": "λ", "gamma": "γ", "kp": "k_p", "kd": "k_d",
+            "ki": "k_i"}  # fmt: skip
+
+
+def run_labels(runs: tuple[RunSpec, ...]) -> list[tuple[str, str]]:
+    """(name, label) per run: the controller's title, and where several runs share a
+    controller, the gains in which they differ (``Robust control, ε = 0.005``)."""
+    out = []
+    for run in runs:
+        label = run.controller_class().title
+        peers = [r for r in runs if r.controller == run.controller]
+        if len(peers) > 1:
+            keys = sorted({k for r in peers for k in r.gains})
+            differ = [k for k in keys if len({repr(r.gains.get(k)) for r in peers}) > 1]
+            parts = [f"{GAIN_SYMBOLS.get(k, k)} = {run.gains[k]:g}" for k in differ if k in run.gains]
+            label += ", " + ", ".join(parts) if parts else f" ({run.name})"
+        out.append((run.name, label))
+    return out

@@ -12,6 +12,7 @@ after a warm-up that loads the compiled laws once.
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import functools
 import importlib
 import multiprocessing
@@ -65,6 +66,7 @@ class ControlTask:
     dt: float
     run: RunSpec
     reference_file: str | None = None  # a ClikResult .npz (joint-space controllers)
+    progress: bool = False  # the run's own bar (in the foreground)
 
     def plant(self) -> Any:
         """The run's plant: its URDF with its payload (built once per process)."""
@@ -88,7 +90,6 @@ class ControlTask:
         """The run (a SimResult) on its plant, or on ``plant``; ``q0_offset`` [rad or m] is
         added to its initial position and ``noise_seed`` replaces its sensors' seed (a
         campaign's sample; a run without sensors ignores it)."""
-        import dataclasses
 
         from scara.simulation import simulate
 
@@ -99,7 +100,7 @@ class ControlTask:
         if noise_seed is not None and sensors.active:
             sensors = dataclasses.replace(sensors, seed=int(noise_seed))
         return simulate(plant, ctrl, ref, dt=self.dt * run.substeps, substeps=run.substeps,
-                        progress=False, name=run.name, disturbance=dist,
+                        progress=self.progress, name=run.name, disturbance=dist,
                         plant_options=run.plant_options(), sensors=sensors,
                         q0_offset=q0_offset)  # fmt: skip
 
@@ -160,29 +161,47 @@ def default_jobs() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def run_all(tasks: dict[str, Callable[[], Any]], jobs: int) -> dict[str, Any]:
+def run_all(
+    tasks: dict[str, Callable[[], Any]], jobs: int, progress: bool = False, desc: str = "runs"
+) -> dict[str, Any]:
     """Run ``{name: task}`` (picklable callables without arguments, such as
     :class:`ClikTask` and :class:`ControlTask`) on ``jobs`` processes (in this process for 1).
+
+    ``progress``: a tqdm bar on stderr across the runs (``desc``), and, in this process, the
+    run's own bar within a controller run.
 
     An error in a run is raised here with the run's name in front of its message (same
     exception class); the other runs are cancelled and the workers stopped. Workers ignore
     SIGINT (the parent handles it and stops them) and die with their parent.
     """
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(tasks), desc=desc, unit="run", leave=False, mininterval=0.5)
     try:
         if jobs <= 1 or len(tasks) <= 1:
             results = {}
             for name, task in tasks.items():
+                if bar is not None:
+                    bar.set_postfix_str(name)
+                    if isinstance(task, ControlTask):
+                        task = dataclasses.replace(task, progress=True)
                 try:
                     results[name] = task()
                 except Exception as exc:
                     raise _named(name, exc) from exc
+                if bar is not None:
+                    bar.update(1)
             return results
-        return _run_pool(tasks, jobs)
+        return _run_pool(tasks, jobs, bar)
     finally:
+        if bar is not None:
+            bar.close()
         _clear_caches()
 
 
-def _run_pool(tasks: dict[str, Callable[[], Any]], jobs: int) -> dict[str, Any]:
+def _run_pool(tasks: dict[str, Callable[[], Any]], jobs: int, bar: Any = None) -> dict[str, Any]:
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     if ctx.get_start_method() == "fork" and not _WARM:
@@ -208,6 +227,9 @@ def _run_pool(tasks: dict[str, Callable[[], Any]], jobs: int) -> dict[str, Any]:
                 ) from None
             except Exception as exc:
                 raise _named(name, exc) from exc
+            if bar is not None:
+                bar.set_postfix_str(name)
+                bar.update(1)
         ok = True
         return {name: done[name] for name in tasks}
     finally:

@@ -21,15 +21,6 @@ runs = {
 for name, run in runs.items():
     m = run.metrics()
     print(f"{name:12s} max |e_p| {m['max_position_error_m']:.3e} m  peak tau {m['peak_torque']}")
-print(
-    plots.save(
-        plots.control_error_figure(runs, "Robust control: errors"), out / "robust_errors.png"
-    )
-)
-print(
-    plots.save(
-        plots.joint_acceleration_figure(runs, "Robust control: joint accelerations"),
-        out / "robust_acc.png",
-    )
-)
-print(plots.save(plots.torque_figure(runs, "Robust control: torques"), out / "robust_torques.png"))
+prefix = RobustController.figure_prefix or RobustController.name  # the study's file names
+for file, _, fig in RobustController.figures(runs, model, prefix):
+    print(plots.save(fig, out / file))

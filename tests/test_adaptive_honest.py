@@ -34,6 +34,7 @@ from scara.estimates import (
     reduce_rows,
     true_parameters,
 )
+from scara.campaign.report import number
 from scara.estimates_report import metric_entries
 from scara.robot import GRAVITY
 from scara.simulation import simulate
@@ -276,9 +277,11 @@ def _allowed(entry: dict) -> set[str]:
             v = float(v)
             for x in (v, abs(v), 100.0 * v, 100.0 * abs(v)):
                 out |= {f"{x:.3g}", f"{x:.4g}", f"{x:g}", f"{x:.3f}"}
+                mantissa, _, power = number(x).partition(" × ")  # 2.09 × 10⁵
+                out |= {mantissa, "10"} if power else {mantissa}
     for fields in metric_entries(entry, "pi_base").values():  # the table's derived columns
         if "converged" in fields:
-            out.add(f"{abs(fields['final_error'] / fields['initial_error']):.3g}")
+            out.add(number(abs(fields["final_error"] / fields["initial_error"])).split(" × ")[0])
         out.add(f"{fields['true'] + fields['initial_error']:.4g}")  # the initial estimate
     return out
 
@@ -310,7 +313,7 @@ def test_the_table_holds_each_base_parameters_numbers(entry) -> None:
     assert len(base) == entry["pi_base_parameters"]
     for (name, unit), v in base.items():
         row = next(line for line in text.splitlines() if line.startswith(f"| {name} [{unit}] |"))
-        assert f"{v['initial_error']:.4g}" in row and f"{v['final_error']:.3g}" in row
+        assert f"{v['initial_error']:.4g}" in row and number(v["final_error"]) in row
         status = "started right" if "converged" not in v else (
             "converged" if v["converged"] else "not converged")  # fmt: skip
         assert status in row

@@ -74,7 +74,7 @@ def test_info_errors_are_one_line_with_nonzero_status(argv, message, capsys) -> 
             ["study", "--bogus"],
             "scara: error: unrecognized arguments: --bogus (see 'scara --help')",
         ),
-        ([], "scara: error: the following arguments are required: command (see 'scara --help')"),
+        ([], "scara: error: the following arguments are required: COMMAND (see 'scara --help')"),
     ],
 )
 def test_usage_errors_are_one_line_with_status_2(argv, line, capsys) -> None:
@@ -204,3 +204,69 @@ def test_sigterm_ends_a_command_with_one_line_and_restores_the_handlers(
     assert main(["info"]) == 128 + signal.SIGTERM
     assert capsys.readouterr().err.splitlines() == ["scara: stopped by SIGTERM"]
     assert signal.getsignal(signal.SIGTERM) is before
+
+
+# --- help, defaults, messages and the default output folder (issue 17, items 9 and 10) ---
+
+
+def test_help_has_no_markup_and_every_command_has_examples_and_defaults(capsys) -> None:
+    from scara.cli import build_parser
+
+    text = build_parser().format_help()
+    assert "``" not in text and "COMMAND" in text
+    for command in ("info", "study", "campaign", "identify", "replay"):
+        assert main([command, "--help"]) == 0
+        out = capsys.readouterr().out
+        assert "``" not in out
+        assert "examples:" in out and out.count(f"scara {command}") >= 2, command
+        assert "-v, --verbose" in out and "-q, --quiet" in out
+    assert main(["identify", "--help"]) == 0
+    out = capsys.readouterr().out
+    for shown in ("(default: 3.0)", "(default: 4096)", "(default: 5)", "(default: 0.1)"):
+        assert shown in out, shown
+
+
+def test_the_default_output_folder_can_be_run_again(short_scenario: Path, monkeypatch,
+                                                    capsys) -> None:  # fmt: skip
+    """Without --out the study goes to results/seed-study and may replace a previous study
+    there (the quick start runs twice); it names its report on its last line; anything else
+    in the default folder is refused."""
+    monkeypatch.chdir(short_scenario.parent)
+    argv = ["study", "--scenario", str(short_scenario), "--no-figures", "-q"]
+    assert main(argv) == 0
+    assert capsys.readouterr().out.strip().splitlines()[-1] == (
+        "summary: results/seed-study/summary.json"
+    )
+    first = (short_scenario.parent / "results/seed-study/summary.json").stat().st_mtime_ns
+    assert main(argv) == 0
+    assert (short_scenario.parent / "results/seed-study/summary.json").stat().st_mtime_ns > first
+    capsys.readouterr()
+    # a folder of someone else's under the default name is never replaced
+    other = short_scenario.parent / "elsewhere"
+    other.mkdir()
+    monkeypatch.chdir(other)
+    (other / "results" / "seed-study").mkdir(parents=True)
+    (other / "results" / "seed-study" / "notes.txt").write_text("mine\n")
+    assert main(argv) == 2
+    assert "not a result of scara" in capsys.readouterr().err
+    assert (other / "results" / "seed-study" / "notes.txt").read_text() == "mine\n"
+
+
+def test_quiet_and_verbose_set_the_logging_level(short_scenario: Path, tmp_path, capsys) -> None:
+    out = tmp_path / "o"
+    base = ["study", "--scenario", str(short_scenario), "--no-figures", "--out", str(out)]
+    assert main(base + ["-v"]) == 0
+    err = capsys.readouterr().err
+    assert "scara: study: scenario" in err  # a debug message
+    assert main(base + ["-q", "--overwrite"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == ""
+    assert captured.out.strip() == f"summary: {out}/summary.json"
+
+
+def test_the_run_stages_show_a_bar_across_runs(short_scenario: Path, tmp_path, capsys) -> None:
+    argv = ["study", "--scenario", str(short_scenario), "--no-figures", "--out", str(tmp_path / "o")]
+    assert main(argv + ["--jobs", "1"]) == 0
+    err = capsys.readouterr().err
+    assert "CLIK:" in err and "control runs:" in err  # tqdm's bars, with the run's name
+    assert "/5 [" in err  # the five CLIK runs counted

@@ -1692,8 +1692,13 @@ def _truncated(src: Path, dst: Path) -> Path:
 
 
 def _corrupted(src: Path, dst: Path) -> Path:
+    """Eight bytes overwritten 200 bytes into the (compressed) data of q."""
+    with zipfile.ZipFile(src) as zf:
+        at = zf.getinfo("q.npy").header_offset  # its local header
     data = bytearray(src.read_bytes())
-    i = data.index(b"\x93NUMPY", data.index(b"q.npy")) + 200  # inside the data of q
+    name_len = int.from_bytes(data[at + 26 : at + 28], "little")
+    extra_len = int.from_bytes(data[at + 28 : at + 30], "little")
+    i = at + 30 + name_len + extra_len + 200
     data[i : i + 8] = b"\x00\x01\x02\x03\x04\x05\x06\x07"
     dst.write_bytes(bytes(data))
     return dst

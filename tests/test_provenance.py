@@ -219,4 +219,4 @@ def test_report_opens_with_the_provenance_table(short_study) -> None:
         p["date_utc"],
     ):
         assert value in first
-    assert "<h2>Provenance</h2>" in (out / "report.html").read_text()
+    assert '<h2 id="provenance">Provenance</h2>' in (out / "report.html").read_text()

@@ -23,7 +23,7 @@ from matplotlib.lines import Line2D
 from scipy.stats import spearmanr
 
 from scara.errors import InputError
-from scara.plots import _safe_colors, save
+from scara.plots import run_colours, save, styled
 
 Row = dict[str, Any]
 
@@ -146,14 +146,12 @@ def most_influential(
 
 
 def run_styles(runs: Sequence[tuple[str, str]]) -> dict[str, tuple[str, str]]:
-    """Run name -> (colour, line style): Okabe and Ito's palette, then three of Paul Tol's
-    (wine, olive, teal) so that ten runs get ten colours; solid, dashed, dash-dotted and
+    """Run name -> (colour, line style): the package's palette by the run's place in the
+    campaign (:func:`scara.plots.run_colours`, ten colours); solid, dashed, dash-dotted and
     dotted lines in turn."""
-    colors = [*_safe_colors(), "#882255", "#999933", "#44AA99"]
+    colours = run_colours([name for name, _ in runs])
     styles = ("-", "--", "-.", ":")  # in turn, so that curves that coincide stay visible
-    return {
-        name: (colors[i % len(colors)], styles[i % len(styles)]) for i, (name, _) in enumerate(runs)
-    }
+    return {name: (colours[name], styles[i % len(styles)]) for i, (name, _) in enumerate(runs)}
 
 
 def _log_scale(values: np.ndarray) -> bool:
@@ -220,6 +218,7 @@ def _marks_legend(fig: Figure) -> None:
     fig.legend(handles=marks, loc="outside lower center", ncol=2, fontsize=9, frameon=False)
 
 
+@styled
 def metric_figure(rows: Sequence[Row], runs: Sequence[tuple[str, str]], key: str):
     """A horizontal box per run (first run on top) with every sample jittered on it
     (× the samples that saturated out); returns (figure, caption)."""
@@ -274,6 +273,7 @@ def metric_figure(rows: Sequence[Row], runs: Sequence[tuple[str, str]], key: str
     return fig, caption
 
 
+@styled
 def cdf_figure(
     rows: Sequence[Row], runs: Sequence[tuple[str, str]], key: str = "rms_position_error_m"
 ):
@@ -327,8 +327,7 @@ def _influence_panel(
             else "no sampled parameter varies\n(or the error is constant)"
         )
         _note(ax, why, 0.5, 0.5, ax.transAxes)
-        ax.set_xticks([])
-        ax.set_yticks([])
+        ax.set_axis_off()
         return
     x = np.array([value(r, best.parameter) for r in mine], dtype=float)
     sat = np.array([r.get("status") == "saturated-out" for r in mine], dtype=bool)
@@ -357,6 +356,7 @@ def _influence_panel(
     )
 
 
+@styled
 def influence_figure(
     rows: Sequence[Row], runs: Sequence[tuple[str, str]], key: str = "rms_position_error_m"
 ):

@@ -37,7 +37,7 @@ import numpy as np
 
 from scara.campaign.uncertainty import Uncertainty, perturbed_plant
 from scara.errors import InputError, ScaraError, ScenarioError, SimulationError
-from scara.study_config import RunSpec, StudyConfig, load_study
+from scara.study_config import RunSpec, StudyConfig, load_study, run_labels
 from scara.study_runs import ControlTask
 from scara.trajectory.scenario import read_toml
 
@@ -490,26 +490,6 @@ def finish(
         figures = campaign_figures(rows, labels, work)
         write_report(work, summary, rows, labels, figures, info=info)
     return summary
-
-
-_SYMBOLS = {"eps": "ε", "rho": "ρ", "lam": "λ", "gamma": "γ", "kp": "k_p", "kd": "k_d",
-            "ki": "k_i"}  # fmt: skip
-
-
-def run_labels(runs: tuple[RunSpec, ...]) -> list[tuple[str, str]]:
-    """(name, label) per run: the controller's title, and where several runs share a
-    controller, the gains in which they differ (``Robust control, ε = 0.005``)."""
-    out = []
-    for run in runs:
-        label = run.controller_class().title
-        peers = [r for r in runs if r.controller == run.controller]
-        if len(peers) > 1:
-            keys = sorted({k for r in peers for k in r.gains})
-            differ = [k for k in keys if len({repr(r.gains.get(k)) for r in peers}) > 1]
-            parts = [f"{_SYMBOLS.get(k, k)} = {run.gains[k]:g}" for k in differ if k in run.gains]
-            label += ", " + ", ".join(parts) if parts else f" ({run.name})"
-        out.append((run.name, label))
-    return out
 
 
 def _provenance(cfg: CampaignConfig) -> dict[str, Any]:

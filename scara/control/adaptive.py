@@ -242,6 +242,7 @@ class AdaptiveController(JointSpaceController):
         run's metrics (:meth:`metrics`; the payload is the run's plant's, else the study's
         ``payload_kg``)."""
         from scara.estimates_report import estimate_paragraph
+        from scara.report import quantity
 
         out = []
         payload = float(summary.get("study", {}).get("payload_kg", 0.0) or 0.0)
@@ -252,8 +253,9 @@ class AdaptiveController(JointSpaceController):
             thirds = m["max_position_error_by_third_m"]
             trend = "falls from" if thirds[-1] < thirds[0] else "does not fall: it goes from"
             out += [
-                f"**Conclusion{who}.** The maximum position error {trend} {thirds[0]:.3g} m "
-                f"in the first third of the run to {thirds[-1]:.3g} m in the last{why}.",
+                f"**Conclusion{who}.** The maximum position error {trend} "
+                f"{quantity(thirds[0], 'm')} in the first third of the run to "
+                f"{quantity(thirds[-1], 'm')} in the last{why}.",
                 "",
             ]
         return out

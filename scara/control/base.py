@@ -99,8 +99,11 @@ class Controller(ABC):
         """Markdown lines for the study report on this controller's runs, from their metrics
         ``{name: summary["control"][name]}`` (``summary``: the whole study's, for comparisons);
         by default the largest and the RMS position error of each run."""
+        from scara.report import quantity
+
         parts = "; ".join(
-            f"{name}: {m['max_position_error_m']:.3g} m (RMS {m['rms_position_error_m']:.3g} m)"
+            f"{name}: {quantity(m['max_position_error_m'], 'm')} "
+            f"(RMS {quantity(m['rms_position_error_m'], 'm')})"
             for name, m in runs.items()
         )
         return [f"**Conclusion.** Largest position error {parts}.", ""]

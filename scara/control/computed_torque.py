@@ -72,6 +72,8 @@ class ComputedTorqueController(JointPDController):
 
     @classmethod
     def report(cls, runs: dict[str, dict], summary: dict) -> list[str]:
+        from scara.report import quantity
+
         lines = super().report(runs, summary)
         robust = [
             (n, m) for n, m in summary.get("control", {}).items() if m.get("controller") == "robust"
@@ -84,10 +86,11 @@ class ComputedTorqueController(JointPDController):
             )
             payload = summary.get("study", {}).get("payload_kg", 0.0)
             against = f" against the {payload:g} kg payload the model misses" if payload else ""
-            ratio = f", {ct / rb:.2g} times as much" if rb > 0 and ct > 1.05 * rb else ""
+            ratio = f", {quantity(ct / rb)} times as much" if rb > 0 and ct > 1.05 * rb else ""
             lines += [
                 f"Without the robust term, the same inverse-dynamics law with PD leaves "
-                f"{ct:.3g} m{against}; the best robust run ({name}) {rb:.3g} m{ratio}.",
+                f"{quantity(ct, 'm')}{against}; the best robust run ({name}) "
+                f"{quantity(rb, 'm')}{ratio}.",
                 "",
             ]
         return lines

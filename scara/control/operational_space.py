@@ -246,10 +246,12 @@ class OperationalSpaceController(Controller):
         integral = {n: m for n, m in runs.items() if n not in plain}
         if not plain or not integral:
             return super().report(runs, summary)
+        from scara.report import quantity
+
         op, oi = next(iter(plain.values())), next(iter(integral.values()))
         return [
             "**Conclusion.** Against the uncompensated payload, the plain law keeps a z offset of "
-            f"{op['z_error_last_10pct_max_m']:.3g} m over the last tenth of the run; with integral "
-            f"action it is {oi['z_error_last_10pct_max_m']:.3g} m.",
+            f"{quantity(op['z_error_last_10pct_max_m'], 'm')} over the last tenth of the run; "
+            f"with integral action it is {quantity(oi['z_error_last_10pct_max_m'], 'm')}.",
             "",
         ]

@@ -162,20 +162,24 @@ class RobustController(JointSpaceController):
 
     @classmethod
     def report(cls, runs: dict[str, dict], summary: dict) -> list[str]:
+        from scara.report import quantity
+
         by_eps = sorted(runs.items(), key=lambda kv: kv[1]["gains"]["eps"])
         errs = ", ".join(
-            f"eps = {m['gains']['eps']:g}: {m['max_position_error_m']:.3g} m" for _, m in by_eps
+            f"eps = {m['gains']['eps']:g}: {quantity(m['max_position_error_m'], 'm')}"
+            for _, m in by_eps
         )
-        chat = ", ".join(f"{sum(m['chatter_index']):.2g}" for _, m in by_eps)
+        chat = ", ".join(quantity(sum(m["chatter_index"])) for _, m in by_eps)
         out = [f"Maximum position error {errs}; chatter index (sum over joints) {chat}.", ""]
         sweep = summary.get("robust_p_sweep")
         if sweep:
             ps = sorted(sweep.values(), key=lambda m: m["p"])
             out += [
                 f"**Conclusion.** P scales Q and so z: raising p from {ps[0]['p']:g} to "
-                f"{ps[-1]['p']:g} cuts the error from {ps[0]['max_position_error_m']:.3g} m to "
-                f"{ps[-1]['max_position_error_m']:.3g} m at the same eps. The smaller eps, the "
-                f"smaller the error ({errs}).",
+                f"{ps[-1]['p']:g} cuts the error from "
+                f"{quantity(ps[0]['max_position_error_m'], 'm')} to "
+                f"{quantity(ps[-1]['max_position_error_m'], 'm')} at the same eps. The smaller "
+                f"eps, the smaller the error ({errs}).",
                 "",
             ]
         return out

@@ -24,7 +24,7 @@ from scara.campaign.report import _CSS, _table, number
 from scara.identification import excitation
 from scara.identification.estimation import WELL_EXCITED
 from scara.io import write_text
-from scara.plots import _safe_colors, save
+from scara.plots import palette, save, styled
 
 EXCITATION_FIGURE = "figures/excitation.png"
 BASE_FIGURE = "figures/base_parameters.png"
@@ -145,6 +145,7 @@ def _wrap(text: str, width: int) -> str:
 # figures
 
 
+@styled
 def excitation_figure(result) -> Figure:
     """Positions, velocities and the model's torque over one period, optimised against the
     unoptimised start, with the URDF limits and the design's (the margins), a column per
@@ -164,7 +165,7 @@ def excitation_figure(result) -> Figure:
         curves.append((q, dq, joint_torques(W, pi, dq, fc)))
     m = result.summary["excitation"].get("margins", excitation.DEFAULT_MARGINS)
     mid, half = 0.5 * (model.q_lower + model.q_upper), 0.5 * (model.q_upper - model.q_lower)
-    c = _safe_colors()
+    c = palette()
     fig = Figure(figsize=(13.0, 8.2), layout="constrained")
     axes = fig.subplots(3, nv, sharex=True, squeeze=False)
     for j in range(nv):
@@ -207,6 +208,7 @@ def excitation_figure(result) -> Figure:
     return fig
 
 
+@styled
 def torque_validation_figure(result, key: str) -> Figure:
     """Measured and predicted torque on one validation path, with the error below, per
     joint."""
@@ -215,7 +217,7 @@ def torque_validation_figure(result, key: str) -> Figure:
     t = np.asarray(v["t"], dtype=float)
     meas, pred = np.asarray(v["measured"]), np.asarray(v["predicted"])
     nv = meas.shape[1]
-    c = _safe_colors()
+    c = palette()
     fig = Figure(figsize=(12.0, 2.75 * nv + 1.2), layout="constrained")
     axes = fig.subplots(2 * nv, 1, sharex=True, gridspec_kw={"height_ratios": [2.6, 1.2] * nv})
     for j in range(nv):
@@ -250,6 +252,7 @@ def torque_validation_figure(result, key: str) -> Figure:
     return fig
 
 
+@styled
 def base_parameter_figure(result) -> Figure:
     """Per base parameter: (estimate − true) / std with the ±1 and ±3 bands (left), and the
     relative standard deviation on a log scale with the well-excited threshold (right);
@@ -260,7 +263,7 @@ def base_parameter_figure(result) -> Figure:
     rel = np.array([r["rel_std"] for r in rows], dtype=float)
     poor = np.array([not r["well_excited"] for r in rows])
     y = np.arange(n)
-    c = _safe_colors()
+    c = palette()
     labels = [_wrap(f"{r['name']} [{parameter_unit(r['name'], result.model)}]", 34) for r in rows]
     fig = Figure(figsize=(12.0, 1.9 + 0.44 * n), layout="constrained")
     ax_z, ax_r = fig.subplots(1, 2, sharey=True, width_ratios=[1.5, 1.0])
@@ -325,11 +328,12 @@ def tracking_curves(result) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     return out
 
 
+@styled
 def tracking_figure(result) -> Figure:
     """Position error norm of computed torque on the three models (log scale), and below the
     identified model's error less the true model's (linear)."""
     curves = tracking_curves(result)
-    c = _safe_colors()
+    c = palette()
     styles = {"nominal": (c[1], "-", 1.2), "identified": (c[0], "-", 2.2),
               "true": (c[2], (0, (3, 2)), 1.2)}  # fmt: skip
     both = "identified" in curves and "true" in curves
