@@ -434,6 +434,9 @@ def _key_results(s: dict[str, Any], cfg) -> list[str]:
         f"{s['study']['payload_kg']:g} kg payload.",
     ]  # fmt: skip
     specs = {r.name: r for r in cfg.runs}
+    from scara.study_config import run_labels
+
+    word = dict(run_labels(tuple(cfg.runs)))  # runs in words: "Robust control, ε = 0.005"
     for names in groups(cfg).values():
         title, runs = specs[names[0]].controller_class().title, {n: ct[n] for n in names}
         best = min(runs, key=lambda n: runs[n]["max_position_error_m"])
@@ -443,13 +446,15 @@ def _key_results(s: dict[str, Any], cfg) -> list[str]:
             text = (f"largest position error {q(m['max_position_error_m'], 'm')} (RMS "
                     f"{q(m['rms_position_error_m'], 'm')})")  # fmt: skip
         else:
-            text = (f"largest position error from {q(m['max_position_error_m'], 'm')} ({best}) "
-                    f"to {q(runs[worst]['max_position_error_m'], 'm')} ({worst})")  # fmt: skip
+            text = (f"largest position error from {q(m['max_position_error_m'], 'm')} "
+                    f"({word.get(best, best)}) to {q(runs[worst]['max_position_error_m'], 'm')} "
+                    f"({word.get(worst, worst)})")  # fmt: skip
         lines.append(f"**{title}**: {text}.")
     table = s.get("comparison", {}).get("runs") or comparison.rows(ct)
     top = s.get("comparison", {}).get("best") or comparison.best(table)
     best_of = [
-        f"{header} {q(table[top[key][0]][key], unit)} ({', '.join(top[key])})"
+        f"{header} {q(table[top[key][0]][key], unit)} "
+        f"({', '.join(word.get(n, n) for n in top[key])})"
         for key, header, unit, _, _ in comparison.COLUMNS[:3]
         if top.get(key)
     ]

@@ -228,10 +228,16 @@ def test_key_results_follow_provenance_and_repeat_the_summary(built, study) -> N
     for names in groups(cfg).values():
         run = min(names, key=lambda n: ct[n]["max_position_error_m"])
         assert quantity(ct[run]["max_position_error_m"], "m") in key, run
+    from scara.study_config import run_labels
+
+    words = dict(run_labels(tuple(cfg.runs)))  # runs named in words, never by identifier
     top, table = summary["comparison"]["best"], summary["comparison"]["runs"]
     for column, *_ in comparison.COLUMNS[:3]:
         run = top[column][0]
-        assert f"{quantity(table[run][column], 'm')} ({run}" in key, column
+        assert f"{quantity(table[run][column], 'm')} ({words[run]}" in key, column
+    for run in ct:
+        if words[run] != run:
+            assert f"({run}" not in key, run
 
 
 def test_the_study_writes_the_same_report(short_study) -> None:
