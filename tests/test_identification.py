@@ -126,15 +126,16 @@ def test_noise_free_recovery_to_1e_6(arm, basis, clean) -> None:
     """Without noise or quantisation the residual is only integration and filtering: a
     regression on the simulator's exact states recovers the parameters to 1e-14, so RK4 is
     not the limit; the filter is (scara.identification.estimation: about 4e-9 at a cut-off
-    of 20 times the bandwidth). Parameters whose value is 1e-2 or more (in their SI unit)
-    are held to a relative error of 1e-6; the others (the arm's zero first moments, the
-    flange's 8e-4 kg m^2 seen only through the reaction on joints 1 and 2) to an error in
-    torque units of 1e-6 of the torque: |error| times the RMS of their column."""
+    of 20 times the bandwidth). The 12 base parameters that are not zero (the flange's
+    8e-4 kg m^2 among them, seen only through the reaction on joints 1 and 2) are held to a
+    relative error of 1e-6; the three that are zero (first moments off the arm's axes), for
+    which a relative error means nothing, to an error in torque units of 1e-6 of the
+    torque: |error| times the RMS of their column."""
     est, log, _ = clean
     truth = validation.true_base(arm, basis)
-    big = np.abs(truth) >= 1e-2
+    big = np.abs(truth) > 0  # the zero ones: the arm's first moments off its axes
     rel = np.abs(est.base - truth) / np.where(big, np.abs(truth), 1.0)
-    assert big.sum() == 11  # of 15
+    assert big.sum() == 12  # of 15
     assert rel[big].max() < 1e-6, dict(zip(np.array(est.names)[big], rel[big]))
     f = est.filtered
     from scara.identification.regressor import base_regressor, stacked_regressor

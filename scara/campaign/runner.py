@@ -25,10 +25,10 @@ from __future__ import annotations
 
 import contextlib
 import itertools
+import logging
 import math
 import os
 import signal
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -264,9 +264,11 @@ def run_campaign(
         todo = tasks(cfg, partial.folder / "clik")
         have = {(int(r["sample"]), str(r["run"])) for r in done}
         missing = [t for t in todo if (t.sample, t.task.run.name) not in have]
-        if progress and resumed:
-            print(f"scara: resuming the campaign in {out}: {total - len(missing)} of {total} "
-                  "runs already done", file=sys.stderr)  # fmt: skip
+        if resumed:
+            logging.getLogger("scara").info(
+                "resuming the campaign in %s: %d of %d runs already done",
+                out, total - len(missing), total,
+            )  # fmt: skip
         kept: dict[str, Any] = {}
         with _Cluster(workers, scheduler) if missing else contextlib.nullcontext() as cluster:
             if missing:  # the cluster starts while the references are computed
