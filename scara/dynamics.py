@@ -1,5 +1,23 @@
 """The dynamic model ``B(q) ddq + C(q, dq) dq + F_v dq + g(q) = tau`` on Pinocchio.
 
+Example::
+
+    >>> import numpy as np
+    >>> import scara
+    >>> from scara import dynamics as dyn
+    >>> robot = scara.load_robot()
+    >>> q, dq = np.array([0.3, 0.9, 0.7, 0.2]), np.zeros(4)  # [rad, rad, m, rad], at rest
+    >>> B = dyn.mass_matrix(robot, q)  # (4, 4), armature included
+    >>> bool(np.allclose(B, B.T) and np.all(np.linalg.eigvalsh(B) > 0))
+    True
+    >>> print(f"{dyn.gravity(robot, q)[2]:.2f}")  # g(q) on the vertical joint 3 [N]
+    -58.86
+    >>> tau = dyn.inverse_dynamics(robot, q, dq, np.zeros(4))  # RNEA; at rest, g(q)
+    >>> bool(np.allclose(tau, dyn.gravity(robot, q)))
+    True
+    >>> len(dyn.parameters(robot))  # 10 per body, then armature and friction per joint
+    48
+
 Everything comes from Pinocchio's algorithms on the loaded model (Siciliano et al., ch. 7;
 seed section 6.1): CRBA for B (armature k_r^2 I_m included on the diagonal), the
 Christoffel-consistent Coriolis matrix, RNEA, ABA and the joint torque regressor. Nothing

@@ -1,5 +1,20 @@
 """SCARA kinematics on Pinocchio: pose, analytic Jacobian and its derivative, inverse kinematics.
 
+Example::
+
+    >>> import numpy as np
+    >>> import scara
+    >>> from scara import kinematics as kin
+    >>> robot = scara.load_robot()
+    >>> q = np.array([0.3, 0.9, 0.7, 0.2])  # [rad, rad, m, rad]
+    >>> x = kin.pose(robot, q)  # [x, y, z, phi] [m, m, m, rad]
+    >>> print(x.round(4))
+    [0.6588 0.6138 0.3    1.    ]
+    >>> kin.analytic_jacobian(robot, q).shape
+    (4, 4)
+    >>> bool(np.allclose(kin.inverse_kinematics(robot, x), q))  # the same elbow
+    True
+
 The operational space is ``x = [x, y, z, phi]`` (position of the end-effector frame in the
 base frame [m] and its rotation about the vertical axis [rad]). Because every joint axis is
 vertical, the analytic Jacobian J_A is the geometric one with the rows of the angular

@@ -1,5 +1,22 @@
 """Manipulability, singularities and the velocity and force ellipsoids of the planar arm.
 
+Example::
+
+    >>> import numpy as np
+    >>> import scara
+    >>> from scara import kinematics as kin, manipulability as man
+    >>> robot = scara.load_robot()
+    >>> q = np.array([0.3, 0.9, 0.7, 0.2])  # [rad, rad, m, rad]
+    >>> print(f"{man.manipulability(robot, q):.4f}")  # |a1 a2 sin th2| [m^2]
+    0.1958
+    >>> ellipse = man.velocity_ellipsoid(robot, q)
+    >>> print(ellipse.semi_axes.round(3))  # [m/s per rad/s]
+    [1.012 0.194]
+    >>> bool(np.allclose(ellipse.center, kin.pose(robot, q)[:2]))
+    True
+    >>> man.is_singular(robot, np.array([0.3, 0.0, 0.7, 0.2]))  # stretched: th2 = 0
+    True
+
 Only joints 1 and 2 move the end effector in the horizontal plane, so the analysis uses the
 planar Jacobian J_p: the rows x, y and the columns th1, th2 of J_A (Siciliano et al.,
 sec. 3.9). Its determinant is a1 a2 sin(th2): the arm is singular at th2 = 0 and pi.
@@ -17,7 +34,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scara import kinematics as kin
 from scara.errors import SingularityError
 from scara.robot import Robot
 from scara.validate import as_int, as_scalar, check_memory, compact, finite_result
@@ -119,3 +135,8 @@ def _singular_message(robot: Robot, q: np.ndarray, sigma: np.ndarray) -> str:
         "ellipse is unbounded along the stretched arm; use velocity_ellipsoid, or a q away "
         "from th2 = 0 and pi"
     )
+
+
+# At the end: scara.kinematics re-exports this module's functions, so either may be imported
+# first (the functions above use ``kin`` only when called).
+from scara import kinematics as kin  # noqa: E402

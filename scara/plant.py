@@ -1,5 +1,24 @@
 """What the simulated plant adds to the rigid-body model: actuator limits and hard stops.
 
+Example::
+
+    >>> import scara
+    >>> from scara import simulation
+    >>> from scara.control import ConstantTorque
+    >>> from scara.plant import PlantOptions
+    >>> robot = scara.load_robot()
+    >>> tau = [300.0, 0.0, -58.86, 0.0]  # 300 > 200 N m on joint 1; the quill held up
+    >>> push = ConstantTorque(robot, tau=tau, q0=[0.0, 1.0, 0.7, 0.0])
+    >>> run = simulation.simulate(robot, push, None, duration=0.2)  # saturation is on
+    >>> print(run.tau_cmd[0, 0], run.tau[0, 0])  # commanded, applied on joint 1 [N m]
+    300.0 200.0
+    >>> run.metrics()["saturated_steps"]
+    [201, 0, 0, 0]
+    >>> options = PlantOptions(saturation=False)  # the torque as commanded
+    >>> free = simulation.simulate(robot, push, None, duration=0.2, plant_options=options)
+    >>> print(free.tau[0, 0])
+    300.0
+
 The simulator (:func:`scara.simulation.simulate`) applies, inside its compiled plant step:
 
 * **Actuator saturation** (on by default): the torque the plant receives is the commanded one

@@ -1,5 +1,16 @@
 """Load a robot from its URDF: Pinocchio model, motor data and end-effector frame.
 
+Example::
+
+    >>> import scara
+    >>> robot = scara.load_robot()  # the shipped scara.urdf, or load_robot(path)
+    >>> robot.joint_names, robot.ee_frame
+    (['joint1', 'joint2', 'joint3', 'joint4'], 'flange')
+    >>> print(robot.effort_limit)  # [N m, N m, N, N m], from the URDF
+    [200. 100. 300.  20.]
+    >>> print(scara.load_robot(payload=3.0).payload)  # a point mass at the flange [kg]
+    3.0
+
 The file is read once; every parser sees the same bytes. lxml checks the raw XML first
 (:mod:`scara.urdf_check`: no DTD, size limits, one tree, finite plain numbers, sane joint
 limits); yourdfpy parses the kinematic tree and the inertial blocks; lxml reads the

@@ -1,5 +1,23 @@
 """What the controller measures: encoders, noise, velocity estimation and delay.
 
+Example::
+
+    >>> import numpy as np
+    >>> import scara
+    >>> from scara import clik, simulation
+    >>> from scara.control import ComputedTorqueController
+    >>> from scara.sensors import SensorOptions
+    >>> robot = scara.load_robot()
+    >>> traj = scara.trajectory.load(scara.data_path("scenarios/seed_path.toml"))
+    >>> ref = clik.solve(robot, traj, "second_order", dt=1e-3, duration=0.5)
+    >>> ctrl, sensors = ComputedTorqueController(robot), SensorOptions(counts=4096)
+    >>> run = simulation.simulate(robot, ctrl, ref, duration=0.5, sensors=sensors)
+    >>> r = 2 * np.pi / (4096 * np.abs(robot.gear_ratio))  # joint resolution [rad or m]
+    >>> print((r * 1e6).round(1))  # [urad, urad, um, urad]
+    [15.3 19.2  4.9 30.7]
+    >>> bool(np.all(np.abs(run.q_meas - run.q) <= r / 2 + 1e-12))  # the nearest count
+    True
+
 Between the plant and the controller (:func:`scara.simulation.simulate`), at every control
 step k, with all options off (the default) the controller reads the true state. Otherwise:
 

@@ -1,5 +1,21 @@
 """Fixed-step closed-loop simulation of a plant (a Robot) under a controller.
 
+Example::
+
+    >>> import scara
+    >>> from scara import clik, simulation
+    >>> from scara.control import ComputedTorqueController, RobustController
+    >>> robot = scara.load_robot()  # the controllers' model
+    >>> traj = scara.trajectory.load(scara.data_path("scenarios/seed_path.toml"))
+    >>> ref = clik.solve(robot, traj, "second_order", dt=1e-3, duration=0.5)
+    >>> plant = scara.load_robot(payload=3.0)  # a payload the model does not know
+    >>> for ctrl in (ComputedTorqueController(robot), RobustController(robot, eps=0.005)):
+    ...     run = simulation.simulate(plant, ctrl, ref, dt=1e-3, duration=0.5)
+    ...     error = run.metrics()["max_position_error_m"]  # [m]
+    ...     print(ctrl.name, run.q.shape, f"{error * 1e3:.0f} mm")
+    computed_torque (501, 4) 11 mm
+    robust (501, 4) 4 mm
+
 The controller is sampled every ``dt`` and its torque held constant over the step (zero-order
 hold). The plant ``ddq = ABA(q, dq, tau - friction(dq))`` is integrated over each step with
 ``substeps`` classical Runge-Kutta (RK4) steps of ``dt / substeps``. Plant and controller

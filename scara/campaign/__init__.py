@@ -1,5 +1,23 @@
 """Monte-Carlo robustness campaigns on the SCARA.
 
+Example::
+
+    >>> import numpy as np
+    >>> import scara
+    >>> from scara.campaign import Uncertainty, perturbed_plant
+    >>> payload = {"dist": "uniform", "low": 0.0, "high": 2.0}  # [kg]
+    >>> table = {"payload": payload, "viscous_scale": 1.2}  # a scenario's [uncertainty]
+    >>> uncertainty = Uncertainty.from_dict(table)
+    >>> sample = uncertainty.draw(seed=0, i=3)  # sample 3 of campaign seed 0
+    >>> sorted(sample), uncertainty.draw(seed=0, i=3) == sample  # the same in any order
+    (['payload_kg', 'viscous_scale'], True)
+    >>> robot = scara.load_robot()
+    >>> plant = perturbed_plant(robot, sample)  # a copy: robot is unchanged
+    >>> 0.0 <= plant.payload <= 2.0, robot.payload
+    (True, 0.0)
+    >>> bool(np.allclose(plant.viscous_friction, 1.2 * robot.viscous_friction))
+    True
+
 Now: the uncertain plant, :class:`Uncertainty` (distributions of mass scale, payload,
 friction scales, initial-state offsets, sensor noise seeds, parsed from a scenario table) and
 :func:`perturbed_plant` (one sample applied to a copy of the robot). Later: the Dask runner

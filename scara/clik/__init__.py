@@ -1,5 +1,19 @@
 """Closed-loop inverse kinematics (Siciliano et al., sec. 3.7): four schemes, one result type.
 
+Example::
+
+    >>> import scara
+    >>> from scara import clik
+    >>> robot = scara.load_robot()
+    >>> traj = scara.trajectory.load(scara.data_path("scenarios/seed_path.toml"))
+    >>> ref = clik.solve(robot, traj, "second_order", dt=1e-3, duration=0.5)  # ClikResult
+    >>> ref.q.shape  # joint positions at t = 0, 1 ms, ..., 0.5 s
+    (501, 4)
+    >>> ref.metrics()["max_position_error_m"] < 1e-5
+    True
+    >>> sorted(clik.SCHEMES)
+    ['inverse', 'pseudoinverse', 'second_order', 'transpose']
+
 All schemes run in discrete time on the grid t_k = k dt with the error
 ``e = x_d - x_e`` (orientation component wrapped to (-pi, pi]):
 

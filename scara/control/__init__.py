@@ -1,5 +1,17 @@
 """Motion controllers, one module each, and their registry.
 
+Example::
+
+    >>> import scara
+    >>> from scara.control import CONTROLLERS, RobustController, controller_class
+    >>> sorted(CONTROLLERS)
+    ['adaptive', 'computed_torque', 'operational_space', 'pd_gravity', 'robust']
+    >>> controller_class("robust") is RobustController
+    True
+    >>> ctrl = RobustController(scara.load_robot(), eps=0.005)  # built on the model
+    >>> ctrl.name, ctrl.reference_kind  # tracks a CLIK result's joint references
+    ('robust', 'joint')
+
 :data:`CONTROLLERS` maps a name to its class; the study, its workers, figures and report,
 and the tests iterate over it. A study file names a controller by its registry name or, for
 a class outside the package, as ``"package.module:ClassName"`` (:func:`controller_class`).
