@@ -207,13 +207,18 @@ def test_runs_are_labelled_in_words_and_symbols_never_by_identifier(study_runs, 
 def test_torques_show_the_first_run_and_the_others_differences(study_runs) -> None:
     a, b = study_runs["robust_eps_0.005"], study_runs["robust_eps_0.01"]
     fig = plots.torque_figure({"a": a, "b": b}, "two runs")
-    axes = np.array(fig.axes[:8]).reshape(4, 2)
+    axes = np.array(fig.axes[:12]).reshape(4, 3)
     for j in range(4):
-        (first,) = axes[j, 0].get_lines()
+        (first,) = axes[j, 0].get_lines()  # the seed's limits are far: not in this panel
         np.testing.assert_array_equal(first.get_ydata(), a.tau[:, j])
         (diff,) = axes[j, 1].get_lines()
         np.testing.assert_allclose(diff.get_ydata(), b.tau[:, j] - a.tau[:, j], atol=1e-12)
-        assert f"limit ±{a.effort_limit[j]:g}, off scale" in axes[j, 0].get_ylabel()
+        # every limit a line: each run's share of it, and the limit at 1
+        share_b, share_a, limit = axes[j, 2].get_lines()  # the first run drawn last
+        assert limit.get_label() == "effort limit" and float(limit.get_ydata()[0]) == 1.0
+        np.testing.assert_allclose(share_a.get_ydata(), np.abs(a.tau[:, j]) / a.effort_limit[j])
+        np.testing.assert_allclose(share_b.get_ydata(), np.abs(b.tau[:, j]) / b.effort_limit[j])
+        assert axes[j, 2].get_ylim()[1] >= 1.0
 
 
 def test_an_effort_limit_within_reach_is_drawn_as_lines(study_runs) -> None:
@@ -221,11 +226,10 @@ def test_an_effort_limit_within_reach_is_drawn_as_lines(study_runs) -> None:
     peak = np.abs(run.tau).max(axis=0)
     near = dataclasses.replace(run, effort_limit=1.2 * peak)
     fig = plots.torque_figure({"ct": near}, "one run")
-    for j, ax in enumerate(fig.axes):
+    for j, ax in enumerate(np.array(fig.axes).reshape(4, 2)[:, 0]):
         levels = sorted(float(ln.get_ydata()[0]) for ln in ax.get_lines()
                         if ln.get_label() == "effort limit")  # fmt: skip
         assert levels == pytest.approx([-1.2 * peak[j], 1.2 * peak[j]])
-        assert "off scale" not in ax.get_ylabel()
 
 
 # ------------------------------------------------------------------------------------------
