@@ -311,6 +311,7 @@ def simulate(
         delay, sense = int(sens.delay), _sense
     Q, DQ, DDQ, TAU, TCMD = (np.zeros((n, nv)) for _ in range(5))
     Q[0], DQ[0] = q, dq
+    controller.bind_plant_log(TAU, TCMD)  # what the plant applies, as the run goes
     h = dt / substeps
     hh, h6 = 0.5 * h, h / 6.0
     # the plant's vectors, rows of one workspace (scara._kernels.PLANT_ROWS), and views of them

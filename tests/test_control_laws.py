@@ -135,7 +135,8 @@ def test_operational_space_acceleration_is_the_operational_space_law(seed) -> No
     assert rel_err(e_out, e) < 1e-12
     np.testing.assert_array_equal(integral, before)  # untouched here
     log = np.zeros((3, 4))
-    assert integrate_error(k, e_out, np.zeros(4), np.ones(4), dt, integral, log)
+    same = np.zeros((3, 4))  # the plant applied what was commanded
+    assert integrate_error(k, e_out, np.zeros(4), np.ones(4), dt, integral, log, same, same)
     np.testing.assert_array_equal(log[k], before)
     assert rel_err(integral, before + dt * e) < 1e-12
 
@@ -144,12 +145,28 @@ def test_integrate_error_holds_while_the_torque_is_beyond_a_limit() -> None:
     """Anti-windup by clamping: integral += dt e while every |tau_i| <= limit_i; held (and
     still logged) as soon as one joint's command exceeds its limit."""
     e, limit, dt = np.array([1.0, -2.0, 3.0, 0.5]), np.array([200.0, 100.0, 300.0, 20.0]), 1e-3
-    integral, log = np.zeros(4), np.zeros((3, 4))
-    assert integrate_error(0, e, np.array([10.0, -100.0, 0.0, 0.0]), limit, dt, integral, log)
+    integral, log, same = np.zeros(4), np.zeros((3, 4)), np.zeros((3, 4))
+    args = (limit, dt, integral, log, same, same)
+    assert integrate_error(0, e, np.array([10.0, -100.0, 0.0, 0.0]), *args)
     np.testing.assert_array_equal(integral, dt * e)  # at the limit: still integrating
-    assert not integrate_error(1, e, np.array([0.0, 0.0, 0.0, -20.5]), limit, dt, integral, log)
+    assert not integrate_error(1, e, np.array([0.0, 0.0, 0.0, -20.5]), *args)
     np.testing.assert_array_equal(integral, dt * e)
     np.testing.assert_array_equal(log[1], dt * e)
+
+
+def test_integrate_error_holds_after_a_step_the_plant_did_not_apply_as_commanded() -> None:
+    """The plant's logs: after a step whose applied torque differs from the commanded one on
+    any joint (a rate limit, a plant weaker than the model), the integral holds, although
+    the new command is within every limit; it advances again once they agree."""
+    e, limit, dt = np.ones(4), np.full(4, 100.0), 1e-3
+    applied, commanded = np.zeros((4, 4)), np.zeros((4, 4))
+    commanded[0, 2], applied[0, 2] = 80.0, 60.0  # step 0: the plant gave 60 of 80
+    integral, log = np.zeros(4), np.zeros((4, 4))
+    args = (limit, dt, integral, log, applied, commanded)
+    assert not integrate_error(1, e, np.zeros(4), *args)
+    np.testing.assert_array_equal(integral, 0.0)
+    assert integrate_error(2, e, np.zeros(4), *args)  # step 1 was applied as commanded
+    np.testing.assert_array_equal(integral, dt * e)
 
 
 def test_operational_space_acceleration_stops_at_the_singularity() -> None:
@@ -202,7 +219,7 @@ def test_finish_torque_adds_the_friction_then_integrates_with_anti_windup() -> N
     dq, e, limit, dt = np.array([0.5, 1.0, -0.2, 0.0]), np.ones(4), np.full(4, 100.0), 1e-3
     for base, advances in ((10.0, True), (99.5, False)):
         tau = np.array([0.0, base, 0.0, 0.0])
-        integral, log = np.zeros(4), np.zeros((2, 4))
-        assert finish_torque(0, tau, dq, F, e, limit, dt, integral, log) == advances
+        integral, log, same = np.zeros(4), np.zeros((2, 4)), np.zeros((2, 4))
+        assert finish_torque(0, tau, dq, F, e, limit, dt, integral, log, same, same) == advances
         np.testing.assert_allclose(tau, np.array([0.0, base, 0.0, 0.0]) + F[0] * dq, rtol=1e-15)
         np.testing.assert_array_equal(integral, dt * e if advances else np.zeros(4))

@@ -193,6 +193,32 @@ def test_anti_windup_holds_the_integral_while_the_quill_is_saturated() -> None:
     assert np.all(i_held[first + 1 :] == i_held[first + 1])  # held from there on
 
 
+def test_anti_windup_sees_a_plant_weaker_than_its_model() -> None:
+    """The model believes the quill's motor gives 10 kN; the plant's gives 100 N, too little
+    for the arm with a 6 kg payload: the command stays within the model's limit, so only the
+    plant's applied torque (its log, bound by the simulator) tells the controller that it
+    saturates, and the integral holds from the step after the saturation begins."""
+    import tomllib
+
+    from scara.control import OperationalSpaceController
+    from scara.trajectory import build
+    from tests.conftest import SHORT_PATH
+
+    model, plant = scara.load_robot(), scara.load_robot(payload=6.0)
+    model.effort_limit[2], plant.effort_limit[2] = 10_000.0, 100.0
+    traj = build(tomllib.loads(SHORT_PATH))
+    run = simulation.simulate(plant, OperationalSpaceController(model), traj,
+                              plant_options=PlantOptions(hard_stops=True))  # fmt: skip
+    assert np.abs(run.tau_cmd).max(axis=0)[2] < 10_000.0  # never beyond the model's limit
+    sat = run.tau_cmd[:, 2] != run.tau[:, 2]
+    assert sat.mean() > 0.5
+    i_z = run.logs["error_integral"][:, 2]
+    first = int(np.argmax(sat))
+    k = np.flatnonzero(sat[:-1] & sat[1:])[:50] + 1  # steps after a saturated one
+    np.testing.assert_array_equal(i_z[k + 1], i_z[k])  # held there
+    assert i_z[first + 1] == i_z[first + 2]
+
+
 def test_the_shipped_coulomb_variant_is_what_write_coulomb_variant_writes(tmp_path) -> None:
     """robots/scara/scara_coulomb.urdf is generated: the reference SCARA with Coulomb friction
     (scara.data.COULOMB_VARIANT); regenerated, it is the same file byte for byte, and it

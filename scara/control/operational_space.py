@@ -8,7 +8,9 @@ explicit Euler at the control rate. The acceleration is the second-order CLIK la
 integral as an extra term (:func:`scara.clik.second_order.second_order_acceleration`, written
 once there); :func:`operational_space_acceleration` adds the pose, the error and the integral.
 :func:`integrate_error` advances the integral with anti-windup (on by default): it holds
-while the commanded torque exceeds an effort limit of the URDF, where the plant saturates it.
+while the commanded torque exceeds an effort limit of the URDF, where the plant saturates it,
+and after a step the plant reports it did not apply as commanded (its applied and commanded
+torque logs, bound by the simulator: :meth:`OperationalSpaceController.bind_plant_log`).
 
 The joint reference q_ref (:meth:`OperationalSpaceController.reference_arrays`) is the
 closed-form inverse kinematics of x_d with the trajectory's elbow: the configuration the pose
@@ -94,15 +96,20 @@ def operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, integra
 
 
 @njit(cache=True)
-def integrate_error(k, e, tau, limit, dt, integral, log):
+def integrate_error(k, e, tau, limit, dt, integral, log, applied, commanded):
     """The error integral, logged in log[k], then advanced by explicit Euler,
-    ``integral += dt e``, unless the torque tau the law commands exceeds an actuator's
-    ``limit`` on some joint: then it holds (anti-windup by conditional integration, or
-    clamping: a saturated plant cannot act on the integral, which would otherwise grow as
-    long as the saturation lasts and overshoot when it ends). Returns whether it advanced."""
+    ``integral += dt e``, unless the actuators are saturated: the torque tau the law
+    commands exceeds an actuator's ``limit`` on some joint, or the plant applied at the
+    previous step another torque than the one commanded (``applied[k-1] != commanded[k-1]``:
+    what the plant reports, e.g. a torque rate limit, or a plant weaker than the model says).
+    Then it holds (anti-windup by conditional integration, or clamping: a saturated plant
+    cannot act on the integral, which would otherwise grow as long as the saturation lasts
+    and overshoot when it ends). Returns whether it advanced."""
     advance = True
     for i in range(tau.size):
         if abs(tau[i]) > limit[i]:
+            advance = False
+        if k > 0 and applied[k - 1, i] != commanded[k - 1, i]:
             advance = False
     for i in range(integral.size):
         log[k, i] = integral[i]
@@ -112,12 +119,13 @@ def integrate_error(k, e, tau, limit, dt, integral, log):
 
 
 @njit(cache=True)
-def finish_torque(k, tau, dq, F, e, limit, dt, integral, log):
+def finish_torque(k, tau, dq, F, e, limit, dt, integral, log, applied, commanded):
     """The step's end in one compiled call: ``tau += F_v dq + F_c sign(dq)`` (the model's
     friction compensation, :func:`scara._kernels.add_friction`), then the error integral's
-    step with anti-windup on that torque (:func:`integrate_error`)."""
+    step with anti-windup on that torque and on what the plant applied
+    (:func:`integrate_error`)."""
     add_friction(tau, dq, F)
-    return integrate_error(k, e, tau, limit, dt, integral, log)
+    return integrate_error(k, e, tau, limit, dt, integral, log, applied, commanded)
 
 
 class OperationalSpaceController(Controller):
@@ -174,16 +182,30 @@ class OperationalSpaceController(Controller):
         self._R = np.hstack([self.x_d, self.xdot_d, self.xddot_d])
         self._y = np.zeros(4)
         self._F = self.friction_model()
-        placement = self.data.oMf[self.model.ee_frame_id]  # a live view into self.data
-        constants = law_constants(np.diag(self.kp), np.diag(self.kd), self.ki,
-                                  kin.heading_coefficients(self.model),
-                                  self.geo.a1 * self.geo.a2, SIN_MIN)  # fmt: skip
+        self._constants = law_constants(np.diag(self.kp), np.diag(self.kd), self.ki,
+                                        kin.heading_coefficients(self.model),
+                                        self.geo.a1 * self.geo.a2, SIN_MIN)  # fmt: skip
         self._e = np.zeros(4)
-        law = (self._R, constants, self.integral, self._e, self._y)
         limit = self.model.effort_limit if self.antiwindup else np.full(self.model.nq, np.inf)
+        self._limit = np.ascontiguousarray(limit, dtype=float)
+        # until the simulator binds its logs (bind_plant_log): applied = commanded
+        self._applied = self._commanded = np.zeros((len(self.t), self.model.nq))
+        self._pack()
+
+    def bind_plant_log(self, applied: np.ndarray, commanded: np.ndarray) -> None:
+        """The plant's applied and commanded torque logs (N, nv), filled as the run goes: the
+        anti-windup also holds after a step the plant did not apply as commanded."""
+        if self.antiwindup:
+            self._applied, self._commanded = applied, commanded
+            self._pack()
+
+    def _pack(self) -> None:
+        """The tuples a step reads, in one attribute lookup."""
+        placement = self.data.oMf[self.model.ee_frame_id]  # a live view into self.data
+        law = (self._R, self._constants, self.integral, self._e, self._y)
         # finish_torque's arguments after (k, tau, dq, F)
-        integral = (self._e, np.ascontiguousarray(limit, dtype=float), self.dt, self.integral,
-                    self.integral_log)  # fmt: skip
+        integral = (self._e, self._limit, self.dt, self.integral, self.integral_log,
+                    self._applied, self._commanded)  # fmt: skip
         # what a step touches, in one tuple: one attribute lookup per step
         self._hot = (self.model.model, self.data, self.model.ee_frame_id, placement, law,
                      self._y, self._F, integral)  # fmt: skip
