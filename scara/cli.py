@@ -142,17 +142,29 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_ERROR, f"{self.prog}: error: {_one_line(message)}{hint}\n")
 
 
-def _jobs(text: str) -> int:
-    """``--jobs``: a whole number >= 1 (more than the usable cores is capped by the study)."""
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"must be a whole number of worker processes >= 1, got {text!r}"
-        ) from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {n}")
-    return n
+def _whole_number(minimum: int, of: str = ""):
+    """An argparse type: a whole number >= ``minimum`` (``of``: what it counts, for the
+    message on text that is not a number)."""
+
+    def parse(text: str) -> int:
+        try:
+            n = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"must be a whole number {of}>= {minimum}, got {text!r}"
+            ) from None
+        if n < minimum:
+            raise argparse.ArgumentTypeError(f"must be a whole number >= {minimum}, got {n}")
+        return n
+
+    return parse
+
+
+#: --jobs, --samples, --workers (more jobs than usable cores are capped by the study);
+#: --harmonics, --periods; --counts and --seed
+_jobs = _whole_number(1, "of worker processes ")
+_whole = _whole_number(1)
+_counts = _whole_number(0)
 
 
 def _number(text: str) -> float:
@@ -177,27 +189,6 @@ def _positive(text: str) -> float:
     if v <= 0:
         raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
     return v
-
-
-def _whole(text: str) -> int:
-    """A whole number >= 1 (harmonics, periods)."""
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {n}")
-    return n
-
-
-def _counts(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text!r}") from None
-    if n < 0:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {n}")
-    return n
 
 
 DEFAULT_OUT = {"study": "results/seed-study", "campaign": "results/campaign",

@@ -25,6 +25,7 @@ import pytest
 import scara
 from scara import clik
 from scara import dynamics as dyn
+from scara.campaign.report import number
 from scara.control.adaptive import AdaptiveController
 from scara.estimates import (
     CONVERGED_FRACTION,
@@ -34,7 +35,6 @@ from scara.estimates import (
     reduce_rows,
     true_parameters,
 )
-from scara.campaign.report import number
 from scara.estimates_report import metric_entries
 from scara.robot import GRAVITY
 from scara.simulation import simulate

@@ -16,7 +16,6 @@ is physically consistent. :func:`write_urdf` writes it as a URDF the toolkit loa
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,12 +31,11 @@ PSEUDO_INERTIA_MIN = 1e-9  # smallest eigenvalue of a pseudo-inertia accepted as
 
 
 def projection(basis: dyn.BaseParameters) -> np.ndarray:
-    """P (rank, n_par): ``theta = P pi`` (``pi[independent] + beta pi[dependent]``)."""
-    n = len(basis.independent) + len(basis.dependent)
-    P = np.zeros((basis.rank, n))
-    P[np.arange(basis.rank), basis.independent] = 1.0
-    P[:, basis.dependent] = basis.beta
-    return P
+    """P (rank, n_par): ``theta = P pi`` (``pi[independent] + beta pi[dependent]``; the
+    transpose of :func:`scara.estimates.base_map`)."""
+    from scara.estimates import base_map
+
+    return base_map(basis).T
 
 
 def pseudo_inertia(p: np.ndarray) -> np.ndarray:
@@ -117,8 +115,6 @@ class Reconstruction:
 def fixed_parts(robot: Robot) -> np.ndarray:
     """(nb, 10): per body, the nominal parameters of what is fixed to it besides its own
     link (the motors of the next joints, the flange), from the URDF."""
-    import yourdfpy
-
     from scara.urdf import parse_urdf
 
     _, doc = parse_urdf(Path(robot.urdf_path), strict=False)
@@ -133,7 +129,6 @@ def fixed_parts(robot: Robot) -> np.ndarray:
         if link.inertial is not None:
             own = _link_inertia(link.inertial).toDynamicParameters()
         out[j - 1] = total - own
-    _ = yourdfpy
     if robot.payload > 0:  # the payload is the plant's, not the arm's
         from scara.robot import payload_inertia
 
@@ -156,7 +151,6 @@ def reconstruct(robot: Robot, basis: dyn.BaseParameters, theta: np.ndarray,
                 max_iterations: int = 300) -> Reconstruction:  # fmt: skip
     """The parameters closest to ``robot``'s (nominal) with ``P pi = theta`` and each link
     physical (see the module docstring)."""
-    nv = robot.model.nv
     nb = robot.model.njoints - 1
     nominal = dyn.parameters(robot)
     if robot.payload > 0:
@@ -196,7 +190,6 @@ def reconstruct(robot: Robot, basis: dyn.BaseParameters, theta: np.ndarray,
     resid = float(np.max(np.abs(P @ pi - theta) / np.maximum(np.abs(theta), 1.0)))
     mins = eig(pi)
     ok = bool(resid < 1e-6 and np.all(mins > 0) and np.all(pi[10 * nb :] >= -1e-12))
-    _ = nv
     return Reconstruction(pi, resid, mins.tolist(), ok, res.x, str(res.message))
 
 
@@ -257,5 +250,4 @@ def write_urdf(robot: Robot, pi: np.ndarray, out: str | Path,
     flat = etree.tostring(root, encoding="utf-8")
     tidy = etree.fromstring(flat, etree.XMLParser(remove_blank_text=True))
     out.write_bytes(etree.tostring(tidy, pretty_print=True, xml_declaration=True, encoding="utf-8"))
-    _ = math
     return out

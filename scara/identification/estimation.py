@@ -155,21 +155,10 @@ def filter_log(
 
 def base_names(robot: Robot, basis: dyn.BaseParameters) -> list[str]:
     """Each base parameter as the combination of standard parameters it is, e.g.
-    ``joint3.m + joint4.m``: the leading parameter, then ``+ c name`` for each other."""
-    names = dyn.parameter_names(robot)
-    out = []
-    for i, lead in enumerate(basis.independent):
-        parts = [names[lead]]
-        for j, dep in enumerate(basis.dependent):
-            c = basis.beta[i, j]
-            if c == 0.0:
-                continue
-            sign = "-" if c < 0 else "+"
-            mag = abs(c)
-            coef = "" if math.isclose(mag, 1.0, rel_tol=1e-9) else f"{mag:.4g} "
-            parts.append(f"{sign} {coef}{names[dep]}")
-        out.append(" ".join(parts))
-    return out
+    ``joint3.m + joint4.m`` (:func:`scara.estimates.base_combinations`)."""
+    from scara.estimates import base_combinations
+
+    return base_combinations(basis, dyn.parameter_names(robot))
 
 
 @dataclass
