@@ -116,6 +116,33 @@ def test_adaptive_kd_beyond_the_sampled_data_estimate_names_the_joint(model, see
         simulate(model, AdaptiveController(model, kd=3000.0), seed_ref, duration=0.1)
 
 
+
+def test_adaptation_gain_beyond_its_sampled_data_estimate_is_refused(model, seed_ref) -> None:
+    # the estimate on the seed path: dt (Y K_pi^-1 Y^T)_ii < KD, about gamma = 6444 on the quill
+    # (2 g^2 gamma plus its acceleration), so 5196 with the 1.25x margin
+    with pytest.raises(GainError, match=r"gamma\) = 1e\+300 .*joint 'joint3'.*passes is 51\d\d"):
+        simulate(model, AdaptiveController(model, gamma=1e300), seed_ref, duration=5.0)
+    with pytest.raises(GainError, match=r"gamma\) = 5300 .*joint 'joint3'"):
+        simulate(model, AdaptiveController(model, gamma=5300.0), seed_ref, duration=5.0)
+    simulate(model, AdaptiveController(model, gamma=5100.0), seed_ref, duration=0.01)
+
+
+def test_adaptation_gain_estimate_predicts_where_the_loop_oscillates(
+    model, seed_ref, monkeypatch
+) -> None:
+    # the check's bound without its margin, against simulation: 10 % below, the loop on the
+    # true model tracks within 1e-7; 10 % above, the quill oscillates from step to step and
+    # grows to over 1 mm within 3 s
+    import scara.control.adaptive as adaptive
+
+    bound = 1.25 * 5196.0  # the largest gamma that passes, times the margin
+    monkeypatch.setattr(adaptive, "check_adaptation_gain", lambda *args: None)
+    errors = []
+    for factor in (0.9, 1.1):
+        run = simulate(model, AdaptiveController(model, gamma=factor * bound), seed_ref,
+                       duration=3.0)  # fmt: skip
+        errors.append(np.abs(run.q_ref - run.q)[:, 2].max())
+    assert errors[0] < 1e-7 and errors[1] > 1e-3, errors
 def test_lightened_wrist_is_told_why_the_seed_gain_fails(tmp_path, seed_ref) -> None:
     light = scara.load_robot(
         write_variant(tmp_path / "light.urdf", motors={"joint4": {"rotorInertia": 1e-6}})

@@ -46,7 +46,9 @@ gains their own time constants are 600 s and longer: they do not adapt within a 
 
 The sampled loop on joint i goes unstable near KD dt / B_ii = 2; KD is refused above
 that estimate divided by the margin, with B_ii the smallest diagonal inertia over the joint
-range.
+range. The adaptation has its own sampled-data bound, dt (Y K_pi^-1 Y^T)_ii < KD_i
+(:func:`check_adaptation_gain`): about gamma = 6440 on the seed path, where the quill's
+loop starts to oscillate between 6600 and 7000 in simulation.
 
 Study hooks (:meth:`AdaptiveController.metrics`, :meth:`~AdaptiveController.report`,
 :meth:`~AdaptiveController.figures`): the estimates against the plant's true parameters (the
@@ -169,6 +171,8 @@ class AdaptiveController(JointSpaceController):
                 f"stable KD is {limit * self.b_min[i] / self.dt:.4g}"
             )
         check_slotine_li_gains(self.lam, self.kd, self.b_min, self.dt)
+        check_adaptation_gain(self.model, self.gamma, self.kd, self.dt, self.q_d, self.dq_d,
+                              self.ddq_d)  # fmt: skip
         n, n_par = self.model.model.nv, len(self.pi0)
         # the compiled law's arguments: the reference stack R = [q_d, dq_d, ddq_d], the
         # workspace W (rows SLOTINE_LI_ROWS), P = [pi^; dt K_pi^-1] and the regressor Y
@@ -259,6 +263,61 @@ class AdaptiveController(JointSpaceController):
                 "",
             ]
         return out
+
+
+#: Reference samples at which :func:`check_adaptation_gain` evaluates the regressor.
+ADAPTATION_SAMPLES = 256
+
+
+def check_adaptation_gain(model: Robot, gamma, kd, dt: float, q_d, dq_d, ddq_d) -> None:
+    """The adaptation's sampled-data stability estimate along the reference.
+
+    Linearised with Y frozen and z = Y pi~, one control step of the closed loop
+    (``B sigma' = -KD sigma - z`` with the torque held, ``z' = Y K_pi^-1 Y^T sigma`` by
+    explicit Euler) is, per joint with a = (Y K_pi^-1 Y^T)_ii and b = B_ii,
+
+        sigma+ = (1 - dt KD / b) sigma - (dt / b) z,     z+ = z + dt a sigma,
+
+    whose eigenvalues' product is 1 - dt KD / b + dt^2 a / b: the pair leaves the unit
+    circle when dt a = KD, whatever b (the other Jury condition is the check of KD alone).
+    a is largest where the regressor is (gravity on the quill: 2 g^2 gamma, the two masses
+    on it); it is taken at :data:`ADAPTATION_SAMPLES` samples of the reference, and
+    ``dt a`` must stay below KD with the gains' margin. On the seed path the estimate is
+    gamma = 6444 (quill), and simulation oscillates from between 6600 and 7000 on.
+
+    Raises:
+        GainError: names the joint, the estimate and the largest gamma that passes.
+    """
+    from scara.dynamics import regressor
+
+    gamma, kd = np.asarray(gamma, dtype=float), np.asarray(kd, dtype=float)
+    n = len(q_d)
+    a = np.zeros(len(kd))
+    for k in np.unique(np.linspace(0, n - 1, min(n, ADAPTATION_SAMPLES)).astype(int)):
+        Y = regressor(model, q_d[k], dq_d[k], dq_d[k], ddq_d[k])
+        with np.errstate(over="ignore", invalid="ignore"):
+            a = np.maximum(a, (Y * Y) @ gamma)
+    with np.errstate(over="ignore", invalid="ignore"):
+        ratio = STABILITY_MARGIN * dt * a / kd  # < 1 to pass
+    bad = np.flatnonzero(~(ratio < 1.0))
+    if bad.size:
+        i = int(bad[np.argmax(ratio[bad])]) if np.isfinite(ratio[bad]).all() else int(bad[0])
+        scale = 1.0 / ratio[i] if np.isfinite(ratio[i]) and ratio[i] > 0 else 0.0
+        largest = (
+            f"the largest gamma that passes is {float(gamma[0]) * scale:.4g}"
+            if np.all(gamma == gamma[0])
+            else f"scale K_pi^-1 by at most {scale:.3g}"
+        )
+        raise GainError(
+            f"adaptive controller: K_pi^-1 (gamma) = {_gains_text(gamma)} is beyond the "
+            f"adaptation's sampled-data estimate on joint {model.joint_names[i]!r}: "
+            f"dt (Y K_pi^-1 Y^T)_ii = {dt * a[i]:.4g} along the reference against KD = "
+            f"{kd[i]:g} (unstable when equal); with the {STABILITY_MARGIN:g}x margin {largest}"
+        )
+
+
+def _gains_text(g: np.ndarray) -> str:
+    return f"{g[0]:g}" if np.all(g == g[0]) else f"{g.min():g} to {g.max():g}"
 
 
 def check_slotine_li_gains(lam, kd, b_min, dt: float) -> None:
