@@ -233,13 +233,13 @@ _LIM, _RATE, _LO, _HI, _KS, _DS, _PREV = (
 
 
 @njit(cache=True)
-def plant_hold(S, tau, TAU, TCMD, k):
-    """The commanded torque tau, logged in TCMD[k], saturated at the effort limit and (from
+def plant_hold(S, tau, TT, k):
+    """The commanded torque tau, logged in TT[1, k], saturated at the effort limit and (from
     k = 1) rate-limited against the previous applied torque: the applied torque, logged in
-    TAU[k]; held torque te = applied + d_ext and its net torque (friction, hard stops)."""
+    TT[0, k]; held torque te = applied + d_ext and its net torque (friction, hard stops)."""
     for i in range(S.shape[1]):
         c = tau[i]
-        TCMD[k, i] = c
+        TT[1, k, i] = c
         lim = S[_LIM, i]
         a = -lim if c < -lim else (lim if c > lim else c)  # NaN passes: the checks catch it
         if k > 0:
@@ -247,7 +247,7 @@ def plant_hold(S, tau, TAU, TCMD, k):
             lo, hi = S[_PREV, i] - r, S[_PREV, i] + r
             a = lo if a < lo else (hi if a > hi else a)
         S[_PREV, i] = a
-        TAU[k, i] = a
+        TT[0, k, i] = a
         S[_TE, i] = a + S[_DEXT, i]
     net_torque(S, _DQ)
 

@@ -309,9 +309,11 @@ def simulate(
         C, NOISE = sens.arrays(plant, n, dt)
         QM, DQM = np.zeros((n, nv)), np.zeros((n, nv))
         delay, sense = int(sens.delay), _sense
-    Q, DQ, DDQ, TAU, TCMD = (np.zeros((n, nv)) for _ in range(5))
+    Q, DQ, DDQ = (np.zeros((n, nv)) for _ in range(3))
+    TT = np.zeros((2, n, nv))  # the torque applied (TAU) and commanded (TCMD), one array
+    TAU, TCMD = TT
     Q[0], DQ[0] = q, dq
-    controller.bind_plant_log(TAU, TCMD)  # what the plant applies, as the run goes
+    controller.bind_plant_log(TT)  # what the plant applies, as the run goes
     h = dt / substeps
     hh, h6 = 0.5 * h, h / 6.0
     # the plant's vectors, rows of one workspace (scara._kernels.PLANT_ROWS), and views of them
@@ -368,7 +370,7 @@ def simulate(
                     tau = torque(k, Q[k], DQ[k])
                 if type(tau) is not np.ndarray or tau.dtype != f64 or tau.shape != shape:
                     tau = _as_torque(tau, nv, who)
-            hold(S, tau, TAU, TCMD, k)
+            hold(S, tau, TT, k)
             a1 = aba(model, data, q, dq, tau_net, world)
             place(model, data, fid)
             H[k] = placement.homogeneous

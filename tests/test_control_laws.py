@@ -16,6 +16,7 @@ import pytest
 from scara.control.adaptive import SLOTINE_LI_ROWS, slotine_li_references, slotine_li_update
 from scara.control.computed_torque import computed_torque_acceleration
 from scara.control.operational_space import (
+    LAW_ROWS,
     finish_torque,
     integrate_error,
     law_constants,
@@ -119,11 +120,13 @@ def test_operational_space_acceleration_is_the_operational_space_law(seed) -> No
     q, dq = rng.normal(size=4), rng.normal(size=4)
     R = rng.normal(size=(3, 12))
     kp, kd, ki = (rng.uniform(1, 100, size=4) for _ in range(3))
-    integral = rng.normal(scale=1e-2, size=4)
+    W = np.zeros((len(LAW_ROWS), 4))  # rows e, integral, y, limit
+    e_out, integral, y = W[0], W[1], W[2]
+    integral[:] = rng.normal(scale=1e-2, size=4)
+    W[3] = 1.0
     before = integral.copy()
-    e_out, y = np.empty(4), np.empty(4)
     constants = law_constants(np.diag(kp), np.diag(kd), ki, HEADING, A1A2, 1e-3)
-    s = operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, integral, e_out, y)
+    s = operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, W)
     J = J6[ROWS]
     assert s == pytest.approx(abs(np.linalg.det(J[:2, :2])) / A1A2, rel=1e-14)
     phi_lin = HEADING @ np.r_[1.0, q[[0, 1, 3]]]
@@ -135,8 +138,8 @@ def test_operational_space_acceleration_is_the_operational_space_law(seed) -> No
     assert rel_err(e_out, e) < 1e-12
     np.testing.assert_array_equal(integral, before)  # untouched here
     log = np.zeros((3, 4))
-    same = np.zeros((3, 4))  # the plant applied what was commanded
-    assert integrate_error(k, e_out, np.zeros(4), np.ones(4), dt, integral, log, same, same)
+    same = np.zeros((2, 3, 4))  # the plant applied what was commanded
+    assert integrate_error(k, W, np.zeros(4), dt, log, same)
     np.testing.assert_array_equal(log[k], before)
     assert rel_err(integral, before + dt * e) < 1e-12
 
@@ -144,12 +147,12 @@ def test_operational_space_acceleration_is_the_operational_space_law(seed) -> No
 def test_integrate_error_holds_while_the_torque_is_beyond_a_limit() -> None:
     """Anti-windup by clamping: integral += dt e while every |tau_i| <= limit_i; held (and
     still logged) as soon as one joint's command exceeds its limit."""
-    e, limit, dt = np.array([1.0, -2.0, 3.0, 0.5]), np.array([200.0, 100.0, 300.0, 20.0]), 1e-3
-    integral, log, same = np.zeros(4), np.zeros((3, 4)), np.zeros((3, 4))
-    args = (limit, dt, integral, log, same, same)
-    assert integrate_error(0, e, np.array([10.0, -100.0, 0.0, 0.0]), *args)
+    e, dt = np.array([1.0, -2.0, 3.0, 0.5]), 1e-3
+    W = np.vstack([e, np.zeros(4), np.zeros(4), [200.0, 100.0, 300.0, 20.0]])  # LAW_ROWS
+    integral, log, same = W[1], np.zeros((3, 4)), np.zeros((2, 3, 4))
+    assert integrate_error(0, W, np.array([10.0, -100.0, 0.0, 0.0]), dt, log, same)
     np.testing.assert_array_equal(integral, dt * e)  # at the limit: still integrating
-    assert not integrate_error(1, e, np.array([0.0, 0.0, 0.0, -20.5]), *args)
+    assert not integrate_error(1, W, np.array([0.0, 0.0, 0.0, -20.5]), dt, log, same)
     np.testing.assert_array_equal(integral, dt * e)
     np.testing.assert_array_equal(log[1], dt * e)
 
@@ -158,14 +161,14 @@ def test_integrate_error_holds_after_a_step_the_plant_did_not_apply_as_commanded
     """The plant's logs: after a step whose applied torque differs from the commanded one on
     any joint (a rate limit, a plant weaker than the model), the integral holds, although
     the new command is within every limit; it advances again once they agree."""
-    e, limit, dt = np.ones(4), np.full(4, 100.0), 1e-3
-    applied, commanded = np.zeros((4, 4)), np.zeros((4, 4))
-    commanded[0, 2], applied[0, 2] = 80.0, 60.0  # step 0: the plant gave 60 of 80
-    integral, log = np.zeros(4), np.zeros((4, 4))
-    args = (limit, dt, integral, log, applied, commanded)
-    assert not integrate_error(1, e, np.zeros(4), *args)
+    e, dt = np.ones(4), 1e-3
+    W = np.vstack([e, np.zeros(4), np.zeros(4), np.full(4, 100.0)])  # LAW_ROWS
+    P = np.zeros((2, 4, 4))  # the plant's log: applied, commanded
+    P[1, 0, 2], P[0, 0, 2] = 80.0, 60.0  # step 0: the plant gave 60 of 80
+    integral, log = W[1], np.zeros((4, 4))
+    assert not integrate_error(1, W, np.zeros(4), dt, log, P)
     np.testing.assert_array_equal(integral, 0.0)
-    assert integrate_error(2, e, np.zeros(4), *args)  # step 1 was applied as commanded
+    assert integrate_error(2, W, np.zeros(4), dt, log, P)  # step 1 was applied as commanded
     np.testing.assert_array_equal(integral, dt * e)
 
 
@@ -174,11 +177,12 @@ def test_operational_space_acceleration_stops_at_the_singularity() -> None:
     J6 = np.zeros((6, 4))
     J6[ROWS] = np.eye(4)
     J6[1, 1] = 1e-6  # |det of the planar block| / (a1 a2) = 4e-6
-    integral, y = np.ones(4), np.full(4, 7.0)
+    W = np.zeros((len(LAW_ROWS), 4))
+    integral, y = W[1], W[2]
+    integral[:], y[:] = 1.0, 7.0
     constants = law_constants(np.eye(4), np.eye(4), np.ones(4), HEADING, A1A2, 1e-3)
     s = operational_space_acceleration(0, J6, np.zeros((6, 4)), np.eye(4), np.zeros(4),
-                                       np.zeros(4), np.zeros((1, 12)), constants, integral,
-                                       np.zeros(4), y)  # fmt: skip
+                                       np.zeros(4), np.zeros((1, 12)), constants, W)  # fmt: skip
     assert s == pytest.approx(4e-6, rel=1e-12)
     np.testing.assert_array_equal(y, 7.0)
     np.testing.assert_array_equal(integral, 1.0)
@@ -219,7 +223,8 @@ def test_finish_torque_adds_the_friction_then_integrates_with_anti_windup() -> N
     dq, e, limit, dt = np.array([0.5, 1.0, -0.2, 0.0]), np.ones(4), np.full(4, 100.0), 1e-3
     for base, advances in ((10.0, True), (99.5, False)):
         tau = np.array([0.0, base, 0.0, 0.0])
-        integral, log, same = np.zeros(4), np.zeros((2, 4)), np.zeros((2, 4))
-        assert finish_torque(0, tau, dq, F, e, limit, dt, integral, log, same, same) == advances
+        W = np.vstack([e, np.zeros(4), np.zeros(4), limit])  # LAW_ROWS
+        integral, log, same = W[1], np.zeros((2, 4)), np.zeros((2, 2, 4))
+        assert finish_torque(0, tau, dq, F, W, dt, log, same) == advances
         np.testing.assert_allclose(tau, np.array([0.0, base, 0.0, 0.0]) + F[0] * dq, rtol=1e-15)
         np.testing.assert_array_equal(integral, dt * e if advances else np.zeros(4))

@@ -153,11 +153,12 @@ class Controller(ABC):
         """Extra per-step arrays recorded by the controller (e.g. parameter estimates)."""
         return {}
 
-    def bind_plant_log(self, applied: np.ndarray, commanded: np.ndarray) -> None:
-        """Receive the run's logs of the torque the plant applied and the one commanded,
-        (N, nv) each, written as the run goes (row k after the command of step k): what a
-        controller may know of what the plant did, e.g. for anti-windup. Called by the
-        simulator once, after :meth:`prepare`; by default unused."""
+    def bind_plant_log(self, torques: np.ndarray) -> None:
+        """Receive the run's log of the torque the plant applied and the one commanded,
+        (2, N, nv): ``torques[0]`` applied, ``torques[1]`` commanded, written as the run goes
+        (row k after the command of step k): what a controller may know of what the plant
+        did, e.g. for anti-windup. Called by the simulator once, after :meth:`prepare`; by
+        default unused."""
         return None
 
     def gains(self) -> dict[str, object]:

@@ -69,13 +69,19 @@ def law_constants(KP, KD, KI, heading, a1a2: float, sin_min: float) -> np.ndarra
     return c
 
 
+#: Rows of the law's workspace W (4 columns): the error, its integral, the acceleration y
+#: the law commands, and the actuators' limits the anti-windup holds at.
+LAW_ROWS = ("e", "integral", "y", "limit")
+
+
 @njit(cache=True)
-def operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, integral, e, y):
+def operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, W):
     """``y = J_A^-1 (xddot_d + KD edot + KP e + KI integral(e) - Jdot_A dq)`` at step k, into y.
 
-    e = x_d - x_e (orientation wrapped, into e), edot = xdot_d - J_A dq. Returns |sin th2|;
-    below sin_min it stops there, y untouched. The integral advances afterwards, once the
-    torque is known (:func:`integrate_error`).
+    e = x_d - x_e (orientation wrapped), edot = xdot_d - J_A dq; e, the integral and y are
+    rows of the workspace W (:data:`LAW_ROWS`). Returns |sin th2|; below sin_min it stops
+    there, y untouched. The integral advances afterwards, once the torque is known
+    (:func:`integrate_error`).
 
     Args:
         J6, Jdot6: (6, 4) the frame Jacobian and its time variation at (q, dq).
@@ -83,6 +89,7 @@ def operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, integra
         constants: KP, KD, KI, heading, a1a2, sin_min (:func:`law_constants`).
     """
     c = constants[0]
+    e, integral, y = W[0], W[1], W[2]
     J, x = np.empty((4, 4)), np.empty(4)
     analytic_jacobian_rows(J6, J)
     pose_and_error(R[k, 0:4], H, q, c.heading, x, e)
@@ -96,20 +103,22 @@ def operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, integra
 
 
 @njit(cache=True)
-def integrate_error(k, e, tau, limit, dt, integral, log, applied, commanded):
+def integrate_error(k, W, tau, dt, log, P):
     """The error integral, logged in log[k], then advanced by explicit Euler,
-    ``integral += dt e``, unless the actuators are saturated: the torque tau the law
-    commands exceeds an actuator's ``limit`` on some joint, or the plant applied at the
-    previous step another torque than the one commanded (``applied[k-1] != commanded[k-1]``:
-    what the plant reports, e.g. a torque rate limit, or a plant weaker than the model says).
-    Then it holds (anti-windup by conditional integration, or clamping: a saturated plant
-    cannot act on the integral, which would otherwise grow as long as the saturation lasts
-    and overshoot when it ends). Returns whether it advanced."""
+    ``integral += dt e`` (rows of W, :data:`LAW_ROWS`), unless the actuators are saturated:
+    the torque tau the law commands exceeds an actuator's limit (W's row ``limit``) on some
+    joint, or the plant applied at the previous step another torque than the one commanded
+    (``P[0, k-1] != P[1, k-1]``, the plant's log of applied and commanded torque: a torque
+    rate limit, or a plant weaker than the model says). Then it holds (anti-windup by
+    conditional integration, or clamping: a saturated plant cannot act on the integral,
+    which would otherwise grow as long as the saturation lasts and overshoot when it ends).
+    Returns whether it advanced."""
+    e, integral, limit = W[0], W[1], W[3]
     advance = True
     for i in range(tau.size):
         if abs(tau[i]) > limit[i]:
             advance = False
-        if k > 0 and applied[k - 1, i] != commanded[k - 1, i]:
+        if k > 0 and P[0, k - 1, i] != P[1, k - 1, i]:
             advance = False
     for i in range(integral.size):
         log[k, i] = integral[i]
@@ -119,13 +128,13 @@ def integrate_error(k, e, tau, limit, dt, integral, log, applied, commanded):
 
 
 @njit(cache=True)
-def finish_torque(k, tau, dq, F, e, limit, dt, integral, log, applied, commanded):
+def finish_torque(k, tau, dq, F, W, dt, log, P):
     """The step's end in one compiled call: ``tau += F_v dq + F_c sign(dq)`` (the model's
     friction compensation, :func:`scara._kernels.add_friction`), then the error integral's
     step with anti-windup on that torque and on what the plant applied
     (:func:`integrate_error`)."""
     add_friction(tau, dq, F)
-    return integrate_error(k, e, tau, limit, dt, integral, log, applied, commanded)
+    return integrate_error(k, W, tau, dt, log, P)
 
 
 class OperationalSpaceController(Controller):
@@ -176,36 +185,34 @@ class OperationalSpaceController(Controller):
         self.traj = reference
         self.x_d, self.xdot_d, self.xddot_d = reference.sample(self.t)
         self.integral_log = np.zeros((len(self.t), 4))
-        self.integral = np.zeros(4)  # the integral of the error, updated in place
+        # the law's workspace (LAW_ROWS): e, the integral of the error (updated in place), y
+        self._W = np.zeros((len(LAW_ROWS), 4))
+        self._e, self.integral, self._y = self._W[0], self._W[1], self._W[2]
         self.q_ref = self._joint_reference()
         # the compiled law's arguments: the reference stack R = [x_d, xdot_d, xddot_d], y
         self._R = np.hstack([self.x_d, self.xdot_d, self.xddot_d])
-        self._y = np.zeros(4)
         self._F = self.friction_model()
         self._constants = law_constants(np.diag(self.kp), np.diag(self.kd), self.ki,
                                         kin.heading_coefficients(self.model),
                                         self.geo.a1 * self.geo.a2, SIN_MIN)  # fmt: skip
-        self._e = np.zeros(4)
-        limit = self.model.effort_limit if self.antiwindup else np.full(self.model.nq, np.inf)
-        self._limit = np.ascontiguousarray(limit, dtype=float)
-        # until the simulator binds its logs (bind_plant_log): applied = commanded
-        self._applied = self._commanded = np.zeros((len(self.t), self.model.nq))
+        self._W[3] = self.model.effort_limit if self.antiwindup else np.inf
+        # until the simulator binds its log (bind_plant_log): applied = commanded
+        self._plant_log = np.zeros((2, len(self.t), self.model.nq))
         self._pack()
 
-    def bind_plant_log(self, applied: np.ndarray, commanded: np.ndarray) -> None:
-        """The plant's applied and commanded torque logs (N, nv), filled as the run goes: the
-        anti-windup also holds after a step the plant did not apply as commanded."""
+    def bind_plant_log(self, torques: np.ndarray) -> None:
+        """The plant's log of applied and commanded torque (2, N, nv), filled as the run goes:
+        the anti-windup also holds after a step the plant did not apply as commanded."""
         if self.antiwindup:
-            self._applied, self._commanded = applied, commanded
+            self._plant_log = torques
             self._pack()
 
     def _pack(self) -> None:
         """The tuples a step reads, in one attribute lookup."""
         placement = self.data.oMf[self.model.ee_frame_id]  # a live view into self.data
-        law = (self._R, self._constants, self.integral, self._e, self._y)
+        law = (self._R, self._constants, self._W)
         # finish_torque's arguments after (k, tau, dq, F)
-        integral = (self._e, self._limit, self.dt, self.integral, self.integral_log,
-                    self._applied, self._commanded)  # fmt: skip
+        integral = (self._W, self.dt, self.integral_log, self._plant_log)
         # what a step touches, in one tuple: one attribute lookup per step
         self._hot = (self.model.model, self.data, self.model.ee_frame_id, placement, law,
                      self._y, self._F, integral)  # fmt: skip
