@@ -334,7 +334,14 @@ def base_parameters(
 
 
 def smallest_diagonal_inertia(model: Robot, n_samples: int = 200, seed: int = 0) -> np.ndarray:
-    """min over sampled configurations of each B_ii (armature included) [kg m^2 or kg]."""
+    """min over sampled configurations of each B_ii (armature included) [kg m^2 or kg].
+
+    Raises:
+        InputError: not a Robot, or ``n_samples`` < 1, or ``seed`` not a whole number >= 0.
+    """
+    model = as_robot(model)
+    n_samples = as_int(n_samples, "n_samples", minimum=1)
+    seed = as_int(seed, "seed", minimum=0)
     rng = np.random.default_rng(seed)
     qs = rng.uniform(model.q_lower, model.q_upper, size=(n_samples, model.nq))
     qs[0] = np.where(model.joint_kind_array() == "P", model.q_lower, 0.0)

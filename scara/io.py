@@ -35,7 +35,10 @@ def check_path_argument(path: Any, what: str = "path", output: bool = False) -> 
     error: type[ScaraError] = PathArgumentError if output else InputError
     if isinstance(path, bool) or not isinstance(path, str | os.PathLike):
         raise error(f"{what} must be a path (str or os.PathLike), got {type(path).__name__}")
-    text = os.fspath(path)
+    try:
+        text = os.fspath(path)
+    except Exception as exc:  # an os.PathLike whose __fspath__ fails
+        raise error(f"{what}: {type(path).__name__}.__fspath__ failed: {exc}") from None
     if not isinstance(text, str):
         raise error(f"{what} must be a text path, got {type(text).__name__}")
     if not text:

@@ -187,7 +187,7 @@ def pose(robot: Robot, q: np.ndarray) -> np.ndarray:
     coeff = heading_coefficients(robot)
     q = _check_q(robot, q)
     pin.framesForwardKinematics(robot.model, robot.data, q)
-    x = pose_from_placement(coeff, q, robot.data.oMf[robot.ee_frame_id])
+    x = _pose_from_placement(coeff, q, robot.data.oMf[robot.ee_frame_id])
     return finite_result(x, "pose", "the pose", {"q": q}, robot)
 
 
@@ -197,7 +197,7 @@ def heading_coefficients(robot: Robot) -> tuple[float, float, float, float]:
     return g.phi0, float(g.signs[0]), float(g.signs[1]), float(g.signs[3])
 
 
-def pose_from_placement(
+def _pose_from_placement(
     coeff: tuple[float, float, float, float], q: np.ndarray, M: pin.SE3
 ) -> np.ndarray:
     """Pose from the end-effector placement M at q (see :func:`pose_from_homogeneous`)."""

@@ -48,6 +48,7 @@ import pinocchio as pin
 
 from scara.errors import InputError
 from scara.robot import Robot
+from scara.validate import as_numbers, as_scalar
 
 MAX_STOP_OMEGA_H = 0.5  # omega h above which the contact is resolved by too few steps
 
@@ -71,6 +72,29 @@ class PlantOptions:
     stop_frequency: float = 200.0
     stop_damping_ratio: float = 0.7
 
+    def __post_init__(self) -> None:
+        """Each option checked on its own (one rate per joint is checked in :meth:`arrays`).
+
+        Raises:
+            InputError: names the option and the value.
+        """
+        for key in ("saturation", "hard_stops"):
+            if not isinstance(getattr(self, key), bool | np.bool_):
+                raise InputError(
+                    f"plant option {key} must be true or false, got {getattr(self, key)!r}"
+                )
+        if self.torque_rate_limit is not None:
+            r = as_numbers(self.torque_rate_limit, None, "plant option torque_rate_limit")
+            if r.ndim > 1 or r.size == 0 or np.any(r <= 0):
+                raise InputError(
+                    "plant option torque_rate_limit must be one number or one per joint, each "
+                    f"> 0 [N m/s or N/s], got {self.torque_rate_limit!r}"
+                )
+        as_scalar(self.stop_frequency, "plant option stop_frequency", positive=True, unit="rad/s")
+        z = as_scalar(self.stop_damping_ratio, "plant option stop_damping_ratio")
+        if not 0 < z <= 2:
+            raise InputError(f"plant option stop_damping_ratio must be in (0, 2], got {z:g}")
+
     def arrays(self, plant: Robot, q0: np.ndarray, dt: float, substeps: int) -> dict:
         """The per-joint rows the compiled plant step reads: effort limit (inf without
         saturation), rate bound per control step (inf without), joint limits, stop K and D
@@ -80,30 +104,21 @@ class PlantOptions:
             InputError: a value out of range, or a contact too stiff for the plant step.
         """
         nv = plant.model.nv
-        for key in ("saturation", "hard_stops"):
-            if not isinstance(getattr(self, key), bool | np.bool_):
-                raise InputError(
-                    f"plant option {key} must be true or false, got {getattr(self, key)!r}"
-                )
         lim = plant.effort_limit.copy() if self.saturation else np.full(nv, np.inf)
         rate = np.full(nv, np.inf)
         if self.torque_rate_limit is not None:
             r = np.atleast_1d(np.asarray(self.torque_rate_limit, dtype=float))
             if r.size == 1:
                 r = np.full(nv, float(r[0]))
-            if r.shape != (nv,) or not np.all(np.isfinite(r)) or np.any(r <= 0):
+            if r.shape != (nv,):
                 raise InputError(
-                    f"plant option torque_rate_limit must be > 0 (one number or {nv}), "
-                    f"got {self.torque_rate_limit!r}"
+                    f"plant option torque_rate_limit must be one number or {nv} (one per "
+                    f"joint), got {self.torque_rate_limit!r}"
                 )
             rate = r * dt
         ks, ds = np.zeros(nv), np.zeros(nv)
         if self.hard_stops:
-            w, z = self.stop_frequency, self.stop_damping_ratio
-            if not (isinstance(w, int | float) and math.isfinite(w) and w > 0):
-                raise InputError(f"plant option stop_frequency must be > 0 rad/s, got {w!r}")
-            if not (isinstance(z, int | float) and 0 < z <= 2):
-                raise InputError(f"plant option stop_damping_ratio must be in (0, 2], got {z!r}")
+            w, z = float(self.stop_frequency), float(self.stop_damping_ratio)
             h = dt / substeps
             if w * h > MAX_STOP_OMEGA_H:
                 raise InputError(

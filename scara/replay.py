@@ -561,6 +561,13 @@ def replay_file(
     n = frame_count(data["t"], speed, source=str(run))
     loopback = _meshcat_server.is_loopback(host)
     robot = load_robot(urdf)
+    nq = np.shape(data["q"])[1] if np.ndim(data["q"]) == 2 else None
+    if nq != robot.nq:  # before any server or warning: an error is the only line
+        arm = "the default arm" if urdf is None else str(urdf)
+        raise ScaraError(
+            f"{run}: the run has q of shape {np.shape(data['q'])}, for {nq} joints; {arm} has "
+            f"{robot.nq} (give the run's arm with --urdf)"
+        )
     if html is not None:
         page = standalone_html(robot, data, run_name(data, run), speed=speed, ghost=ghost)
         write_text(html_path, page)  # type: ignore[arg-type]

@@ -248,11 +248,20 @@ def _check_arguments(
     if urdf is None:
         path = DEFAULT_URDF
     elif isinstance(urdf, str | os.PathLike) and not isinstance(urdf, bytes):
-        path = Path(urdf)
+        try:
+            path = Path(urdf)
+        except Exception as exc:  # an os.PathLike whose __fspath__ fails, or is not text
+            raise InputError(f"urdf: {type(urdf).__name__} is not a usable path: {exc}") from None
     else:
         raise InputError(f"urdf must be a path (str or pathlib.Path) or None, got {_brief(urdf)}")
     if isinstance(payload, bool) or not isinstance(payload, numbers.Real):
         raise InputError(f"payload must be a finite mass >= 0 kg, got {_brief(payload)}")
+    try:
+        float(payload)
+    except OverflowError:  # an integer beyond the float range
+        raise InputError(
+            f"payload must be at most {MAX_MAGNITUDE:g} kg, got {_brief(payload)}"
+        ) from None
     if not math.isfinite(float(payload)) or float(payload) < 0.0:
         raise InputError(f"payload must be a finite mass >= 0 kg, got {float(payload)!r}")
     if float(payload) > MAX_MAGNITUDE:

@@ -41,6 +41,7 @@ class ArraySpec:
             value finite, or every value NaN: the whole array not available) or ``"no_nan"``
             (+inf allowed, never NaN).
         minimum, maximum: allowed range (``minimum`` exclusive with ``positive``).
+        bound: largest magnitude of a finite value (positions: :data:`_POS`).
     """
 
     shape: tuple[str | int, ...]
@@ -49,27 +50,41 @@ class ArraySpec:
     minimum: float | None = None
     maximum: float | None = None
     positive: bool = False
+    bound: float | None = None
+
+
+#: [rad or m] positions in a run file: within the bound the public functions accept
+#: (scara.validate.POSITION_MAX); beyond it no pose or replay means anything
+_POS = 1e6
 
 
 # The keys the package writes (ClikResult.save, SimResult.save); see DESIGN.md.
 RUN_SCHEMA: dict[str, ArraySpec] = {
     "t": ArraySpec(("N",)),  # [s], strictly increasing
-    "q": ArraySpec(("N", "nv")),
+    "q": ArraySpec(("N", "nv"), bound=_POS),
     "dq": ArraySpec(("N", "nv")),
     "ddq": ArraySpec(("N", "nv")),
     "tau": ArraySpec(("N", "nv")),
     "tau_cmd": ArraySpec(("N", "nv")),  # the commanded torque (tau: the applied one)
-    "q_meas": ArraySpec(("N", "nv")),  # what the controller measured (scara.sensors)
+    "q_meas": ArraySpec(("N", "nv"), bound=_POS),  # what the controller measured (scara.sensors)
     "dq_meas": ArraySpec(("N", "nv")),
     # NaN marks a whole array as "not available"; the package never writes a partly-NaN one
-    "x": ArraySpec(("N", 4), values="all_or_no_nan"),  # all NaN for arms that are not a SCARA
-    "x_ref": ArraySpec(("N", 4), values="all_or_no_nan"),  # all NaN: a controller without a pose
-    "q_ref": ArraySpec(("N", "nv"), values="all_or_no_nan"),  # all NaN: operational space
+    "x": ArraySpec(
+        ("N", 4), values="all_or_no_nan", bound=_POS
+    ),  # all NaN for arms that are not a SCARA
+    "x_ref": ArraySpec(
+        ("N", 4), values="all_or_no_nan", bound=_POS
+    ),  # all NaN: a controller without a pose
+    "q_ref": ArraySpec(
+        ("N", "nv"), values="all_or_no_nan", bound=_POS
+    ),  # all NaN: operational space
     "manipulability": ArraySpec(("N",), minimum=0.0),
     "manipulability_reduced": ArraySpec(("N",), minimum=0.0),
     "effort_limit": ArraySpec(("nv",), values="no_nan", positive=True),
-    "q_lower": ArraySpec(("nv",), values="no_nan"),  # the joint limits a CLIK run is held to
-    "q_upper": ArraySpec(("nv",), values="no_nan"),
+    "q_lower": ArraySpec(
+        ("nv",), values="no_nan", bound=_POS
+    ),  # the joint limits a CLIK run is held to
+    "q_upper": ArraySpec(("nv",), values="no_nan", bound=_POS),
     "joint_limit_steps": ArraySpec(("nv",), kind="int", minimum=0),
     "torque_limit_steps": ArraySpec(("nv",), kind="int", minimum=0),
     "tracked": ArraySpec(("k",), kind="int", minimum=0, maximum=3),
@@ -336,6 +351,14 @@ def check_run_arrays(
             out[key] = _check_array(a, spec, key, dims, where)
         else:
             out[key] = _check_dtype(np.asarray(a), "any", key, where)
+    if "q_lower" in out and "q_upper" in out:
+        bad = np.flatnonzero(~(out["q_lower"] <= out["q_upper"]))  # equal: "not given"
+        if bad.size:
+            j = int(bad[0])
+            raise RunFileError(
+                f"{where}: arrays 'q_lower' and 'q_upper': joint {j + 1}'s lower limit "
+                f"{out['q_lower'][j]:g} is above its upper {out['q_upper'][j]:g}"
+            )
     if "t" in out and out["t"].size > 1:
         dt = np.diff(out["t"])
         if not np.all(dt > 0):
@@ -436,6 +459,11 @@ def _check_array(
         if spec.maximum is not None and hi > spec.maximum:
             raise RunFileError(
                 f"{where}: array {key!r} holds {hi:g}, above its maximum {spec.maximum:g}"
+            )
+        if spec.bound is not None and max(-lo, hi) > spec.bound:
+            raise RunFileError(
+                f"{where}: array {key!r} holds {hi if hi > -lo else lo:g}, beyond +-"
+                f"{spec.bound:g} (rad or m): no joint moves that far"
             )
     return a
 

@@ -41,6 +41,7 @@ a real controller would have logged.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,6 +49,11 @@ from numba import njit
 
 from scara.errors import InputError
 from scara.robot import Robot
+from scara.validate import as_numbers, as_scalar
+
+#: [rad or m] the largest position noise an option may ask for (an encoder's noise is
+#: micro-radians; 1 rad is already no measurement at all)
+MAX_NOISE_STD = 1.0
 
 #: Rows of the sensors' constants (nv columns): joint resolution (0: none), noise standard
 #: deviation, and in row 2, column 0 the filter coefficient a (-1: true velocity).
@@ -72,6 +78,29 @@ class SensorOptions:
     velocity_cutoff: float | None = None
     delay: int = 0
 
+    def __post_init__(self) -> None:
+        """Each option checked on its own (the robot's checks, e.g. one noise per joint,
+        come in :meth:`arrays`).
+
+        Raises:
+            InputError: names the option and the value.
+        """
+        if self.counts is not None:
+            _whole(self.counts, "counts", 1, 2**40)
+        std = as_numbers(self.noise_std, None, "sensor option noise_std")
+        if std.ndim > 1 or np.any(std < 0) or np.any(std > MAX_NOISE_STD):
+            raise InputError(
+                f"sensor option noise_std must be one number or one per joint, each in "
+                f"[0, {MAX_NOISE_STD:g}] rad or m, got {self.noise_std!r}"
+            )
+        _whole(self.seed, "seed", 0, 2**128)
+        _whole(self.delay, "delay", 0, 2**62)
+        if self.velocity_cutoff is not None:
+            f = as_scalar(self.velocity_cutoff, "sensor option velocity_cutoff", positive=True,
+                          unit="Hz")  # fmt: skip
+            if f > 1e12:
+                raise InputError(f"sensor option velocity_cutoff = {f:g} Hz is beyond 1e12 Hz")
+
     @property
     def active(self) -> bool:
         """Whether the controller reads anything but the true state."""
@@ -90,30 +119,22 @@ class SensorOptions:
         nv = robot.model.nv
         C = np.zeros((len(SENSOR_ROWS), nv))
         if self.counts is not None:
-            c = self.counts
-            if isinstance(c, bool) or not isinstance(c, int | np.integer) or not 1 <= c <= 2**40:
-                raise InputError(f"sensor option counts must be a whole number >= 1, got {c!r}")
-            C[0] = 2.0 * math.pi / (c * np.abs(robot.gear_ratio))
+            C[0] = 2.0 * math.pi / (int(self.counts) * np.abs(robot.gear_ratio))
         std = np.atleast_1d(np.asarray(self.noise_std, dtype=float))
         std = np.full(nv, float(std[0])) if std.size == 1 else std
-        if std.shape != (nv,) or not np.all(np.isfinite(std)) or np.any(std < 0):
+        if std.shape != (nv,):
             raise InputError(
-                f"sensor option noise_std must be >= 0 (one number or {nv}), got {self.noise_std!r}"
+                f"sensor option noise_std must be one number or {nv} (one per joint), got "
+                f"{self.noise_std!r}"
             )
         C[1] = std
-        for key, v in (("seed", self.seed), ("delay", self.delay)):
-            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 0:
-                raise InputError(f"sensor option {key} must be a whole number >= 0, got {v!r}")
         if self.delay >= n:
             raise InputError(
                 f"sensor option delay = {self.delay} is longer than the run ({n} steps)"
             )
         C[2, 0] = -1.0
         if self.velocity_cutoff is not None:
-            f = self.velocity_cutoff
-            if not (isinstance(f, int | float) and math.isfinite(f) and f > 0):
-                raise InputError(f"sensor option velocity_cutoff must be > 0 Hz, got {f!r}")
-            C[2, 0] = math.exp(-2.0 * math.pi * f * dt)
+            C[2, 0] = math.exp(-2.0 * math.pi * float(self.velocity_cutoff) * dt)
         noise = np.zeros((n, nv))
         if np.any(std > 0):
             noise = np.random.default_rng(self.seed).standard_normal((n, nv)) * std
@@ -127,6 +148,14 @@ class SensorOptions:
             "velocity_cutoff": self.velocity_cutoff,
             "delay": int(self.delay),
         }
+
+
+def _whole(v: object, key: str, lo: int, hi: int) -> int:
+    """A whole-number option (also a NumPy integer; not a bool) in [lo, hi]."""
+    if isinstance(v, bool | np.bool_) or not isinstance(v, numbers.Integral) or not lo <= v <= hi:
+        bound = f"in [{lo}, {hi}]" if hi <= 2**40 else f">= {lo}"
+        raise InputError(f"sensor option {key} must be a whole number {bound}, got {v!r}")
+    return int(v)
 
 
 @njit(cache=True)

@@ -58,6 +58,7 @@ from scara.validate import (
     as_positions,
     as_robot,
     as_scalar,
+    as_torques,
     as_vector,
     check_memory,
 )
@@ -396,7 +397,7 @@ def simulate(
         if str(exc).startswith(f"run {label!r}"):
             raise
         raise type(exc)(f"run {label!r}: {exc}") from exc
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:  # a controller of the user's may call exit()
         cls = type(controller)
         if isinstance(exc, ScaraError) or cls.__module__.split(".")[0] == "scara":
             raise  # the package's own: a bug is a bug, an input error already says so
@@ -490,7 +491,7 @@ def _checked_arguments(
         dq_start = None if dq0 is None else as_numbers(dq0, (nv,), "dq0")
     except InputError as exc:
         raise InputError(f"initial state: {exc}") from None
-    d_ext = np.zeros(nv) if disturbance is None else as_numbers(disturbance, (nv,), "disturbance")
+    d_ext = np.zeros(nv) if disturbance is None else as_torques(disturbance, nv, "disturbance")
     return label, dt, substeps, n, q_start, dq_start, d_ext
 
 

@@ -7,6 +7,7 @@ new study, never a mix, and a folder that holds anything but a previous result i
 
 from __future__ import annotations
 
+import os
 import re
 import sys
 import time
@@ -59,6 +60,10 @@ def run_study(
     ``jobs`` worker processes share the independent runs (default: the usable cores); the
     results do not depend on it. ``urdf`` overrides the study file's arm.
     """
+    if isinstance(out, bytes) or not isinstance(out, str | os.PathLike):
+        from scara.errors import OutputError
+
+        raise OutputError(f"out must be a folder path (str or os.PathLike), got {type(out).__name__}")
     cores = study_runs.default_jobs()
     requested = None if jobs is None else as_int(jobs, "jobs", minimum=1)
     jobs = cores if requested is None else min(requested, cores)

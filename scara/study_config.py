@@ -251,7 +251,15 @@ def load_study(
     seed = read_toml(SEED_STUDY, "scenario")
     seed.pop("urdf", None)  # the seed's own arm is the default one
     seed_runs = seed.pop("runs")
-    src = Path(path) if path is not None else SEED_STUDY
+    if path is None:
+        src = SEED_STUDY
+    else:
+        from scara.io import check_path_argument
+
+        try:
+            src = check_path_argument(path, "the study scenario path")
+        except ScaraError as exc:
+            raise ScenarioError(str(exc)) from None
     data = read_toml(src, "scenario")
     bare = "waypoints" in data
     if bare:  # a bare trajectory scenario
@@ -304,6 +312,14 @@ def load_study(
         from scara.robot import load_robot
 
         model = load_robot(urdf_path)
+    _check_ellipsoid_postures(merged["kinematics"]["ellipsoid_th2_deg"], model, src)
+    for spec in runs:
+        if 2 * spec.substeps * dt > duration:  # fewer than 3 control samples
+            raise ScenarioError(
+                f"{src}: runs ({spec.name}).control_rate = {1.0 / (spec.substeps * dt):g} Hz: "
+                f"the control period ({spec.substeps * dt:g} s) must be at most half the path's "
+                f"duration ({duration:g} s)"
+            )
     cfg = StudyConfig(
         name=str(st["name"]),
         path_file=path_file,
@@ -363,6 +379,20 @@ def _runs(
             raise ScenarioError(f"{src}: runs[{i}]: the name {spec.name!r} is used twice")
         out.append(spec)
     return tuple(out)
+
+
+def _check_ellipsoid_postures(values: list, model, src: Path) -> None:
+    """Each ``kinematics.ellipsoid_th2_deg`` is a posture of the arm: th2 within the second
+    joint's range."""
+    if model.model.nq < 2:
+        return
+    lo, hi = (math.degrees(float(v)) for v in (model.q_lower[1], model.q_upper[1]))
+    for i, th2 in enumerate(values):
+        if not lo <= float(th2) <= hi:
+            raise ScenarioError(
+                f"{src}: kinematics.ellipsoid_th2_deg[{i}] = {float(th2):g} deg is outside the "
+                f"range of {model.joint_names[1]!r}, [{lo:g}, {hi:g}] deg"
+            )
 
 
 def _run(
@@ -429,6 +459,14 @@ def _run(
                 f"{where}.disturbance must be a list of numbers (one per joint), got {_kind(d)}"
             )
         dist = tuple(number(v, f"{where}.disturbance[{j}]") for j, v in enumerate(d))
+        from scara.validate import TORQUE_MAX
+
+        for j, v in enumerate(dist):
+            if abs(v) > TORQUE_MAX:
+                raise ScenarioError(
+                    f"{where}.disturbance[{j}] = {v:g} is beyond +-{TORQUE_MAX:g} (N m or N): no "
+                    "arm's actuator comes near it"
+                )
     for key in ("plant", "sensors"):
         if not isinstance(entry.get(key, {}), dict):
             raise ScenarioError(f"{where}.{key} must be a table, got {_kind(entry[key])}")
@@ -441,7 +479,15 @@ def _run(
     substeps = 1
     if "control_rate" in entry:
         rate = number(entry["control_rate"], f"{where}.control_rate", positive=True)
+        from scara.simulation import MAX_SUBSTEPS
+
         ratio = 1.0 / (rate * dt)
+        if not ratio <= MAX_SUBSTEPS:  # NaN-safe; no round() of inf
+            raise ScenarioError(
+                f"{where}.control_rate = {rate:g} Hz: the control period would be {ratio:.3g} "
+                f"plant steps (study.dt = {dt:g} s), at most {MAX_SUBSTEPS} allowed: "
+                f"control_rate >= {1.0 / (MAX_SUBSTEPS * dt):g} Hz"
+            )
         substeps = int(round(ratio))
         if substeps < 1 or abs(ratio - substeps) > 1e-9 * ratio:
             raise ScenarioError(
@@ -495,6 +541,12 @@ def _options(value: Any, where: str, kind: str) -> dict[str, Any]:
             out[key] = tuple(_gain(v, f"{where}.{key}"))
         else:
             out[key] = _gain(v, f"{where}.{key}")
+    from scara.errors import InputError
+
+    try:
+        cls(**out)  # the options' own checks (ranges), named here
+    except InputError as exc:
+        raise ScenarioError(f"{where}: {one_line(str(exc), 400)}") from None
     return out
 
 

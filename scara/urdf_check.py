@@ -113,12 +113,13 @@ _BOUNDED = {("origin", "xyz"), ("origin", "rpy"), ("mass", "value"), ("box", "si
 _BOUNDED |= {("cylinder", "radius"), ("dynamics", "damping"), ("dynamics", "friction")}
 _BOUNDED |= {("cylinder", "length"), ("sphere", "radius"), ("capsule", "radius")}
 _BOUNDED |= {("capsule", "length")} | {("inertia", a) for a in _INERTIA}
+_BOUNDED |= {("limit", a) for a in ("lower", "upper", "effort", "velocity")}
 _NONNEGATIVE = {("dynamics", "damping"), ("dynamics", "friction"), ("box", "size")}
 _NONNEGATIVE |= {("cylinder", "radius"), ("cylinder", "length"), ("sphere", "radius")}
 _NONNEGATIVE |= {("capsule", "radius"), ("capsule", "length")}
 #: Attributes that hold names, never numbers (a link may be called "inf").
 _IDENTIFIERS = {"name", "link", "joint", "filename", "type", "reference", "version", "xmlns"}
-_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)  # ASCII digits only
 _NONFINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
 
 
@@ -150,8 +151,9 @@ def check_xml(root: etree._Element, path: Path, strict: bool = True) -> None:
     for link in links:
         _check_inertial(link, path)
         _check_geometry(link, path)
+    joint_names = {j.get("name") for j in joints}
     for joint in joints:
-        _check_joint(joint, path, strict)
+        _check_joint(joint, path, strict, joint_names)
     if strict:
         _check_moving_bodies_have_mass(links, joints, path)
 
@@ -396,11 +398,32 @@ def _check_geometry(link: etree._Element, path: Path) -> None:
             raise UrdfError(f"{where(shapes[0])} has no {', '.join(missing)} attribute", path)
 
 
-def _check_joint(joint: etree._Element, path: Path, strict: bool) -> None:
+#: Elements a joint has at most once: urdfdom reads the first, yourdfpy the last, so two
+#: would make the model and the printed tables disagree.
+JOINT_SINGLES = ("parent", "child", "origin", "axis", "limit", "dynamics", "mimic",
+                 "calibration", "safety_controller")  # fmt: skip
+
+
+def _check_joint(
+    joint: etree._Element, path: Path, strict: bool, joint_names: set[str] | None = None
+) -> None:
     name, kind = joint.get("name"), joint.get("type")
     if kind not in JOINT_TYPES:
         raise UrdfError(
             f"joint {name!r}: type {kind!r} is not one of {', '.join(JOINT_TYPES)}", path
+        )
+    for tag in JOINT_SINGLES:
+        found = joint.findall(tag)
+        if len(found) > 1:
+            raise UrdfError(
+                f"joint {name!r} has {len(found)} <{tag}> elements; a joint has at most one "
+                "(the two parsers would each read another)",
+                path,
+            )
+    mimic = joint.find("mimic")
+    if mimic is not None and joint_names is not None and mimic.get("joint") not in joint_names:
+        raise UrdfError(
+            f"joint {name!r} <mimic joint={mimic.get('joint')!r}>: no joint of that name", path
         )
     axis = joint.find("axis")
     if axis is not None and kind != "fixed" and axis.get("xyz") is not None:
@@ -420,6 +443,12 @@ def _check_joint(joint: etree._Element, path: Path, strict: bool) -> None:
             unit = {"effort": "N m or N", "velocity": "rad/s or m/s"}[attr]
             raise UrdfError(f"{where(limit)} {attr}={limit.get(attr)!r}: must be > 0 {unit}", path)
     if kind in ("revolute", "prismatic"):
+        for attr in ("lower", "upper"):
+            if strict and limit.get(attr) is None:
+                raise UrdfError(
+                    f"{where(limit)} has no {attr} attribute (urdfdom would take 0 without a word)",
+                    path,
+                )
         lower = numbers(limit, "lower", path)[0] if limit.get("lower") is not None else 0.0
         upper = numbers(limit, "upper", path)[0] if limit.get("upper") is not None else 0.0
         if lower > upper or (lower == upper and (strict or lower != 0.0)):

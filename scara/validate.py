@@ -271,6 +271,23 @@ def as_positions(x: object, n: int, name: str) -> np.ndarray:
     return a
 
 
+TORQUE_MAX = 1e9
+"""[N m or N] largest external torque or force the simulator takes as a disturbance: no
+actuator of an arm comes near it, and a larger one only makes the run diverge."""
+
+
+def as_torques(x: object, n: int, name: str) -> np.ndarray:
+    """``x`` as finite joint torques (n,), each within +-:data:`TORQUE_MAX`."""
+    a = as_numbers(x, (n,), name)
+    if a.size and float(np.max(np.abs(a))) > TORQUE_MAX:
+        i = int(np.argmax(np.abs(a)))
+        raise InputError(
+            f"{name}[{i}] = {float(a[i]):.6g} is beyond +-{TORQUE_MAX:g} (N m or N): no arm's "
+            "actuator comes near it"
+        )
+    return a
+
+
 def within_bound(a: np.ndarray, name: str, unit: str = "rad or m") -> np.ndarray:
     """``a`` (finite, any shape) if every entry is within +-:data:`POSITION_MAX`."""
     if a.size and float(np.max(np.abs(a))) > POSITION_MAX:

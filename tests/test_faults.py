@@ -555,8 +555,91 @@ ELSEWHERE = [  # geometry, joint kinds, motors on the wrong joint, extension ele
         r"malformed XML: Excessive depth",
     ),
 ]
+J2_LIMIT = '<limit lower="-2.8797932658" upper="2.8797932658" effort="100" velocity="3.0"/>'
+J2_ORIGIN_AXIS = '<origin xyz="0.5 0 0" rpy="0 0 0"/>\n    <axis xyz="0 0 1"/>\n    ' + J2_LIMIT
+ONCE_PER_JOINT = [  # an element twice (urdfdom reads the first, yourdfpy the last), a limit
+    # urdfdom would default without a word, ranges beyond plausible, names that name nothing
+    (
+        "two_limits",
+        J2_LIMIT,
+        J2_LIMIT + J2_LIMIT.replace('effort="100"', 'effort="10"'),
+        UrdfError,
+        r"joint 'joint2' has 2 <limit> elements; a joint has at most one",
+    ),
+    (
+        "two_origins",
+        J2_ORIGIN_AXIS,
+        '<origin xyz="0.4 0 0" rpy="0 0 0"/>' + J2_ORIGIN_AXIS,
+        UrdfError,
+        r"joint 'joint2' has 2 <origin> elements",
+    ),
+    (
+        "two_axes",
+        J2_ORIGIN_AXIS,
+        J2_ORIGIN_AXIS.replace("<axis", '<axis xyz="1 0 0"/><axis'),
+        UrdfError,
+        r"joint 'joint2' has 2 <axis> elements",
+    ),
+    (
+        "two_dynamics",
+        J2_LIMIT,
+        '<dynamics damping="1"/><dynamics damping="9"/>' + J2_LIMIT,
+        UrdfError,
+        r"joint 'joint2' has 2 <dynamics> elements",
+    ),
+    (
+        "limit_without_lower",
+        J2_LIMIT,
+        J2_LIMIT.replace('lower="-2.8797932658" ', ""),
+        UrdfError,
+        r"joint 'joint2' <limit> has no lower attribute \(urdfdom would take 0",
+    ),
+    (
+        "limit_without_upper",
+        J2_LIMIT,
+        J2_LIMIT.replace('upper="2.8797932658" ', ""),
+        UrdfError,
+        r"joint 'joint2' <limit> has no upper attribute",
+    ),
+    (
+        "upper_limit_1e300",
+        J2_LIMIT,
+        J2_LIMIT.replace('upper="2.8797932658"', 'upper="1e300"'),
+        UrdfError,
+        r"joint 'joint2' <limit> upper='1e300': 1e300 is beyond the plausible range",
+    ),
+    (
+        "effort_limit_1e300",
+        J2_LIMIT,
+        J2_LIMIT.replace('effort="100"', 'effort="1e300"'),
+        UrdfError,
+        r"joint 'joint2' <limit> effort='1e300': 1e300 is beyond the plausible range",
+    ),
+    (
+        "mimic_of_no_joint",
+        J2_LIMIT,
+        '<mimic joint="jointX"/>' + J2_LIMIT,
+        UrdfError,
+        r"joint 'joint2' <mimic joint='jointX'>: no joint of that name",
+    ),
+    (
+        "fullwidth_digit_in_origin",
+        J2_ORIGIN_AXIS,
+        J2_ORIGIN_AXIS.replace('xyz="0.5 0 0"', 'xyz="\uff10.5 0 0"'),
+        UrdfError,
+        r"joint 'joint2' <origin> xyz=.*is not a number",
+    ),
+    (
+        "fullwidth_digit_in_reduction",
+        "<mechanicalReduction>",
+        "<mechanicalReduction>\uff18",
+        MotorDataError,
+        r"transmission 'transmission1' \(joint 'joint1'\) <mechanicalReduction>: .* is not a number",
+    ),
+]
 URDF_CASES = NON_FINITE + NOT_A_NUMBER + PARSER_DISAGREEMENT + LIMITS + INERTIAL + XML_AND_TREE
 URDF_CASES += ELSEWHERE
+URDF_CASES += ONCE_PER_JOINT
 
 
 @pytest.mark.parametrize(
@@ -841,7 +924,14 @@ MOTOR_CASES = [  # (id, old, new, exception type, regex the message must match)
             'lower="-2.9670597284" upper="2.9670597284"', 'lower="-1.7e308" upper="1.7e308"'
         ),
         UrdfError,
-        r"joint 'joint1': the model's position range \(upper - lower\) is not finite \(inf\)",
+        r"joint 'joint1' <limit> lower='-1.7e308': -1.7e308 is beyond the plausible range",
+    ),
+    (
+        "huge_velocity_limit",
+        J1_LIMIT,
+        J1_LIMIT.replace('velocity="3.0"', 'velocity="1e300"'),
+        UrdfError,
+        r"joint 'joint1' <limit> velocity='1e300': 1e300 is beyond the plausible range",
     ),
 ]
 
@@ -1373,7 +1463,7 @@ STUDY_CASES = [
     (_run("robust", "", "sensors = 2"), r"runs\[0\] \(r\).sensors must be a table"),
     ("sensors = 2", r"sensors must be a table"),
     ("[plant]\nhard_stops = 1", r"toml: plant.hard_stops must be true or false"),
-    ("[sensors]\ncounts = 0", r"runs\[0\] \(robust_eps_0.005\).sensors: sensor option counts"),
+    ("[sensors]\ncounts = 0", r"\.toml: sensors: sensor option counts must"),
     (_run("robust", "", "control_rate = 300.0"), r"control_rate = 300 Hz: the control period"),
     (_run("robust", "", "control_rate = -1.0"), r"\(r\).control_rate"),
     (_run("robust", "", "plant = { torque_rate_limit = -5.0 }"), r"plant: plant option torque_"),
@@ -1436,7 +1526,22 @@ STUDY_CASES = [
     ("[bogus]\nx = 1", "bogus"),
     ("study = 3", "study"),
     ("[control.robust.kp]\nx = [1, { y = 2 }]", "control.robust"),
-]
+    # a control period beyond any float, or of 1e303 plant steps
+    (_run("computed_torque", "", "control_rate = 1e-310"), r"\(r\).control_rate = 1e-310 Hz: the "
+     r"control period would be inf plant steps .* at most 1000"),
+    (_run("computed_torque", "", "control_rate = 1e-300"), r"\(r\).control_rate = 1e-300 Hz"),
+    # the ellipsoids' postures are postures of the arm
+    ("[kinematics]\nellipsoid_th2_deg = [170.0]", r"ellipsoid_th2_deg\[0\] = 170 deg is outside "
+     r"the range of 'joint2', \[-165, 165\] deg"),
+    ("[kinematics]\nellipsoid_th2_deg = [45.0, 1e300]", r"ellipsoid_th2_deg\[1\] = 1e\+300 deg"),
+    # values that would only show as a NaN torque blamed on the controller
+    (_run("computed_torque", "", "disturbance = [1e300, 0, 0, 0]"),
+     r"\(r\).disturbance\[0\] = 1e\+300 is beyond \+-1e\+09"),
+    (_run("computed_torque", "", "sensors = { noise_std = 1e300 }"),
+     r"\(r\).sensors: sensor option noise_std must be .* each in \[0, 1\]"),
+    (_run("computed_torque", "", 'plant = { torque_rate_limit = [1.0, "a", 1.0, 1.0] }'),
+     r"\(r\).plant.torque_rate_limit"),
+]  # fmt: skip
 
 
 @pytest.mark.parametrize("text, key", STUDY_CASES, ids=[k for _, k in STUDY_CASES])
@@ -1447,6 +1552,18 @@ def test_study_file_fault_names_the_key(seed_dir: Path, tmp_path: Path, text: st
         load_study(bad)
     assert str(bad) in str(info.value)
     assert "\n" not in str(info.value)
+
+
+def test_controller_module_that_exits_as_it_loads_is_a_one_line_error(tmp_path, capfd) -> None:
+    """A plug-in module calling exit() at import: a SystemExit is no Exception, and would have
+    ended the command with its status and no message."""
+    (tmp_path / "quits.py").write_text("raise SystemExit(7)\n")
+    study = tmp_path / "study.toml"
+    study.write_text(_run("quits:Controller"))
+    with pytest.raises(ScenarioError, match=r"cannot import 'quits' .*SystemExit: 7"):
+        load_study(study)
+    err = _one_line_cli(["study", "--scenario", str(study), "--out", str(tmp_path / "o")], capfd)
+    assert "SystemExit" in err
 
 
 def test_unknown_key_lists_the_allowed_ones(seed_dir: Path) -> None:
@@ -1528,6 +1645,7 @@ def test_directory_and_unreadable_file_are_one_line_errors(tmp_path: Path, monke
 # --- item 8: the path scenario --------------------------------------------------------------------
 
 ANGLES = ['"pi/0"', '".pi"', '"pi/"', '"2pi/0.0"', '"1e400pi"', '"nan"', "nan", "inf", "true"]
+ANGLES += ['"\uff12pi"', '"\u0662"']  # digits of other scripts: fullwidth 2, Arabic-Indic 2
 
 
 @pytest.mark.parametrize("angle", ANGLES)
@@ -1569,6 +1687,8 @@ PATH_CASES = [
     ("{ at = 4, dt = 0.3 }", '{ at = 4, dt = "0.3" }', "blend 1 dt"),
     ("{ at = 4, dt = 0.3 }", "{ at = true, dt = 0.3 }", "blend 1"),
     ("orientation_length = 0.1", "orientation_length = [0.1]", "orientation_length"),
+    ('[0.35, 0.20, 0.0, "pi/12"]', "[0.35, 0.20, 0.0, 1e300]", r"waypoint 2 phi = 1e\+300 is beyond"),
+    ('[0.35, 0.20, 0.0, "pi/12"]', '[1e300, 0.20, 0.0, "pi/12"]', r"waypoint 2\[0\] = 1e\+300 is"),
 ]
 
 
@@ -1656,6 +1776,12 @@ ARRAY_CASES = [
     ("sim", "meta", np.array("null"), "'meta' must hold a JSON object"),
     ("sim", "log_w_norm", lambda a: a["log_w_norm"][:-2], r"'log_w_norm' must have shape \(51,\)"),
     ("sim", "t", lambda a: a["t"] * 1e9, r"'t' spans .* would need about .* the limit here is"),
+    # positions no joint reaches (the public functions refuse |q| > 1e6): meaningless poses
+    ("sim", "q", lambda a: a["q"] * 1e300, r"'q' holds .*e\+29\d, beyond \+-1e\+06 \(rad or m\)"),
+    ("sim", "q", lambda a: np.full(a["q"].shape, 2**63, np.uint64), r"'q' holds 9\.22337e\+18"),
+    ("sim", "q_ref", lambda a: a["q"] + 2e6, r"'q_ref' holds .*, beyond \+-1e\+06"),
+    ("clik", "x", lambda a: -1e7 * np.ones_like(a["x"]), r"'x' holds -1e\+07, beyond"),
+    ("clik", "q_lower", lambda a: a["q_upper"] + 1.0, r"joint 1's lower limit .* is above its upper"),
 ]
 
 
@@ -1918,6 +2044,21 @@ def test_cli_replay_of_a_run_with_bad_arrays_is_one_line(
     assert message in err
 
 
+def test_cli_replay_on_another_arm_is_one_line_naming_the_run_and_the_urdf(
+    runs, tmp_path, capfd
+) -> None:
+    """A run of the 4-joint arm on a 3-joint URDF: one line, before any server or warning
+    (also with --host beyond loopback, whose warning would otherwise come first)."""
+    three = edited_urdf(tmp_path, 'type="prismatic"', 'type="fixed"', name="three.urdf")
+    text = three.read_text()
+    start = text.index('<transmission name="transmission3"')
+    three.write_text(text[:start] + text[text.index("</transmission>", start) + 15 :])
+    for extra in (["--html", str(tmp_path / "o.html")], ["--host", "0.0.0.0"]):
+        err = _one_line_cli(["replay", str(runs["sim"]), "--urdf", str(three), *extra], capfd)
+        assert str(runs["sim"]) in err and str(three) in err and "has 3" in err, err
+        assert not (tmp_path / "o.html").exists()
+
+
 @pytest.mark.parametrize("kind", ["fifo", "folder"])
 def test_cli_replay_never_replaces_a_special_file_or_folder(runs, tmp_path, capfd, kind) -> None:
     """An --html target that is a pipe (as /dev/null is a device) or a folder is refused and
@@ -2110,7 +2251,10 @@ PATH_CASES = [
     (SHORT_PATH, _run("adaptive", "lam = 1e6"), r"runs\[0\] \(r\): adaptive .*Lambda"),
     (SHORT_PATH, _run("adaptive", "lam = 1e308"), r"runs\[0\] \(r\): adaptive controller"),
     (SHORT_PATH, _run("adaptive", "lam = 1000.0"), r"runs\[0\] \(r\): adaptive controller"),
-]
+    # a control period longer than half the 0.5 s path: fewer than three control samples
+    (SHORT_PATH, _run("computed_torque", "", "control_rate = 1.0"),
+     r"runs \(r\).control_rate = 1 Hz: the control period \(1 s\) must be at most half"),
+]  # fmt: skip
 
 
 def _path_study(d: Path, path_text: str, extra: str) -> Path:
@@ -2525,7 +2669,69 @@ RUNS: list[Case] = [
     ("clik memory", _solve(dt=1e-12), ResourceError, "inverse CLIK.*memory"),
 ]
 
-API_CASES = KINEMATICS + DYNAMICS + GAINS + RUNS
+
+
+def _run_study(**kw: object) -> object:
+    from scara.study import run_study
+
+    return run_study(**kw)
+
+
+class _BrokenPath:
+    """An os.PathLike whose conversion fails."""
+
+    def __fspath__(self) -> str:
+        raise RuntimeError("no path here")
+
+
+def _plant(**kw: object) -> Callable[..., object]:
+    from scara.plant import PlantOptions
+
+    return lambda a, t, r: simulation.simulate(
+        a, ConstantTorque(a, q0=Q), None, duration=0.01, plant_options=PlantOptions(**kw)
+    )
+
+
+def _sensors(**kw: object) -> Callable[..., object]:
+    from scara.sensors import SensorOptions
+
+    return lambda a, t, r: simulation.simulate(
+        a, ConstantTorque(a, q0=Q), None, duration=0.01, sensors=SensorOptions(**kw)
+    )
+
+
+ENTRY_POINTS: list[Case] = [  # paths, options and bounds of the other public entry points
+    ("trajectory load int", lambda a, t, r: load(3), ScenarioError, "scenario path must be a path"),
+    ("trajectory load None", lambda a, t, r: load(None), ScenarioError, "got NoneType"),
+    ("load_study int", lambda a, t, r: load_study(3), ScenarioError, "study scenario path"),
+    ("run_study out int", lambda a, t, r: _run_study(out=5), OutputError, r"\bout\b"),
+    ("load_robot payload 10**400", lambda a, t, r: scara.load_robot(payload=10**400), InputError,
+     r"payload must be at most 1e\+09 kg"),
+    ("load_robot broken path", lambda a, t, r: scara.load_robot(_BrokenPath()), InputError,
+     r"urdf: _BrokenPath is not a usable path: no path here"),
+    ("smallest inertia n_samples 0", lambda a, t, r: dyn.smallest_diagonal_inertia(a, n_samples=0),
+     InputError, r"n_samples must be an integer >= 1"),
+    ("smallest inertia robot None", lambda a, t, r: dyn.smallest_diagonal_inertia(None),
+     InputError, "robot must be a scara.Robot"),
+    ("clik duration beyond the path", _solve(duration=1e3), InputError,
+     r"duration = 1000 s is longer than the trajectory"),
+    ("simulate disturbance 1e300", _sim(disturbance=[1e300, 0, 0, 0]), InputError,
+     r"disturbance\[0\] = 1e\+300 is beyond \+-1e\+09"),
+    ("plant rate limit string", _plant(torque_rate_limit="abc"), InputError,
+     "plant option torque_rate_limit must be numbers"),
+    ("plant rate limit complex", _plant(torque_rate_limit=5j), InputError,
+     "plant option torque_rate_limit must be real numbers"),
+    ("plant rate limit dict", _plant(torque_rate_limit={"a": 1}), InputError,
+     "plant option torque_rate_limit"),
+    ("sensor noise string", _sensors(noise_std="abc"), InputError,
+     "sensor option noise_std must be numbers"),
+    ("sensor noise mixed list", _sensors(noise_std=[1e-6, "a", 0, 0]), InputError,
+     "sensor option noise_std must be real numbers"),
+    ("sensor noise complex", _sensors(noise_std=1e-6j), InputError, "sensor option noise_std"),
+    ("sensor noise 1e300", _sensors(noise_std=1e300), InputError,
+     r"sensor option noise_std .* each in \[0, 1\]"),
+]  # fmt: skip
+API_CASES = KINEMATICS + DYNAMICS + GAINS + RUNS + ENTRY_POINTS
 
 
 @pytest.mark.parametrize(
@@ -2533,6 +2739,20 @@ API_CASES = KINEMATICS + DYNAMICS + GAINS + RUNS
 )
 def test_bad_argument_is_a_scara_error_naming_it(arm, line, ref, call, error, names) -> None:
     _expect(lambda: call(arm, line, ref), error, names)
+
+
+class _Quits(ConstantTorque):
+    """A user's controller that calls exit() in its law."""
+
+    def torque(self, k, q, dq):
+        raise SystemExit(3)
+
+
+def test_a_users_controller_calling_exit_is_a_controller_error_naming_the_run(arm) -> None:
+    from scara.errors import ControllerError
+
+    _expect(lambda: simulation.simulate(arm, _Quits(arm, q0=Q), None, duration=0.01, name="mine"),
+            ControllerError, r"run 'mine': the controller .*_Quits raised SystemExit at step 0")  # fmt: skip
 
 
 def test_gravity_with_a_nan_configuration_raises(arm) -> None:

@@ -133,18 +133,23 @@ def test_a_stop_too_stiff_for_the_step_is_refused(arm) -> None:
 
 
 @pytest.mark.parametrize(
-    "opts, message",
+    "options, message",
     [
-        (PlantOptions(torque_rate_limit=-1.0), "torque_rate_limit must be > 0"),
-        (PlantOptions(torque_rate_limit=(1.0, 2.0)), "torque_rate_limit must be > 0"),
-        (PlantOptions(hard_stops=True, stop_damping_ratio=0.0), "stop_damping_ratio"),
-        (PlantOptions(hard_stops=True, stop_frequency=float("nan")), "stop_frequency"),
-        (PlantOptions(saturation="yes"), "saturation must be true or false"),
+        ({"torque_rate_limit": -1.0}, "torque_rate_limit must be one number or one per joint, "
+                                      "each > 0"),
+        ({"torque_rate_limit": (1.0, 2.0)}, r"torque_rate_limit must be one number or 4 \(one"),
+        ({"torque_rate_limit": "abc"}, "torque_rate_limit must be numbers, got str"),
+        ({"torque_rate_limit": 5j}, "torque_rate_limit must be real numbers, got complex"),
+        ({"hard_stops": True, "stop_damping_ratio": 0.0}, "stop_damping_ratio"),
+        ({"hard_stops": True, "stop_frequency": float("nan")}, "stop_frequency"),
+        ({"saturation": "yes"}, "saturation must be true or false"),
     ],
-)
-def test_bad_plant_options_are_one_line_errors(arm, opts, message) -> None:
+)  # fmt: skip
+def test_bad_plant_options_are_one_line_errors(arm, options, message) -> None:
+    """Refused when built (each option alone) or when the run starts (against the arm)."""
     ctrl = ConstantTorque(arm, dyn.gravity(arm, Q0), q0=Q0)
     with pytest.raises(InputError, match=message) as info:
+        opts = PlantOptions(**options)
         simulation.simulate(arm, ctrl, None, duration=0.01, plant_options=opts)
     assert "\n" not in str(info.value)
 

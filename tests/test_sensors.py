@@ -118,20 +118,32 @@ def test_sensors_off_leave_the_run_unchanged(arm) -> None:
 
 
 @pytest.mark.parametrize(
-    "opts, message",
+    "options, message",
     [
-        (SensorOptions(counts=0), "counts must be a whole number >= 1"),
-        (SensorOptions(counts=2.5), "counts must be a whole number"),
-        (SensorOptions(noise_std=-1.0), "noise_std must be >= 0"),
-        (SensorOptions(noise_std=(1.0, 2.0)), "noise_std must be >= 0"),
-        (SensorOptions(delay=-1), "delay must be a whole number >= 0"),
-        (SensorOptions(delay=10**6), "longer than the run"),
-        (SensorOptions(velocity_cutoff=0.0), "velocity_cutoff must be > 0 Hz"),
-        (SensorOptions(noise_std=1e-3, seed=-2), "seed must be a whole number"),
+        ({"counts": 0}, r"counts must be a whole number in \[1, "),
+        ({"counts": 2.5}, "counts must be a whole number"),
+        ({"counts": np.bool_(True)}, "counts must be a whole number"),
+        ({"noise_std": -1.0}, r"noise_std must be one number or one per joint, each in \[0, 1\]"),
+        ({"noise_std": 1e300}, r"noise_std must be .* each in \[0, 1\]"),
+        ({"noise_std": "abc"}, "noise_std must be numbers, got str"),
+        ({"noise_std": 1e-6j}, "noise_std must be real numbers, got complex"),
+        ({"noise_std": (1e-3, 2e-3)}, r"noise_std must be one number or 4 \(one per joint\)"),
+        ({"delay": -1}, "delay must be a whole number >= 0"),
+        ({"delay": 10**6}, "longer than the run"),
+        ({"velocity_cutoff": 0.0}, "velocity_cutoff must be > 0 Hz"),
+        ({"velocity_cutoff": "fast"}, "velocity_cutoff must be a number"),
+        ({"noise_std": 1e-3, "seed": -2}, "seed must be a whole number"),
     ],
 )
-def test_bad_sensor_options_are_one_line_errors(arm, opts, message) -> None:
+def test_bad_sensor_options_are_one_line_errors(arm, options, message) -> None:
+    """Refused when built (each option alone) or when the run starts (against the arm)."""
     ctrl = ConstantTorque(arm, dyn.gravity(arm, Q0), q0=Q0)
     with pytest.raises(InputError, match=message) as info:
+        opts = SensorOptions(**options)
         simulation.simulate(arm, ctrl, None, duration=0.01, sensors=opts)
     assert "\n" not in str(info.value)
+
+
+def test_numpy_scalars_are_sensor_options_too(arm) -> None:
+    opts = SensorOptions(counts=np.int64(4096), velocity_cutoff=np.float32(100.0), delay=np.int8(1))
+    assert opts.active

@@ -115,7 +115,8 @@ def solve(
             stops the run there instead.
         sin_min: singularity threshold on |sin th2|.
         progress: show a tqdm progress bar.
-        duration: run only the first ``duration`` seconds [s] (default: the whole trajectory).
+        duration: run only the first ``duration`` seconds [s], at most the trajectory's
+            (default: the whole trajectory).
         gains: ``K`` (and ``k0``, ``k_range`` for the pseudoinverse), or ``KP`` and ``KD``;
             scalars mean a multiple of the identity. Missing gains take :data:`DEFAULT_GAINS`.
             ``k0`` and ``k_range`` (scalars >= 0) weight the pseudoinverse's null-space
@@ -171,7 +172,13 @@ def solve(
 
     span = trajectory.duration
     if duration is not None:
-        span = min(span, as_scalar(duration, "duration", positive=True, unit="s"))
+        d = as_scalar(duration, "duration", positive=True, unit="s")
+        if d > span + 0.5 * dt:  # a CLIK run follows its path: nothing to follow after it
+            raise InputError(
+                f"duration = {d:g} s is longer than the trajectory ({span:g} s); give at most "
+                "its duration (or none)"
+            )
+        span = min(span, d)
     steps_f = span / dt
     check_memory(
         8.0 * (steps_f + 1) * CLIK_COLUMNS,

@@ -126,7 +126,7 @@ def _import(module_name: str, name: str, search_path: str | Path | None):
         finally:
             if str(folder) in sys.path:
                 sys.path.remove(str(folder))
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:  # a module may call exit() as it loads
         where = "sys.path" + ("" if folder is None else f" and {folder}")
         raise InputError(
             f"controller {name!r}: cannot import {module_name!r} (searched {where}): "

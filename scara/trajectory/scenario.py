@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from scara.errors import InputError, ScenarioError
+from scara.errors import InputError, ScaraError, ScenarioError
 from scara.trajectory.primitives import Arc, Line, Primitive
 from scara.trajectory.timing import RestToRest, global_spline_laws
 from scara.trajectory.trajectory import Trajectory
@@ -57,8 +57,11 @@ SEGMENT_KEYS = {
 }
 BLEND_KEYS = {"at", "dt"}
 _UNSIGNED = r"(?:\d+(?:\.\d*)?|\.\d+)"  # 2, 2., 2.5, .5 (no exponent, no inf/nan)
-PI_FRACTION = re.compile(rf"^([-+]?(?:{_UNSIGNED})?)\s*\*?\s*pi(?:\s*/\s*({_UNSIGNED}))?$")
-DECIMAL = re.compile(rf"^[-+]?{_UNSIGNED}$")
+# ASCII only: Python's \d (and float()) would also read other scripts' digits, such as "２pi"
+PI_FRACTION = re.compile(
+    rf"^([-+]?(?:{_UNSIGNED})?)\s*\*?\s*pi(?:\s*/\s*({_UNSIGNED}))?$", re.ASCII
+)
+DECIMAL = re.compile(rf"^[-+]?{_UNSIGNED}$", re.ASCII)
 MAX_FILE_BYTES = 4 * 2**20  # a scenario is a few kB; refuse anything larger than 4 MiB
 MAX_WAYPOINTS = 10_000
 
@@ -115,8 +118,17 @@ def one_line(text: str, limit: int = 300) -> str:
 
 
 def load(path: str | Path) -> Trajectory:
-    """Read a scenario TOML and build its trajectory (see the module docstring for the schema)."""
-    path = Path(path)
+    """Read a scenario TOML and build its trajectory (see the module docstring for the schema).
+
+    Raises:
+        ScenarioError: a bad file, key or value (also a ``path`` that is not a path).
+    """
+    from scara.io import check_path_argument
+
+    try:
+        path = check_path_argument(path, "the scenario path")
+    except ScaraError as exc:
+        raise ScenarioError(str(exc)) from None
     data = read_toml(path)
     try:
         return build(data, source=str(path))
@@ -173,6 +185,14 @@ def _vector(value: Any, size: int, where: str) -> np.ndarray:
         out.append(parse_angle(value[3], f"{where} phi"))
     else:
         out = [number(v, f"{where}[{i}]") for i, v in enumerate(value)]
+    from scara.validate import POSITION_MAX
+
+    for i, v in enumerate(out):
+        if abs(v) > POSITION_MAX:
+            name = f"{where} phi" if size == 4 and i == 3 else f"{where}[{i}]"
+            raise ScenarioError(
+                f"{name} = {v:g} is beyond +-{POSITION_MAX:g} (m or rad): no arm reaches that far"
+            )
     return np.array(out, dtype=float)
 
 
