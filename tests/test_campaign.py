@@ -208,3 +208,19 @@ def test_the_shipped_example_campaign_has_every_controller() -> None:
     offsets = {f"q0_offset_{k}" for k in range(1, 5)}
     assert set(first) == {"mass_scale", "payload_kg", "viscous_scale"} | offsets
     assert 0.7 <= first["mass_scale"] <= 1.3 and 0.0 <= first["payload_kg"] <= 5.0
+
+
+def test_local_workers_start_without_the_nannys_malloc_trim_setting(monkeypatch) -> None:
+    """QUIET_WORKERS removes MALLOC_TRIM_THRESHOLD_ from what the Nanny sets in a worker's
+    environment (distributed's own function, which drops a None) and keeps the rest."""
+    import dask
+    from distributed.nanny import _get_env_variables
+
+    from scara.campaign.runner import QUIET_WORKERS
+
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    key = "distributed.nanny.pre-spawn-environ"
+    assert "MALLOC_TRIM_THRESHOLD_" in _get_env_variables(key)  # Dask's default sets it
+    with dask.config.set(QUIET_WORKERS):
+        env = _get_env_variables(key)
+    assert "MALLOC_TRIM_THRESHOLD_" not in env and env.get("OMP_NUM_THREADS") == "1"

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import signal
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -270,3 +273,38 @@ def test_the_run_stages_show_a_bar_across_runs(short_scenario: Path, tmp_path, c
     err = capsys.readouterr().err
     assert "CLIK:" in err and "control runs:" in err  # tqdm's bars, with the run's name
     assert "/5 [" in err  # the five CLIK runs counted
+
+
+@pytest.mark.parametrize(
+    "sig, status, line",
+    [(signal.SIGINT, 130, "scara: interrupted"), (signal.SIGTERM, 143, "scara: stopped by SIGTERM")],
+)
+def test_a_signal_while_the_command_line_module_loads_is_one_line(sig, status, line) -> None:
+    """The console script (scara._entry, named in pyproject.toml) handles the stopping
+    signals before it imports scara.cli: here a scara.cli that takes 30 s to load."""
+    import subprocess
+
+    import tomllib  # noqa: I001 (the standard library's, like subprocess)
+
+    root = Path(__file__).resolve().parent.parent
+    scripts = tomllib.loads((root / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts["scara"] == "scara._entry:entry"
+    code = (
+        "import sys, time, types\n"
+        "slow = types.ModuleType('scara.cli')\n"
+        "slow.entry = lambda: time.sleep(30)\n"
+        "sys.modules['scara.cli'] = slow\n"
+        "print('ready', flush=True)\n"
+        "import scara._entry\n"
+        "scara._entry.entry()\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=root)  # fmt: skip
+    try:
+        assert proc.stdout.readline().strip() == "ready"
+        time.sleep(0.5)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=10)
+    finally:
+        proc.kill()
+    assert proc.returncode == status and err.splitlines() == [line], (proc.returncode, err)

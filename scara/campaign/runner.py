@@ -27,6 +27,7 @@ import contextlib
 import itertools
 import logging
 import math
+import numbers
 import os
 import signal
 from dataclasses import dataclass
@@ -67,12 +68,26 @@ class CampaignConfig:
 
 def load_campaign(path: str | Path, samples: int | None = None, seed: int | None = None):
     """Read and check a campaign file (see the module docstring); ``samples`` and ``seed``
-    override the file's.
+    (whole numbers, NumPy's too) override the file's, whose own values are checked all the
+    same.
 
     Raises:
-        ScenarioError: a bad key or value, naming it.
+        ScenarioError: a bad key or value in the file (or its study), naming it.
+        InputError: ``path`` is not a path, or ``samples`` or ``seed`` is not a whole number
+            in its range.
     """
-    src = Path(path)
+    if isinstance(path, bytes) or not isinstance(path, str | os.PathLike):
+        raise InputError(
+            f"path must be a campaign file path (str or pathlib.Path), got {_brief(path)}"
+        )
+    try:
+        src = Path(path)
+    except Exception as exc:  # an os.PathLike whose __fspath__ fails, or is not text
+        raise InputError(f"path: {type(path).__name__} is not a usable path: {exc}") from None
+    if samples is not None:
+        samples = _whole_arg(samples, "samples", 1)
+    if seed is not None:
+        seed = _whole_arg(seed, "seed", 0)
     data = read_toml(src, "campaign")
     unknown = sorted(set(data) - {"campaign", "uncertainty"})
     if unknown:
@@ -88,34 +103,63 @@ def load_campaign(path: str | Path, samples: int | None = None, seed: int | None
         )
     if not isinstance(camp["study"], str):
         raise ScenarioError(f"{src}: campaign.study must be a file path (a string)")
+    # the file's own values are checked even when the arguments replace them
+    n = _whole(camp.get("samples", 100), "samples", src, 1)
+    s = _whole(camp.get("seed", 0), "seed", src, 0)
+    n, s = samples if samples is not None else n, seed if seed is not None else s
+    sat = camp.get("saturated_out", SATURATED_OUT)
+    if isinstance(sat, bool) or not isinstance(sat, numbers.Real) or not 0.0 <= sat <= 1.0:
+        raise ScenarioError(
+            f"{src}: campaign.saturated_out must be a fraction of the run in [0, 1], got {sat!r}"
+        )
     study = load_study(src.parent / camp["study"])
-    n = _whole(samples if samples is not None else camp.get("samples", 100), "samples", src, 1)
-    s = _whole(seed if seed is not None else camp.get("seed", 0), "seed", src, 0)
     names = camp.get("runs", [r.name for r in study.runs])
     known = {r.name: r for r in study.runs}
     if not isinstance(names, list) or not names or not all(isinstance(x, str) for x in names):
         raise ScenarioError(f"{src}: campaign.runs must be a non-empty list of run names")
-    for name in names:
+    for k, name in enumerate(names):
         if name not in known:
             raise ScenarioError(
                 f"{src}: campaign.runs: no run {name!r} in {study.source}; runs: {', '.join(known)}"
             )
-    unc = Uncertainty.from_dict(data.get("uncertainty", {}), study.nv)
-    sat = camp.get("saturated_out", SATURATED_OUT)
-    if isinstance(sat, bool) or not isinstance(sat, int | float) or not 0.0 <= sat <= 1.0:
-        raise ScenarioError(
-            f"{src}: campaign.saturated_out must be a fraction of the run in [0, 1], got {sat!r}"
-        )
+        if name in names[:k]:
+            raise ScenarioError(
+                f"{src}: campaign.runs: run {name!r} is listed twice (at {names.index(name)} "
+                f"and {k}); list each run once"
+            )
+    unc = Uncertainty.from_dict(data.get("uncertainty", {}), study.nv, f"{src}: uncertainty")
     runs = tuple(known[x] for x in names)
+    if isinstance(unc.mass_scale, tuple) or unc.payload is not None:
+        from scara.robot import load_robot
+
+        unc.check_robot(load_robot(study.urdf), max(float(r.payload) for r in runs),
+                        f"{src}: uncertainty")  # fmt: skip
     return CampaignConfig(study, n, s, unc, runs, src, float(sat))
 
 
+def _is_whole(v: Any) -> bool:
+    """An integer, Python's or NumPy's (not a bool)."""
+    return isinstance(v, numbers.Integral) and not isinstance(v, bool | np.bool_)
+
+
 def _whole(v: Any, key: str, src: Path, low: int) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or not low <= v <= MAX_SAMPLES:
+    if not _is_whole(v) or not low <= v <= MAX_SAMPLES:
         raise ScenarioError(
             f"{src}: campaign.{key} must be a whole number in [{low}, {MAX_SAMPLES}], got {v!r}"
         )
     return int(v)
+
+
+def _whole_arg(v: Any, key: str, low: int, high: int = MAX_SAMPLES) -> int:
+    """An argument that must be a whole number in [low, high] (NumPy's integers too)."""
+    if not _is_whole(v) or not low <= v <= high:
+        raise InputError(f"{key} must be a whole number in [{low}, {high}], got {_brief(v)}")
+    return int(v)
+
+
+def _brief(x: object) -> str:
+    text = " ".join(repr(x).split())
+    return f"{type(x).__name__} {text[:60]}{'...' if len(text) > 60 else ''}"
 
 
 @dataclass(frozen=True)
@@ -246,13 +290,21 @@ def run_campaign(
     bar with the runs done, the failures, the rate and the time left. ``batch_rows``: rows
     per batch file (default: about 1/50 of the campaign, 1 to 64; a batch is also written
     every 10 s).
+
+    Raises:
+        InputError: ``cfg`` is not a :func:`load_campaign` result, ``out`` not a path,
+            ``workers`` not a whole number in [1, :func:`max_workers`], ``scheduler`` not a
+            Dask address (:func:`check_scheduler`), ``batch_rows`` not a whole number >= 1,
+            or a flag not True or False; all before any cluster starts.
     """
     from scara import outdir
     from scara.campaign.store import Partial
 
-    check_scheduler(scheduler)
+    check_run_arguments(cfg, out, workers, scheduler, batch_rows,
+                        overwrite=overwrite, progress=progress, report=report)  # fmt: skip
+    workers = None if workers is None else int(workers)
     total = cfg.samples * len(cfg.runs)
-    rows_per_batch = batch_rows or min(64, max(1, total // 50))
+    rows_per_batch = int(batch_rows) if batch_rows is not None else min(64, max(1, total // 50))
     key = campaign_key(cfg)
     with outdir.locked(out) as target:
         partial, resumed = Partial.open(out, target, key, overwrite, rows_per_batch)
@@ -295,23 +347,98 @@ def _write_references(cfg: CampaignConfig, folder: Path) -> None:
             task().save(folder / f"{name}.npz")
 
 
+def check_run_arguments(
+    cfg: object,
+    out: object,
+    workers: object = None,
+    scheduler: object = None,
+    batch_rows: object = None,
+    **flags: object,
+) -> None:
+    """The arguments of :func:`run_campaign` (see there), or :class:`InputError` naming the
+    first wrong one."""
+    if not isinstance(cfg, CampaignConfig):
+        hint = ""
+        if isinstance(cfg, str | bytes | os.PathLike):  # a campaign file, not yet read
+            try:
+                path = repr(os.fsdecode(cfg))
+            except Exception:  # an os.PathLike whose __fspath__ fails
+                path = "path"
+            hint = f"; read the file first: run_campaign(load_campaign({path}), out)"
+        raise InputError(
+            f"cfg must be a campaign loaded by scara.campaign.runner.load_campaign, got "
+            f"{_brief(cfg)}{hint}"
+        )
+    if isinstance(out, bytes) or not isinstance(out, str | os.PathLike):
+        raise InputError(f"out must be a folder path (str or pathlib.Path), got {_brief(out)}")
+    if workers is not None:
+        most = max_workers()
+        if not _is_whole(workers) or not 1 <= workers <= most:
+            raise InputError(
+                f"workers must be a whole number in [1, {most}] (local processes: 8, or "
+                f"{WORKERS_PER_CORE} per usable core if more), got {_brief(workers)}"
+            )
+    check_scheduler(scheduler)
+    if batch_rows is not None:
+        _whole_arg(batch_rows, "batch_rows", 1, MAX_SAMPLES)
+    for name, flag in flags.items():
+        if not isinstance(flag, bool | np.bool_):
+            raise InputError(f"{name} must be True or False, got {_brief(flag)}")
+
+
 SCHEDULER_TIMEOUT = 20.0  # [s] to connect to an existing scheduler
+SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "ucxx")
+"""The protocols a remote Dask scheduler may speak (those of distributed's comm backends,
+less ``inproc``, which only reaches a scheduler in this process); :func:`schemes` keeps the
+ones this installation can connect with."""
+
+
+def schemes() -> tuple[str, ...]:
+    """The protocols of :data:`SCHEMES` whose backend this installation of distributed
+    registers and can make a connector of (its ``ucx`` is a stub without distributed-ucxx)."""
+    try:
+        from distributed.comm.registry import get_backend
+    except Exception:  # distributed missing or broken: Client() says so
+        return SCHEMES
+    usable = []
+    for scheme in SCHEMES:
+        try:
+            get_backend(scheme).get_connector()
+        except Exception:  # not registered (ValueError), or a stub
+            continue
+        usable.append(scheme)
+    return tuple(usable) or ("tcp",)
 
 
 def check_scheduler(address: str | None) -> None:
-    """A scheduler address is ``PROTOCOL://HOST:PORT`` (``tcp://10.0.0.5:8786``).
+    """A scheduler address is ``PROTOCOL://HOST:PORT`` (``tcp://10.0.0.5:8786``), PROTOCOL
+    one of :func:`schemes` (tcp, tls, ws, wss; ucx with distributed-ucxx).
 
     Raises:
         InputError: it is not.
     """
     if address is None:
         return
-    proto, _, rest = str(address).partition("://")
+    if not isinstance(address, str):
+        raise InputError(
+            f"--scheduler must be a Dask scheduler address PROTOCOL://HOST:PORT (a str) such "
+            f"as tcp://127.0.0.1:8786, got {_brief(address)}"
+        )
+    proto, _, rest = address.partition("://")
     host, _, port = rest.rpartition(":")
-    if not (proto and host and port.isdigit() and 0 < int(port) < 65536):
+    port_ok = port.isascii() and port.isdigit() and 0 < int(port) < 65536
+    host_ok = bool(host) and not any(c.isspace() or c in "/?#@" for c in host)
+    if not (proto and host_ok and port_ok):
         raise InputError(
             f"--scheduler must be a Dask scheduler address PROTOCOL://HOST:PORT such as "
-            f"tcp://127.0.0.1:8786, got {address!r}"
+            f"tcp://127.0.0.1:8786, got {_brief(address)}"
+        )
+    known = schemes()
+    if proto not in known:
+        raise InputError(
+            f"--scheduler {address!r}: protocol {proto!r} is not one Dask reaches a scheduler "
+            f"with here; use {', '.join(known)} (PROTOCOL://HOST:PORT such as "
+            "tcp://127.0.0.1:8786)"
         )
 
 
@@ -321,13 +448,18 @@ QUIET_WORKERS = {
     "distributed.admin.system-monitor.interval": "5s",
     "distributed.admin.system-monitor.gil.enabled": False,
     "distributed.worker.memory.monitor-interval": "5s",
+    # the Nanny sets MALLOC_TRIM_THRESHOLD_=65536 in its workers: glibc then hands memory back
+    # after nearly every free, and a run's short-lived arrays fault their pages in again
+    # (measured: 6 times the page faults, a run about 1-5 % slower); None leaves it unset
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
 }
 """Dask settings of the local workers: a run is a Python loop that holds the GIL, and the
 worker's own thread (its statistical profiler every 10 ms, its event-loop tick every 20 ms,
 its monitors) takes the GIL from it: with Dask's defaults a run took 16-25 % longer in a
-worker's task thread than in its main thread, with these about the same (a run in a worker
-is still slower than in a plain process: benchmarks/run.py measures the whole campaign). The
-dashboard's profile page stays empty."""
+worker's task thread than in its main thread, with these about the same. Without the
+Nanny's malloc setting, a run in a worker took 0-3 % longer than in a plain process timed at
+the same moment (benchmarks/run.py measures the whole campaign). The dashboard's profile
+page stays empty; workers use about 25 MB more memory."""
 
 
 def default_workers() -> int:
@@ -336,6 +468,17 @@ def default_workers() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # not Linux
         return max(1, os.cpu_count() or 1)
+
+
+WORKERS_PER_CORE = 4
+"""Local workers allowed per usable core (:func:`max_workers`): each is a process of its own
+(a few hundred MB); beyond a few per core they only compete for the cores and the memory."""
+
+
+def max_workers() -> int:
+    """The most local workers a campaign starts: :data:`WORKERS_PER_CORE` per usable core,
+    and at least 8."""
+    return max(8, WORKERS_PER_CORE * default_workers())
 
 
 class _Cluster:
@@ -373,6 +516,12 @@ class _Cluster:
                 raise ScaraError(
                     f"cannot reach the Dask scheduler {self.scheduler}: {exc}; is it running "
                     "(dask scheduler), and is the address right?"
+                ) from None
+            except Exception as exc:  # a protocol it cannot use, a bad address, ...
+                text = " ".join(str(exc).split())[:300]
+                raise ScaraError(
+                    f"cannot connect to the Dask scheduler --scheduler {self.scheduler}: "
+                    f"{type(exc).__name__}: {text}"
                 ) from None
         self.made[-1].register_plugin(_PrepareWorker())  # each worker, also those joining later
         return self.made[-1]

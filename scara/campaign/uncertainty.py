@@ -18,6 +18,7 @@ import math
 import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -25,7 +26,8 @@ from scipy.stats import truncnorm
 
 from scara.errors import InputError, ScenarioError
 from scara.robot import Robot, payload_inertia
-from scara.validate import as_int, as_robot
+from scara.urdf_check import MAX_JOINTS, MAX_MAGNITUDE
+from scara.validate import as_int, as_robot, as_scalar
 
 _KEYS = {
     "uniform": ("low", "high"),
@@ -34,11 +36,50 @@ _KEYS = {
 }
 _SIGN = {"any": "", "nonneg": " >= 0", "pos": " > 0"}
 
+PAYLOAD_MAX = MAX_MAGNITUDE
+"""[kg] largest payload: the bound of :func:`scara.load_robot`'s payload
+(:data:`scara.urdf_check.MAX_MAGNITUDE`), for a sample's payload and for it together with
+the payload the robot already carries."""
+SCALE_MAX = 1e3
+"""[-] largest mass or friction scale: a parameter a thousand times its nominal value is not an
+uncertainty of the arm but another arm (and far beyond, every run only diverges)."""
+Q0_OFFSET_MAX = 1e3
+"""[rad or m] largest initial-position offset: no joint starts 160 turns or a kilometre away
+from its reference."""
+NORMAL_REACH = 6.0
+"""[std] a normal's draws are taken to reach mean +- this many std, which must stay within the
+parameter's bound."""
+TRUNC_FAR = 1e9
+"""[std] how far a truncnormal's [low, high] may lie from its mean (beyond, every draw sits at
+one bound, and far beyond SciPy's sampler returns infinities)."""
+
+
+def _brief(x: object) -> str:
+    text = " ".join(repr(x).split())
+    return f"{text[:60]}{'...' if len(text) > 60 else ''}"
+
 
 def _number(x: object, where: str) -> float:
-    if isinstance(x, bool) or not isinstance(x, numbers.Real) or not math.isfinite(float(x)):
-        raise ScenarioError(f"{where}: must be a finite number, got {x!r}")
-    return float(x)
+    """``x`` as a finite float (a Python or NumPy number, not a bool)."""
+    if isinstance(x, bool) or not isinstance(x, numbers.Real):
+        raise ScenarioError(f"{where}: must be a finite number, got {_brief(x)}")
+    try:
+        v = float(x)
+    except (OverflowError, TypeError, ValueError):  # an integer beyond the float range
+        v = math.inf
+    if not math.isfinite(v):
+        raise ScenarioError(f"{where}: must be a finite number, got {_brief(x)}")
+    return v
+
+
+def _check_name(where: object) -> str:
+    if not isinstance(where, str):
+        raise InputError(f"where must be a key name (a str), got {_brief(where)}")
+    return where
+
+
+def _range(sign: str, bound: float) -> str:
+    return f"within +-{bound:g}" if sign == "any" else f"at most {bound:g}"
 
 
 @dataclass(frozen=True)
@@ -50,17 +91,44 @@ class Dist:
     params: tuple[tuple[str, float], ...]
 
     @classmethod
-    def parse(cls, spec: object, where: str, sign: str = "any") -> Dist:
+    def parse(
+        cls,
+        spec: object,
+        where: str,
+        sign: str = "any",
+        bound: float = MAX_MAGNITUDE,
+        unit: str = "",
+    ) -> Dist:
         """``spec`` (a number or ``{dist = ..., ...}``) checked; ``sign`` is ``"any"``,
-        ``"nonneg"`` or ``"pos"``: the values it must be able to take."""
-        need = _SIGN[sign]
+        ``"nonneg"`` or ``"pos"``: the values it must be able to take; ``bound`` the largest
+        magnitude of its values (a fixed value, low, high, mean, std, and mean +- 6 std of a
+        normal), in ``unit`` (for the messages).
+
+        Raises:
+            ScenarioError: ``spec`` is wrong; the message names ``where`` (and the key).
+            InputError: ``where``, ``sign`` or ``bound`` is not one this function takes.
+        """
+        _check_name(where)
+        if not isinstance(sign, str) or sign not in _SIGN:
+            allowed = ", ".join(map(repr, _SIGN))
+            raise InputError(f"sign must be one of {allowed}, got {_brief(sign)}")
+        if (
+            isinstance(bound, bool)
+            or not isinstance(bound, numbers.Real)
+            or not 0 < bound < math.inf
+        ):
+            raise InputError(f"bound must be a finite number > 0, got {_brief(bound)}")
+        bound = float(bound)
+        need, u = _SIGN[sign], f" {unit}" if unit else ""
         if not isinstance(spec, Mapping):
             v = _number(spec, where)
             if (sign == "pos" and v <= 0.0) or (sign == "nonneg" and v < 0.0):
                 raise ScenarioError(f"{where}: must be{need}, got {v!r}")
+            if abs(v) > bound:
+                raise ScenarioError(f"{where}: must be {_range(sign, bound)}{u}, got {v!r}")
             return cls("fixed", (("value", v),))
         kind = spec.get("dist")
-        if kind not in _KEYS:
+        if not isinstance(kind, str) or kind not in _KEYS:
             raise ScenarioError(f"{where}: dist must be one of {', '.join(_KEYS)}, got {kind!r}")
         allowed = ("dist", *_KEYS[kind])
         extra = sorted(str(k) for k in spec if k not in allowed)
@@ -73,8 +141,28 @@ class Dist:
             raise ScenarioError(f"{where}: low = {p['low']!r} > high = {p['high']!r}")
         if "std" in p and p["std"] < 0.0:
             raise ScenarioError(f"{where}: std must be >= 0, got {p['std']!r}")
+        for k, v in p.items():
+            if abs(v) > bound:
+                what = _range("pos" if k == "std" else "any" if k == "mean" else sign, bound)
+                raise ScenarioError(f"{where}.{k}: must be {what}{u}, got {v!r}")
         if kind == "truncnormal" and (p["std"] == 0.0 or p["low"] == p["high"]):
             raise ScenarioError(f"{where}: a truncnormal needs std > 0 and low < high")
+        if kind == "normal" and abs(p["mean"]) + NORMAL_REACH * p["std"] > bound:
+            reach = abs(p["mean"]) + NORMAL_REACH * p["std"]
+            raise ScenarioError(
+                f"{where}: a normal of mean {p['mean']!r} and std {p['std']!r} reaches "
+                f"{reach:g}{u} (|mean| + {NORMAL_REACH:g} std), beyond {bound:g}{u}; use a "
+                "smaller std or a truncnormal"
+            )
+        if kind == "truncnormal":
+            a, b = ((p[k] - p["mean"]) / p["std"] for k in ("low", "high"))
+            far = a if a > 0.0 else -b if b < 0.0 else 0.0
+            if not (math.isfinite(a) and math.isfinite(b) and a < b) or far > TRUNC_FAR:
+                raise ScenarioError(
+                    f"{where}: [low, high] = [{p['low']!r}, {p['high']!r}] is too narrow for "
+                    f"the std {p['std']!r}, or lies more than {TRUNC_FAR:g} std from the mean "
+                    f"{p['mean']!r}; widen it or use a fixed value"
+                )
         if sign != "any":
             lowest = p.get("low", p["mean"] if kind == "normal" and p["std"] == 0.0 else -math.inf)
             if lowest < 0.0 or (sign == "pos" and lowest == 0.0):
@@ -97,11 +185,21 @@ class Dist:
         v = truncnorm.rvs(a, b, loc=p["mean"], scale=p["std"], random_state=rng)
         return float(np.clip(v, p["low"], p["high"]))  # rounding at the bounds
 
+    @property
+    def highest(self) -> float:
+        """The largest value it gives: a fixed one, ``high``, or a normal's mean + 6 std."""
+        p = dict(self.params)
+        if self.kind == "fixed":
+            return p["value"]
+        if self.kind == "normal":
+            return p["mean"] + NORMAL_REACH * p["std"]
+        return p["high"]
 
-_FIELDS = {  # scenario key -> (sign, sample name)
-    "payload": ("nonneg", "payload_kg"),
-    "viscous_scale": ("pos", "viscous_scale"),
-    "coulomb_scale": ("pos", "coulomb_scale"),
+
+_FIELDS = {  # scenario key -> (sign, sample name, bound, unit)
+    "payload": ("nonneg", "payload_kg", PAYLOAD_MAX, "kg"),
+    "viscous_scale": ("pos", "viscous_scale", SCALE_MAX, ""),
+    "coulomb_scale": ("pos", "coulomb_scale", SCALE_MAX, ""),
 }
 
 
@@ -129,16 +227,27 @@ class Uncertainty:
 
     @classmethod
     def from_dict(cls, table: object, n_joints: int = 4, where: str = "uncertainty") -> Uncertainty:
-        """Parse a scenario table; :class:`ScenarioError` naming the key if it is wrong."""
+        """Parse a scenario table; :class:`ScenarioError` naming the key if it is wrong.
+
+        Scales are at most :data:`SCALE_MAX`, the payload at most :data:`PAYLOAD_MAX` kg and
+        the initial offsets within +-:data:`Q0_OFFSET_MAX` (rad or m); the link names of a
+        per-link ``mass_scale`` are checked against an arm by :meth:`check_robot`.
+        ``n_joints`` must be an integer in [1, 256] and ``where`` a str (else
+        :class:`InputError`).
+        """
+        _check_name(where)
+        n_joints = as_int(n_joints, "n_joints", minimum=1)
+        if n_joints > MAX_JOINTS:
+            raise InputError(f"n_joints must be at most {MAX_JOINTS}, got {n_joints}")
         if not isinstance(table, Mapping):
-            raise ScenarioError(f"{where}: must be a table, got {table!r}")
+            raise ScenarioError(f"{where}: must be a table, got {_brief(table)}")
         allowed = ("mass_scale", *_FIELDS, "q0_offset", "noise_seed")
         for k in table:
             if k not in allowed:
                 raise ScenarioError(f"{where}: unknown key {k!r}; allowed: {', '.join(allowed)}")
         kw: dict[str, object] = {
-            k: Dist.parse(table[k], f"{where}.{k}", sign)
-            for k, (sign, _) in _FIELDS.items()
+            k: Dist.parse(table[k], f"{where}.{k}", sign, bound, unit)
+            for k, (sign, _, bound, unit) in _FIELDS.items()
             if k in table
         }
         ms = table.get("mass_scale")
@@ -146,16 +255,46 @@ class Uncertainty:
             if not ms:
                 raise ScenarioError(f"{where}.mass_scale: a per-link table needs a link")
             kw["mass_scale"] = tuple(
-                (str(n), Dist.parse(d, f"{where}.mass_scale.{n}", "pos")) for n, d in ms.items()
+                (str(n), Dist.parse(d, f"{where}.mass_scale.{n}", "pos", SCALE_MAX))
+                for n, d in ms.items()
             )
         elif ms is not None:
-            kw["mass_scale"] = Dist.parse(ms, f"{where}.mass_scale", "pos")
+            kw["mass_scale"] = Dist.parse(ms, f"{where}.mass_scale", "pos", SCALE_MAX)
         if "q0_offset" in table:
-            kw["q0_offset"] = Dist.parse(table["q0_offset"], f"{where}.q0_offset")
+            kw["q0_offset"] = Dist.parse(
+                table["q0_offset"], f"{where}.q0_offset", "any", Q0_OFFSET_MAX, "rad or m"
+            )
         seed = table.get("noise_seed", False)
         if not isinstance(seed, bool):
             raise ScenarioError(f"{where}.noise_seed: must be true or false, got {seed!r}")
         return cls(**kw, noise_seed=seed, n_joints=n_joints)  # type: ignore[arg-type]
+
+    def check_robot(
+        self, robot: Robot, carried: float | None = None, where: str = "uncertainty"
+    ) -> None:
+        """Refuse what every sample would fail on with ``robot``: a per-link ``mass_scale``
+        naming a link it does not have, a payload that with the one it carries (``carried``
+        [kg], default ``robot.payload``) exceeds :data:`PAYLOAD_MAX`.
+
+        Raises:
+            ScenarioError: naming the key (``where.mass_scale.<link>``, ``where.payload``).
+        """
+        as_robot(robot)
+        _check_name(where)
+        if isinstance(self.mass_scale, tuple):
+            known = link_names(robot)
+            for name, _ in self.mass_scale:
+                if name not in known:
+                    raise ScenarioError(
+                        f"{where}.mass_scale.{name}: no link {name!r} in the arm "
+                        f"({Path(robot.urdf_path).name}); links: {', '.join(known)}"
+                    )
+        carried = robot.payload if carried is None else as_scalar(carried, "carried", unit="kg")
+        if self.payload is not None and self.payload.highest + carried > PAYLOAD_MAX:
+            raise ScenarioError(
+                f"{where}.payload: up to {self.payload.highest:g} kg on top of a payload of "
+                f"{carried:g} kg the arm carries already is beyond {PAYLOAD_MAX:g} kg"
+            )
 
     def draw(self, seed: int, i: int) -> dict[str, float]:
         """Sample ``i`` of the campaign ``seed``, from ``SeedSequence([seed, i])`` alone.
@@ -172,7 +311,7 @@ class Uncertainty:
             out["mass_scale"] = self.mass_scale.sample(rng)
         elif self.mass_scale is not None:
             out.update((f"mass_scale_{n}", d.sample(rng)) for n, d in self.mass_scale)
-        for key, (_, name) in _FIELDS.items():
+        for key, (_, name, _, _) in _FIELDS.items():
             d = getattr(self, key)
             if d is not None:
                 out[name] = d.sample(rng)
@@ -192,6 +331,15 @@ def _unit_payload(robot: Robot) -> list[np.ndarray]:
     unit = [np.zeros(10) for _ in range(robot.model.njoints)]
     unit[joint] = inertia.toDynamicParameters()
     return unit
+
+
+def link_names(robot: Robot) -> list[str]:
+    """The links a per-link mass scale may name (``mass_scale_<link>``): each link with an
+    inertial, whether merged into its joint's body or the body a joint moves."""
+    parts = _link_parts(robot)
+    owns = {_own_body(robot, j) for j in range(robot.model.njoints)} - {""}
+    ordered = [n for n in robot.link_masses if n in parts or n in owns]
+    return ordered + sorted((set(parts) | owns) - set(ordered))
 
 
 def _link_parts(robot: Robot) -> dict[str, tuple[int, np.ndarray]]:
@@ -215,25 +363,41 @@ def perturbed_plant(robot: Robot, sample: Mapping[str, float]) -> Robot:
     payload the robot already carries are not scaled. ``payload_kg`` [kg] is added at the
     end-effector frame as :func:`scara.load_robot` adds one. ``viscous_scale`` scales F_v
     (``viscous_friction``, ``motor_friction``, ``model.damping``), ``coulomb_scale`` the
-    Coulomb friction (``coulomb_friction``, ``model.friction``). Other keys (``q0_offset_k``,
-    ``noise_seed``) are for the run's set-up and ignored here; absent keys leave a value as is.
+    Coulomb friction (``coulomb_friction``, ``model.friction``). The other keys
+    :meth:`Uncertainty.draw` gives (``q0_offset_k``, ``noise_seed``) are for the run's set-up
+    and ignored here, any other name is refused; absent keys leave a value as is.
+
+    Scales must be in (0, :data:`SCALE_MAX`], ``payload_kg`` in [0, :data:`PAYLOAD_MAX`]
+    (the robot's payload and it together too), ``q0_offset_k`` within
+    +-:data:`Q0_OFFSET_MAX`.
 
     Raises:
-        InputError: a value is not finite or not positive, or a link name is unknown.
+        InputError: ``sample`` is not a mapping of these names to numbers, a value is not
+            finite or out of its range, or a link name is unknown.
     """
     as_robot(robot)
-    s = {k: _sample_value(k, v) for k, v in sample.items()}
+    if not isinstance(sample, Mapping):
+        raise InputError(
+            "sample must be a mapping of parameter names to numbers (as Uncertainty.draw "
+            f"gives), got {type(sample).__name__} {_brief(sample)}"
+        )
+    s = {_sample_key(k): _sample_value(k, v) for k, v in sample.items()}
     other = robot.copy()
     model = other.model
     payload = s.get("payload_kg", 0.0)
+    if robot.payload + payload > PAYLOAD_MAX:
+        raise InputError(
+            f"sample 'payload_kg' = {payload:g} kg with the robot's payload of "
+            f"{robot.payload:g} kg is beyond {PAYLOAD_MAX:g} kg"
+        )
     unit = _unit_payload(robot) if robot.payload > 0.0 or payload > 0.0 else None
     parts = _link_parts(robot)
     owns = [_own_body(robot, j) for j in range(model.njoints)]
     scales = {n[len("mass_scale_") :]: v for n, v in s.items() if n.startswith("mass_scale_")}
+    known = link_names(robot)
     for n in scales:
-        if n not in parts and n not in owns:
-            links = ", ".join(robot.link_masses)
-            raise InputError(f"sample 'mass_scale_{n}': no link {n!r}; links: {links}")
+        if n not in known:
+            raise InputError(f"sample 'mass_scale_{n}': no link {n!r}; links: {', '.join(known)}")
     default = s.get("mass_scale", 1.0)
     for j in range(model.njoints):
         carried = robot.payload * unit[j] if unit is not None else np.zeros(10)
@@ -256,16 +420,50 @@ def perturbed_plant(robot: Robot, sample: Mapping[str, float]) -> Robot:
     return other
 
 
+_SAMPLE_KEYS = ("mass_scale", "payload_kg", "viscous_scale", "coulomb_scale", "noise_seed")
+
+
+def _sample_key(key: object) -> str:
+    """``key`` if it is a name :meth:`Uncertainty.draw` gives."""
+    if isinstance(key, str) and (
+        key in _SAMPLE_KEYS
+        or key.startswith("mass_scale_")
+        or (key.startswith("q0_offset_") and key[len("q0_offset_") :].isdigit())
+    ):
+        return key
+    raise InputError(
+        f"sample key {_brief(key)} is not a sampled parameter; keys: {', '.join(_SAMPLE_KEYS)}, "
+        "mass_scale_<link>, q0_offset_<joint>"
+    )
+
+
 def _sample_value(key: str, v: object) -> float:
-    """``v`` as a float; scales finite and > 0, ``payload_kg`` finite and >= 0."""
+    """``v`` as a finite float; scales in (0, SCALE_MAX], ``payload_kg`` in [0, PAYLOAD_MAX],
+    ``q0_offset_k`` within +-Q0_OFFSET_MAX."""
     if isinstance(v, bool) or not isinstance(v, numbers.Real):
-        raise InputError(f"sample {key!r}: must be a number, got {v!r}")
-    v, scale = float(v), key.startswith("mass_scale") or key.endswith("_scale")
+        raise InputError(f"sample {key!r}: must be a number, got {_brief(v)}")
+    given = v
+    try:
+        v = float(v)
+    except (OverflowError, TypeError, ValueError):  # an integer beyond the float range
+        v = math.inf
+    shown = repr(v) if math.isfinite(v) or isinstance(given, float) else _brief(given)
+    scale = key.startswith("mass_scale") or key.endswith("_scale")
     if (scale or key == "payload_kg") and not (
         math.isfinite(v) and (v > 0 or not scale and v == 0)
     ):
         raise InputError(
-            f"sample {key!r}: must be finite and {'> 0' if scale else '>= 0'}, got {v!r}"
+            f"sample {key!r}: must be finite and {'> 0' if scale else '>= 0'}, got {shown}"
+        )
+    if not math.isfinite(v):
+        raise InputError(f"sample {key!r}: must be a finite number, got {shown}")
+    if scale and v > SCALE_MAX:
+        raise InputError(f"sample {key!r}: must be at most {SCALE_MAX:g}, got {v!r}")
+    if key == "payload_kg" and v > PAYLOAD_MAX:
+        raise InputError(f"sample {key!r}: must be at most {PAYLOAD_MAX:g} kg, got {v!r}")
+    if key.startswith("q0_offset_") and abs(v) > Q0_OFFSET_MAX:
+        raise InputError(
+            f"sample {key!r}: must be within +-{Q0_OFFSET_MAX:g} (rad or m), got {v!r}"
         )
     return v
 
