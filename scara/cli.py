@@ -148,6 +148,8 @@ def _whole_number(minimum: int, of: str = ""):
 
     def parse(text: str) -> int:
         try:
+            if not _WHOLE.fullmatch(text.strip()):  # int() reads "1_0" and other scripts' digits
+                raise ValueError(text)
             n = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(
@@ -167,8 +169,17 @@ _whole = _whole_number(1)
 _counts = _whole_number(0)
 
 
+#: what the command line takes as numbers: ASCII digits, no "_" separators (which int() and
+#: float() accept, as they do the digits of other scripts)
+_WHOLE = re.compile(r"[+-]?[0-9]+", re.ASCII)
+_DECIMAL = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|[+-]?(?:inf|nan)",
+                      re.ASCII | re.IGNORECASE)  # fmt: skip
+
+
 def _number(text: str) -> float:
     try:
+        if not _DECIMAL.fullmatch(text.strip()):
+            raise ValueError(text)
         v = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
@@ -271,7 +282,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = command("info", "print joints, limits, masses, motor data and the DH table")
     p.add_argument("--urdf", default=None, help="URDF file (default: the reference SCARA)")
-    p.add_argument("--payload", type=float, default=0.0, help="point mass at the flange [kg]")
+    p.add_argument("--payload", type=_number, default=0.0, help="point mass at the flange [kg]")
     p.add_argument("--ee-frame", default="flange", help="end-effector frame name")
     p.add_argument(
         "--lenient", action="store_true", help="accept robots without motor data (other arms)"
@@ -306,7 +317,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("config", help="campaign TOML ([campaign] study, samples, seed; [uncertainty])")
     p.add_argument("--out", default=DEFAULT_OUT["campaign"], help="output folder")
     p.add_argument("--samples", type=_jobs, default=None, help="samples (default: the file's)")
-    p.add_argument("--seed", type=int, default=None, help="seed (default: the file's)")
+    p.add_argument("--seed", type=_counts, default=None, help="seed (default: the file's)")
     p.add_argument("--workers", type=_jobs, default=None,
                    help="local worker processes (default: one per usable core)")  # fmt: skip
     p.add_argument("--scheduler", default=None,
@@ -344,7 +355,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = command("replay", "replay a saved run in Meshcat (live or standalone HTML)")
     p.add_argument("run", help="a run file (.npz) written by the study")
     p.add_argument("--html", default=None, help="write a standalone HTML file instead of serving")
-    p.add_argument("--speed", type=float, default=1.0, help="playback speed factor")
+    p.add_argument("--speed", type=_positive, default=1.0, help="playback speed factor")
     p.add_argument("--urdf", default=None, help="URDF of the arm (default: the reference SCARA)")
     p.add_argument("--no-ghost", action="store_true", help="do not draw the reference ghost")
     p.add_argument(
@@ -418,6 +429,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help, or a usage error already printed on one line
         return exc.code if isinstance(exc.code, int) else EXIT_ERROR
     _setup_logging(args)
+    # the libraries every command loads, loaded before the stopping signals raise: a signal
+    # raised inside an import can be swallowed (trimesh's optional imports catch
+    # BaseException) or leave a half-registered extension (Pinocchio's); until main's
+    # handlers are in, the console script's end the process at once (scara._entry)
+    import pinocchio  # noqa: F401
+    import yourdfpy  # noqa: F401
+
     debug = os.environ.get("SCARA_DEBUG", "") not in ("", "0")
     # batch commands hold warnings back: an error is then the only line on stderr
     shown = _Warnings(hold=args.command != "replay")

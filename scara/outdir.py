@@ -34,6 +34,7 @@ import re
 import secrets
 import shutil
 import signal
+import stat
 import sys
 from collections.abc import Iterator
 from pathlib import Path
@@ -89,6 +90,8 @@ def read_marker(folder: Path) -> dict[str, Any] | None:
     """The marker of a result folder, or None when ``folder`` is not a result of this toolkit."""
     try:
         if folder.is_symlink() or not folder.is_dir():
+            return None
+        if not stat.S_ISREG(os.lstat(folder / MARKER).st_mode):  # a link to another's marker
             return None
         data = json.loads((folder / MARKER).read_text(encoding="utf-8"))
     except (OSError, ValueError):

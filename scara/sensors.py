@@ -88,7 +88,7 @@ class SensorOptions:
         if self.counts is not None:
             _whole(self.counts, "counts", 1, 2**40)
         std = as_numbers(self.noise_std, None, "sensor option noise_std")
-        if std.ndim > 1 or np.any(std < 0) or np.any(std > MAX_NOISE_STD):
+        if std.ndim > 1 or std.size == 0 or np.any(std < 0) or np.any(std > MAX_NOISE_STD):
             raise InputError(
                 f"sensor option noise_std must be one number or one per joint, each in "
                 f"[0, {MAX_NOISE_STD:g}] rad or m, got {self.noise_std!r}"

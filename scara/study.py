@@ -60,16 +60,31 @@ def run_study(
     ``jobs`` worker processes share the independent runs (default: the usable cores); the
     results do not depend on it. ``urdf`` overrides the study file's arm.
     """
-    if isinstance(out, bytes) or not isinstance(out, str | os.PathLike):
-        from scara.errors import OutputError
+    from scara.errors import InputError, OutputError
 
+    if isinstance(out, bytes) or not isinstance(out, str | os.PathLike):
         raise OutputError(f"out must be a folder path (str or os.PathLike), got {type(out).__name__}")
+    for name, flag in (("figures", figures), ("overwrite", overwrite), ("progress", progress)):
+        if not isinstance(flag, bool | np.bool_):  # "no" would be true, and overwrite
+            raise InputError(f"{name} must be True or False, got {type(flag).__name__} {flag!r}")
+    for name, path in (("scenario", scenario), ("urdf", urdf)):
+        if path is not None and (isinstance(path, bytes) or not isinstance(path, str | os.PathLike)):
+            raise InputError(
+                f"{name} must be a file path (str or os.PathLike) or None, got {type(path).__name__}"
+            )
     cores = study_runs.default_jobs()
     requested = None if jobs is None else as_int(jobs, "jobs", minimum=1)
     jobs = cores if requested is None else min(requested, cores)
     cfg = load_study(
         scenario, jobs=jobs, urdf=urdf
     )  # every value checked before any work or output
+    target = outdir.resolve_target(out)
+    for what, used in (("scenario", cfg.source), ("path", cfg.path_file), ("URDF", cfg.urdf)):
+        if used is not None and target in Path(os.path.realpath(used)).parents:
+            raise OutputError(
+                f"the study's {what} {used} is inside the output folder {out}, which the study "
+                "replaces; move it out or choose another --out"
+            )
     with outdir.replacing(out, overwrite=overwrite, kind="study") as work:
         if progress and requested is not None and requested > cores:
             print(

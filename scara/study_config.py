@@ -275,6 +275,7 @@ def load_study(
         merged = _checked(data, seed, "", src)
         own_path = isinstance(data.get("study"), dict) and "path" in data["study"]
         base = src.parent if own_path else SEED_STUDY.parent  # the seed's path by default
+        _no_nul(merged["study"]["path"], "study.path", src)
         path_file = (base / merged["study"]["path"]).resolve()
         runs_src = src if raw_runs is not None else SEED_STUDY
         raw_runs = seed_runs if raw_runs is None else raw_runs
@@ -357,7 +358,14 @@ def _urdf_path(override: str | Path | None, in_file: Any, src: Path) -> Path | N
         return None
     if not isinstance(in_file, str) or not in_file.strip():
         raise ScenarioError(f"{src}: urdf must be a file path (a string), got {_kind(in_file)}")
+    _no_nul(in_file, "urdf", src)
     return (src.parent / in_file).resolve()
+
+
+def _no_nul(text: Any, key: str, src: Path) -> None:
+    """A path from the file holds no NUL character (no file system takes one)."""
+    if isinstance(text, str) and "\0" in text:
+        raise ScenarioError(f"{src}: {key} {show(text)} holds a NUL character; not a file path")
 
 
 def _runs(

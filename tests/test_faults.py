@@ -3043,3 +3043,71 @@ def test_an_integer_beyond_the_float_range_is_one_input_error() -> None:
         as_scalar(10**400, "dt")
     with pytest.raises(ScenarioError, match="duration = .* is too large"):
         build({"duration": 10**400, "waypoints": [[0.3, 0.2, 0.0, 0.0], [0.35, 0.2, 0.0, 0.0]]})
+
+
+# --- round 2 of the adversarial corpus ------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["info", "--payload", "\uff13"],  # a fullwidth 3, which float() reads
+        ["info", "--payload", "1_0"],  # float() reads 10
+        ["study", "--jobs", "\u0661"],  # an Arabic-Indic 1, which int() reads
+        ["study", "--jobs", "1_0"],
+        ["replay", "x.npz", "--speed", "\uff12"],
+        ["identify", "--seed", "\uff11"],
+        ["campaign", "c.toml", "--samples", "\uff11"],
+    ],
+)
+def test_cli_numbers_are_ascii_digits_without_separators(argv, capfd) -> None:
+    err = _one_line_cli(argv, capfd)
+    assert "argument --" in err and "must be" in err, err
+
+
+def test_a_byte_order_mark_is_read_and_a_nul_in_a_path_refused(tmp_path: Path) -> None:
+    bom = tmp_path / "bom.toml"
+    bom.write_bytes(b"\xef\xbb\xbf" + b'[study]\nname = "bom"\n')
+    assert load_study(bom).name == "bom"
+    for text, key in (('[study]\npath = "a\\u0000b.toml"', "study.path"),
+                      ('urdf = "a\\u0000b.urdf"', "urdf")):  # fmt: skip
+        bad = tmp_path / "nul.toml"
+        bad.write_text(text + "\n")
+        with pytest.raises(ScenarioError, match=rf"{key} 'a\\x00b.* holds a NUL character"):
+            load_study(bad)
+
+
+@pytest.mark.parametrize("kw", [{"overwrite": "no"}, {"figures": "no"}, {"progress": 1},
+                                {"urdf": 3}, {"scenario": 3.0}])  # fmt: skip
+def test_run_study_refuses_flags_and_paths_of_other_types(tmp_path: Path, kw: dict) -> None:
+    from scara.study import run_study
+
+    name = next(iter(kw))
+    _expect(lambda: run_study(out=tmp_path / "o", **kw), InputError, rf"\b{name} must be")
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_marker_that_is_a_link_does_not_make_a_folder_a_result(tmp_path: Path) -> None:
+    from scara import outdir
+
+    real = tmp_path / "real"
+    real.mkdir()
+    (real / outdir.MARKER).write_text('{"tool": "scara", "kind": "study", "complete": true}')
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("keep me")
+    (mine / outdir.MARKER).symlink_to(real / outdir.MARKER)
+    assert outdir.read_marker(real) is not None and outdir.read_marker(mine) is None
+    with pytest.raises(OutputError, match="not a result of scara"):
+        outdir.check_target(mine, mine, overwrite=True)
+    assert (mine / "thesis.tex").read_text() == "keep me"
+
+
+def test_a_study_whose_scenario_is_inside_its_output_folder_is_refused(tmp_path, capfd) -> None:
+    prev = tmp_path / "prev"
+    prev.mkdir()
+    scenario = prev / "s.toml"
+    scenario.write_text('[study]\nname = "inside"\n')
+    err = _one_line_cli(["study", "--scenario", str(scenario), "--out", str(prev), "--overwrite"],
+                        capfd)  # fmt: skip
+    assert "is inside the output folder" in err and scenario.exists()

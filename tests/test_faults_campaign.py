@@ -518,3 +518,34 @@ def test_numpy_integers_and_floats_are_accepted(tmp_path, robot) -> None:
     assert [i.mass for i in a.model.inertias] == [i.mass for i in b.model.inertias]
     check_run_arguments(cfg, tmp_path / "out", workers=np.int64(1), batch_rows=np.int32(2),
                         overwrite=np.bool_(False), report=True)  # fmt: skip
+
+
+def test_a_scheduler_that_never_answers_is_a_one_line_error_not_a_hang(tmp_path, monkeypatch) -> None:
+    """A server that takes the connection and stays silent: the start is bounded
+    (START_TIMEOUT, 2 s here), and the campaign ends with one line instead of hanging."""
+    import socket
+    import threading
+    import time
+
+    import scara.campaign.runner as runner
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(4)
+    held: list[socket.socket] = []
+    threading.Thread(target=lambda: held.append(server.accept()[0]), daemon=True).start()
+    port = server.getsockname()[1]
+    monkeypatch.setattr(runner, "START_TIMEOUT", 2.0)
+    from scara import data
+
+    cfg = runner.load_campaign(data.path("scenarios/campaign.toml"), samples=1)
+    t0 = time.perf_counter()
+    try:
+        with pytest.raises(ScaraError, match=r"took the connection but did not answer within 2 s"):
+            runner.run_campaign(cfg, tmp_path / "out", scheduler=f"tcp://127.0.0.1:{port}",
+                                report=False, progress=False)  # fmt: skip
+    finally:
+        server.close()
+        for c in held:
+            c.close()
+    assert time.perf_counter() - t0 < 30

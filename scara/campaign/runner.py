@@ -490,12 +490,11 @@ class _Cluster:
     still open whatever happened."""
 
     def __init__(self, workers: int | None, scheduler: str | None) -> None:
-        from concurrent.futures import ThreadPoolExecutor
-
         self.workers, self.scheduler = workers, scheduler
         self.made: list[Any] = []
-        self.pool = ThreadPoolExecutor(1, thread_name_prefix="scara-cluster")
-        self.started = self.pool.submit(self._start)
+        self.started = _in_thread(self._start)
+        self.closing: Any = None
+        self.hung = False  # the start did not end within START_TIMEOUT
 
     def _start(self):
         from distributed import Client, LocalCluster
@@ -527,8 +526,21 @@ class _Cluster:
         return self.made[-1]
 
     def client(self):
-        """The client, once started (its start's error raised here)."""
-        return self.started.result()
+        """The client, once started (its start's error raised here, and a start that takes
+        longer than :data:`START_TIMEOUT`: a scheduler that takes the connection and never
+        answers)."""
+        from concurrent.futures import TimeoutError as FutureTimeout
+
+        try:
+            return self.started.result(timeout=START_TIMEOUT)
+        except FutureTimeout:
+            self.hung = True
+            where = (
+                "the local Dask cluster did not start"
+                if self.scheduler is None
+                else f"the Dask scheduler {self.scheduler} took the connection but did not answer"
+            )
+            raise ScaraError(f"{where} within {START_TIMEOUT:g} s") from None
 
     def _close(self) -> None:
         while self.made:
@@ -536,14 +548,48 @@ class _Cluster:
                 self.made.pop().close()
 
     def close_soon(self) -> None:
-        self.pool.submit(self._close)
+        started = self.started
+        self.closing = _in_thread(lambda: (_wait(started, START_TIMEOUT), self._close()))
 
     def __enter__(self) -> _Cluster:
         return self
 
     def __exit__(self, *exc: object) -> None:
-        self.pool.shutdown(wait=True)  # a start or a close under way ends first
+        # a start or a close under way ends first, within bounds: a start that hangs (a
+        # scheduler that never answers) is left to its daemon thread
+        _wait(self.started, 0.0 if self.hung else START_TIMEOUT)
+        if self.closing is not None:
+            _wait(self.closing, START_TIMEOUT)
         self._close()
+
+
+START_TIMEOUT = 120.0  # [s] for a cluster to start or a scheduler to answer
+
+
+def _in_thread(fn: Any) -> Any:
+    """``fn()`` in a daemon thread, as a Future: unlike a ThreadPoolExecutor's thread, one
+    that hangs does not hold up the end of the process."""
+    import threading
+    from concurrent.futures import Future
+
+    future: Future = Future()
+
+    def run() -> None:
+        if future.set_running_or_notify_cancel():
+            try:
+                future.set_result(fn())
+            except BaseException as exc:  # handed to whoever waits for the result
+                future.set_exception(exc)
+
+    threading.Thread(target=run, name="scara-cluster", daemon=True).start()
+    return future
+
+
+def _wait(future: Any, timeout: float) -> None:
+    """Wait for ``future`` at most ``timeout`` seconds, whatever its outcome."""
+    from concurrent.futures import wait
+
+    wait([future], timeout=timeout)
 
 
 def _prepare_worker() -> None:

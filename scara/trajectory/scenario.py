@@ -89,7 +89,7 @@ def read_toml(path: str | Path, what: str = "scenario") -> dict:
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read the {what} file: {exc.strerror or exc}") from None
     try:
-        text = raw.decode("utf-8")
+        text = raw.decode("utf-8-sig")  # a byte-order mark, as editors on Windows write it
     except UnicodeDecodeError as exc:
         raise ScenarioError(
             f"{path}: not a UTF-8 text file (byte {exc.start}: {raw[exc.start : exc.start + 1]!r})"
