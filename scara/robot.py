@@ -160,6 +160,9 @@ def load_robot(
     F_v = k_r**2 * f_m  # finite: MOTOR_BOUNDS bound it by 1e18 (checked in _read_motors)
     for i, n in enumerate(names):
         damping = _attr_float(joints[n].dynamics, "damping")
+        if not strict and F_v[i] == 0.0 and damping is not None and damping > 0.0:
+            F_v[i] = damping  # lenient: an arm without motor data has its URDF's damping
+            continue
         if damping is not None and damping != 0.0 and not np.isclose(damping, F_v[i], rtol=1e-6):
             raise MotorDataError(
                 f"joint {n!r}: <dynamics damping={damping}> contradicts k_r^2 f_m = "

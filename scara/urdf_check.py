@@ -420,8 +420,8 @@ def _check_joint(
                 "(the two parsers would each read another)",
                 path,
             )
-    mimic = joint.find("mimic")
-    if mimic is not None and joint_names is not None and mimic.get("joint") not in joint_names:
+    mimic = joint.find("mimic")  # lenient: published arms hold such slips (alex's hands)
+    if strict and mimic is not None and joint_names is not None and mimic.get("joint") not in joint_names:
         raise UrdfError(
             f"joint {name!r} <mimic joint={mimic.get('joint')!r}>: no joint of that name", path
         )

@@ -723,6 +723,7 @@ def test_robot_at_the_depth_limit_loads(tmp_path: Path) -> None:
         ("so_arm_description/urdf/so100.urdf", "universe", 6),
         ("centauro_description/urdf/centauro.urdf", "universe", 39),  # wheels: no lower/upper
         ("romeo_description/urdf/romeo.urdf", "universe", 55),  # fingers: effort 0 ("unknown")
+        ("panda_description/urdf/panda.urdf", "panda_link8", 9),  # damping, no motor data
     ],
 )
 def test_example_robots_still_load_leniently(relative: str, ee_frame: str, nq: int) -> None:
@@ -730,6 +731,8 @@ def test_example_robots_still_load_leniently(relative: str, ee_frame: str, nq: i
     path = example_robot_urdf(relative)
     robot = scara.load_robot(path, ee_frame=ee_frame, strict=False)
     assert robot.nq == nq
+    if "panda" in relative:  # its joints' damping, as the file gives it (no motor data)
+        assert robot.model.damping.tolist() == [0.003] * 7 + [0.3] * 2
     with pytest.raises(UrdfError, match=r"joint '\w+'|link '\w+'|transmission"):
         scara.load_robot(path, ee_frame=ee_frame)
 
