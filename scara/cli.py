@@ -176,6 +176,13 @@ _DECIMAL = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|[+
                       re.ASCII | re.IGNORECASE)  # fmt: skip
 
 
+def _decimal(text: str) -> float:
+    """A number in ASCII digits (inf and nan too: the command checks its range itself)."""
+    if not _DECIMAL.fullmatch(text.strip()):
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}")
+    return float(text)
+
+
 def _number(text: str) -> float:
     try:
         if not _DECIMAL.fullmatch(text.strip()):
@@ -355,7 +362,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = command("replay", "replay a saved run in Meshcat (live or standalone HTML)")
     p.add_argument("run", help="a run file (.npz) written by the study")
     p.add_argument("--html", default=None, help="write a standalone HTML file instead of serving")
-    p.add_argument("--speed", type=_positive, default=1.0, help="playback speed factor")
+    p.add_argument("--speed", type=_decimal, default=1.0, help="playback speed factor")
     p.add_argument("--urdf", default=None, help="URDF of the arm (default: the reference SCARA)")
     p.add_argument("--no-ghost", action="store_true", help="do not draw the reference ghost")
     p.add_argument(

@@ -71,7 +71,7 @@ def test_info_errors_are_one_line_with_nonzero_status(argv, message, capsys) -> 
         ),
         (
             ["info", "--payload", "heavy"],
-            "scara info: error: argument --payload: invalid float value: 'heavy'",
+            "scara info: error: argument --payload: must be a number, got 'heavy'",
         ),
         (
             ["study", "--bogus"],

@@ -223,7 +223,7 @@ def test_wheel_ships_every_data_file_with_its_contents_not_a_link(installed) -> 
             assert whl.read(member) == (PACKAGE / "data" / name).read_bytes(), member
         assert "scara/py.typed" in infos
         entry_points = whl.read(f"scara-{scara.__version__}.dist-info/entry_points.txt").decode()
-    assert "scara = scara.cli:entry" in entry_points
+    assert "scara = scara._entry:entry" in entry_points
 
 
 @pytest.mark.slow
