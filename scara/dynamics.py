@@ -211,8 +211,9 @@ def regressor(
         Y = np.zeros(shape)
     elif type(out) is not np.ndarray or out.dtype != np.float64 or out.shape != shape:
         raise InputError(
-            f"regressor: out must be a float64 array of shape {shape}, got "
-            f"{getattr(out, 'shape', type(out).__name__)} of {getattr(out, 'dtype', 'no dtype')}"
+            f"regressor: out must be a float64 numpy.ndarray of shape {shape} (not a subclass), "
+            f"got {type(out).__name__} {getattr(out, 'shape', '')} of "
+            f"{getattr(out, 'dtype', 'no dtype')}"
         )
     elif not out.flags.c_contiguous or not out.flags.writeable:
         raise InputError("regressor: out must be a writeable C-contiguous array")

@@ -313,9 +313,9 @@ def check_run_arrays(
     Float arrays come back as float64 (integer arrays are converted: an integer time or
     angle is a number; booleans, complex numbers, strings and objects are refused), integer
     arrays as int64, text as 0-d ``str`` arrays. Shapes must agree with ``t`` (N samples,
-    at least 1) and ``q`` (``nv`` columns if given, else 1..:data:`MAX_JOINTS`); ``t`` must be finite and
-    strictly increasing. Keys outside the schema and the logs are passed through unchecked
-    beyond their dtype.
+    at least 2: a run has a start and an end) and ``q`` (``nv`` columns if given, else
+    1..:data:`MAX_JOINTS`); ``t`` must be finite and strictly increasing. Keys outside the
+    schema and the logs are passed through unchecked beyond their dtype.
 
     Raises:
         RunFileError: names ``where`` and the offending array.
@@ -324,9 +324,10 @@ def check_run_arrays(
     dims: dict[str, int] = {}
     if "t" in arrays:
         t = np.asarray(arrays["t"])
-        if t.ndim != 1 or t.shape[0] < 1:
+        if t.ndim != 1 or t.shape[0] < 2:
             raise RunFileError(
-                f"{where}: array 't' must have shape (N,) with N >= 1, got {t.shape}"
+                f"{where}: array 't' must have shape (N,) with N >= 2 (a run's start and end), "
+                f"got {t.shape}"
             )
         dims["N"] = t.shape[0]
     if "q" in arrays:

@@ -1785,6 +1785,7 @@ ARRAY_CASES = [
     ("sim", "q_ref", lambda a: a["q"] + 2e6, r"'q_ref' holds .*, beyond \+-1e\+06"),
     ("clik", "x", lambda a: -1e7 * np.ones_like(a["x"]), r"'x' holds -1e\+07, beyond"),
     ("clik", "q_lower", lambda a: a["q_upper"] + 1.0, r"joint 1's lower limit .* is above its upper"),
+    ("clik", "t", lambda a: a["t"][:1], r"'t' must have shape \(N,\) with N >= 2"),  # one sample
 ]
 
 
@@ -3114,3 +3115,14 @@ def test_a_study_whose_scenario_is_inside_its_output_folder_is_refused(tmp_path,
     err = _one_line_cli(["study", "--scenario", str(scenario), "--out", str(prev), "--overwrite"],
                         capfd)  # fmt: skip
     assert "is inside the output folder" in err and scenario.exists()
+
+
+def test_a_measurement_log_without_joints_and_a_regressor_workspace_subclass_are_named(arm):
+    from scara.identification.measurement import MeasurementLog
+
+    t = np.arange(200) * 1e-3
+    _expect(lambda: MeasurementLog.from_arrays(t, np.zeros((200, 0)), np.zeros((200, 0))),
+            InputError, r"the log's q must have 1 to 64 joints \(columns\), got 0")  # fmt: skip
+    view = np.zeros((4, 48)).view(np.matrix)
+    _expect(lambda: dyn.regressor(arm, Q, Z, Z, Z, out=view), InputError,
+            r"out must be a float64 numpy.ndarray of shape \(4, 48\) \(not a subclass\), got matrix")

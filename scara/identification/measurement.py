@@ -98,6 +98,8 @@ class MeasurementLog:
         tau = as_numbers(tau, (n, q.shape[1]), "the log's tau")
         if n < 100:
             raise InputError(f"a log needs at least 100 samples, got {n}")
+        if not 1 <= q.shape[1] <= 64:
+            raise InputError(f"the log's q must have 1 to 64 joints (columns), got {q.shape[1]}")
         steps = np.diff(t)
         if not (np.all(steps > 0) and np.ptp(steps) <= 1e-6 * steps.mean()):
             raise InputError(
