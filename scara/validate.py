@@ -20,7 +20,9 @@ MEMORY_FRACTION = 0.5  # of the memory available now, that one run may plan to u
 MEMORY_CAP = 8 * 2**30  # [bytes] and never more than this, whatever the machine has
 
 
-def _describe(x: object) -> str:
+def describe(x: object) -> str:
+    """``x`` in a message, on one line: its type and a short repr (an array: its shape and
+    dtype)."""
     if isinstance(x, np.ndarray):
         return f"an array of shape {x.shape} and dtype {x.dtype}"
     text = " ".join(repr(x).split())  # one line, whatever the repr spans
@@ -47,14 +49,14 @@ def as_array(x: object, shape: tuple[int | None, ...], name: str) -> np.ndarray:
     """``x`` as a finite float64 array of ``shape`` (``None`` matches any length)."""
     if isinstance(x, str | bytes | bool | dict) or x is None:
         raise InputError(
-            f"{name} must be numbers of shape {_shape_text(shape)}, got {_describe(x)}"
+            f"{name} must be numbers of shape {_shape_text(shape)}, got {describe(x)}"
         )
     x = _unmasked(x, name)
     try:
         a = np.asarray(x, dtype=float)
     except (TypeError, ValueError):
         raise InputError(
-            f"{name} must be numbers of shape {_shape_text(shape)}, got {_describe(x)}"
+            f"{name} must be numbers of shape {_shape_text(shape)}, got {describe(x)}"
         ) from None
     except Exception as exc:  # an array-like whose own conversion fails
         raise InputError(_conversion_failed(x, name, exc)) from exc
@@ -69,7 +71,7 @@ def as_array(x: object, shape: tuple[int | None, ...], name: str) -> np.ndarray:
 
 def _conversion_failed(x: object, name: str, exc: Exception) -> str:
     text = " ".join(str(exc).split())[:200]
-    return f"{name}: converting {_describe(x)} to numbers failed ({type(exc).__name__}: {text})"
+    return f"{name}: converting {describe(x)} to numbers failed ({type(exc).__name__}: {text})"
 
 
 def as_vector(x: object, n: int, name: str) -> np.ndarray:
@@ -82,11 +84,11 @@ def as_scalar(
 ) -> float:
     """``x`` as a finite float (``positive``: > 0, ``nonnegative``: >= 0)."""
     if isinstance(x, bool) or not isinstance(x, numbers.Real | np.floating | np.integer):
-        raise InputError(f"{name} must be a number, got {_describe(x)}")
+        raise InputError(f"{name} must be a number, got {describe(x)}")
     try:
         v = float(x)
     except OverflowError:  # an integer beyond the float range
-        raise InputError(f"{name} = {_describe(x)} is too large") from None
+        raise InputError(f"{name} = {describe(x)} is too large") from None
     u = f" {unit}" if unit else ""
     if not math.isfinite(v):
         raise InputError(f"{name} must be a finite number{u}, got {v}")
@@ -100,7 +102,7 @@ def as_scalar(
 def as_int(x: object, name: str, minimum: int | None = None) -> int:
     """``x`` as a Python int (not a bool, not a float), at least ``minimum``."""
     if isinstance(x, bool) or not isinstance(x, numbers.Integral):
-        raise InputError(f"{name} must be an integer, got {_describe(x)}")
+        raise InputError(f"{name} must be an integer, got {describe(x)}")
     v = int(x)
     if minimum is not None and v < minimum:
         raise InputError(f"{name} must be an integer >= {minimum}, got {v}")
@@ -174,14 +176,14 @@ def as_numbers(x: object, shape: tuple[int | None, ...] | None, name: str) -> np
         a = x
     else:
         if x is None or isinstance(x, _NOT_NUMBERS):
-            raise InputError(f"{name} must be numbers{_of_shape(shape)}, got {_describe(x)}")
+            raise InputError(f"{name} must be numbers{_of_shape(shape)}, got {describe(x)}")
         x = _unmasked(x, name)
         try:
             a = np.asarray(x)
         except (TypeError, ValueError):  # a ragged list, an object NumPy cannot take
             raise InputError(
                 f"{name} must be numbers{_of_shape(shape)} (a regular array, not a ragged "
-                f"sequence), got {_describe(x)}"
+                f"sequence), got {describe(x)}"
             ) from None
         except Exception as exc:  # an array-like whose own conversion fails
             raise InputError(_conversion_failed(x, name, exc)) from exc
@@ -211,7 +213,7 @@ def as_robot(x: object, name: str = "robot") -> Robot:
     """``x`` if it is a :class:`scara.Robot`, else an :class:`InputError` naming ``name``."""
     if not isinstance(x, _robot_class()):
         raise InputError(
-            f"{name} must be a scara.Robot (from scara.load_robot), got {_describe(x)}"
+            f"{name} must be a scara.Robot (from scara.load_robot), got {describe(x)}"
         )
     return cast("Robot", x)
 

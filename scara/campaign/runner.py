@@ -41,6 +41,7 @@ from scara.errors import InputError, ScaraError, ScenarioError, SimulationError
 from scara.study_config import RunSpec, StudyConfig, load_study, run_labels
 from scara.study_runs import ControlTask
 from scara.trajectory.scenario import read_toml
+from scara.validate import describe
 
 METRICS = (
     "rms_position_error_m",
@@ -78,7 +79,7 @@ def load_campaign(path: str | Path, samples: int | None = None, seed: int | None
     """
     if isinstance(path, bytes) or not isinstance(path, str | os.PathLike):
         raise InputError(
-            f"path must be a campaign file path (str or pathlib.Path), got {_brief(path)}"
+            f"path must be a campaign file path (str or pathlib.Path), got {describe(path)}"
         )
     try:
         src = Path(path)
@@ -153,13 +154,8 @@ def _whole(v: Any, key: str, src: Path, low: int) -> int:
 def _whole_arg(v: Any, key: str, low: int, high: int = MAX_SAMPLES) -> int:
     """An argument that must be a whole number in [low, high] (NumPy's integers too)."""
     if not _is_whole(v) or not low <= v <= high:
-        raise InputError(f"{key} must be a whole number in [{low}, {high}], got {_brief(v)}")
+        raise InputError(f"{key} must be a whole number in [{low}, {high}], got {describe(v)}")
     return int(v)
-
-
-def _brief(x: object) -> str:
-    text = " ".join(repr(x).split())
-    return f"{type(x).__name__} {text[:60]}{'...' if len(text) > 60 else ''}"
 
 
 @dataclass(frozen=True)
@@ -367,23 +363,23 @@ def check_run_arguments(
             hint = f"; read the file first: run_campaign(load_campaign({path}), out)"
         raise InputError(
             f"cfg must be a campaign loaded by scara.campaign.runner.load_campaign, got "
-            f"{_brief(cfg)}{hint}"
+            f"{describe(cfg)}{hint}"
         )
     if isinstance(out, bytes) or not isinstance(out, str | os.PathLike):
-        raise InputError(f"out must be a folder path (str or pathlib.Path), got {_brief(out)}")
+        raise InputError(f"out must be a folder path (str or pathlib.Path), got {describe(out)}")
     if workers is not None:
         most = max_workers()
         if not _is_whole(workers) or not 1 <= workers <= most:
             raise InputError(
                 f"workers must be a whole number in [1, {most}] (local processes: 8, or "
-                f"{WORKERS_PER_CORE} per usable core if more), got {_brief(workers)}"
+                f"{WORKERS_PER_CORE} per usable core if more), got {describe(workers)}"
             )
     check_scheduler(scheduler)
     if batch_rows is not None:
         _whole_arg(batch_rows, "batch_rows", 1, MAX_SAMPLES)
     for name, flag in flags.items():
         if not isinstance(flag, bool | np.bool_):
-            raise InputError(f"{name} must be True or False, got {_brief(flag)}")
+            raise InputError(f"{name} must be True or False, got {describe(flag)}")
 
 
 SCHEDULER_TIMEOUT = 20.0  # [s] to connect to an existing scheduler
@@ -422,7 +418,7 @@ def check_scheduler(address: str | None) -> None:
     if not isinstance(address, str):
         raise InputError(
             f"--scheduler must be a Dask scheduler address PROTOCOL://HOST:PORT (a str) such "
-            f"as tcp://127.0.0.1:8786, got {_brief(address)}"
+            f"as tcp://127.0.0.1:8786, got {describe(address)}"
         )
     proto, _, rest = address.partition("://")
     host, _, port = rest.rpartition(":")
@@ -431,7 +427,7 @@ def check_scheduler(address: str | None) -> None:
     if not (proto and host_ok and port_ok):
         raise InputError(
             f"--scheduler must be a Dask scheduler address PROTOCOL://HOST:PORT such as "
-            f"tcp://127.0.0.1:8786, got {_brief(address)}"
+            f"tcp://127.0.0.1:8786, got {describe(address)}"
         )
     known = schemes()
     if proto not in known:

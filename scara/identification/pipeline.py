@@ -38,7 +38,8 @@ from scara import dynamics as dyn
 from scara.errors import InputError, NotScaraError, OutputError
 from scara.identification import consistency, estimation, excitation, measurement, validation
 from scara.robot import Robot, load_robot
-from scara.validate import as_scalar, check_memory
+from scara.study_config import MIN_DT
+from scara.validate import as_scalar, check_memory, describe
 
 #: The other trajectories: the seed study's path and the demanding cycle's (their joint
 #: references by the studies' CLIK scheme and gains; the computed-torque gains of the seed
@@ -53,7 +54,6 @@ MAX_COUNTS = 2**40  # encoder counts per motor revolution (as the sensor model a
 MAX_SEED = 2**63 - 1  # of NumPy's generator (kept in int64 in the run files)
 MAX_ITERATIONS = 10_000  # of the optimiser (150 converge; the design's cost grows with them)
 MAX_DT = 0.01  # [s] control period
-MIN_DT = 1e-6  # [s] as the study's: a control period finer than 1 us is a typing error
 #: float64 values held per control step and experiment (for 4 joints): the joint reference
 #: (23), the run (the simulator's 77), its sensor arrays (12) and the log (9) with copies
 EXPERIMENT_COLUMNS = 128
@@ -135,7 +135,7 @@ class IdentifyOptions:
         lenient = _flag(self.lenient, "lenient")
         if not isinstance(self.ee_frame, str) or not self.ee_frame.strip():
             raise InputError(
-                f"ee_frame must be a frame name (a non-empty str), got {_describe(self.ee_frame)}"
+                f"ee_frame must be a frame name (a non-empty str), got {describe(self.ee_frame)}"
             )
         duration = periods / f
         if duration > MAX_EXPERIMENT_S:
@@ -179,25 +179,19 @@ def _whole(x: object, name: str, low: int, high: int | None = None, high_text: s
     """``x`` as a Python int in [low, high]: an int or NumPy integer, or a float without a
     fraction (5.0); never a bool, a str or a float with a fraction."""
     if isinstance(x, bool | np.bool_) or not isinstance(x, numbers.Real):
-        raise InputError(f"{name} must be a whole number, got {_describe(x)}")
+        raise InputError(f"{name} must be a whole number, got {describe(x)}")
     if isinstance(x, numbers.Integral):
         v = int(x)
     else:
         fx = float(x)
         if not (math.isfinite(fx) and fx.is_integer()):
-            raise InputError(f"{name} must be a whole number, got {_describe(x)}")
+            raise InputError(f"{name} must be a whole number, got {describe(x)}")
         v = int(fx)
     if v < low:
         raise InputError(f"{name} must be a whole number >= {low}, got {_int_text(v)}")
     if high is not None and v > high:
         raise InputError(f"{name} must be at most {high_text or high}, got {_int_text(v)}")
     return v
-
-
-def _describe(x: object) -> str:
-    """``x`` in a message, on one line: its type and a short repr."""
-    text = " ".join(repr(x).split())
-    return f"{type(x).__name__} {text[:60]}{'...' if len(text) > 60 else ''}"
 
 
 def _int_text(v: int) -> str:
@@ -210,7 +204,7 @@ def _flag(x: object, name: str, none: bool = False) -> bool:
     """``x`` as a bool: True or False (or a NumPy bool), nothing else (not 1, not "yes")."""
     if not isinstance(x, bool | np.bool_):
         allowed = "True, False or None" if none else "True or False"
-        raise InputError(f"{name} must be {allowed}, got {_describe(x)}")
+        raise InputError(f"{name} must be {allowed}, got {describe(x)}")
     return bool(x)
 
 
@@ -220,7 +214,7 @@ def _path_or_none(x: object, name: str) -> str | None:
         return None
     text = os.fspath(x) if isinstance(x, os.PathLike) else x
     if not isinstance(text, str):
-        raise InputError(f"{name} must be a path (str or pathlib.Path) or None, got {_describe(x)}")
+        raise InputError(f"{name} must be a path (str or pathlib.Path) or None, got {describe(x)}")
     if not text.strip() or "\x00" in text:
         raise InputError(f"{name} must be a non-empty path without NUL characters, got {text!r}")
     return text
@@ -231,13 +225,13 @@ def _validation_names(x: object) -> tuple[str, ...]:
     known = ", ".join(VALIDATION_STUDIES)
     if isinstance(x, str) or not isinstance(x, tuple | list):
         raise InputError(
-            f"validation must be a tuple of names (of {known}; () for none), got {_describe(x)}"
+            f"validation must be a tuple of names (of {known}; () for none), got {describe(x)}"
         )
     names: list[str] = []
     for key in x:
         if not isinstance(key, str):
             raise InputError(
-                f"validation must hold trajectory names (of {known}), got {_describe(key)}"
+                f"validation must hold trajectory names (of {known}), got {describe(key)}"
             )
         if key not in VALIDATION_STUDIES:
             raise InputError(f"validation: unknown trajectory {key!r}; known: {known}")
@@ -256,7 +250,7 @@ def _options(options: object) -> IdentifyOptions:
             options, Mapping) else ""  # fmt: skip
         raise InputError(
             "options must be a scara.identification.pipeline.IdentifyOptions or None, got "
-            f"{_describe(options)}{hint}"
+            f"{describe(options)}{hint}"
         )
     return options.checked()
 
@@ -266,7 +260,7 @@ def _out_path(out: object, name: str = "out") -> Path:
         out = os.fspath(out)
     if not isinstance(out, str):
         raise InputError(
-            f"{name} must be a folder path (str or pathlib.Path), got {_describe(out)}"
+            f"{name} must be a folder path (str or pathlib.Path), got {describe(out)}"
         )
     return Path(out)
 
