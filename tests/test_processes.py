@@ -356,11 +356,19 @@ def test_two_concurrent_studies_on_one_folder_exactly_one_succeeds(base, tmp_pat
     codes = sorted(rc for rc, _ in results)
     assert codes == [0, 2], results
     winner, loser = (0, 1) if results[0][0] == 0 else (1, 0)
-    assert results[loser][1] == [
+    locked = [
         f"scara: error: output folder {out} is being written by another scara run "
         f"(pid {procs[winner].pid}); wait for it to end or choose another --out"
     ]
-    assert ended[loser] < ended[winner]  # it failed at once, it did not wait
+    late = [  # the loser reached the folder after the winner had ended: a result is there
+        f"scara: error: output folder {out} exists and is not empty; pass --overwrite to "
+        "replace it, or choose another --out"
+    ]
+    assert results[loser][1] in (locked, late), results[loser][1]
+    if results[loser][1] == locked:
+        assert ended[loser] < ended[winner]  # it failed at once, it did not wait
+    else:
+        assert ended[loser] > ended[winner]
     assert outdir.read_marker(out) == {
         "tool": "scara",
         "kind": "study",
