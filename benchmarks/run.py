@@ -325,8 +325,8 @@ rows = [task.evaluate()[0] for task in tasks(cfg, out / "clik")]
 THROUGH = """
 import sys
 from scara.campaign.runner import load_campaign, run_campaign
-cfg = load_campaign(sys.argv[1], samples=int(sys.argv[2]))
-if __name__ == "__main__":
+if __name__ == "__main__":  # not in the workers, which import this file as __mp_main__
+    cfg = load_campaign(sys.argv[1], samples=int(sys.argv[2]))
     run_campaign(cfg, sys.argv[3], workers=int(sys.argv[4]), report=False)
 """
 
@@ -344,9 +344,10 @@ def campaign_benchmark(samples: int, rounds: int = 3) -> None:
       stop, the tasks' trips, the batch files, the table, the summary and the worst runs'
       files (the figures and the report are left out: they do not grow with the runs).
 
-    ``rounds`` rounds of the three, back to back, so that a slow spell of this shared
-    machine falls on all three; the ratios are the medians of each round's ratios. The
-    tables are checked equal to the direct rows.
+    ``rounds`` rounds of the three, back to back, in turn forwards and backwards (direct,
+    1, 2 workers, then 2, 1, direct), so that a slow spell of this shared machine falls on
+    all three and none always comes first; the ratios are the medians of each round's
+    ratios. The tables are checked equal to the direct rows.
     """
     import pickle
     import subprocess
@@ -356,11 +357,11 @@ def campaign_benchmark(samples: int, rounds: int = 3) -> None:
     cfg = load_campaign(CAMPAIGN, samples=samples)
     n_runs = samples * len(cfg.runs)
     wall: dict[object, list[float]] = {"direct": [], 1: [], 2: []}
-    for _ in tqdm(range(rounds), desc="campaign rounds", leave=False,
+    for r in tqdm(range(rounds), desc="campaign rounds", leave=False,
                   disable=not sys.stderr.isatty()):  # fmt: skip
         with tempfile.TemporaryDirectory() as tmp:
             root = Path(tmp)
-            for way in wall:
+            for way in list(wall) if r % 2 == 0 else list(wall)[::-1]:
                 out = root / str(way)
                 script, extra = (DIRECT, []) if way == "direct" else (THROUGH, [str(way)])
                 if way == "direct":

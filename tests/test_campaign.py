@@ -7,6 +7,8 @@ Each campaign here is 4 samples of two runs on a 3 s path (a LocalCluster of pro
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -155,6 +157,49 @@ def test_the_worst_runs_come_from_the_workers_not_a_second_run(tmp_path, monkeyp
     assert sorted(p.name for p in (tmp_path / "out" / "worst").iterdir()) == ["ct.npz", "pd.npz"]
 
 
+def test_the_workers_write_the_worst_runs_themselves(tmp_path, caplog) -> None:
+    """The worst runs are saved by the workers that hold them, into the campaign's folder:
+    no run comes back to the client (the fallback's log line never appears)."""
+    import logging
+
+    caplog.set_level(logging.INFO, logger="scara")
+    cfg = load_campaign(_files(tmp_path))
+    run_campaign(cfg, tmp_path / "out", workers=2, report=False)
+    assert sorted(p.name for p in (tmp_path / "out" / "worst").iterdir()) == ["ct.npz", "pd.npz"]
+    assert not [r for r in caplog.records if "could not write the worst runs" in r.message]
+
+
+def test_a_worker_that_cannot_write_the_folder_sends_its_worst_runs(tmp_path, monkeypatch,
+                                                                       caplog) -> None:  # fmt: skip
+    """A worker whose save fails (patched: an in-process cluster on 127.0.0.1, whose worker
+    shares this module) sends the run instead, and the client saves it: the same run files,
+    each the worst row's (RMS error to 1e-12), and the fallback logged."""
+    import logging
+
+    from distributed import LocalCluster
+
+    from scara.campaign import runner
+    from scara.simulation import SimResult
+
+    def cannot_write(key, wanted):
+        raise OSError(30, "Read-only file system")
+
+    monkeypatch.setattr(runner, "_save_kept", cannot_write)
+    caplog.set_level(logging.INFO, logger="scara")
+    cfg = load_campaign(_files(tmp_path))
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp",
+                      host="127.0.0.1", dashboard_address=None) as cluster:  # fmt: skip
+        rows = run_campaign(cfg, tmp_path / "out", scheduler=cluster.scheduler_address,
+                            report=False)  # fmt: skip
+    assert [r for r in caplog.records if "could not write the worst runs" in r.message]
+    for run in ("ct", "pd"):
+        worst = max((r for r in rows if r["run"] == run), key=lambda r: r["rms_position_error_m"])
+        saved = SimResult.load(tmp_path / "out" / "worst" / f"{run}.npz")
+        got = saved.metrics()["rms_position_error_m"]
+        assert got == pytest.approx(worst["rms_position_error_m"], rel=1e-12)
+    assert not runner._WORST  # nothing left behind in the (in-process) worker
+
+
 @pytest.mark.slow
 def test_an_external_cluster_gives_the_same_table(tables, tmp_path) -> None:
     """`dask scheduler` and `dask worker` started here as subprocesses on 127.0.0.1 (and
@@ -224,3 +269,53 @@ def test_local_workers_start_without_the_nannys_malloc_trim_setting(monkeypatch)
     with dask.config.set(QUIET_WORKERS):
         env = _get_env_variables(key)
     assert "MALLOC_TRIM_THRESHOLD_" not in env and env.get("OMP_NUM_THREADS") == "1"
+
+
+def _affinities(dask_worker=None):
+    """In a worker: its name, the cores of each of its threads, and those of a thread it
+    starts inside ``_unpinned`` (as the worst runs' savers are)."""
+    import os
+    import threading
+
+    from scara.campaign.runner import _unpinned
+
+    threads = {int(t): sorted(os.sched_getaffinity(int(t))) for t in os.listdir("/proc/self/task")}
+    seen: list[list[int]] = []
+    with _unpinned():
+        t = threading.Thread(target=lambda: seen.append(sorted(os.sched_getaffinity(0))))
+        t.start()
+        t.join()
+    return dask_worker.name, threads, seen[0]
+
+
+@pytest.mark.skipif(
+    not hasattr(os, "sched_getaffinity") or len(os.sched_getaffinity(0)) < 2,
+    reason="needs two usable cores",
+)
+def test_local_workers_are_pinned_to_a_core_each_when_they_fit() -> None:
+    """Workers fitting on the usable cores: every thread of worker k is on the k-th core
+    from the last, the workers on distinct cores, and the threads the cluster starts in this
+    process (its scheduler's) on the cores left over, if any; a thread started to save the
+    worst runs may use every core again. One worker more than the cores: none is pinned."""
+    from scara.campaign.runner import _Cluster
+
+    cores = sorted(os.sched_getaffinity(0))
+    cases = [(len(cores) - 1, True), (len(cores), True), (len(cores) + 1, False)]
+    for n, pinned in cases:
+        before = set(os.listdir("/proc/self/task"))
+        with _Cluster(n, None) as cluster:
+            client = cluster.client()
+            client.wait_for_workers(n)
+            client.submit(int, 1, pure=False).result()  # a task thread exists
+            seen = list(client.run(_affinities).values())
+            mine = [sorted(os.sched_getaffinity(int(t)))
+                    for t in set(os.listdir("/proc/self/task")) - before]  # fmt: skip
+        assert len(seen) == n and mine
+        spare = cores[: len(cores) - n] if pinned and n < len(cores) else cores
+        assert all(aff == spare for aff in mine), (n, mine)
+        for name, threads, saver in seen:
+            expected = [cores[len(cores) - 1 - name]] if pinned else cores
+            assert all(aff == expected for aff in threads.values()), (n, name, threads)
+            assert saver == cores
+        if pinned:
+            assert len({aff[0] for _, threads, _ in seen for aff in threads.values()}) == n

@@ -325,7 +325,7 @@ def run_campaign(
                 _compute(missing, partial, key, client, progress)
             rows = _final_rows(cfg, partial.rows())
             if missing:
-                kept = _fetch_worst(client, key, rows)
+                kept = _collect_worst(client, key, rows, partial.folder / "worst")
                 cluster.close_soon()  # while the outputs are written
             with outdir.building(out, target, "campaign", had_old) as work:
                 finish(cfg, rows, work, todo, report=report, kept=kept)
@@ -495,10 +495,16 @@ class _Cluster:
     def _start(self):
         from distributed import Client, LocalCluster
 
+        plan = None
         if self.scheduler is None:
             import dask
 
             n = self.workers or default_workers()
+            plan = core_plan(n)
+            if plan is not None and plan[1]:
+                # this thread's cores are inherited by the threads and processes it starts:
+                # the cluster's scheduler, the Nanny and the workers (until each is pinned)
+                os.sched_setaffinity(0, plan[1])
             with dask.config.set(QUIET_WORKERS):  # the workers take the config they start with
                 self.made.append(LocalCluster(n_workers=n, threads_per_worker=1,
                                               processes=True, host="127.0.0.1",
@@ -518,7 +524,8 @@ class _Cluster:
                     f"cannot connect to the Dask scheduler --scheduler {self.scheduler}: "
                     f"{type(exc).__name__}: {text}"
                 ) from None
-        self.made[-1].register_plugin(_PrepareWorker())  # each worker, also those joining later
+        # each worker, also those joining later; the local ones pinned to a core each
+        self.made[-1].register_plugin(_PrepareWorker(None if plan is None else plan[0]))
         return self.made[-1]
 
     def client(self):
@@ -602,6 +609,64 @@ def _prepare_worker() -> None:
     disable_gc_diagnosis(force=True)
 
 
+PIN_LOCAL_WORKERS = True
+"""Pin each worker of a local cluster to a core of its own when there are no more workers
+than usable cores, and keep the cluster's own threads (scheduler, Nannies) on the cores
+left over, if any (:func:`core_plan`); an external cluster's workers are left as they are.
+
+Without it the kernel moves a busy worker between cores whenever the scheduler or a Nanny
+wakes up, and each move starts the run again on a cold cache. Measured on the 2-core
+development machine, 6 rounds of 24 runs, 1 worker: a run took a median 10 % longer than in
+a plain process (5-17 %); with the worker on one core and the rest on the other, 1 % less
+(-3 to +7 %)."""
+
+
+def core_plan(workers: int) -> tuple[tuple[int, ...], set[int]] | None:
+    """Where a local cluster of ``workers`` runs: (the core of each worker, the cores left for
+    the cluster's own threads; empty: no core to spare, they go anywhere), the workers on the
+    last usable cores (the first takes most interrupts); None: not pinned (more workers than
+    cores, :data:`PIN_LOCAL_WORKERS` off, or no ``os.sched_getaffinity``)."""
+    if not PIN_LOCAL_WORKERS or not hasattr(os, "sched_getaffinity"):
+        return None
+    cores = sorted(os.sched_getaffinity(0))
+    if not 0 < workers <= len(cores):
+        return None
+    return tuple(cores[::-1][:workers]), set(cores[: len(cores) - workers])
+
+
+def pin_worker(index: int, cores: tuple[int, ...]) -> int | None:
+    """In the local worker ``index`` (its name): pin its threads, and so those it starts
+    later, to ``cores[index]`` (:func:`core_plan`); returns that core (None: no such index).
+    :func:`_unpinned` lets a thread use every core of the plan again."""
+    global _UNPINNED
+    if not 0 <= index < len(cores):
+        return None
+    _UNPINNED = set(os.sched_getaffinity(0)) | set(cores)
+    for tid in os.listdir("/proc/self/task"):
+        with contextlib.suppress(OSError):  # a thread that just ended
+            os.sched_setaffinity(int(tid), {cores[index]})
+    return cores[index]
+
+
+_UNPINNED: set[int] | None = None  # in a pinned worker: the cores of the whole cluster
+
+
+@contextlib.contextmanager
+def _unpinned():
+    """In a pinned worker: the calling thread (and the threads it starts) may use every core
+    of the cluster inside the block (the campaign's end, when it saves its worst runs in
+    threads: the other workers are idle then)."""
+    if _UNPINNED is None:
+        yield
+        return
+    mine = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, _UNPINNED)
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, mine)
+
+
 def _plugin_base() -> type:
     from distributed.diagnostics.plugin import WorkerPlugin
 
@@ -609,12 +674,18 @@ def _plugin_base() -> type:
 
 
 class _PrepareWorker(_plugin_base()):  # type: ignore[misc]
-    """The worker plugin that runs :func:`_prepare_worker` on each worker."""
+    """The worker plugin that runs :func:`_prepare_worker` on each worker, and pins each
+    worker of a local cluster to its core of ``cores`` (:func:`pin_worker`; None: not)."""
 
     name = "scara-campaign-prepare"
 
+    def __init__(self, cores: tuple[int, ...] | None = None) -> None:
+        self.cores = cores
+
     def setup(self, worker) -> None:
         _prepare_worker()
+        if self.cores is not None and isinstance(worker.name, int):
+            pin_worker(worker.name, self.cores)
 
 
 def _compute(missing, partial, key, client, progress) -> None:
@@ -753,15 +824,55 @@ def _take_worst(key: str, run: str | None = None) -> Any:
     return None
 
 
-def _fetch_worst(client, key: str, rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """run -> SimResult of the worst sample of each run that a worker kept: one result moves
-    per run, from the worker that has it; the others are dropped."""
+def _save_kept(key: str, wanted: dict[str, str]) -> dict[str, str]:
+    """In a worker, as a task pinned to it: save the kept run of each ``wanted`` run (run ->
+    file path) and forget it; returns run -> path of those saved. The files are compressed
+    in threads (zlib releases the GIL), one per usable core."""
+    with _unpinned():
+        _save_all([(_WORST[(key, run)][2], path) for run, path in wanted.items()])
+    for run in wanted:
+        del _WORST[(key, run)]
+    return dict(wanted)
+
+
+def _save_all(items: list[tuple[Any, str | Path]]) -> None:
+    """Save each (SimResult, path), in up to one thread per usable core."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max(1, min(len(items), default_workers()))) as pool:
+        for future in [pool.submit(result.save, path) for result, path in items]:
+            future.result()
+
+
+def _collect_worst(client, key: str, rows: list[dict[str, Any]], folder: Path) -> dict[str, Any]:
+    """run -> the worst sample of each run that a worker kept, as a run file in ``folder``
+    (a path) that the worker holding it wrote (the workers see the campaign's folder: they
+    read its CLIK references), the workers in parallel; a worker that cannot write there
+    sends the run itself (a SimResult). The other kept runs are dropped."""
     want = _worst_rows(rows)
-    out: dict[str, Any] = {}
+    by_worker: dict[str, dict[str, str]] = {}
     for addr, index in client.run(_worst_index, key).items():
         for run, (_, sample) in index.items():
-            if run in want and want[run]["sample"] == sample and run not in out:
-                out[run] = client.run(_take_worst, key, run, workers=[addr])[addr]
+            taken = any(run in w for w in by_worker.values())
+            if run in want and want[run]["sample"] == sample and not taken:
+                by_worker.setdefault(addr, {})[run] = str(folder / f"{run}.npz")
+    futures = {
+        addr: client.submit(_save_kept, key, runs, workers=[addr], allow_other_workers=False,
+                            pure=False)  # fmt: skip
+        for addr, runs in by_worker.items()
+    }
+    out: dict[str, Any] = {}
+    for addr, future in futures.items():
+        try:
+            out.update({run: Path(path) for run, path in future.result().items()})
+        except Exception as exc:  # the worker cannot write the folder: it sends the runs
+            logging.getLogger("scara").info(
+                "worker %s could not write the worst runs into %s (%s); it sends them instead",
+                addr, folder, _short(exc),
+            )  # fmt: skip
+            for run in by_worker[addr]:
+                with contextlib.suppress(Exception):
+                    out[run] = client.run(_take_worst, key, run, workers=[addr])[addr]
     client.run(_take_worst, key)
     return out
 
@@ -784,15 +895,21 @@ def _badness(row: dict[str, Any]) -> tuple[float, int]:
 
 
 def _keep_worst(todo, rows, folder: Path, kept: dict[str, Any] | None = None) -> None:
-    """Save each run's worst sample (:func:`_worst_rows`) as ``folder/<run>.npz``: the run a
-    worker kept (``kept``: run -> SimResult of that sample) or, if none did (a resumed
-    campaign), the sample run again here."""
+    """Save each run's worst sample (:func:`_worst_rows`) as ``folder/<run>.npz``: the run
+    file a worker wrote or the run it sent (``kept``: run -> path or SimResult of that
+    sample) or, if none did (a resumed campaign), the sample run again here."""
     by_key = {(t.sample, t.task.run.name): t for t in todo}
+    folder.mkdir(parents=True, exist_ok=True)
+    to_save = []
     for name, worst in _worst_rows(rows).items():
         result = (kept or {}).get(name)
+        if isinstance(result, Path):
+            os.replace(result, folder / f"{name}.npz")
+            continue
         if result is None:
             result = by_key[(worst["sample"], name)].simulate()
-        result.save(folder / f"{name}.npz")
+        to_save.append((result, folder / f"{name}.npz"))
+    _save_all(to_save)
 
 
 FAILURES = ("diverged", "saturated-out", "error")
