@@ -63,12 +63,16 @@ def run_study(
     from scara.errors import InputError, OutputError
 
     if isinstance(out, bytes) or not isinstance(out, str | os.PathLike):
-        raise OutputError(f"out must be a folder path (str or os.PathLike), got {type(out).__name__}")
+        raise OutputError(
+            f"out must be a folder path (str or os.PathLike), got {type(out).__name__}"
+        )
     for name, flag in (("figures", figures), ("overwrite", overwrite), ("progress", progress)):
         if not isinstance(flag, bool | np.bool_):  # "no" would be true, and overwrite
             raise InputError(f"{name} must be True or False, got {type(flag).__name__} {flag!r}")
     for name, path in (("scenario", scenario), ("urdf", urdf)):
-        if path is not None and (isinstance(path, bytes) or not isinstance(path, str | os.PathLike)):
+        if path is not None and (
+            isinstance(path, bytes) or not isinstance(path, str | os.PathLike)
+        ):
             raise InputError(
                 f"{name} must be a file path (str or os.PathLike) or None, got {type(path).__name__}"
             )

@@ -829,7 +829,9 @@ def run_labels(runs: tuple[RunSpec, ...]) -> list[tuple[str, str]]:
         if len(peers) > 1:
             keys = sorted({k for r in peers for k in r.gains})
             differ = [k for k in keys if len({repr(r.gains.get(k)) for r in peers}) > 1]
-            parts = [f"{GAIN_SYMBOLS.get(k, k)} = {run.gains[k]:g}" for k in differ if k in run.gains]
+            parts = [
+                f"{GAIN_SYMBOLS.get(k, k)} = {run.gains[k]:g}" for k in differ if k in run.gains
+            ]
             label += ", " + ", ".join(parts) if parts else f" ({run.name})"
         out.append((run.name, label))
     return out

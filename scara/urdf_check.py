@@ -421,7 +421,12 @@ def _check_joint(
                 path,
             )
     mimic = joint.find("mimic")  # lenient: published arms hold such slips (alex's hands)
-    if strict and mimic is not None and joint_names is not None and mimic.get("joint") not in joint_names:
+    if (
+        strict
+        and mimic is not None
+        and joint_names is not None
+        and mimic.get("joint") not in joint_names
+    ):
         raise UrdfError(
             f"joint {name!r} <mimic joint={mimic.get('joint')!r}>: no joint of that name", path
         )

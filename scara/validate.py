@@ -48,9 +48,7 @@ def _unmasked(x: object, name: str) -> object:
 def as_array(x: object, shape: tuple[int | None, ...], name: str) -> np.ndarray:
     """``x`` as a finite float64 array of ``shape`` (``None`` matches any length)."""
     if isinstance(x, str | bytes | bool | dict) or x is None:
-        raise InputError(
-            f"{name} must be numbers of shape {_shape_text(shape)}, got {describe(x)}"
-        )
+        raise InputError(f"{name} must be numbers of shape {_shape_text(shape)}, got {describe(x)}")
     x = _unmasked(x, name)
     try:
         a = np.asarray(x, dtype=float)
@@ -212,9 +210,7 @@ def as_numbers(x: object, shape: tuple[int | None, ...] | None, name: str) -> np
 def as_robot(x: object, name: str = "robot") -> Robot:
     """``x`` if it is a :class:`scara.Robot`, else an :class:`InputError` naming ``name``."""
     if not isinstance(x, _robot_class()):
-        raise InputError(
-            f"{name} must be a scara.Robot (from scara.load_robot), got {describe(x)}"
-        )
+        raise InputError(f"{name} must be a scara.Robot (from scara.load_robot), got {describe(x)}")
     return cast("Robot", x)
 
 

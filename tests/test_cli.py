@@ -268,7 +268,14 @@ def test_quiet_and_verbose_set_the_logging_level(short_scenario: Path, tmp_path,
 
 
 def test_the_run_stages_show_a_bar_across_runs(short_scenario: Path, tmp_path, capsys) -> None:
-    argv = ["study", "--scenario", str(short_scenario), "--no-figures", "--out", str(tmp_path / "o")]
+    argv = [
+        "study",
+        "--scenario",
+        str(short_scenario),
+        "--no-figures",
+        "--out",
+        str(tmp_path / "o"),
+    ]
     assert main(argv + ["--jobs", "1"]) == 0
     err = capsys.readouterr().err
     assert "CLIK:" in err and "control runs:" in err  # tqdm's bars, with the run's name
@@ -277,7 +284,10 @@ def test_the_run_stages_show_a_bar_across_runs(short_scenario: Path, tmp_path, c
 
 @pytest.mark.parametrize(
     "sig, status, line",
-    [(signal.SIGINT, 130, "scara: interrupted"), (signal.SIGTERM, 143, "scara: stopped by SIGTERM")],
+    [
+        (signal.SIGINT, 130, "scara: interrupted"),
+        (signal.SIGTERM, 143, "scara: stopped by SIGTERM"),
+    ],
 )
 def test_a_signal_while_the_command_line_module_loads_is_one_line(sig, status, line) -> None:
     """The console script (scara._entry, named in pyproject.toml) handles the stopping

@@ -116,7 +116,6 @@ def test_adaptive_kd_beyond_the_sampled_data_estimate_names_the_joint(model, see
         simulate(model, AdaptiveController(model, kd=3000.0), seed_ref, duration=0.1)
 
 
-
 def test_adaptation_gain_beyond_its_sampled_data_estimate_is_refused(model, seed_ref) -> None:
     # the estimate on the seed path: dt (Y K_pi^-1 Y^T)_ii < KD, about gamma = 6444 on the quill
     # (2 g^2 gamma plus its acceleration), so 5196 with the 1.25x margin
@@ -143,6 +142,8 @@ def test_adaptation_gain_estimate_predicts_where_the_loop_oscillates(
                        duration=3.0)  # fmt: skip
         errors.append(np.abs(run.q_ref - run.q)[:, 2].max())
     assert errors[0] < 1e-7 and errors[1] > 1e-3, errors
+
+
 def test_lightened_wrist_is_told_why_the_seed_gain_fails(tmp_path, seed_ref) -> None:
     light = scara.load_robot(
         write_variant(tmp_path / "light.urdf", motors={"joint4": {"rotorInertia": 1e-6}})

@@ -1690,7 +1690,11 @@ PATH_CASES = [
     ("{ at = 4, dt = 0.3 }", '{ at = 4, dt = "0.3" }', "blend 1 dt"),
     ("{ at = 4, dt = 0.3 }", "{ at = true, dt = 0.3 }", "blend 1"),
     ("orientation_length = 0.1", "orientation_length = [0.1]", "orientation_length"),
-    ('[0.35, 0.20, 0.0, "pi/12"]', "[0.35, 0.20, 0.0, 1e300]", r"waypoint 2 phi = 1e\+300 is beyond"),
+    (
+        '[0.35, 0.20, 0.0, "pi/12"]',
+        "[0.35, 0.20, 0.0, 1e300]",
+        r"waypoint 2 phi = 1e\+300 is beyond",
+    ),
     ('[0.35, 0.20, 0.0, "pi/12"]', '[1e300, 0.20, 0.0, "pi/12"]', r"waypoint 2\[0\] = 1e\+300 is"),
 ]
 
@@ -1784,7 +1788,12 @@ ARRAY_CASES = [
     ("sim", "q", lambda a: np.full(a["q"].shape, 2**63, np.uint64), r"'q' holds 9\.22337e\+18"),
     ("sim", "q_ref", lambda a: a["q"] + 2e6, r"'q_ref' holds .*, beyond \+-1e\+06"),
     ("clik", "x", lambda a: -1e7 * np.ones_like(a["x"]), r"'x' holds -1e\+07, beyond"),
-    ("clik", "q_lower", lambda a: a["q_upper"] + 1.0, r"joint 1's lower limit .* is above its upper"),
+    (
+        "clik",
+        "q_lower",
+        lambda a: a["q_upper"] + 1.0,
+        r"joint 1's lower limit .* is above its upper",
+    ),
     ("clik", "t", lambda a: a["t"][:1], r"'t' must have shape \(N,\) with N >= 2"),  # one sample
 ]
 
@@ -2674,7 +2683,6 @@ RUNS: list[Case] = [
 ]
 
 
-
 def _run_study(**kw: object) -> object:
     from scara.study import run_study
 
@@ -3124,5 +3132,8 @@ def test_a_measurement_log_without_joints_and_a_regressor_workspace_subclass_are
     _expect(lambda: MeasurementLog.from_arrays(t, np.zeros((200, 0)), np.zeros((200, 0))),
             InputError, r"the log's q must have 1 to 64 joints \(columns\), got 0")  # fmt: skip
     view = np.zeros((4, 48)).view(np.matrix)
-    _expect(lambda: dyn.regressor(arm, Q, Z, Z, Z, out=view), InputError,
-            r"out must be a float64 numpy.ndarray of shape \(4, 48\) \(not a subclass\), got matrix")
+    _expect(
+        lambda: dyn.regressor(arm, Q, Z, Z, Z, out=view),
+        InputError,
+        r"out must be a float64 numpy.ndarray of shape \(4, 48\) \(not a subclass\), got matrix",
+    )

@@ -520,7 +520,9 @@ def test_numpy_integers_and_floats_are_accepted(tmp_path, robot) -> None:
                         overwrite=np.bool_(False), report=True)  # fmt: skip
 
 
-def test_a_scheduler_that_never_answers_is_a_one_line_error_not_a_hang(tmp_path, monkeypatch) -> None:
+def test_a_scheduler_that_never_answers_is_a_one_line_error_not_a_hang(
+    tmp_path, monkeypatch
+) -> None:
     """A server that takes the connection and stays silent: the start is bounded
     (START_TIMEOUT, 2 s here), and the campaign ends with one line instead of hanging."""
     import socket

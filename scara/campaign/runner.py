@@ -857,8 +857,9 @@ def _collect_worst(client, key: str, rows: list[dict[str, Any]], folder: Path) -
             if run in want and want[run]["sample"] == sample and not taken:
                 by_worker.setdefault(addr, {})[run] = str(folder / f"{run}.npz")
     futures = {
-        addr: client.submit(_save_kept, key, runs, workers=[addr], allow_other_workers=False,
-                            pure=False)  # fmt: skip
+        addr: client.submit(
+            _save_kept, key, runs, workers=[addr], allow_other_workers=False, pure=False
+        )  # fmt: skip
         for addr, runs in by_worker.items()
     }
     out: dict[str, Any] = {}

@@ -259,9 +259,7 @@ def _out_path(out: object, name: str = "out") -> Path:
     if isinstance(out, os.PathLike):
         out = os.fspath(out)
     if not isinstance(out, str):
-        raise InputError(
-            f"{name} must be a folder path (str or pathlib.Path), got {describe(out)}"
-        )
+        raise InputError(f"{name} must be a folder path (str or pathlib.Path), got {describe(out)}")
     return Path(out)
 
 
