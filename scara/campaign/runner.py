@@ -614,11 +614,10 @@ PIN_LOCAL_WORKERS = True
 than usable cores, and keep the cluster's own threads (scheduler, Nannies) on the cores
 left over, if any (:func:`core_plan`); an external cluster's workers are left as they are.
 
-Without it the kernel moves a busy worker between cores whenever the scheduler or a Nanny
-wakes up, and each move starts the run again on a cold cache. Measured on the 2-core
-development machine, 6 rounds of 24 runs, 1 worker: a run took a median 10 % longer than in
-a plain process (5-17 %); with the worker on one core and the rest on the other, 1 % less
-(-3 to +7 %)."""
+Measured on the 2-core development machine, 6 rounds of 24 runs, 1 worker: unpinned, a run
+took a median 10 % longer than in a plain process (5-17 %); with the worker on one core and
+the rest on the other, 1 % less (-3 to +7 %). Why is not established: the unpinned worker
+moved between the cores only 0-6 times in 8 runs (``nr_migrations``), too few by itself."""
 
 
 def core_plan(workers: int) -> tuple[tuple[int, ...], set[int]] | None:
