@@ -184,12 +184,7 @@ def _decimal(text: str) -> float:
 
 
 def _number(text: str) -> float:
-    try:
-        if not _DECIMAL.fullmatch(text.strip()):
-            raise ValueError(text)
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    v = _decimal(text)
     if v != v or v in (float("inf"), float("-inf")):
         raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
     return v

@@ -24,7 +24,7 @@ from scara.robot import load_robot
 from scara.simulation import SimResult
 from scara.study_config import StudyConfig, load_study
 from scara.trajectory import load as load_trajectory
-from scara.validate import as_int
+from scara.validate import as_int, describe
 
 SAVE_THREADS = 2  # run files compressed at once (zlib releases the GIL)
 
@@ -63,18 +63,16 @@ def run_study(
     from scara.errors import InputError, OutputError
 
     if isinstance(out, bytes) or not isinstance(out, str | os.PathLike):
-        raise OutputError(
-            f"out must be a folder path (str or os.PathLike), got {type(out).__name__}"
-        )
+        raise OutputError(f"out must be a folder path (str or os.PathLike), got {describe(out)}")
     for name, flag in (("figures", figures), ("overwrite", overwrite), ("progress", progress)):
         if not isinstance(flag, bool | np.bool_):  # "no" would be true, and overwrite
-            raise InputError(f"{name} must be True or False, got {type(flag).__name__} {flag!r}")
+            raise InputError(f"{name} must be True or False, got {describe(flag)}")
     for name, path in (("scenario", scenario), ("urdf", urdf)):
         if path is not None and (
             isinstance(path, bytes) or not isinstance(path, str | os.PathLike)
         ):
             raise InputError(
-                f"{name} must be a file path (str or os.PathLike) or None, got {type(path).__name__}"
+                f"{name} must be a file path (str or os.PathLike) or None, got {describe(path)}"
             )
     cores = study_runs.default_jobs()
     requested = None if jobs is None else as_int(jobs, "jobs", minimum=1)

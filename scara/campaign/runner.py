@@ -823,15 +823,14 @@ def _take_worst(key: str, run: str | None = None) -> Any:
     return None
 
 
-def _save_kept(key: str, wanted: dict[str, str]) -> dict[str, str]:
+def _save_kept(key: str, wanted: dict[str, str]) -> None:
     """In a worker, as a task pinned to it: save the kept run of each ``wanted`` run (run ->
-    file path) and forget it; returns run -> path of those saved. The files are compressed
-    in threads (zlib releases the GIL), one per usable core."""
+    file path) and forget it. The files are compressed in threads (zlib releases the GIL),
+    one per usable core."""
     with _unpinned():
         _save_all([(_WORST[(key, run)][2], path) for run, path in wanted.items()])
     for run in wanted:
         del _WORST[(key, run)]
-    return dict(wanted)
 
 
 def _save_all(items: list[tuple[Any, str | Path]]) -> None:
@@ -864,7 +863,8 @@ def _collect_worst(client, key: str, rows: list[dict[str, Any]], folder: Path) -
     out: dict[str, Any] = {}
     for addr, future in futures.items():
         try:
-            out.update({run: Path(path) for run, path in future.result().items()})
+            future.result()
+            out.update({run: Path(path) for run, path in by_worker[addr].items()})
         except Exception as exc:  # the worker cannot write the folder: it sends the runs
             logging.getLogger("scara").info(
                 "worker %s could not write the worst runs into %s (%s); it sends them instead",
