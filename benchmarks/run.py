@@ -13,6 +13,7 @@ floor alike. No numbers here are asserted by the tests.
 from __future__ import annotations
 
 import argparse
+import itertools
 import statistics
 import sys
 import tempfile
@@ -163,7 +164,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--no-rtb", action="store_true", help="skip the Robotics Toolbox comparison")
-    ap.add_argument("--campaign-samples", type=int, default=10,
+    ap.add_argument("--campaign-samples", type=int, default=25,
                     help="samples of the campaign throughput (each: every seed run)")  # fmt: skip
     ap.add_argument("--campaign-rounds", type=int, default=3, help="rounds of the campaign timing")
     ap.add_argument("--no-campaign", action="store_true", help="skip the campaign throughput")
@@ -318,8 +319,12 @@ from pathlib import Path
 from scara.campaign.runner import _write_references, load_campaign, tasks
 cfg = load_campaign(sys.argv[1], samples=int(sys.argv[2]))
 out = Path(sys.argv[3])
+part, parts = (int(a) for a in sys.argv[4:6]) if len(sys.argv) > 4 else (0, 1)
+if parts > 1:  # one of the plain processes side by side: its own core, every parts-th run
+    import os
+    os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[-1 - part]})
 _write_references(cfg, out / "clik")
-rows = [task.evaluate()[0] for task in tasks(cfg, out / "clik")]
+rows = [task.evaluate()[0] for task in tasks(cfg, out / "clik")[part::parts]]
 (out / "rows.pkl").write_bytes(pickle.dumps(rows))
 """
 THROUGH = """
@@ -342,12 +347,15 @@ def campaign_benchmark(samples: int, rounds: int = 3) -> None:
       (the run and its metrics, SampleTask.evaluate), keeping the rows in memory;
     * ``run_campaign`` on a LocalCluster of 1, then of 2 workers: the cluster's start and
       stop, the tasks' trips, the batch files, the table, the summary and the worst runs'
-      files (the figures and the report are left out: they do not grow with the runs).
+      files (the figures and the report are left out: they do not grow with the runs);
+    * pair: two direct processes side by side, each on a core of its own with every other
+      run, no Dask at all: the most any two workers could give on this machine, its two
+      cores slowing each other down included.
 
-    ``rounds`` rounds of the three, back to back, in turn forwards and backwards (direct,
-    1, 2 workers, then 2, 1, direct), so that a slow spell of this shared machine falls on
-    all three and none always comes first; the ratios are the medians of each round's
-    ratios. The tables are checked equal to the direct rows.
+    ``rounds`` rounds of the four, back to back, in turn forwards and backwards, so that a
+    slow spell of this shared machine falls on all of them and none always comes first; the
+    ratios are the medians of each round's ratios. The tables are checked equal to the
+    direct rows.
     """
     import pickle
     import subprocess
@@ -356,38 +364,54 @@ def campaign_benchmark(samples: int, rounds: int = 3) -> None:
 
     cfg = load_campaign(CAMPAIGN, samples=samples)
     n_runs = samples * len(cfg.runs)
-    wall: dict[object, list[float]] = {"direct": [], 1: [], 2: []}
+    wall: dict[object, list[float]] = {"direct": [], 1: [], 2: [], "pair": []}
     for r in tqdm(range(rounds), desc="campaign rounds", leave=False,
                   disable=not sys.stderr.isatty()):  # fmt: skip
         with tempfile.TemporaryDirectory() as tmp:
             root = Path(tmp)
+            (root / "direct.py").write_text(DIRECT)
+            (root / "through.py").write_text(THROUGH)
             for way in list(wall) if r % 2 == 0 else list(wall)[::-1]:
                 out = root / str(way)
-                script, extra = (DIRECT, []) if way == "direct" else (THROUGH, [str(way)])
-                if way == "direct":
-                    out.mkdir()
-                (root / f"{way}.py").write_text(script)
-                cmd = [sys.executable, str(root / f"{way}.py"), str(CAMPAIGN), str(samples),
-                       str(out), *extra]  # fmt: skip
+                common = [str(CAMPAIGN), str(samples)]
+                if way in (1, 2):
+                    cmds = [[sys.executable, str(root / "through.py"), *common, str(out), str(way)]]
+                else:
+                    parts = 2 if way == "pair" else 1
+                    cmds = [[sys.executable, str(root / "direct.py"), *common,
+                             str(out / str(k)), str(k), str(parts)] for k in range(parts)]  # fmt: skip
+                    for k in range(parts):
+                        (out / str(k)).mkdir(parents=True)
                 t0 = time.perf_counter()
-                subprocess.run(cmd, check=True, stderr=subprocess.DEVNULL)
+                procs = [subprocess.Popen(c, stderr=subprocess.DEVNULL) for c in cmds]
+                if any(p.wait() for p in procs):
+                    raise SystemExit(f"the {way} way failed")
                 wall[way].append(time.perf_counter() - t0)
-            direct = pickle.loads((root / "direct" / "rows.pkl").read_bytes())
+            direct = pickle.loads((root / "direct" / "0" / "rows.pkl").read_bytes())
+            pair = [
+                pickle.loads((root / "pair" / str(k) / "rows.pkl").read_bytes()) for k in (0, 1)
+            ]
+            together = [row for two in itertools.zip_longest(*pair) for row in two if row]
+            assert together == direct, "pair"
             for way in (1, 2):
                 assert read_table(root / str(way) / "runs.parquet") == direct, way
     med = statistics.median
     overhead = med(a / b - 1 for a, b in zip(wall[1], wall["direct"]))
     speedup = med(a / b for a, b in zip(wall[1], wall[2]))
+    ceiling = med(a / b for a, b in zip(wall["direct"], wall["pair"]))
     t = {k: med(v) for k, v in wall.items()}
     print(f"\ncampaign: {samples} samples x {len(cfg.runs)} seed runs = {n_runs} runs of 60 s, "
           f"each way a fresh process; medians of {rounds} rounds")  # fmt: skip
     for way, label in (("direct", "direct, one process"), (1, "campaign, 1 worker"),
-                       (2, "campaign, 2 workers")):  # fmt: skip
+                       (2, "campaign, 2 workers"),
+                       ("pair", "two direct processes"),):  # fmt: skip
         ts = wall[way]
         print(f"  {label:22s} {t[way]:7.1f} s  (range {min(ts):.1f}-{max(ts):.1f} s; "
               f"{n_runs / t[way]:.2f} runs/s)")  # fmt: skip
     print(f"  overhead of the campaign on 1 worker: {100 * overhead:+.1f} % of the direct time")
     print(f"  2 workers: {speedup:.2f}x the runs per second of 1 worker")
+    print(f"  this machine's own ceiling: two direct processes side by side, half the runs each, "
+          f"{ceiling:.2f}x the runs per second of one")  # fmt: skip
     big = 10_000 * len(cfg.runs)
     eff = speedup / 2.0
     hours = big * t[1] / n_runs / 3600.0

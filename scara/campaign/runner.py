@@ -309,17 +309,19 @@ def run_campaign(
             had_old = outdir.check_target(out, target, overwrite)
         else:
             had_old = os.path.lexists(target)
-        todo = tasks(cfg, partial.folder / "clik")
         have = {(int(r["sample"]), str(r["run"])) for r in done}
-        missing = [t for t in todo if (t.sample, t.task.run.name) not in have]
+        n_missing = sum((i, run.name) not in have for i in range(cfg.samples) for run in cfg.runs)
         if resumed:
             logging.getLogger("scara").info(
                 "resuming the campaign in %s: %d of %d runs already done",
-                out, total - len(missing), total,
+                out, total - n_missing, total,
             )  # fmt: skip
         kept: dict[str, Any] = {}
-        with _Cluster(workers, scheduler) if missing else contextlib.nullcontext() as cluster:
-            if missing:  # the cluster starts while the references are computed
+        with _Cluster(workers, scheduler) if n_missing else contextlib.nullcontext() as cluster:
+            # the cluster starts while the samples are drawn and the references computed
+            todo = tasks(cfg, partial.folder / "clik")
+            missing = [t for t in todo if (t.sample, t.task.run.name) not in have]
+            if missing:
                 _write_references(cfg, partial.folder / "clik")
                 client = cluster.client()
                 _compute(missing, partial, key, client, progress)

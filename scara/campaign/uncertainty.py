@@ -22,7 +22,6 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from scipy.stats import truncnorm
 
 from scara.errors import InputError, ScenarioError
 from scara.robot import Robot, payload_inertia
@@ -181,6 +180,8 @@ class Dist:
             return float(rng.uniform(p["low"], p["high"]))
         if self.kind == "normal":
             return float(rng.normal(p["mean"], p["std"]))
+        from scipy.stats import truncnorm  # here: scipy.stats takes 0.7 s to import
+
         a, b = ((p[k] - p["mean"]) / p["std"] for k in ("low", "high"))
         v = truncnorm.rvs(a, b, loc=p["mean"], scale=p["std"], random_state=rng)
         return float(np.clip(v, p["low"], p["high"]))  # rounding at the bounds
