@@ -338,6 +338,15 @@ def _new_work_folder(target: Path, kind: str) -> Path:
 # ---------------------------------------------------------------- the one entry point
 
 
+def _file_in_the_way(folder: Path) -> Path | None:
+    """The nearest of ``folder`` and its parents that exists, if it is not a folder (``out``
+    inside a file: its mkdir says only "File exists" or "Not a directory")."""
+    for p in (folder, *folder.parents):
+        if os.path.lexists(p):
+            return None if p.is_dir() else p
+    return None
+
+
 @contextlib.contextmanager
 def locked(out: str | Path) -> Iterator[Path]:
     """Resolve ``out`` (refusing a file or others' folder), lock it and tidy the leftovers of
@@ -347,7 +356,9 @@ def locked(out: str | Path) -> Iterator[Path]:
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise OutputError(f"cannot write the output folder {out}: {exc.strerror}") from None
+        blocker = _file_in_the_way(target.parent)
+        why = f"{blocker} is a file, not a folder" if blocker else exc.strerror
+        raise OutputError(f"cannot write the output folder {out}: {why}") from None
     fd = _lock(out, target)
     try:
         try:

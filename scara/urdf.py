@@ -6,6 +6,7 @@ import importlib.metadata
 import io
 import logging
 import re
+import stat
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -48,11 +49,15 @@ def parse_urdf(path: Path, strict: bool = True) -> tuple[str, yourdfpy.Robot]:
 def read_urdf(path: Path) -> bytes:
     """The bytes of ``path``, refused (:class:`UrdfError`) if missing, a folder or too big."""
     try:
-        if path.is_dir():
+        try:
+            st = path.stat()  # through symbolic links: a loop of them is an OSError (ELOOP)
+        except FileNotFoundError:
+            raise UrdfError("file not found", path) from None
+        if stat.S_ISDIR(st.st_mode):
             raise UrdfError("is a folder, not a URDF file", path)
-        if not path.is_file():
-            raise UrdfError("file not found", path)
-        size = path.stat().st_size
+        if not stat.S_ISREG(st.st_mode):  # never read: a named pipe would block
+            raise UrdfError(f"is {_special_kind(st.st_mode)}, not a URDF file", path)
+        size = st.st_size
         if size > MAX_FILE_BYTES:
             raise UrdfError(
                 f"file of {size / 2**20:.1f} MiB; this toolkit reads URDFs of at most "
@@ -63,6 +68,17 @@ def read_urdf(path: Path) -> bytes:
     except (OSError, ValueError) as exc:  # permissions, a NUL in the name, a name too long
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
         raise UrdfError(f"cannot read the file: {one_line(reason)}", path) from None
+
+
+def _special_kind(mode: int) -> str:
+    """What a file that is neither a regular file nor a folder is, in words."""
+    if stat.S_ISFIFO(mode):
+        return "a named pipe (FIFO)"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    return "a special file"
 
 
 def parse_xml(data: bytes, path: Path) -> etree._Element:

@@ -7,11 +7,15 @@ run through the command line as a user runs it.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
+import psutil
 import pytest
 
 from scara.campaign.runner import load_campaign, read_table, run_campaign, tasks
@@ -58,6 +62,57 @@ def test_a_killed_campaign_resumes_with_each_pair_once(tmp_path, reference) -> N
     assert len(pairs) == len(set(pairs)) == 8
     assert rows == reference
     assert not partial.exists() and (out / "summary.json").is_file()
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not hasattr(signal, "pthread_sigmask"), reason="POSIX signal masks")
+def test_ctrl_c_in_a_terminal_stops_a_campaign_with_one_line_and_no_process_left(
+    tmp_path,
+) -> None:
+    """SIGINT to the campaign's whole process group, as a terminal's Ctrl-C sends it, while
+    the two local workers run: exit status 130 and on stderr the one line "scara:
+    interrupted", no worker's KeyboardInterrupt traceback under it; every process the
+    campaign started gone within 10 s; the rows already written kept for a resume."""
+    config = _files(tmp_path)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-c", "from scara.cli import entry; entry()", "campaign",
+           str(config), "--out", str(out), "--workers", "2", "--samples", "40", "--quiet"]  # fmt: skip
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)  # fmt: skip
+    batches = tmp_path / ".scara-partial.out" / "batches"
+    seen: set[int] = set()
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and p.poll() is None:
+            with contextlib.suppress(psutil.Error):
+                seen |= {k.pid for k in psutil.Process(p.pid).children(recursive=True)}
+            if len(list(batches.glob("batch-*.parquet"))) >= 2:  # the workers are running
+                break
+            time.sleep(0.02)
+        assert p.poll() is None, "the campaign ended before the signal"
+        assert len(seen) >= 2, seen  # the two worker processes at least
+        os.killpg(p.pid, signal.SIGINT)
+        _, err = p.communicate(timeout=60)
+        t0 = time.monotonic()
+        while any(_running(pid) for pid in seen) and time.monotonic() - t0 < 10:
+            time.sleep(0.05)
+        assert [pid for pid in seen if _running(pid)] == []
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(p.pid, signal.SIGKILL)
+        p.wait()
+    assert p.returncode == 130, err
+    assert err.strip().splitlines() == ["scara: interrupted"], err
+    assert not out.exists()
+    kept = [r for b in batches.glob("batch-*.parquet") for r in read_table(b)]
+    assert 2 <= len(kept) < 80
+
+
+def _running(pid: int) -> bool:
+    try:
+        return psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
+    except psutil.NoSuchProcess:
+        return False
 
 
 def test_resuming_another_campaign_is_refused_and_overwrite_starts_afresh(tmp_path) -> None:

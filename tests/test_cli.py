@@ -100,6 +100,8 @@ def short_scenario(tmp_path: Path) -> Path:
         ("", "the output folder is an empty name"),
         ("/proc/x", "cannot write the output folder /proc/x: "),
         ("{file}", "is a file, not a folder"),
+        ("{file}/sub", "cannot write the output folder {file}/sub: {file} is a file, not a folder"),
+        ("{file}/a/b", "cannot write the output folder {file}/a/b: {file} is a file, not a folder"),
     ],
 )
 def test_bad_output_folders_are_one_line_errors(
@@ -107,7 +109,7 @@ def test_bad_output_folders_are_one_line_errors(
 ) -> None:
     blocker = short_scenario.parent / "a-file"
     blocker.write_text("mine\n")
-    out = out.format(file=blocker)
+    out, message = out.format(file=blocker), message.format(file=blocker)
     argv = ["study", "--scenario", str(short_scenario), "--out", out, "--quiet"]
     assert main(argv) == 2
     err = capsys.readouterr().err.splitlines()

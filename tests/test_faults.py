@@ -764,7 +764,7 @@ def test_wrong_arguments_are_an_input_error(kwargs: dict, pattern: str) -> None:
     ("name", "content", "pattern"),
     [
         ("folder", None, r"folder: is a folder, not a URDF file"),
-        ("nul\0byte.urdf", None, r"file not found"),
+        ("nul\0byte.urdf", None, r"cannot read the file: embedded null byte"),
         ("latin1.urdf", TEXT.replace("grey", "gr\xe9y").encode("latin-1"), r"not UTF-8 text"),
         ("utf16.urdf", TEXT.encode("utf-16"), r"not UTF-8 text"),
         ("empty.urdf", b"", r"malformed XML: Document is empty"),
@@ -780,6 +780,19 @@ def test_unreadable_files_are_a_urdf_error(
         (tmp_path / name).write_bytes(content)
     with pytest.raises(UrdfError, match=pattern):
         scara.load_robot(tmp_path / name)
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="POSIX named pipes")
+def test_a_named_pipe_or_a_loop_of_links_is_refused_for_what_it_is(tmp_path: Path) -> None:
+    """Neither is "file not found": a named pipe is never opened (reading one blocks until a
+    writer comes), and a loop of symbolic links is named as one."""
+    os.mkfifo(tmp_path / "pipe.urdf")
+    with pytest.raises(UrdfError, match=r"pipe\.urdf: is a named pipe \(FIFO\), not a URDF file"):
+        scara.load_robot(tmp_path / "pipe.urdf")
+    (tmp_path / "a.urdf").symlink_to(tmp_path / "b.urdf")
+    (tmp_path / "b.urdf").symlink_to(tmp_path / "a.urdf")
+    with pytest.raises(UrdfError, match=r"a\.urdf: cannot read the file: Too many levels of symb"):
+        scara.load_robot(tmp_path / "a.urdf")
 
 
 def test_cross_check_names_a_link_whose_inertia_urdfdom_dropped(tmp_path: Path) -> None:

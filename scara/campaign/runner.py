@@ -527,7 +527,8 @@ class _Cluster:
                     f"{type(exc).__name__}: {text}"
                 ) from None
         # each worker, also those joining later; the local ones pinned to a core each
-        self.made[-1].register_plugin(_PrepareWorker(None if plan is None else plan[0]))
+        local = self.scheduler is None
+        self.made[-1].register_plugin(_PrepareWorker(None if plan is None else plan[0], local))
         return self.made[-1]
 
     def client(self):
@@ -675,18 +676,47 @@ def _plugin_base() -> type:
 
 
 class _PrepareWorker(_plugin_base()):  # type: ignore[misc]
-    """The worker plugin that runs :func:`_prepare_worker` on each worker, and pins each
-    worker of a local cluster to its core of ``cores`` (:func:`pin_worker`; None: not)."""
+    """The worker plugin that runs :func:`_prepare_worker` on each worker; on the workers of
+    a local cluster (``local``) it pins each to its core of ``cores`` (:func:`pin_worker`;
+    None: not) and keeps their log quiet while they close (:func:`_quiet_while_closing`)."""
 
     name = "scara-campaign-prepare"
 
-    def __init__(self, cores: tuple[int, ...] | None = None) -> None:
-        self.cores = cores
+    def __init__(self, cores: tuple[int, ...] | None = None, local: bool = False) -> None:
+        self.cores, self.local = cores, local
 
     def setup(self, worker) -> None:
         _prepare_worker()
+        if self.local:
+            _ignore_interrupts()
+            _quiet_while_closing(worker)
         if self.cores is not None and isinstance(worker.name, int):
             pin_worker(worker.name, self.cores)
+
+
+def _ignore_interrupts() -> None:
+    """A local worker ignores SIGINT from now on: a terminal's Ctrl-C goes to the whole
+    process group, the local workers too, and they are the client's to stop (it closes the
+    cluster); a worker that took it would print its own KeyboardInterrupt traceback under
+    the campaign's one-line message. (While a worker starts, before this, it still would.)"""
+    with contextlib.suppress(ValueError):  # not the main thread: not a Nanny's worker
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _quiet_while_closing(worker) -> None:
+    """Drop the log records of a local ``worker`` once it closes: a campaign interrupted or
+    stopped by an error closes its cluster with runs under way, and each worker then logs the
+    runs it cancels and the scheduler it has lost, under the campaign's own one-line message.
+    Until then its warnings and errors are printed as Dask prints them."""
+    from distributed.core import Status
+
+    closing = {Status.closing, Status.closing_gracefully, Status.closed, Status.failed}
+
+    def open_yet(record: logging.LogRecord) -> bool:
+        return worker.status not in closing
+
+    for handler in logging.getLogger("distributed").handlers:
+        handler.addFilter(open_yet)
 
 
 def _compute(missing, partial, key, client, progress) -> None:
