@@ -349,8 +349,8 @@ def campaign_benchmark(samples: int, rounds: int = 3) -> None:
       stop, the tasks' trips, the batch files, the table, the summary and the worst runs'
       files (the figures and the report are left out: they do not grow with the runs);
     * pair: two direct processes side by side, each on a core of its own with every other
-      run, no Dask at all: the most any two workers could give on this machine, its two
-      cores slowing each other down included.
+      run, no Dask at all: what two processes give on this machine, its two cores slowing
+      each other down included, the reference for two workers.
 
     ``rounds`` rounds of the four, back to back, in turn forwards and backwards, so that a
     slow spell of this shared machine falls on all of them and none always comes first; the
@@ -398,20 +398,20 @@ def campaign_benchmark(samples: int, rounds: int = 3) -> None:
     med = statistics.median
     overhead = med(a / b - 1 for a, b in zip(wall[1], wall["direct"]))
     speedup = med(a / b for a, b in zip(wall[1], wall[2]))
-    ceiling = med(a / b for a, b in zip(wall["direct"], wall["pair"]))
+    pair_speedup = med(a / b for a, b in zip(wall["direct"], wall["pair"]))
     t = {k: med(v) for k, v in wall.items()}
     print(f"\ncampaign: {samples} samples x {len(cfg.runs)} seed runs = {n_runs} runs of 60 s, "
           f"each way a fresh process; medians of {rounds} rounds")  # fmt: skip
     for way, label in (("direct", "direct, one process"), (1, "campaign, 1 worker"),
                        (2, "campaign, 2 workers"),
-                       ("pair", "two direct processes"),):  # fmt: skip
+                       ("pair", "two direct processes")):  # fmt: skip
         ts = wall[way]
         print(f"  {label:22s} {t[way]:7.1f} s  (range {min(ts):.1f}-{max(ts):.1f} s; "
               f"{n_runs / t[way]:.2f} runs/s)")  # fmt: skip
     print(f"  overhead of the campaign on 1 worker: {100 * overhead:+.1f} % of the direct time")
     print(f"  2 workers: {speedup:.2f}x the runs per second of 1 worker")
-    print(f"  this machine's own ceiling: two direct processes side by side, half the runs each, "
-          f"{ceiling:.2f}x the runs per second of one")  # fmt: skip
+    print(f"  for reference, two direct processes side by side, half the runs each: "
+          f"{pair_speedup:.2f}x the runs per second of one")  # fmt: skip
     big = 10_000 * len(cfg.runs)
     eff = speedup / 2.0
     hours = big * t[1] / n_runs / 3600.0

@@ -86,6 +86,29 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
             os.unlink(tmp)
 
 
+def file_kind(path: Path) -> str:
+    """What ``path`` is, through symbolic links: "missing", "folder", "file" (a regular one),
+    or in words a special file that must never be read ("a named pipe (FIFO)": reading one
+    blocks until a writer comes; "a socket", "a device"). A loop of links, a denied
+    permission or a NUL in the name is the OSError or ValueError of ``stat``, for the caller
+    to report as what it is rather than as a missing file."""
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        return "missing"
+    if stat.S_ISDIR(mode):
+        return "folder"
+    if stat.S_ISREG(mode):
+        return "file"
+    if stat.S_ISFIFO(mode):
+        return "a named pipe (FIFO)"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    return "a special file"
+
+
 def _writable_target(path: Path) -> Path:
     """The regular file to replace for ``path``: a symlink's target; never a device, pipe or
     folder (replacing ``/dev/null`` with a regular file, as root, would break the machine)."""

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from scara.errors import InputError, ResourceError, RunFileError
-from scara.io import atomic_path, check_path_argument
+from scara.io import atomic_path, check_path_argument, file_kind
 from scara.validate import check_memory, memory_limit
 
 
@@ -159,15 +159,17 @@ def load_npz(
     except InputError as exc:
         raise RunFilePathError(str(exc)) from None
     try:
-        if not path.exists():
+        kind = file_kind(path)
+        if kind == "missing":
             raise RunFileError(f"{path}: file not found")
-        if path.is_dir():
+        if kind == "folder":
             raise RunFileError(f"{path}: is a directory, not a run file (.npz)")
-        if not path.is_file():
-            raise RunFileError(f"{path}: not a regular file")
+        if kind != "file":
+            raise RunFileError(f"{path}: is {kind}, not a run file (.npz)")
         arrays = _read_npz(path)
-    except OSError as exc:
-        raise RunFileError(f"{path}: cannot read the run file: {exc.strerror or exc}") from None
+    except (OSError, ValueError) as exc:  # a loop of links, permissions, a NUL in the name
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+        raise RunFileError(f"{path}: cannot read the run file: {reason}") from None
     missing = [k for k in required if k not in arrays]
     if missing:
         raise RunFileError(

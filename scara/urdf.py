@@ -6,7 +6,6 @@ import importlib.metadata
 import io
 import logging
 import re
-import stat
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -15,6 +14,7 @@ import yourdfpy
 from lxml import etree
 
 from scara.errors import UrdfError
+from scara.io import file_kind
 from scara.urdf_check import MAX_FILE_BYTES, check_xml, one_line
 
 INERTIA_TOL = 1e-12  # [kg m^2] slack on positive definiteness and the triangle inequality
@@ -49,15 +49,14 @@ def parse_urdf(path: Path, strict: bool = True) -> tuple[str, yourdfpy.Robot]:
 def read_urdf(path: Path) -> bytes:
     """The bytes of ``path``, refused (:class:`UrdfError`) if missing, a folder or too big."""
     try:
-        try:
-            st = path.stat()  # through symbolic links: a loop of them is an OSError (ELOOP)
-        except FileNotFoundError:
-            raise UrdfError("file not found", path) from None
-        if stat.S_ISDIR(st.st_mode):
+        kind = file_kind(path)
+        if kind == "missing":
+            raise UrdfError("file not found", path)
+        if kind == "folder":
             raise UrdfError("is a folder, not a URDF file", path)
-        if not stat.S_ISREG(st.st_mode):  # never read: a named pipe would block
-            raise UrdfError(f"is {_special_kind(st.st_mode)}, not a URDF file", path)
-        size = st.st_size
+        if kind != "file":
+            raise UrdfError(f"is {kind}, not a URDF file", path)
+        size = path.stat().st_size
         if size > MAX_FILE_BYTES:
             raise UrdfError(
                 f"file of {size / 2**20:.1f} MiB; this toolkit reads URDFs of at most "
@@ -68,17 +67,6 @@ def read_urdf(path: Path) -> bytes:
     except (OSError, ValueError) as exc:  # permissions, a NUL in the name, a name too long
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
         raise UrdfError(f"cannot read the file: {one_line(reason)}", path) from None
-
-
-def _special_kind(mode: int) -> str:
-    """What a file that is neither a regular file nor a folder is, in words."""
-    if stat.S_ISFIFO(mode):
-        return "a named pipe (FIFO)"
-    if stat.S_ISSOCK(mode):
-        return "a socket"
-    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
-        return "a device"
-    return "a special file"
 
 
 def parse_xml(data: bytes, path: Path) -> etree._Element:

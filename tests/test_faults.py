@@ -793,6 +793,18 @@ def test_a_named_pipe_or_a_loop_of_links_is_refused_for_what_it_is(tmp_path: Pat
     (tmp_path / "b.urdf").symlink_to(tmp_path / "a.urdf")
     with pytest.raises(UrdfError, match=r"a\.urdf: cannot read the file: Too many levels of symb"):
         scara.load_robot(tmp_path / "a.urdf")
+    # the scenario and run-file readers, the same way (scara.io.file_kind)
+    from scara.runfile import load_npz
+    from scara.trajectory.scenario import read_toml
+
+    with pytest.raises(ScenarioError, match=r"is a named pipe \(FIFO\), not a scenario file"):
+        read_toml(tmp_path / "pipe.urdf")
+    with pytest.raises(ScenarioError, match=r"cannot read the scenario file: Too many levels"):
+        read_toml(tmp_path / "a.urdf")
+    with pytest.raises(RunFileError, match=r"is a named pipe \(FIFO\), not a run file"):
+        load_npz(tmp_path / "pipe.urdf", ())
+    with pytest.raises(RunFileError, match=r"cannot read the run file: Too many levels"):
+        load_npz(tmp_path / "a.urdf", ())
 
 
 def test_cross_check_names_a_link_whose_inertia_urdfdom_dropped(tmp_path: Path) -> None:

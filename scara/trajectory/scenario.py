@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from scara.errors import InputError, ScaraError, ScenarioError
+from scara.io import file_kind
 from scara.trajectory.primitives import Arc, Line, Primitive
 from scara.trajectory.timing import RestToRest, global_spline_laws
 from scara.trajectory.trajectory import Trajectory
@@ -74,20 +75,22 @@ def read_toml(path: str | Path, what: str = "scenario") -> dict:
     """
     path = Path(path)
     try:
-        if not path.exists():
+        kind = file_kind(path)
+        if kind == "missing":
             raise ScenarioError(f"{path}: {what} file not found")
-        if path.is_dir():
+        if kind == "folder":
             raise ScenarioError(f"{path}: is a directory, not a {what} file")
-        if not path.is_file():
-            raise ScenarioError(f"{path}: not a regular file")
+        if kind != "file":
+            raise ScenarioError(f"{path}: is {kind}, not a {what} file")
         size = path.stat().st_size
         if size > MAX_FILE_BYTES:
             raise ScenarioError(
                 f"{path}: {size} bytes is too large for a {what} file (at most {MAX_FILE_BYTES})"
             )
         raw = path.read_bytes()
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read the {what} file: {exc.strerror or exc}") from None
+    except (OSError, ValueError) as exc:  # a loop of links, permissions, a NUL in the name
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+        raise ScenarioError(f"{path}: cannot read the {what} file: {reason}") from None
     try:
         text = raw.decode("utf-8-sig")  # a byte-order mark, as editors on Windows write it
     except UnicodeDecodeError as exc:
