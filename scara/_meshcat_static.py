@@ -10,14 +10,18 @@ is used unchanged. ``tests/test_replay_servers.py`` compares its page with the s
 :func:`add_overlay` then writes the run's name, its clock and a legend over the view: a
 ``<div>`` whose time the page updates from the animation player's own clock
 (``viewer.animator.time``, the playback time the scrubber shows), so it follows play, pause
-and scrubbing.
+and scrubbing. The names are text a user wrote (a run file's ``meta``): escaped. The page
+carries a Content-Security-Policy (:func:`content_security_policy`) that lets only its own
+inline scripts run, named by their SHA-256 as the page is built, before any user text is in it.
 """
 
 from __future__ import annotations
 
 import base64
+import hashlib
 import html
 import json
+import re
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -117,7 +121,10 @@ OVERLAY = """<div id="scara-overlay" style="position: absolute; left: 12px; top:
   <div id="scara-time" style="font-variant-numeric: tabular-nums;">{clock}</div>
   <div style="font-size: 12px; opacity: 0.9;">{legend}</div>
 </div>
-<script>
+<script>{script}</script>
+"""
+#: The overlay's script: numbers only (the clock), no user text.
+OVERLAY_SCRIPT = """
 (function () {{
   var clock = {clock_json};  // the run's time at the first and the last frame [s]
   var el = document.getElementById("scara-time");
@@ -131,9 +138,49 @@ OVERLAY = """<div id="scara-overlay" style="position: absolute; left: 12px; top:
   }}
   tick();
 }})();
-</script>
 """
 SWATCH = '<span style="color: #{color:06x};">&#9632;</span> {label}'
+
+
+#: An inline script of a page (what the browser hashes: the text between the tags).
+SCRIPT = re.compile(r"<script\b[^>]*>(.*?)</script\s*>", re.DOTALL | re.IGNORECASE)
+#: What the replay needs besides its own scripts, found by loading it in headless Chromium
+#: and reading the console's CSP violations: its inline styles (the viewer's and dat.GUI's,
+#: inserted as it starts), dat.GUI's data: icons, and the scene's commands, which the page
+#: fetches from data: URLs. Nothing else: no eval, no worker, no network.
+POLICY = (
+    "default-src 'none'",
+    "style-src 'unsafe-inline'",
+    "img-src data:",
+    "connect-src data:",
+    "base-uri 'none'",
+    "form-action 'none'",
+)
+
+
+def script_hash(script: str) -> str:
+    """The CSP source of an inline script: ``'sha256-...'`` of its text (UTF-8)."""
+    digest = base64.b64encode(hashlib.sha256(script.encode("utf-8")).digest()).decode("ascii")
+    return f"'sha256-{digest}'"
+
+
+def content_security_policy(scripts: list[str]) -> str:
+    """The replay's policy: only the inline ``scripts`` given run (by their hashes), plus
+    :data:`POLICY`."""
+    hashes = " ".join(dict.fromkeys(script_hash(s) for s in scripts if s)) or "'none'"
+    return "; ".join([POLICY[0], f"script-src {hashes}", *POLICY[1:]])
+
+
+def _with_policy(page: str, scripts: list[str]) -> str:
+    """``page`` with the policy of ``scripts`` as a ``<meta>`` at the start of its head."""
+    meta = (
+        '<meta http-equiv="Content-Security-Policy" '
+        f'content="{html.escape(content_security_policy(scripts), quote=False)}">'
+    )
+    head = re.search(r"<head\b[^>]*>(\s*<meta charset=[^>]*>)?", page, re.IGNORECASE)
+    if head is None:
+        raise ScaraError("the Meshcat page has no <head>: no place for its security policy")
+    return page[: head.end()] + meta + page[head.end() :]
 
 
 def add_overlay(
@@ -152,7 +199,9 @@ def add_overlay(
     The clock reads ``t = T s of t_end s``: frame ``f`` of ``frames`` (played at ``fps``)
     shows the run at ``t_start + f / (frames - 1) (t_end - t_start)`` [s]; `` (x speed)`` is
     added when the replay is not at speed 1. ``legend``: label -> colour 0xRRGGBB. The
-    page's title becomes ``name``.
+    page's title becomes ``name``. ``title``, ``name`` and the legend's labels are escaped;
+    the page gets a Content-Security-Policy under which only its inline scripts (Meshcat's
+    ``page``'s and the clock's) run.
     """
     clock = {
         "t_start": float(t_start),
@@ -162,6 +211,8 @@ def add_overlay(
         "speed": "" if speed == 1 else f" (\u00d7{speed:g})",
     }
     first = f"t = {t_start:.2f} s of {t_end:.2f} s{clock['speed']}"  # before the script runs
+    script = OVERLAY_SCRIPT.format(clock_json=json.dumps(clock).replace("</", "<\\/"))
+    own = [*SCRIPT.findall(page), script]  # hashed before any user text is in the page
     overlay = OVERLAY.format(
         title=html.escape(title),
         name=html.escape(f"run {name}"),
@@ -169,8 +220,8 @@ def add_overlay(
         legend=" &nbsp; ".join(
             SWATCH.format(color=c, label=html.escape(k)) for k, c in (legend or {}).items()
         ),
-        clock_json=json.dumps(clock).replace("</", "<\\/"),
+        script=script,
     )
     titled = page.replace("<title>MeshCat</title>", f"<title>{html.escape(name)}</title>", 1)
     at = titled.rindex("</body>")
-    return titled[:at] + overlay + titled[at:]
+    return _with_policy(titled[:at] + overlay + titled[at:], own)

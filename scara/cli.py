@@ -61,9 +61,15 @@ def _output(args: argparse.Namespace, kind: str) -> tuple[str, bool]:
     out = DEFAULT_OUT[kind]
     marker = read_marker(Path(out))
     previous = marker is not None and marker.get("kind") == kind
-    if previous and not args.overwrite:
-        log.info("replacing the previous %s in %s (the default folder)", kind, out)
+    # said once the run has replaced it (a refusal, e.g. a file of the user's in the folder
+    # or another run holding its lock, is then the only line)
+    args.replaced_default = previous and not args.overwrite
     return out, args.overwrite or previous
+
+
+def _said_replaced(args: argparse.Namespace, kind: str, out: str) -> None:
+    if getattr(args, "replaced_default", False):
+        log.info("replaced the previous %s in %s (the default folder)", kind, out)
 
 
 def _study(args: argparse.Namespace) -> int:
@@ -81,6 +87,7 @@ def _study(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         urdf=args.urdf,
     )
+    _said_replaced(args, "study", out)
     print(f"report: {out}/report.html" if not args.no_figures else f"summary: {out}/summary.json")
     return 0
 
@@ -106,6 +113,7 @@ def _identify(args: argparse.Namespace) -> int:
     log.debug("identify: %s, out %s", opts, out)
     result = run_identify(opts, out, overwrite=overwrite, progress=not args.quiet,
                           figures=not args.no_figures)  # fmt: skip
+    _said_replaced(args, "identify", out)
     s = result.summary
     c = s["condition_number"]
     seed = "" if c["seed_path"] is None else f"seed path {c['seed_path']:.4g}, "
@@ -431,6 +439,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help, or a usage error already printed on one line
         return exc.code if isinstance(exc.code, int) else EXIT_ERROR
     _setup_logging(args)
+    for stream in (sys.stdout, sys.stderr):  # a name the terminal's encoding cannot show
+        if hasattr(stream, "reconfigure"):  # is written escaped (\u2192), not a crash
+            stream.reconfigure(errors="backslashreplace")
     # the libraries every command loads, loaded before the stopping signals raise: a signal
     # raised inside an import can be swallowed (trimesh's optional imports catch
     # BaseException) or leave a half-registered extension (Pinocchio's); until main's

@@ -68,7 +68,10 @@ def best(table: dict[str, dict[str, float | None]]) -> dict[str, list[str]]:
 
 
 def markdown(control: dict[str, dict]) -> list[str]:
-    """The table in Markdown, the best value of each column in bold."""
+    """The table in Markdown, the best value of each column in bold; the run names as text
+    (:func:`scara.campaign.report.md_text`)."""
+    from scara.campaign.report import md_text
+
     table = rows(control)
     top = best(table)
     keys = [c for c in COLUMNS if any(r[c[0]] is not None for r in table.values())]
@@ -80,7 +83,7 @@ def markdown(control: dict[str, dict]) -> list[str]:
             v = r[key]
             text = "" if v is None else f"{v:.3g}"
             cells.append(f"**{text}**" if name in top.get(key, []) else text)
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        lines.append(f"| {md_text(name)} | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -95,7 +98,8 @@ def error_figure(runs: dict, title: str = "Position error of every controller") 
     the other runs' in grey, one log axis for all (its lower limit from the data,
     :func:`scara.plots.log_lower_limit`); each panel titled with the run in words
     (:func:`scara.plots.legend_labels`)."""
-    col, labels = colours(list(runs)), plots.legend_labels(runs)
+    col = colours(list(runs))
+    labels = {n: plots.literal(label) for n, label in plots.legend_labels(runs).items()}
     curves = {n: (r.t, np.linalg.norm(r.error()[:, :3], axis=1)) for n, r in runs.items()}
     ncols = 1 if len(runs) < 3 else 2
     nrows = -(-len(runs) // ncols)
@@ -118,7 +122,7 @@ def error_figure(runs: dict, title: str = "Position error of every controller") 
         ax.set_ylabel("|position error| [m]")
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
-    fig.suptitle(f"{title} (grey: the other runs)")
+    fig.suptitle(f"{plots.literal(title)} (grey: the other runs)")
     return fig
 
 
@@ -138,7 +142,7 @@ def bar_figure(control: dict[str, dict]) -> Figure:
         values = [table[n][key] or 0.0 for n in names]
         bars = ax.bar(range(len(names)), values, color=[col[n] for n in names])
         for bar, n in zip(bars, names):
-            bar.set_label(labels[n])
+            bar.set_label(plots.literal(labels[n]))
         ax.set_title(f"{header} [{unit}]".replace("^2", "²"))
         ax.set_xticks([])
         ax.grid(True, axis="y")

@@ -210,6 +210,7 @@ def _kinematics(model: Robot) -> dict[str, str]:
 def _path(trajectory) -> dict[str, str]:
     """The seed's arc against waypoints 6 and 7 [m, deg], its segment list against the
     path's, and the path's blends and windows [s]."""
+    from scara.campaign.report import md_text
     from scara.trajectory import Arc
 
     wp, prims, laws = trajectory.waypoints, trajectory.primitives, trajectory.laws
@@ -221,7 +222,7 @@ def _path(trajectory) -> dict[str, str]:
         v.update(r6=_g(float(np.linalg.norm(wp[5, :3] - c))),
                  r7=_g(float(np.linalg.norm(wp[6, :3] - c))),
                  gap7=_g(float(np.linalg.norm(end - wp[6, :2]))))  # fmt: skip
-    arcs = [f"{p.name}: centre {np.round(p.center, 4).tolist()}, radius {_g(p.radius)} m, "
+    arcs = [f"{md_text(p.name)}: centre {np.round(p.center, 4).tolist()}, radius {_g(p.radius)} m, "
             f"sweep {_g(math.degrees(p.sweep))} deg {p.direction}"
             for p in prims if isinstance(p, Arc)]  # fmt: skip
     seed = [pr for s in SEED_DATA["segments"] for pr in zip(s[:-1], s[1:])]

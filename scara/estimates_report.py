@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from scara.campaign.report import number
+from scara.campaign.report import md_text, number
 
 
 def metric_entries(m: dict, prefix: str) -> dict[tuple[str, str], dict[str, float]]:
@@ -23,6 +23,12 @@ def metric_entries(m: dict, prefix: str) -> dict[tuple[str, str], dict[str, floa
         name, unit, field = rest.rsplit(":", 2)
         out.setdefault((name, unit), {})[field] = value
     return out
+
+
+def _as_text(entries: dict[tuple[str, str], dict]) -> dict[tuple[str, str], dict]:
+    """:func:`metric_entries` with each (name, unit) as Markdown text (:func:`md_text`): the
+    names come from the URDF's joints, text a user wrote."""
+    return {(md_text(name), md_text(unit)): v for (name, unit), v in entries.items()}
 
 
 def _n(x: float, unit: str = "") -> str:
@@ -69,10 +75,8 @@ def estimate_paragraph(m: dict, payload: float, who: str) -> tuple[list[str], st
             ],
             "",
         )
-    base = metric_entries(m, "pi_base")
-    full = metric_entries(m, "pi")
-    free = metric_entries(m, "pi_free")
-    rest = metric_entries(m, "pi_free_rest")
+    base, full, free, rest = (_as_text(metric_entries(m, prefix))
+                              for prefix in ("pi_base", "pi", "pi_free", "pi_free_rest"))  # fmt: skip
     n_par, n_base, n_free = m["pi_parameters"], m["pi_base_parameters"], m["pi_free_parameters"]
     frac, shown_frac = m["pi_converged_fraction"], m["pi_shown_fraction"]
     wrong = [(k, v) for k, v in base.items() if "converged" in v]

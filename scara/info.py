@@ -10,16 +10,41 @@ from scara.robot import Robot
 
 
 def dh_table(robot: Robot) -> list[dict[str, str]]:
-    """The seed's DH table (rows 0..4: a, alpha, d, theta) derived from the loaded model."""
+    """The seed's DH table (rows 0..4: a, alpha, d, theta) derived from the loaded model.
+
+    The axis signs come from the model: ``alpha2 = pi`` when the quill points down, and a
+    revolute joint whose axis is reversed against its DH frame's z enters as ``-th<i>``
+    (joint 1 about -z: ``theta1 = -th1``). What a table of this form cannot express is
+    refused rather than printed wrong.
+
+    Raises:
+        NotScaraError: the robot is not an R R P R arm with vertical axes.
+        ScaraError: zero offsets of the joint angles, a base off the origin or a flange
+            turned at q = 0, which this table has no column for (the message says which).
+    """
     geo = kin.geometry(robot)
-    alpha2 = "pi" if geo.signs[2] < 0 else "0"
+    off = [f"th{i + 1} = 0 leaves link {i + 1} at {np.degrees(o):.4g} deg"
+           for i, o in enumerate(geo.offsets) if abs(o) > 1e-9]  # fmt: skip
+    if np.linalg.norm(geo.base_xy) > 1e-9:
+        off.append(f"joint 1 stands at {np.round(geo.base_xy, 6).tolist()} m, not at the origin")
+    if abs(kin.wrap_angle(geo.phi0)) > 1e-9:
+        off.append(f"the flange is turned by {np.degrees(geo.phi0):.4g} deg at q = 0")
+    if off:
+        raise ScaraError(f"a DH table of the seed's form cannot describe this arm: {off[0]}")
+    quill = geo.signs[2]  # +1: frames 3 and 4 keep z up; -1: alpha2 = pi turns them down
+    frame_z = (1.0, 1.0, quill, quill)  # the DH frame's z of joints 1..4, along world z
+
+    def theta(i: int) -> str:
+        return f"th{i + 1}" if geo.signs[i] * frame_z[i] > 0 else f"-th{i + 1}"
+
     return [
         {"link": "0", "a": "0", "alpha": "0", "d": f"{geo.d0:g}", "theta": "0"},
-        {"link": "1", "a": f"{geo.a1:g}", "alpha": "0", "d": "0", "theta": "th1"},
-        {"link": "2", "a": f"{geo.a2:g}", "alpha": alpha2, "d": "0", "theta": "th2"},
+        {"link": "1", "a": f"{geo.a1:g}", "alpha": "0", "d": "0", "theta": theta(0)},
+        {"link": "2", "a": f"{geo.a2:g}", "alpha": "pi" if quill < 0 else "0", "d": "0",
+         "theta": theta(1)},
         {"link": "3", "a": "0", "alpha": "0", "d": "d3", "theta": "0"},
-        {"link": "4", "a": "0", "alpha": "0", "d": "0", "theta": "th4"},
-    ]
+        {"link": "4", "a": "0", "alpha": "0", "d": "0", "theta": theta(3)},
+    ]  # fmt: skip
 
 
 def _table(header: list[str], rows: list[list[str]]) -> str:

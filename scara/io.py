@@ -86,6 +86,58 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
             os.unlink(tmp)
 
 
+def link_refused(path: str | os.PathLike) -> OutputError:
+    """The one-line refusal to create or write ``path``, a symbolic link (to a file of the
+    user's, perhaps: writing through it would replace that file's content)."""
+    return OutputError(
+        f"refusing to write {os.fspath(path)}: it is a symbolic link, and scara never writes "
+        "through one; remove the link or choose another --out"
+    )
+
+
+def write_new(folder: Path, name: str, text: str) -> None:
+    """Write ``text`` to ``folder/name`` atomically and never through a symbolic link.
+
+    ``folder`` is opened with ``O_NOFOLLOW``; the text goes to ``name.tmp`` created with
+    ``O_CREAT | O_EXCL | O_NOFOLLOW`` inside it (a leftover regular file of an interrupted
+    write is removed first), which is then renamed onto ``name``.
+
+    Raises:
+        OutputError: ``folder``, ``name`` or ``name.tmp`` is a symbolic link (nothing is
+            written).
+        OSError: anything else (a full disk), for the output folder's owner to report.
+    """
+    flags = os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW | os.O_CLOEXEC
+    try:
+        dir_fd = os.open(folder, flags)
+    except OSError as exc:
+        if exc.errno in (errno.ELOOP, errno.ENOTDIR) and os.path.islink(folder):
+            raise link_refused(folder) from None
+        raise
+    tmp = f"{name}.tmp"
+    try:
+        for where in (name, tmp):
+            with contextlib.suppress(FileNotFoundError):
+                if stat.S_ISLNK(os.lstat(where, dir_fd=dir_fd).st_mode):
+                    raise link_refused(folder / where)
+        new = os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC
+        try:
+            fd = os.open(tmp, new, 0o666, dir_fd=dir_fd)
+        except FileExistsError:  # a regular file (a link was refused above): a leftover
+            os.unlink(tmp, dir_fd=dir_fd)
+            fd = os.open(tmp, new, 0o666, dir_fd=dir_fd)
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                f.write(text)
+            os.replace(tmp, name, src_dir_fd=dir_fd, dst_dir_fd=dir_fd)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp, dir_fd=dir_fd)
+            raise
+    finally:
+        os.close(dir_fd)
+
+
 def file_kind(path: Path) -> str:
     """What ``path`` is, through symbolic links: "missing", "folder", "file" (a regular one),
     or in words a special file that must never be read ("a named pipe (FIFO)": reading one
@@ -163,12 +215,14 @@ def write_json(path: Path, obj: Any) -> Path:
     return write_text(path, text + "\n")
 
 
-def json_safe(obj: Any, where: str = "") -> tuple[Any, list[str]]:
+def json_safe(obj: Any, where: str = "", path: str = "") -> tuple[Any, list[str]]:
     """``obj`` as strict-JSON data and the reasons for the ``null`` it introduced.
 
     Each reason is ``"<position> not finite (<value>)"`` relative to ``obj``; dicts consume
     their entries' reasons into ``<key>_null_reason`` siblings (see :func:`write_json`).
+    ``path`` names ``obj`` in an error message (``gains.kp[2]``); entries extend it.
     """
+    name = path or where or "value"
     if obj is None or isinstance(obj, bool | str):
         return obj, []
     if isinstance(obj, np.bool_):
@@ -180,15 +234,15 @@ def json_safe(obj: Any, where: str = "") -> tuple[Any, list[str]]:
         return (v, []) if math.isfinite(v) else (None, [f"{where} not finite ({v})".strip()])
     if isinstance(obj, np.ndarray):
         if obj.dtype.kind not in "biuf":
-            raise ScaraError(f"{where or 'value'}: an array of dtype {obj.dtype} is not JSON data")
-        return json_safe(obj.tolist(), where)
+            raise ScaraError(f"{name}: an array of dtype {obj.dtype} is not JSON data")
+        return json_safe(obj.tolist(), where, path)
     if isinstance(obj, Path):
         return str(obj), []
     if isinstance(obj, Mapping):
         out: dict[str, Any] = {}
         for k, v in obj.items():
             key = str(k.item() if isinstance(k, np.generic) else k)
-            value, reasons = json_safe(v, "")
+            value, reasons = json_safe(v, "", f"{path}.{key}" if path else key)
             out[key] = value
             if reasons and key + NULL_REASON_SUFFIX not in obj:
                 shown = "; ".join(reasons[:5])
@@ -198,8 +252,8 @@ def json_safe(obj: Any, where: str = "") -> tuple[Any, list[str]]:
     if isinstance(obj, list | tuple):
         items, reasons = [], []
         for i, v in enumerate(obj):
-            value, r = json_safe(v, f"{where}[{i}]")
+            value, r = json_safe(v, f"{where}[{i}]", f"{path}[{i}]" if path else "")
             items.append(value)
             reasons.extend(r)
         return items, reasons
-    raise ScaraError(f"{where or 'value'}: {type(obj).__name__} is not JSON data")
+    raise ScaraError(f"{name}: {type(obj).__name__} is not JSON data")

@@ -15,11 +15,22 @@ The next run on the same folder removes the leftovers of an interrupted one: hid
 siblings named with this module's prefixes for exactly that ``<name>`` that carry the marker
 (or are empty); nothing else is ever deleted. While a result is built, an exclusive
 ``flock`` on ``.scara-lock.<name>`` beside it keeps a second run on the same folder out.
+For a name so long that a sibling's would pass NAME_MAX (255 bytes), ``<name>`` in the
+siblings' names is its head and a hash of it (:func:`sibling`).
+
+None of these is ever created or written through a symbolic link: the lock file is created
+with ``O_CREAT | O_EXCL | O_NOFOLLOW`` (one left by a killed run is reopened with
+``O_NOFOLLOW`` after checking it is a lone regular file holding a pid), the hidden folders
+with ``mkdir`` (which never follows a link) under names checked to be free, and the marker
+and the list of files inside them with :func:`scara.io.write_new`. A link in the place of
+any of them is a one-line :class:`OutputError` naming it, and nothing is written.
 
 A target that would hold the user's other files is refused whatever the options: the
 current folder or one of its parents, the home folder or one of its parents, ``/``, a file,
 and any non-empty folder without the marker. ``overwrite`` replaces only a folder that
-carries the marker.
+carries the marker and holds nothing but the files of its list (:mod:`scara.manifest`:
+written when the result was complete; a file the user added or changed is refused, and so
+is a folder of an older version, which has no list).
 """
 
 from __future__ import annotations
@@ -27,7 +38,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import errno
-import fcntl
+import hashlib
 import json
 import os
 import re
@@ -40,10 +51,12 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from scara import io, lockfile, manifest
 from scara.errors import OutputError
+from scara.manifest import MARKER
 
-MARKER = ".scara-output"  # in every result folder: {"tool": "scara", "kind", "version", "complete"}
 _TMP, _OLD, _LOCK = ".scara-tmp.", ".scara-old.", ".scara-lock."
+_STEM_MAX = 235  # [bytes] NAME_MAX (255) less ".scara-tmp." and ".<8 chars>" around the name
 DISK_FULL = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG}
 _AT_FDCWD, _RENAME_EXCHANGE = -100, 2
 
@@ -68,13 +81,13 @@ def resolve_target(out: str | Path) -> Path:
     text = os.fspath(out)
     if not text.strip():
         raise OutputError("the output folder is an empty name; give a folder with --out")
+    cwd = _cwd(out)
     target = Path(os.path.realpath(text))
-    cwd = Path(os.path.realpath(os.getcwd()))
     if target == Path(target.anchor):
         raise OutputError(f"refusing to write a result to {out}: it is the filesystem root")
     if target == cwd:
         raise OutputError(f"refusing to write a result to {out}: it is the current folder")
-    if target in cwd.parents:
+    if cwd is not None and target in cwd.parents:
         raise OutputError(f"refusing to write a result to {out}: it contains the current folder")
     try:
         home = Path(os.path.realpath(Path.home()))
@@ -84,6 +97,25 @@ def resolve_target(out: str | Path) -> Path:
         what = "the home folder" if target == home else "a parent of the home folder"
         raise OutputError(f"refusing to write a result to {out}: it is {what}")
     return target
+
+
+def _cwd(out: str | Path) -> Path | None:
+    """The current folder, or None when it was deleted and ``out`` is absolute (a relative
+    ``out`` then has no folder to be relative to: refused, naming the deleted folder)."""
+    try:
+        return Path(os.path.realpath(os.getcwd()))
+    except FileNotFoundError:
+        if os.path.isabs(out):
+            return None
+    try:  # Linux names the deleted folder; elsewhere the shell's $PWD may
+        where = " " + os.readlink("/proc/self/cwd").removesuffix(" (deleted)")
+    except OSError:
+        pwd = os.environ.get("PWD", "")
+        where = f" {pwd}" if pwd and not os.path.isdir(pwd) else ""
+    raise OutputError(
+        f"cannot write the output folder {out}: the current folder{where} no longer exists "
+        "(it was deleted); change to an existing folder, or give an absolute --out"
+    )
 
 
 def read_marker(folder: Path) -> dict[str, Any] | None:
@@ -100,10 +132,24 @@ def read_marker(folder: Path) -> dict[str, Any] | None:
 
 
 def check_target(out: str | Path, target: Path, overwrite: bool) -> bool:
-    """Refuse ``target`` unless it is absent, empty, or (with ``overwrite``) a marked result.
+    """Refuse ``target`` unless it is absent, empty, or (with ``overwrite``) a marked result
+    that holds nothing but the files of its list (:func:`check_replaceable`).
 
     Returns True when a previous result is there (to be replaced).
     """
+    if not _refuse_others(out, target):
+        return False
+    if not overwrite:
+        raise OutputError(
+            f"output folder {out} exists and is not empty; pass --overwrite to replace it, "
+            "or choose another --out"
+        )
+    check_replaceable(out, target)
+    return True
+
+
+def _refuse_others(out: str | Path, target: Path) -> bool:
+    """Refuse a file or a non-empty folder without the marker; True if a result is there."""
     if not os.path.lexists(target):
         return False
     if not target.is_dir():
@@ -119,82 +165,83 @@ def check_target(out: str | Path, target: Path, overwrite: bool) -> bool:
             f"output folder {out} is not empty and is not a result of scara (no {MARKER} "
             "marker); refusing to replace it, choose another --out"
         )
-    if not overwrite:
-        raise OutputError(
-            f"output folder {out} exists and is not empty; pass --overwrite to replace it, "
-            "or choose another --out"
-        )
     return True
+
+
+def check_replaceable(out: str | Path, target: Path) -> None:
+    """Refuse to replace the result ``target`` when it holds a file or folder the package did
+    not write there, or a file changed since (:func:`scara.manifest.first_foreign`), naming
+    the first in sorted order; a result of an older version, which has no list of its
+    files, is refused unless it holds nothing but its marker (the safe side: its files
+    cannot be told from the user's)."""
+    try:
+        found = manifest.first_foreign(target)
+    except OSError as exc:
+        where = f" ({exc.filename})" if exc.filename else ""
+        raise OutputError(f"cannot read the output folder {out}: {exc.strerror}{where}") from None
+    if found is None:
+        return
+    shown = found.path + ("/" if found.kind == "folder" else "")
+    if found.why == "unlisted":
+        raise OutputError(
+            f"output folder {out} has no list of the files scara wrote there (a result of an "
+            f"older version), so they cannot be told from yours (it holds {shown}); refusing to "
+            "replace it: move the folder away or delete it yourself, or choose another --out"
+        )
+    what = {"link": " (a symbolic link)", "special": " (a special file)"}.get(found.kind, "")
+    why = "changed since scara wrote it" if found.why == "changed" else "which scara did not write"
+    raise OutputError(
+        f"output folder {out} holds {shown}{what}, {why}; refusing to replace the folder: "
+        f"move {shown} out of it first, or choose another --out"
+    )
 
 
 # ---------------------------------------------------------------- lock
 
 
-_HELD: set[int] = set()  # lock descriptors of this process
-
-
-def _forget_locks_in_child() -> None:
-    """A forked child (a worker) closes its copies: the lock then ends with the parent alone."""
-    for fd in _HELD:
-        with contextlib.suppress(OSError):
-            os.close(fd)
-    _HELD.clear()
-
-
-if hasattr(os, "register_at_fork"):
-    os.register_at_fork(after_in_child=_forget_locks_in_child)
-
-
 def _lock(out: str | Path, target: Path) -> int:
-    """An exclusive non-blocking flock on ``.scara-lock.<name>`` beside ``target``."""
-    path = target.parent / f"{_LOCK}{target.name}"
-    for _ in range(20):
-        try:
-            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
-        except OSError as exc:
-            raise OutputError(f"cannot write the output folder {out}: {exc.strerror}") from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            try:
-                holder = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
-            except OSError:
-                holder = ""
-            os.close(fd)
-            who = f" (pid {holder})" if holder.isdigit() else ""
-            raise OutputError(
-                f"output folder {out} is being written by another scara run{who}; "
-                "wait for it to end or choose another --out"
-            ) from None
-        try:  # the holder before us may have removed the file: lock the one that is there
-            same = os.path.samestat(os.fstat(fd), os.stat(path))
-        except FileNotFoundError:
-            same = False
-        if same:
-            with contextlib.suppress(OSError):
-                os.ftruncate(fd, 0)
-                os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
-            _HELD.add(fd)
-            return fd
-        os.close(fd)
-    raise OutputError(f"cannot lock the output folder {out}: the lock file keeps changing")
+    """An exclusive flock on ``.scara-lock.<name>`` beside ``target`` (:mod:`scara.lockfile`)."""
+    return lockfile.acquire(out, sibling(target, _LOCK))
 
 
 def _unlock(fd: int, target: Path) -> None:
-    _HELD.discard(fd)
-    with contextlib.suppress(OSError):
-        os.unlink(target.parent / f"{_LOCK}{target.name}")  # while still holding it
-    with contextlib.suppress(OSError):
-        fcntl.flock(fd, fcntl.LOCK_UN)
-    os.close(fd)
+    lockfile.release(fd, sibling(target, _LOCK))
 
 
 # ---------------------------------------------------------------- leftovers and removal
 
 
+def sibling(target: Path, prefix: str, token: str = "") -> Path:
+    """The hidden sibling ``<prefix><name>`` (``.<token>`` after it if given) of ``target``.
+
+    ``<name>`` is ``target``'s name, or for a name longer than 235 bytes its head and a
+    hash of the whole (``<head>~<12 hex>``, 235 bytes), so that a sibling's name never
+    passes NAME_MAX (255 bytes) for a legal name, with a prefix of up to 20 bytes.
+    """
+    name = target.name
+    raw = os.fsencode(name)
+    if len(raw) > _STEM_MAX:
+        head = name
+        while len(os.fsencode(head)) > _STEM_MAX - 13:
+            head = head[:-1]
+        name = f"{head}~{hashlib.sha256(raw).hexdigest()[:12]}"
+    return target.parent / (f"{prefix}{name}.{token}" if token else f"{prefix}{name}")
+
+
+def _fresh(target: Path, prefix: str) -> Path:
+    """A free ``<prefix><name>.<8 random chars>`` beside ``target``; a link there is refused."""
+    for _ in range(100):
+        path = sibling(target, prefix, secrets.token_hex(4))
+        if not os.path.lexists(path):
+            return path
+        if os.path.islink(path):
+            raise io.link_refused(path)
+    raise OutputError(f"cannot name a hidden folder beside {target}")  # pragma: no cover
+
+
 def _siblings(target: Path, prefix: str) -> list[Path]:
     """Hidden folders ``<prefix><name>.<8 chars>`` beside ``target`` (for exactly this name)."""
-    pattern = re.compile(re.escape(f"{prefix}{target.name}.") + r"[A-Za-z0-9_]{8}")
+    pattern = re.compile(re.escape(f"{sibling(target, prefix).name}.") + r"[A-Za-z0-9_]{8}")
     try:
         entries = list(os.scandir(target.parent))
     except OSError:
@@ -297,7 +344,7 @@ def _swap_in(work: Path, target: Path) -> None:
         with contextlib.suppress(OSError):  # what is left of the old one goes at the next run
             _remove(work, hook=True)
         return
-    aside = target.parent / f"{_OLD}{target.name}.{secrets.token_hex(4)}"
+    aside = _fresh(target, _OLD)
     os.rename(target, aside)
     try:
         _test_hook("after_aside")
@@ -306,25 +353,25 @@ def _swap_in(work: Path, target: Path) -> None:
         os.rename(aside, target)
         raise
     _test_hook("after_swap")
-    trash = target.parent / f"{_TMP}{target.name}.{secrets.token_hex(4)}"
-    with contextlib.suppress(OSError):
+    with contextlib.suppress(OSError, OutputError):
+        trash = _fresh(target, _TMP)
         os.rename(aside, trash)  # from here on a leftover is garbage, never restored
         _remove(trash, hook=True)
 
 
 def _write_marker(folder: Path, kind: str, complete: bool) -> None:
     text = json.dumps({"tool": "scara", "kind": kind, "version": _version(), "complete": complete})
-    tmp = folder / f"{MARKER}.tmp"
-    tmp.write_text(text + "\n", encoding="utf-8")
-    os.replace(tmp, folder / MARKER)
+    io.write_new(folder, MARKER, text + "\n")
 
 
 def _new_work_folder(target: Path, kind: str) -> Path:
     for _ in range(100):
-        work = target.parent / f"{_TMP}{target.name}.{secrets.token_hex(4)}"
+        work = sibling(target, _TMP, secrets.token_hex(4))
         try:
             os.mkdir(work, 0o777)  # the umask applies, as for any folder the user makes
         except FileExistsError:
+            if os.path.islink(work):
+                raise io.link_refused(work) from None
             continue
         try:
             _write_marker(work, kind, complete=False)
@@ -352,7 +399,7 @@ def locked(out: str | Path) -> Iterator[Path]:
     """Resolve ``out`` (refusing a file or others' folder), lock it and tidy the leftovers of
     an interrupted run; yield its absolute path while the lock is held."""
     target = resolve_target(out)
-    check_target(out, target, overwrite=True)  # refuse a file or others' folder before anything
+    _refuse_others(out, target)  # a file or others' folder, before anything
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -379,8 +426,11 @@ def building(out: str | Path, target: Path, kind: str, had_old: bool) -> Iterato
     try:
         work = _new_work_folder(target, kind)
         yield work
+        manifest.write(work)
         _write_marker(work, kind, complete=True)
         _test_hook("before_swap")
+        if os.path.lexists(target):  # again: the user may have added a file meanwhile
+            check_target(out, target, overwrite=True)
         _swap_in(work, target)
         work = None
     except OSError as exc:

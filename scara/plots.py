@@ -5,13 +5,15 @@ Every figure the package makes is drawn and saved in one style, the style sheet
 palette (:func:`palette`). A run keeps its colour in every figure: :func:`run_colours` colours
 it by its place in the study (:func:`run_order`), and :func:`legend_labels` names it in words
 and symbols (``Robust control, ε = 0.005``), never by its identifier. Log-scale error plots
-take their lower limit from the data (:func:`log_lower_limit`).
+take their lower limit from the data (:func:`log_lower_limit`). Text a user wrote (names,
+paths, a plug-in's title) is drawn through :func:`literal`: never read as mathtext.
 """
 
 from __future__ import annotations
 
 import contextlib
 import functools
+import sys
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextvars import ContextVar
 from pathlib import Path
@@ -52,6 +54,14 @@ def styled(func: F) -> F:
             return func(*args, **kwargs)
 
     return wrapper  # type: ignore[return-value]
+
+
+def literal(text: object) -> str:
+    """``text`` as Matplotlib draws it literally: every ``$`` escaped (``\\$``), so that text a
+    user wrote (a run's, a study's or a path's name, a URDF's joint names, a plug-in
+    controller's title) is never read as mathtext (``pick $\\frac{1}$ place`` would fail to
+    parse). Every figure module draws such text through this one helper."""
+    return str(text).replace("$", r"\$")
 
 
 def palette() -> list[str]:
@@ -115,6 +125,16 @@ def _get(run: Any, key: str) -> Any:
     return run.get(key) if isinstance(run, dict) else getattr(run, key)
 
 
+def _loaded(controller: object) -> bool:
+    """Whether ``controller`` names a class without importing anything: a registry key, or a
+    plug-in whose module is already loaded (the study's own). A name read from a run file
+    never imports its module."""
+    if not isinstance(controller, str):
+        return False
+    module, colon, _ = controller.partition(":")
+    return module in sys.modules if colon else True
+
+
 def legend_labels(runs: dict) -> dict[str, str]:
     """Key -> label in words and symbols for a figure's runs (runs, or their metrics in
     ``summary["control"]``, with its controller and gains): the controller's title and,
@@ -130,6 +150,7 @@ def legend_labels(runs: dict) -> dict[str, str]:
         specs = tuple(
             RunSpec(name=n, controller=_get(r, "controller"), gains=_label_gains(_get(r, "gains")))
             for n, r in runs.items()
+            if _loaded(_get(r, "controller"))
         )
         labels = dict(run_labels(specs))
     except (ScaraError, ImportError, TypeError, ValueError, AttributeError):
@@ -253,7 +274,7 @@ def ellipsoid_figure(
         f"drawn to scale: 1 m/s per rad/s as {scale.velocity:.3g} m, "
         f"1 N per N m as {scale.force:.3g} m"
     )
-    head = title or f"Manipulability ellipses, q = {np.round(q, 3).tolist()}"
+    head = literal(title) or f"Manipulability ellipses, q = {np.round(q, 3).tolist()}"
     fig.suptitle(f"{head}\n{note}")
     return fig
 
@@ -317,14 +338,14 @@ def time_series_figure(
         v = np.asarray(values).reshape(len(t), -1)
         for j, ax in enumerate(axes[: v.shape[1]]):
             y = np.abs(v[:, j]) if logy else v[:, j]
-            (ax.semilogy if logy else ax.plot)(t, y, color=color, lw=1.2, label=name)
+            (ax.semilogy if logy else ax.plot)(t, y, color=color, lw=1.2, label=literal(name))
     for ax, label in zip(axes, ylabels):
-        ax.set_ylabel(label)
+        ax.set_ylabel(literal(label))
         ax.grid(True)
     if len(series) > 1:
         fig.legend(*axes[0].get_legend_handles_labels(), loc="outside right upper")
     axes[-1].set_xlabel("t [s]")
-    fig.suptitle(title)
+    fig.suptitle(literal(title))
     return fig
 
 
@@ -378,7 +399,7 @@ def trajectory_3d_figure(traj, dt: float = 0.01) -> Figure:
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
     ax.set_title(
-        f"{traj.name}: {len(wps)} waypoints, {traj.duration:g} s\n"
+        f"{literal(traj.name)}: {len(wps)} waypoints, {traj.duration:g} s\n"
         "(in colour: via-point blends; waypoints at one place share a label)"
     )
     return fig
@@ -403,7 +424,7 @@ def trajectory_time_figure(traj, dt: float = 0.01) -> Figure:
     for col, title in enumerate(("position", "velocity", "acceleration")):
         axes[0, col].set_title(title)
         axes[-1, col].set_xlabel("t [s]")
-    fig.suptitle(f"{traj.name}: operational-space trajectory (grey: knot times)")
+    fig.suptitle(f"{literal(traj.name)}: operational-space trajectory (grey: knot times)")
     return fig
 
 
@@ -437,7 +458,7 @@ def _error_figure(curves: dict, title: str, labels: dict, colours: dict) -> Figu
             lw = _width_over(y, drawn[ax])
             drawn[ax].append((y, lw))
             ax.semilogy(t, np.where(y > 0, y, np.nan), color=colours[name], lw=lw,
-                        label=labels[name])  # fmt: skip
+                        label=literal(labels[name]))  # fmt: skip
     for ax, k, what in ((ax_p, 1, "|position error| [m]"), (ax_o, 2, "|phi error| [rad]")):
         low = log_lower_limit((c[0], c[k]) for c in curves.values())
         high = max(float(np.nanmax(np.abs(c[k]), initial=0.0)) for c in curves.values())
@@ -450,7 +471,7 @@ def _error_figure(curves: dict, title: str, labels: dict, colours: dict) -> Figu
     if len(curves) > 1:
         fig.legend(*ax_p.get_legend_handles_labels(), loc="outside lower center",
                    ncol=min(3, len(curves)))  # fmt: skip
-    fig.suptitle(title)
+    fig.suptitle(literal(title))
     return fig
 
 
@@ -469,7 +490,8 @@ def clik_manipulability_figure(results: dict) -> Figure:
     """Manipulability along the runs: planar w and the (y, z, phi) w the pseudoinverse climbs."""
     from scara.clik import SCHEMES
 
-    colours, labels = run_colours(results, default_order=list(SCHEMES)), legend_labels(results)
+    colours = run_colours(results, default_order=list(SCHEMES))
+    labels = {n: literal(label) for n, label in legend_labels(results).items()}
     fig = Figure(figsize=(10.5, 5.5), layout="constrained")
     ax_w, ax_r = fig.subplots(2, 1, sharex=True)
     for name, res in results.items():
@@ -514,7 +536,8 @@ def _first_and_differences(
     limit, ``|field| / limit``, with the limit as a line at 1 (the seed study's torques stay
     far below their limits: drawn in the first column, the limit would flatten them).
     ``rows``: (symbol, unit) per joint."""
-    names, labels, colours = list(runs), legend_labels(runs), run_colours(runs)
+    names, colours = list(runs), run_colours(runs)
+    labels = {n: literal(label) for n, label in legend_labels(runs).items()}
     first = runs[names[0]]
     v0 = np.asarray(getattr(first, field), dtype=float)
     nv, ndata = v0.shape[1], 1 if len(runs) == 1 else 2
@@ -559,7 +582,7 @@ def _first_and_differences(
                    ncol=min(3, len(names) - 1), title="difference of")  # fmt: skip
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
-    fig.suptitle(title)
+    fig.suptitle(literal(title))
     return fig
 
 
@@ -607,7 +630,7 @@ def parameter_estimate_figure(run, names: list[str], model: Robot | None = None)
     t = np.asarray(run.t, dtype=float) - float(run.t[0])
     for ax, (title, curves) in zip(axes, panels):
         _estimate_panel(ax, t, curves)
-        ax.set_title(title, loc="left", fontsize=9.5)
+        ax.set_title(literal(title), loc="left", fontsize=9.5)
     axes[-1].set_xscale("log")
     if len(t) > 1:
         axes[-1].set_xlim(t[1], t[-1])
@@ -726,7 +749,7 @@ def _estimate_panel(ax, t: np.ndarray, curves: list[tuple]) -> None:
         if mark is not None:
             ax.plot(*mark, "o", ms=7, mfc="white", mec=color, mew=1.6, zorder=6)
         handles.append(parts)
-        labels.append(label)
+        labels.append(literal(label))
     ax.grid(True, which="both", alpha=0.25)
     ax.legend(
         handles,

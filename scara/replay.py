@@ -375,7 +375,11 @@ def as_arrays(run: Mapping[str, np.ndarray] | SimResult) -> Mapping[str, np.ndar
         return run
     keys = ("t", "q", "x", "x_ref", "q_ref")
     out = {k: np.asarray(getattr(run, k)) for k in keys if getattr(run, k, None) is not None}
-    meta = {"name": getattr(run, "name", ""), "controller": getattr(run, "controller", "")}
+    meta = {
+        "name": getattr(run, "name", ""),
+        "controller": getattr(run, "controller", ""),
+        "title": getattr(run, "title", ""),
+    }
     out["meta"] = np.array(json.dumps(meta))
     return out
 
@@ -435,13 +439,23 @@ def run_name(run: Mapping[str, np.ndarray], path: str | Path) -> str:
 
 
 def _controller_title(run: Mapping[str, np.ndarray]) -> str | None:
-    """The title of the run's controller (``Robust control``), or None if it names none."""
-    from scara.control import controller_class
+    """The controller in words (``Robust control``) as the run file records it (``meta``'s
+    ``title``), or None if it records none.
 
-    try:
-        return controller_class(_meta(run)["controller"]).title
-    except (KeyError, TypeError, ScaraError):
-        return None
+    A run file is data: the controller it names is never looked up, so nothing it holds is
+    imported. Files written before the title was recorded fall back to the registry's own
+    classes by their exact key (a dictionary look-up, which imports nothing).
+    """
+    meta = _meta(run)
+    title = meta.get("title")
+    if isinstance(title, str) and title.strip():
+        return title
+    from scara.control import CONTROLLERS
+
+    controller = meta.get("controller")
+    if isinstance(controller, str) and controller in CONTROLLERS:
+        return CONTROLLERS[controller].title
+    return None
 
 
 def _static_visualizer():

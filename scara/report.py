@@ -13,9 +13,10 @@ import html
 import math
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote
 
 from scara.campaign.figures import SUPERSCRIPT
-from scara.campaign.report import number
+from scara.campaign.report import html_page, md_code, md_text, number
 from scara.io import write_text
 
 #: [m, rad] Lengths and angles below this are round-off: they read "below 10⁻¹² m".
@@ -71,10 +72,10 @@ class _Figures:
 
     def __call__(self, name: str, caption: str) -> str:
         self.count += 1
-        n, text = self.count, html.escape(caption.strip(), quote=False)
+        n, text = self.count, html.escape(" ".join(caption.split()), quote=False)
         text += "" if text.endswith((".", "?", "!")) else "."
         return (
-            f'\n<figure id="figure-{n}">\n<img src="figures/{html.escape(name)}" '
+            f'\n<figure id="figure-{n}">\n<img src="figures/{html.escape(quote(name))}" '
             f'alt="Figure {n}">\n<figcaption><b>Figure {n}.</b> {text}</figcaption>\n'
             "</figure>\n"
         )
@@ -82,17 +83,24 @@ class _Figures:
 
 def _contents(lines: list[str]) -> list[str]:
     """The linked contents: every ``##`` section, its ``###`` subsections nested, with the
-    anchors Python-Markdown's ``toc`` extension gives the headings (in :func:`write_report`)."""
-    from markdown.extensions.toc import slugify, unique
+    anchors Python-Markdown's ``toc`` extension gives the headings (in :func:`write_report`):
+    the headings alone, rendered by it in document order, get the same ones."""
+    import markdown
 
-    used: set[str] = set()
-    out = ['<nav class="toc" markdown="1">', "", "**Contents**", ""]
+    heads = []
     for line in lines:
         level = len(line) - len(line.lstrip("#"))
-        if not (1 <= level <= 3 and line[level:].startswith(" ")):
-            continue
-        text = line[level:].strip()
-        anchor = unique(slugify(text, "-"), used)  # the toc extension's, in document order
+        if 1 <= level <= 3 and line[level:].startswith(" "):
+            heads.append((level, line[level:].strip()))
+    toc = markdown.Markdown(extensions=["toc"])
+    toc.convert("\n\n".join("#" * level + " " + text for level, text in heads))
+    anchors, todo = [], list(toc.toc_tokens)
+    while todo:
+        token = todo.pop(0)
+        anchors.append(token["id"])
+        todo[:0] = token["children"]
+    out = ['<nav class="toc" markdown="1">', "", "**Contents**", ""]
+    for (level, text), anchor in zip(heads, anchors):
         if level > 1:
             out.append("    " * (level - 2) + f"- [{text}](#{anchor})")
     return out + ["", "</nav>", ""]
@@ -102,14 +110,14 @@ def _provenance(p: dict[str, Any]) -> list[str]:
     """The section "Provenance": files with their SHA-256, versions, commit, date."""
     git = p.get("git")
     if git is None:
-        commit = f"not recorded: {p.get('git_null_reason', 'unknown')}"
+        commit = f"not recorded: {md_text(p.get('git_null_reason', 'unknown'))}"
     else:
-        commit = f"`{git['commit']}`" + (" with uncommitted changes" if git["dirty"] else "")
+        commit = md_code(git["commit"]) + (" with uncommitted changes" if git["dirty"] else "")
     files = [("URDF", "urdf"), ("study file", "study_file"), ("trajectory file", "trajectory_file")]
-    rows = [["scara", p["scara"], ""]]
-    rows += [[label, f"`{p[key]['path']}`", f"`{p[key]['sha256']}`"] for label, key in files]
+    rows = [["scara", md_text(p["scara"]), ""]]
+    rows += [[label, md_code(p[key]["path"]), md_code(p[key]["sha256"])] for label, key in files]
     rows += [
-        [name, p[key], ""]
+        [name, md_text(p[key]), ""]
         for name, key in (
             ("Python", "python"),
             ("Pinocchio", "pinocchio"),
@@ -118,7 +126,7 @@ def _provenance(p: dict[str, Any]) -> list[str]:
             ("Numba", "numba"),
         )
     ]
-    rows += [["git commit", commit, ""], ["date (UTC)", p["date_utc"], ""]]
+    rows += [["git commit", commit, ""], ["date (UTC)", md_text(p["date_utc"]), ""]]
     return ["## Provenance", "", _table(["what", "path or version", "SHA-256"], rows), ""]
 
 
@@ -152,7 +160,8 @@ def _joint_range_warnings(ck: dict[str, Any], cfg, units: list[str]) -> list[str
         share = f" of {total}" if total else ""
         users = f" {n} controller run(s) of this study track it." if n else ""
         out += [
-            f"> **Warning: the {name} scheme leaves the joint range.** Joint {j + 1} is outside "
+            f"> **Warning: the {md_text(name)} scheme leaves the joint range.** Joint {j + 1} "
+            "is outside "
             f"its URDF limits on {counts[j]}{share} samples, by up to "
             f"{quantity(m['joint_limit_excursion'][j], units[j])}: the arm cannot follow this "
             f"joint reference, whatever its tracking error or manipulability says.{users}",
@@ -209,11 +218,20 @@ def build_markdown(
         f"{s['study']['payload_kg']:g} kg payload that the controllers' model does not know.",
         "",
         "## 2. Kinematics",
-        "DH table, derived from the loaded model:",
-        "",
-        _table(
-            ["link", "a [m]", "alpha [rad]", "d [m]", "theta [rad]"],
-            [[r["link"], r["a"], r["alpha"], r["d"], r["theta"]] for r in k["dh_table"]],
+        *(
+            [
+                "DH table, derived from the loaded model:",
+                "",
+                _table(
+                    ["link", "a [m]", "alpha [rad]", "d [m]", "theta [rad]"],
+                    [
+                        [md_text(r[c]) for c in ("link", "a", "alpha", "d", "theta")]
+                        for r in k["dh_table"]
+                    ],
+                ),
+            ]
+            if k.get("dh_table")
+            else [f"No DH table: {md_text(k.get('dh_table_unavailable', 'not derived'))}."]
         ),
         "",
         "Singularities at th2 = 0 and pi, where det J_A = a1 a2 sin th2 vanishes.",
@@ -306,8 +324,8 @@ def build_markdown(
             ],
             [
                 [
-                    n,
-                    ", ".join(f"{a} = {b:g}" for a, b in m["gains"].items()),
+                    md_text(n),
+                    ", ".join(f"{md_text(a)} = {b:g}" for a, b in m["gains"].items()),
                     quantity(m["max_position_error_m"]),
                     quantity(m["rms_position_error_m"]),
                     quantity(m["max_orientation_error_rad"]),
@@ -357,7 +375,7 @@ def build_markdown(
     ]
     out += _control_sections(s, cfg, captions or {}, fig)
     out += deviations.section(model, load_path(cfg.path_file), s)
-    title = [f"# Analysis and control of a SCARA robot: {s['study']['name']} study", ""]
+    title = [f"# Analysis and control of a SCARA robot: {md_text(s['study']['name'])} study", ""]
     return "\n".join(title + _contents(title + out) + out) + "\n"
 
 
@@ -376,7 +394,7 @@ def _control_tables(ct: dict[str, dict], pos: list[str], eff: list[str]) -> list
         ["run", "max pos. error [m]", "RMS pos. error [m]", "max phi error [rad]"]
         + [f"max error, joint {i} [{u}]" for i, u in zip(j, pos)],
         [
-            [n, quantity(m["max_position_error_m"]), quantity(m["rms_position_error_m"]),
+            [md_text(n), quantity(m["max_position_error_m"]), quantity(m["rms_position_error_m"]),
              quantity(m["max_orientation_error_rad"]),
              *(quantity(e) for e in m.get("max_joint_error", []))]
             for n, m in ct.items()
@@ -387,7 +405,7 @@ def _control_tables(ct: dict[str, dict], pos: list[str], eff: list[str]) -> list
         ["run"]
         + [f"peak torque, joint {i} [{u}]" for i, u in zip(j, eff)]
         + [f"chatter index, joint {i} [{u}]" for i, u in zip(j, eff)],
-        [[n, *peak(m), *(quantity(c) for c in m["chatter_index"])] for n, m in ct.items()],
+        [[md_text(n), *peak(m), *(quantity(c) for c in m["chatter_index"])] for n, m in ct.items()],
         numeric_from=1,
     )
     limit = (
@@ -423,9 +441,9 @@ def _key_results(s: dict[str, Any], cfg) -> list[str]:
         f"**Trajectory**: {tr['waypoints']} waypoints, {tr['segments']} segments, "
         f"{tr['duration_s']:g} s; peak speed {q(tr['max_speed_m_s'], 'm/s')}, abs(sin th2) >= "
         f"{q(tr['min_abs_sin_th2'])} along the path.",
-        f"**CLIK**: largest position error from {q(lo, 'm')} ({by_err[0]}) to {q(hi, 'm')} "
-        f"({by_err[-1]}, {q(hi / lo) if lo > 0 else 'n/a'} times as much); "
-        + (f"outside the joint range: {', '.join(out_of_range)}." if out_of_range
+        f"**CLIK**: largest position error from {q(lo, 'm')} ({md_text(by_err[0])}) to "
+        f"{q(hi, 'm')} ({md_text(by_err[-1])}, {q(hi / lo) if lo > 0 else 'n/a'} times as much); "
+        + (f"outside the joint range: {', '.join(map(md_text, out_of_range))}." if out_of_range
            else "every scheme stays within the joint range."),
         f"**Dynamic model**: {dyn['n_base_parameters']} of the {dyn['n_parameters']} "
         f"parameters are identifiable; gravity on the quill "
@@ -436,7 +454,7 @@ def _key_results(s: dict[str, Any], cfg) -> list[str]:
     specs = {r.name: r for r in cfg.runs}
     from scara.study_config import run_labels
 
-    word = dict(run_labels(tuple(cfg.runs)))  # runs in words: "Robust control, ε = 0.005"
+    word = {n: md_text(w) for n, w in run_labels(tuple(cfg.runs))}  # "Robust control, ε = 0.005"
     for names in groups(cfg).values():
         title, runs = specs[names[0]].controller_class().title, {n: ct[n] for n in names}
         best = min(runs, key=lambda n: runs[n]["max_position_error_m"])
@@ -447,14 +465,15 @@ def _key_results(s: dict[str, Any], cfg) -> list[str]:
                     f"{q(m['rms_position_error_m'], 'm')})")  # fmt: skip
         else:
             text = (f"largest position error from {q(m['max_position_error_m'], 'm')} "
-                    f"({word.get(best, best)}) to {q(runs[worst]['max_position_error_m'], 'm')} "
-                    f"({word.get(worst, worst)})")  # fmt: skip
-        lines.append(f"**{title}**: {text}.")
+                    f"({word.get(best, md_text(best))}) to "
+                    f"{q(runs[worst]['max_position_error_m'], 'm')} "
+                    f"({word.get(worst, md_text(worst))})")  # fmt: skip
+        lines.append(f"**{md_text(title)}**: {text}.")
     table = s.get("comparison", {}).get("runs") or comparison.rows(ct)
     top = s.get("comparison", {}).get("best") or comparison.best(table)
     best_of = [
         f"{header} {q(table[top[key][0]][key], unit)} "
-        f"({', '.join(word.get(n, n) for n in top[key])})"
+        f"({', '.join(word.get(n, md_text(n)) for n in top[key])})"
         for key, header, unit, _, _ in comparison.COLUMNS[:3]
         if top.get(key)
     ]
@@ -467,10 +486,10 @@ def _sweep_table(cls, controller: str, name: str, key: str, gains: dict, sweep: 
     units = getattr(cls, "gain_units", None) or GAIN_UNITS.get(controller, {})
     unit = lambda g: f" {units[g]}" if units.get(g, "-") != "-" else ""  # noqa: E731
     fixed = [g for g in gains if g != key and isinstance(gains[g], float)]
-    head = f"{key} [{units[key]}]" if key in units else key
-    text = ", ".join(f"{g} = {gains[g]:g}{unit(g)}" for g in fixed)
+    head = md_text(f"{key} [{units[key]}]" if key in units else key)
+    text = ", ".join(f"{md_text(g)} = {gains[g]:g}{md_text(unit(g))}" for g in fixed)
     return [
-        f"Run {name} again for each {key}" + (f", with {text}:" if text else ":"),
+        f"Run {md_text(name)} again for each {md_text(key)}" + (f", with {text}:" if text else ":"),
         "",
         _table(
             [head, "max pos. error [m]", "RMS pos. error [m]"],
@@ -501,11 +520,11 @@ def _control_sections(
     out: list[str] = []
     for i, (controller, names) in enumerate(groups(cfg).items()):
         cls = specs[names[0]].controller_class()
-        out += [f"### 6.{i + 2} {cls.title}", ""]
+        out += [f"### 6.{i + 2} {md_text(cls.title)}", ""]
         out += cls.report({n: ct[n] for n in names}, s)
         for n in names:
             spec = specs[n]
-            sweep = s.get(f"{spec.controller}_{spec.sweep[0]}_sweep") if spec.sweep else None
+            sweep = s.get(spec.sweep_id) if spec.sweep else None
             if sweep:
                 out += _sweep_table(cls, controller, n, spec.sweep[0], spec.gains, sweep)
         out += [fig(file, caption) for file, caption in captions.get(controller, [])]
@@ -523,7 +542,7 @@ def _control_sections(
         "## Replays",
         "",
         "Standalone Meshcat replays (open in a browser): "
-        + ", ".join(f"[{n}](replay/{n}.html)" for n in ct),
+        + ", ".join(f"[{md_text(n)}]({quote(f'replay/{n}.html')})" for n in ct),
         "",
     ]
     return out
@@ -546,7 +565,7 @@ def _comparison_table(ct: dict[str, dict]) -> str:
 
     return _table(
         ["run", *(f"{h} [{u}]" for _, h, u, _, _ in keys)],
-        [[n, *(cell(r[key], key) for key, *_ in keys)] for n, r in table.items()],
+        [[md_text(n), *(cell(r[key], key) for key, *_ in keys)] for n, r in table.items()],
         numeric_from=1,
     )
 
@@ -565,14 +584,5 @@ def write_report(
     write_text(out / "report.md", md)
     body = markdown.markdown(md, extensions=["tables", "toc", "md_in_html"])
     body = body.replace(" × ", "\u00a0×\u00a0")  # 2.09 × 10⁵ never breaks across lines
-    title = html.escape(f"SCARA study: {summary['study']['name']}")
-    write_text(
-        out / "report.html",
-        "<!doctype html><html><head><meta charset='utf-8'><title>"
-        + title
-        + "</title><style>"
-        + _CSS
-        + "</style></head><body>"
-        + body
-        + "</body></html>",
-    )
+    title = f"SCARA study: {summary['study']['name']}"
+    write_text(out / "report.html", html_page(title, body, _CSS))

@@ -47,6 +47,7 @@ from scara.errors import (
     SimulationError,
     SingularityError,
 )
+from scara.io import json_safe
 from scara.plant import PlantOptions
 from scara.robot import Robot
 from scara.runfile import load_npz, save_npz
@@ -119,6 +120,7 @@ class SimResult:
     q_meas: np.ndarray | None = None
     dq_meas: np.ndarray | None = None
     sensors: dict = field(default_factory=dict)
+    title: str = ""  # the controller in words, recorded as text (a replay imports nothing)
 
     def error(self) -> np.ndarray:
         """(N, 4) pose error x_ref - x (orientation wrapped)."""
@@ -166,6 +168,8 @@ class SimResult:
             if getattr(self, key) is not None:
                 arrays[key] = getattr(self, key)
         meta = {"name": self.name, "controller": self.controller, "gains": self.gains}
+        if self.title:
+            meta["title"] = self.title
         if self.plant_options:
             meta["plant_options"] = self.plant_options
         if self.plant:
@@ -190,7 +194,7 @@ class SimResult:
 
         a = load_npz(path, RUN_KEYS + ("tau", "meta"))
         meta = json.loads(str(a["meta"]))  # a JSON object: checked by load_npz
-        for key, kind in (("name", str), ("controller", str), ("gains", dict),
+        for key, kind in (("name", str), ("controller", str), ("title", str), ("gains", dict),
                           ("plant_options", dict), ("plant", dict),
                           ("sensors", dict)):  # fmt: skip
             if key in meta and not isinstance(meta[key], kind):
@@ -218,6 +222,7 @@ class SimResult:
             q_meas=a.get("q_meas"),
             dq_meas=a.get("dq_meas"),
             sensors=meta.get("sensors", {}),
+            title=meta.get("title", ""),
         )
 
 
@@ -409,6 +414,7 @@ def simulate(
 
     X = poses_from_placements(plant, Q, H)
     x_ref, q_ref = controller.reference_arrays()
+    logs, gains = _checked_outputs(controller, n, label)
     return SimResult(
         t=t,
         q=Q,
@@ -427,11 +433,58 @@ def simulate(
         q_meas=QM if sensing else None,
         dq_meas=DQM if sensing else None,
         sensors=sens.describe() if sensing else {},
-        logs=controller.logs(),
+        logs=logs,
         name=name or controller.name,
         controller=controller.name,
-        gains=controller.gains(),
+        gains=gains,
+        title=str(getattr(controller, "title", "") or ""),
     )
+
+
+def _checked_outputs(controller: Controller, n: int, label: str) -> tuple[dict, dict]:
+    """The controller's :meth:`~Controller.logs` and :meth:`~Controller.gains` at the end of
+    a run, checked: logs a mapping of names to float arrays of ``n`` rows (one per logged
+    step, as the run file needs), gains JSON data (a report writes them).
+
+    Raises:
+        ControllerError: one line naming the run, the controller's class and what is wrong.
+    """
+
+    cls = type(controller)
+    who = f"run {label!r}: controller {cls.__module__}:{cls.__qualname__}"
+    gains = controller.gains()
+    if not isinstance(gains, dict):
+        raise ControllerError(f"{who}: gains() returned a {type(gains).__name__}, not a dict")
+    try:
+        json_safe(gains, path="gains()")
+    except ScaraError as exc:
+        raise ControllerError(f"{who}: {exc}") from None
+    logs = controller.logs()
+    if not isinstance(logs, dict):
+        raise ControllerError(f"{who}: logs() returned a {type(logs).__name__}, not a dict")
+    out = {}
+    for key, value in logs.items():
+        if not (isinstance(key, str) and key.isidentifier()):
+            raise ControllerError(f"{who}: logs() key {key!r} is not a name (letters, digits, _)")
+        try:
+            a = np.asarray(value)
+        except (TypeError, ValueError):  # a ragged list
+            a = np.asarray(None)
+        if a.dtype.kind not in "biuf":
+            raise ControllerError(
+                f"{who}: logs()[{key!r}] is {type(value).__name__} {a.dtype}, not numbers"
+            )
+        if a.ndim == 0 or a.shape[0] != n:
+            raise ControllerError(
+                f"{who}: logs()[{key!r}] has shape {a.shape}; its first axis must be the run's "
+                f"{n} logged steps"
+            )
+        if a.size and not np.any(np.isfinite(a)):
+            raise ControllerError(f"{who}: logs()[{key!r}] holds no finite number")
+        if np.any(np.isinf(a)):
+            raise ControllerError(f"{who}: logs()[{key!r}] holds an infinite value")
+        out[key] = a
+    return out, gains
 
 
 def _checked_arguments(

@@ -19,7 +19,8 @@ import numpy as np
 
 from scara import _kernels, dynamics, outdir, plots, provenance, study_runs
 from scara import kinematics as kin
-from scara.io import write_json
+from scara.errors import ControllerError, NotScaraError, ScaraError
+from scara.io import json_safe, write_json
 from scara.robot import load_robot
 from scara.simulation import SimResult
 from scara.study_config import StudyConfig, load_study
@@ -189,7 +190,7 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
             for name, sweep in sweeps.items():
                 spec = next(s for s in cfg.runs if s.name == name)
                 cls, (key, values) = spec.controller_class(), spec.sweep
-                summary[f"{spec.controller}_{key}_sweep"] = {
+                summary[spec.sweep_id] = {
                     label: {**_scalar_gains(spec.gains), key: float(v), **control_metrics(r, cls)}
                     for (label, r), v in zip(sweep.items(), values)
                 }
@@ -227,8 +228,23 @@ def control_metrics(run: SimResult, cls: type | None = None) -> dict[str, Any]:
     m["max_position_error_by_third_m"] = [float(x.max()) for x in thirds]
     cls = cls or CONTROLLERS.get(run.controller)
     if cls is not None:
-        m.update(cls.metrics(run))
+        m.update(_checked_metrics(cls, run))
     return m
+
+
+def _checked_metrics(cls: type, run: SimResult) -> dict[str, Any]:
+    """``cls.metrics(run)``, a dict of JSON data, or a one-line error naming the run, the
+    class and the key (a plug-in's metrics go into summary.json)."""
+
+    who = f"run {run.name!r}: controller {cls.__module__}:{cls.__qualname__}"
+    extra = cls.metrics(run)
+    if not isinstance(extra, dict):
+        raise ControllerError(f"{who}: metrics() returned a {type(extra).__name__}, not a dict")
+    try:
+        json_safe(extra, path="metrics()")
+    except ScaraError as exc:
+        raise ControllerError(f"{who}: {exc}") from None
+    return extra
 
 
 def _scalar_gains(gains: dict[str, Any]) -> dict[str, float]:
@@ -260,8 +276,15 @@ def _kinematics(model, cfg: StudyConfig) -> dict[str, Any]:
             }
         )
     geo = kin.geometry(model)
+    try:
+        dh, why = dh_table(model), None
+    except NotScaraError:
+        raise
+    except ScaraError as exc:  # an arm the seed's table cannot describe: said, not drawn
+        dh, why = None, str(exc)
     return {
-        "dh_table": dh_table(model),
+        "dh_table": dh,
+        **({"dh_table_unavailable": why} if why else {}),
         "a1": geo.a1,
         "a2": geo.a2,
         "d0": geo.d0,
@@ -303,7 +326,11 @@ def _sweep(spec, results: dict, runs: dict[str, SimResult]) -> dict[str, SimResu
     """A run's sweep, ``"<gain> = <value>"`` -> result in the order of its values (the run
     itself where the value is its own gain)."""
     key, values = spec.sweep
-    return {f"{key} = {v:g}": results.get(f"{key} = {v:g}", runs[spec.name]) for v in values}
+    own = spec.sweep_runs()
+    return {
+        label: results[own[label].name] if label in own else runs[spec.name]
+        for label in (f"{key} = {v:g}" for v in values)
+    }
 
 
 def _control_figures(
@@ -326,7 +353,7 @@ def _control_figures(
             key, sweep = specs[n].sweep[0], sweeps[n]
             label = plots.legend_labels({m: runs[m] for m in names})[n]
             caption = f"{cls.title}: effect of {key} ({label}, the other gains fixed)"
-            file = f"{prefix}_{key}_sweep.png"
+            file = f"{specs[n].sweep_id}.png"
             plots.save(plots.control_error_figure(sweep, caption), fig_dir / file)
             figs.append((file, caption))
         out[controller] = figs

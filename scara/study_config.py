@@ -164,18 +164,26 @@ class RunSpec:
 
     def sweep_runs(self) -> dict[str, RunSpec]:
         """The sweep's runs, ``"<gain> = <value>"`` -> RunSpec (empty without a sweep); a
-        value equal to the run's own gain is the run itself and not repeated here."""
+        value equal to the run's own gain is the run itself and not repeated here. Each is
+        named after the run it sweeps (``"robust_eps_0.005: p = 1"``), so two runs' sweeps of
+        one gain never share a run."""
         if self.sweep is None:
             return {}
         key, values = self.sweep
         own = self.gains.get(key)
         return {
             f"{key} = {v:g}": replace(
-                self, name=f"{key} = {v:g}", gains={**self.gains, key: v}, sweep=None
-            )  # fmt: skip
+                self, name=f"{self.name}: {key} = {v:g}", gains={**self.gains, key: v}, sweep=None
+            )
             for v in values
             if not (isinstance(own, float | int) and float(own) == float(v))
         }
+
+    @property
+    def sweep_id(self) -> str | None:
+        """``"<run>_<gain>_sweep"``: the sweep's entry in summary.json and its figure's file
+        name (``<sweep_id>.png``); None without a sweep."""
+        return None if self.sweep is None else f"{self.name}_{self.sweep[0]}_sweep"
 
 
 @dataclass(frozen=True)
@@ -199,7 +207,7 @@ class StudyConfig:
         out = {r.name: r.controller for r in self.runs}
         if sweep:
             for r in self.runs:
-                out.update({n: v.controller for n, v in r.sweep_runs().items()})
+                out.update({v.name: v.controller for v in r.sweep_runs().values()})
         return out
 
     def all_runs(self, sweep: bool = True) -> list[RunSpec]:
@@ -699,7 +707,9 @@ def check_gains(cfg: StudyConfig, model: Any) -> None:
             except ScaraError as exc:
                 raise ScenarioError(f"{where}.plant: {one_line(str(exc), 400)}") from None
             try:
-                spec.sensor_options().arrays(model, cfg.n_samples, cfg.dt * spec.substeps)
+                period = cfg.dt * spec.substeps  # [s] the control period: the sensors' step
+                samples = int(round(cfg.duration / period)) + 1  # as simulate() counts them
+                spec.sensor_options().arrays(model, samples, period)
             except ScaraError as exc:
                 raise ScenarioError(f"{where}.sensors: {one_line(str(exc), 400)}") from None
             try:
@@ -819,6 +829,17 @@ GAIN_SYMBOLS = {"eps": "ε", "rho": "ρ", "lam": "λ", "gamma": "γ", "kp": "k_p
             "ki": "k_i"}  # fmt: skip
 
 
+def _gain_text(value: object) -> str:
+    """A gain in a label: a number as ``0.005``, one value per joint as ``[50, 50, 10, 5]``."""
+    if isinstance(value, bool):
+        return str(value)
+    if isinstance(value, int | float):
+        return f"{value:g}"
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_gain_text(v) for v in value) + "]"
+    return str(value)
+
+
 def run_labels(runs: tuple[RunSpec, ...]) -> list[tuple[str, str]]:
     """(name, label) per run: the controller's title, and where several runs share a
     controller, the gains in which they differ (``Robust control, ε = 0.005``)."""
@@ -830,7 +851,9 @@ def run_labels(runs: tuple[RunSpec, ...]) -> list[tuple[str, str]]:
             keys = sorted({k for r in peers for k in r.gains})
             differ = [k for k in keys if len({repr(r.gains.get(k)) for r in peers}) > 1]
             parts = [
-                f"{GAIN_SYMBOLS.get(k, k)} = {run.gains[k]:g}" for k in differ if k in run.gains
+                f"{GAIN_SYMBOLS.get(k, k)} = {_gain_text(run.gains[k])}"
+                for k in differ
+                if k in run.gains
             ]
             label += ", " + ", ".join(parts) if parts else f" ({run.name})"
         out.append((run.name, label))

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from scara import clik
-from scara.errors import ScaraError
+from scara.errors import ControllerError, ScaraError
 from scara.study_config import RunSpec
 from scara.trajectory import load as load_trajectory
 
@@ -79,7 +79,9 @@ class ControlTask:
         run = self.run
         cls = run.controller_class()
         plant = self.plant() if plant is None else plant
-        ctrl = cls(_robot(self.urdf, 0.0), **run.gains)
+        # each run builds its controller on a copy of the model: a controller that changes
+        # its model (a plug-in's payload, a mass) cannot reach the next run of the process
+        ctrl = cls(_robot(self.urdf, 0.0).copy(), **run.gains)
         if cls.reference_kind == "joint":
             if self.reference_file is None:
                 raise ScaraError(f"run {run.name!r}: a joint-space controller needs a reference")
@@ -180,8 +182,16 @@ def run_all(
 
         bar = tqdm(total=len(tasks), desc=desc, unit="run", leave=False, mininterval=0.5)
     try:
+        isolated = {n: t for n, t in tasks.items() if is_plugin(t)}
+        tasks = {n: t for n, t in tasks.items() if n not in isolated}
+        results = {}
+        for name, task in isolated.items():
+            if bar is not None:
+                bar.set_postfix_str(name)
+            results[name] = run_isolated(name, task)
+            if bar is not None:
+                bar.update(1)
         if jobs <= 1 or len(tasks) <= 1:
-            results = {}
             for name, task in tasks.items():
                 if bar is not None:
                     bar.set_postfix_str(name)
@@ -194,7 +204,7 @@ def run_all(
                 if bar is not None:
                     bar.update(1)
             return results
-        return _run_pool(tasks, jobs, bar)
+        return {**results, **_run_pool(tasks, jobs, bar)}
     finally:
         if bar is not None:
             bar.close()
@@ -222,8 +232,8 @@ def _run_pool(tasks: dict[str, Callable[[], Any]], jobs: int, bar: Any = None) -
                 done[name] = future.result()
             except BrokenProcessPool:
                 raise ScaraError(
-                    f"run {name!r}: a worker process died (killed by the system, for example "
-                    "for lack of memory, or crashed); try again with --jobs 1"
+                    f"run {name!r}: a worker process ended without a result (killed by the "
+                    "system, for example for lack of memory, or crashed)"
                 ) from None
             except Exception as exc:
                 raise _named(name, exc) from exc
@@ -234,6 +244,80 @@ def _run_pool(tasks: dict[str, Callable[[], Any]], jobs: int, bar: Any = None) -
         return {name: done[name] for name in tasks}
     finally:
         _stop(pool, ok)
+
+
+def is_plugin(task: object) -> bool:
+    """Whether ``task`` runs a controller from outside the package (``"module:Class"``)."""
+    return isinstance(task, ControlTask) and ":" in task.run.controller
+
+
+def run_isolated(name: str, task: Callable[[], Any]) -> Any:
+    """Run ``task`` in a process of its own, in a process group of its own, and return its
+    result: what a plug-in controller does to its process cannot reach the study.
+
+    A process that ends without a result (``os._exit``, a signal, a crash) is a one-line
+    :class:`~scara.errors.ControllerError` naming the run; the group (the run's process and
+    any process a plug-in started) is killed when the run ends, whatever its outcome.
+    """
+    methods = multiprocessing.get_all_start_methods()
+    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    receive, send = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_isolated_main, args=(task, send, os.getpid()), daemon=True)
+    proc.start()
+    send.close()
+    try:
+        try:
+            status, value = receive.recv()
+        except EOFError:
+            proc.join(5.0)
+            raise ControllerError(
+                f"run {name!r}: the run's process ended without a result ({_ended(proc)}); "
+                "a controller must return from torque(), not end its process"
+            ) from None
+    finally:
+        receive.close()
+        _end_group(proc)
+    if status == "error":
+        raise _named(name, value) from None
+    return value
+
+
+def _isolated_main(task: Callable[[], Any], send: Any, parent: int) -> None:
+    """The body of :func:`run_isolated`'s process: a group of its own, SIGINT left to the
+    parent, dead with it; the task's result or its exception sent back."""
+    os.setpgid(0, 0)
+    _worker_init(parent)
+    try:
+        message: tuple[str, Any] = ("ok", _call(task))
+    except Exception as exc:
+        message = ("error", exc)
+    try:
+        send.send(message)
+    except Exception as exc:  # a result that does not pickle
+        send.send(("error", ScaraError(f"{type(exc).__name__}: {exc}")))
+    send.close()
+
+
+def _ended(proc: Any) -> str:
+    """How a process ended, in words: its exit status or its signal."""
+    code = proc.exitcode
+    if code is None:
+        return "it closed its result pipe and went on"
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit status {code}"
+
+
+def _end_group(proc: Any) -> None:
+    """Kill ``proc``'s process group (it leads it) and reap ``proc``."""
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+    proc.join(5.0)
 
 
 class _Carried(Exception):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -219,3 +220,124 @@ def test_an_unreachable_scheduler_is_a_clear_error(tmp_path, monkeypatch) -> Non
         run_campaign(cfg, tmp_path / "out", scheduler=address)
     assert not (tmp_path / "out").exists()
     assert not list((tmp_path / ".scara-partial.out" / "batches").iterdir())
+
+
+# --- the fingerprint a resume checks: everything the rows depend on ---------------------------
+
+
+def _interrupted(cfg, out, rows: bool = True):
+    """``out``'s partial folder as a killed campaign of ``cfg`` leaves it: its campaign.json
+    and, with ``rows``, every row (computed here, in this process: no cluster)."""
+    from scara.campaign.runner import _write_references
+    from scara.campaign.store import Partial, campaign_key, campaign_parts
+
+    parts = campaign_parts(cfg)
+    partial, resumed = Partial.open(out, out.resolve(), campaign_key(cfg, parts), False,
+                                    parts=parts)  # fmt: skip
+    assert not resumed
+    if rows:
+        _write_references(cfg, partial.folder / "clik")
+        for t in tasks(cfg, partial.folder / "clik"):
+            partial.add(t())
+        partial.flush()
+    return partial.folder
+
+
+@pytest.fixture()
+def no_cluster(monkeypatch):
+    """Any Dask cluster the campaign would start fails the test instead."""
+    from scara.campaign import runner
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a Dask cluster was started")
+
+    monkeypatch.setattr(runner, "_Cluster", refuse)
+
+
+def _resume_cli(config, out, capfd) -> str:
+    """``scara campaign CONFIG --out OUT`` in this process: exit status 2 and the one line."""
+    from scara.cli import main
+
+    rc = main(["campaign", str(config), "--out", str(out), "--samples", "1", "--quiet"])
+    err = capfd.readouterr().err
+    assert rc == 2, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    return err
+
+
+def test_an_unchanged_campaign_resumes_from_its_rows(tmp_path, no_cluster) -> None:
+    """Every row in the partial folder and nothing changed: the resume computes nothing (no
+    cluster starts), its table is those rows, and campaign.json recorded a hash per part."""
+    import json
+
+    cfg = load_campaign(_files(tmp_path), samples=1)
+    folder = _interrupted(cfg, tmp_path / "out")
+    meta = json.loads((folder / "campaign.json").read_text())
+    assert {"version", "campaign", "study", "control", "plant", "sensors", "runs", "urdf",
+            "path", "clik.second_order", "run.ct", "run.pd"} == set(meta["parts"])  # fmt: skip
+    kept = read_table(next((folder / "batches").iterdir()))
+    rows = run_campaign(load_campaign(_files(tmp_path), samples=1), tmp_path / "out",
+                        report=False)  # fmt: skip
+    assert rows == kept and read_table(tmp_path / "out" / "runs.parquet") == kept
+    assert not folder.exists()
+
+
+def test_a_resume_after_the_clik_gains_changed_is_refused_naming_them(
+    tmp_path, capfd, no_cluster
+) -> None:
+    """The study file's [clik.second_order] gains (the reference the runs track) changed
+    after the interruption: one line naming that table and how to go on; nothing computed,
+    the partial folder left as it was."""
+    config = _files(tmp_path)
+    folder = _interrupted(load_campaign(config, samples=1), tmp_path / "out", rows=False)
+    before = (folder / "campaign.json").read_text()
+    _files(tmp_path, study=STUDY + "[clik.second_order]\nKP = 60.0\nKD = 150.0\n")
+    err = _resume_cli(config, tmp_path / "out", capfd)
+    assert "interrupted campaign of another configuration" in err, err
+    assert "the study file's [clik.second_order] gains changed since it started" in err, err
+    assert "--overwrite" in err and "a new --out" in err and "URDF" not in err, err
+    assert (folder / "campaign.json").read_text() == before and not (tmp_path / "out").exists()
+
+
+def test_a_resume_after_the_urdf_changed_is_refused_naming_it(tmp_path, capfd, no_cluster) -> None:
+    """The study's URDF (a copy of the reference SCARA here) edited after the interruption:
+    a link's mass from 25 to 26 kg. The refusal names the URDF."""
+    from scara.robot import DEFAULT_URDF
+
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(DEFAULT_URDF.read_text())
+    config = _files(tmp_path, study='urdf = "arm.urdf"\n' + STUDY)
+    _interrupted(load_campaign(config, samples=1), tmp_path / "out", rows=False)
+    urdf.write_text(urdf.read_text().replace('<mass value="25.0"/>', '<mass value="26.0"/>', 1))
+    err = _resume_cli(config, tmp_path / "out", capfd)
+    assert f"the URDF {urdf} changed since it started" in err, err
+    assert "clik" not in err, err
+
+
+def test_a_report_stage_that_cannot_word_the_gains_does_not_poison_the_resume(
+    tmp_path, monkeypatch, no_cluster
+) -> None:
+    """Two runs of one controller whose gains are lists that differ, 3 samples: the runs'
+    labels are made before any run, and if run_labels cannot word them (it raised
+    TypeError on such lists) the figures and report name the runs instead of crashing after
+    every run was computed, which kept rows that crashed every resume again. The report and
+    figures of a 3-sample campaign are written (a resume with every row: no cluster)."""
+    from scara.campaign import runner
+
+    study = STUDY.replace('controller = "computed_torque"', 'controller = "pd_gravity"\n'
+                          'gains = { kp = [100, 100, 100, 100], kd = [20, 20, 20, 20] }').replace(
+        'name = "pd"\ncontroller = "pd_gravity"', 'name = "pd"\ncontroller = "pd_gravity"\n'
+        'gains = { kp = [200, 200, 200, 200], kd = [20, 20, 20, 20] }')  # fmt: skip
+    cfg = load_campaign(_files(tmp_path, study=study), samples=3)
+    _interrupted(cfg, tmp_path / "out")
+
+    def old_run_labels(runs):
+        raise TypeError("unsupported format string passed to list.__format__")
+
+    monkeypatch.setattr(runner, "run_labels", old_run_labels)
+    rows = run_campaign(cfg, tmp_path / "out", report=True)
+    assert len(rows) == 6
+    report = (tmp_path / "out" / "report.md").read_text()
+    for run in ("ct", "pd"):  # the fallback label, as the report escapes it
+        assert re.search(rf"PD control with gravity compensation \\?\({run}\\?\)", report)
+    assert len(list((tmp_path / "out" / "figures").glob("*.png"))) >= 6

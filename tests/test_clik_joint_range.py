@@ -31,8 +31,6 @@ seed path inside the limits with a margin of 20 deg or more both alone and with 
 
 from __future__ import annotations
 
-import hashlib
-
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -161,32 +159,34 @@ def test_objective_is_zero_mid_range_and_minus_one_eighth_at_the_limits(robot) -
 # The law and its selection
 # ------------------------------------------------------------------------------------------
 
-#: SHA-256 of the bytes of q, dq and x (float64, little-endian) of pseudoinverse runs on the
-#: seed path, made with the scheme as it was before k_range (commit 0a26cac; Numba 0.68.1,
-#: NumPy 2.4.6, Pinocchio 4.1.0, x86-64). Another CPU or compiler may round differently: then
-#: regenerate them with the code of that commit.
-BEFORE_K_RANGE = [
-    ({"duration": 10.0}, "34d3f5cfbd3467a9425e8c6e37cd742ef2d572c87261baed0eea39416d832125"),
-    ({"k0": 0.0, "duration": 5.0},
-     "b059af07101f6ab75907995e0df784288ceb3b2d8cd33c60fd5e1d8ecc4bfaab"),
-    ({"K": [1.0, 2.0, 3.0], "k0": 2.5, "duration": 3.0, "damping": 0.01},
-     "b8a2796cc5dff36148789b5baf40ecf497943a8bf7fcf1d1680a39554fa9a54e"),
-]  # fmt: skip
+#: Gains of pseudoinverse runs on the seed path with k_range left at its default.
+WITHOUT_K_RANGE = [
+    {"duration": 10.0},
+    {"k0": 0.0, "duration": 5.0},
+    {"K": [1.0, 2.0, 3.0], "k0": 2.5, "duration": 3.0, "damping": 0.01},
+]
 
 
-def digest(res: clik.ClikResult) -> str:
-    h = hashlib.sha256()
-    for a in (res.q, res.dq, res.x):
-        h.update(np.ascontiguousarray(a, dtype="<f8").tobytes())
-    return h.hexdigest()
-
-
-@pytest.mark.parametrize("gains, expected", BEFORE_K_RANGE)
-def test_k_range_zero_is_the_scheme_before_it_to_the_bit(robot, seed_path, gains, expected):
-    """The default k_range = 0, given or not, reproduces the runs made before the option."""
-    for extra in ({}, {"k_range": 0.0}):
-        res = clik.solve(robot, seed_path, "pseudoinverse", **gains, **extra)
-        assert digest(res) == expected, extra
+@pytest.mark.parametrize("gains", WITHOUT_K_RANGE)
+def test_k_range_zero_is_the_scheme_without_it(robot, seed_path, rng, gains):
+    """k_range = 0, given or not, is the same run to the bit (both made here, in this run),
+    and each logged step is the null-space law without the joint-range term, written in
+    NumPy: dq = J^+ (xdot_d + K e) + (I - J^+ J) k0 grad w_m (relative tolerance 1e-10;
+    damping only acts within its singular band, which these runs stay out of)."""
+    res = clik.solve(robot, seed_path, "pseudoinverse", **gains)
+    zero = clik.solve(robot, seed_path, "pseudoinverse", **gains, k_range=0.0)
+    for key in ("q", "dq", "x"):
+        np.testing.assert_array_equal(getattr(res, key), getattr(zero, key), err_msg=key)
+    K = np.diag(np.broadcast_to(np.asarray(gains.get("K", 1.0), dtype=float), (3,)))
+    k0 = gains.get("k0", 1.0)
+    ref, e = seed_path.sample(res.t), res.error()
+    for k in rng.integers(0, len(res.t) - 1, size=8):
+        q = res.q[k]
+        Jr = kin.analytic_jacobian(robot, q)[1:]
+        P = np.linalg.pinv(Jr)
+        g = k0 * clik.reduced_manipulability_gradient(robot, q)
+        dq = P @ (ref.xdot[k, 1:] + K @ e[k, 1:]) + (np.eye(4) - P @ Jr) @ g
+        np.testing.assert_allclose(res.dq[k], dq, rtol=0, atol=1e-10 * np.abs(dq).max())
 
 
 def test_default_is_the_manipulability_scheme_on_the_full_path(seed_path, seed_runs) -> None:

@@ -12,6 +12,7 @@ test (:func:`no_cluster`), and the one that used to hang runs in a subprocess wi
 
 from __future__ import annotations
 
+import errno
 import re
 import subprocess
 import sys
@@ -551,3 +552,167 @@ def test_a_scheduler_that_never_answers_is_a_one_line_error_not_a_hang(
         for c in held:
             c.close()
     assert time.perf_counter() - t0 < 30
+
+
+# --- 10. a scheduler without workers, a full disk, a deleted current folder -------------------
+
+
+def _cli_line(argv: list[str], capfd) -> str:
+    """:func:`_cli_one_line` of ``scara campaign <argv> --quiet``, also without Dask's log."""
+    err = _cli_one_line(["campaign", *argv, "--quiet"], capfd)
+    assert "Compute Failed" not in err and "distributed." not in err, err
+    return err
+
+
+@pytest.fixture()
+def in_process_cluster(monkeypatch):
+    """A Dask cluster in this process on 127.0.0.1 (one worker thread: the patches of a test
+    reach it), closed at the end; the runs its worker keeps start and end empty."""
+    from distributed import LocalCluster
+
+    monkeypatch.setattr(runner, "_WORST", {})
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp",
+                      host="127.0.0.1", dashboard_address=None) as cluster:  # fmt: skip
+        yield cluster.scheduler_address
+
+
+def test_a_scheduler_without_workers_is_one_line_naming_it_and_the_timeout(
+    tmp_path, capfd, monkeypatch
+) -> None:
+    """A real scheduler on 127.0.0.1 that no worker ever joins (in this process), and
+    SCARA_START_TIMEOUT=2: exit status 2 and one line naming the address and the 2 s, soon
+    after them, instead of a wait without end."""
+    from distributed import LocalCluster
+
+    monkeypatch.setenv("SCARA_START_TIMEOUT", "2")
+    config = _campaign(tmp_path, CAMPAIGN)
+    with LocalCluster(n_workers=0, processes=False, protocol="tcp", host="127.0.0.1",
+                      dashboard_address=None) as cluster:  # fmt: skip
+        address = cluster.scheduler_address
+        t0 = time.monotonic()
+        err = _cli_line([str(config), "--samples", "1", "--scheduler", address,
+                         "--out", str(tmp_path / "out")], capfd)  # fmt: skip
+        took = time.monotonic() - t0
+    assert f"the Dask scheduler {address} has no workers: none joined within 2 s" in err, err
+    assert "SCARA_START_TIMEOUT" in err and took < 30, (took, err)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("value", ["abc", "0", "-3", "nan", "inf", "1e9"])
+def test_a_start_timeout_that_is_not_seconds_is_refused_before_any_cluster(
+    cfg, tmp_path, monkeypatch, no_cluster, value
+) -> None:
+    monkeypatch.setenv("SCARA_START_TIMEOUT", value)
+    with pytest.raises(InputError, match=r"^SCARA_START_TIMEOUT must be a number of seconds in"):
+        run_campaign(cfg, tmp_path / "out", report=False)
+    assert not (tmp_path / ".scara-partial.out").exists()
+
+
+def _disk_full(*args, **kwargs):
+    """pyarrow's OSError on a full disk: errno 28, no file name."""
+    raise OSError(28, "Error writing bytes to file. Detail: [errno 28] No space left on device")
+
+
+def test_a_full_disk_while_rows_are_written_is_one_line_naming_the_batch_file(
+    tmp_path, capfd, monkeypatch, in_process_cluster
+) -> None:
+    """The first batch of rows cannot be written (pyarrow's write patched to fail as on a
+    full disk): one line naming that file and the cause, and that the rows are kept."""
+    import pyarrow.parquet as pq
+
+    monkeypatch.setattr(pq, "write_table", _disk_full)
+    config = _campaign(tmp_path, CAMPAIGN)
+    err = _cli_line([str(config), "--samples", "1", "--scheduler", in_process_cluster,
+                     "--out", str(tmp_path / "out")], capfd)  # fmt: skip
+    batches = tmp_path / ".scara-partial.out" / "batches"
+    expected = rf"scara: error: cannot write {re.escape(str(batches))}/batch-000001-\d+\.parquet: "
+    assert re.match(
+        expected + "no space left on device; the rows computed so far are kept: free some space",
+        err,
+    )
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_full_disk_where_the_workers_write_their_worst_runs_is_one_line_and_resumes(
+    tmp_path, capfd, monkeypatch, in_process_cluster
+) -> None:
+    """The worker's save of its worst runs fails as on a full disk (SimResult.save patched
+    in the in-process worker): one line naming the file, no Dask log of the failed task;
+    every row is kept, and once there is room again the same campaign resumes from them
+    (no cluster: nothing is left to compute) and completes."""
+    from scara.simulation import SimResult
+
+    full = [True]
+    save = SimResult.save
+
+    def save_or_full(self, path):
+        if full[0]:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return save(self, path)
+
+    monkeypatch.setattr(SimResult, "save", save_or_full)
+    config = _campaign(tmp_path, CAMPAIGN)
+    err = _cli_line([str(config), "--samples", "1", "--scheduler", in_process_cluster,
+                     "--out", str(tmp_path / "out")], capfd)  # fmt: skip
+    worst = tmp_path / ".scara-partial.out" / "worst"
+    expected = rf"scara: error: cannot write {re.escape(str(worst))}/(ct|pd)\.npz: "
+    assert re.match(expected + "no space left on device; the rows computed so far are kept: free "
+                    "some space and run the same command again", err), err  # fmt: skip
+    full[0] = False
+    monkeypatch.setattr(runner, "_Cluster", None)  # a cluster would fail: none is needed
+    rows = run_campaign(load_campaign(config, samples=1), tmp_path / "out", report=False)
+    assert len(rows) == 2 and (tmp_path / "out" / "worst" / "pd.npz").is_file()
+
+
+def test_a_full_disk_at_the_final_table_names_the_output_folder(
+    tmp_path, capfd, monkeypatch, no_cluster
+) -> None:
+    """A campaign whose rows are all done (resumed: no cluster) and whose runs.parquet
+    cannot be written: one line naming --out and the cause; the rows stay for a resume."""
+    import pyarrow.parquet as pq
+
+    from tests.test_campaign_resume import _interrupted
+
+    config = _campaign(tmp_path, CAMPAIGN)
+    folder = _interrupted(load_campaign(config, samples=1), tmp_path / "out")
+    write = pq.write_table
+
+    def full_at_the_table(table, where, *args, **kwargs):
+        if ".runs.parquet." in str(where):
+            _disk_full()
+        return write(table, where, *args, **kwargs)
+
+    monkeypatch.setattr(pq, "write_table", full_at_the_table)
+    err = _cli_line([str(config), "--samples", "1", "--out", str(tmp_path / "out")], capfd)
+    assert f"cannot write the output folder {tmp_path / 'out'}" in err, err
+    assert "no space left on device" in err.lower(), err
+    assert not (tmp_path / "out").exists() and list((folder / "batches").iterdir())
+
+
+def test_the_cause_of_a_failed_write_is_in_words() -> None:
+    from scara.campaign.store import write_cause
+
+    assert write_cause(OSError("Detail: [errno 28] No space left on device")) == (
+        "no space left on device"
+    )  # pyarrow's, without an errno
+    assert write_cause(OSError(errno.EDQUOT, "Disk quota exceeded")) == "disk quota exceeded"
+    assert "no longer exists" in write_cause(FileNotFoundError(errno.ENOENT, "No such file"))
+
+
+def test_a_deleted_current_folder_is_one_line_naming_it_before_any_cluster(
+    tmp_path, capfd, monkeypatch, no_cluster
+) -> None:
+    """The current folder deleted under the campaign: an absolute --out, but the local
+    workers would start in the current folder (multiprocessing's spawn needs it): one line
+    naming the folder; a campaign file given relative to it: one line naming that file."""
+    config = _campaign(tmp_path, CAMPAIGN)
+    gone = tmp_path / "gone"
+    gone.mkdir()
+    monkeypatch.chdir(gone)
+    gone.rmdir()
+    out = str(tmp_path / "out")
+    err = _cli_line([str(config), "--samples", "1", "--out", out], capfd)
+    assert f"cannot start the local Dask cluster: the current folder {gone} no longer " in err
+    err = _cli_line(["camp.toml", "--samples", "1", "--out", out], capfd)
+    assert f"cannot read the campaign file camp.toml: the current folder {gone} no " in err
+    assert not (tmp_path / "out").exists()

@@ -20,7 +20,7 @@ from pathlib import Path
 import psutil
 import pytest
 
-from scara import outdir, study_runs
+from scara import manifest, outdir, study_runs
 from scara.cli import main
 from scara.errors import FrameNotFoundError, GainError, ScaraError
 from tests.conftest import SHORT_PATH
@@ -75,6 +75,7 @@ def _old_copy(base_result: Path, out: Path) -> dict[str, str]:
     """A previous result at ``out``, tagged with a file a new run would not write."""
     shutil.copytree(base_result, out, symlinks=True)
     (out / "OLD").write_text("the previous result\n")
+    manifest.write(out)  # as if the package had written OLD: the folder may be replaced
     return _tree(out)
 
 
@@ -485,5 +486,5 @@ def test_an_error_in_one_run_stops_the_others_at_once() -> None:
 
 
 def test_a_worker_that_dies_is_reported_with_its_run() -> None:
-    with pytest.raises(ScaraError, match=r"^run 'crash': a worker process died"):
+    with pytest.raises(ScaraError, match=r"^run 'crash': a worker process ended without a result"):
         study_runs.run_all({"crash": partial(_crash, 0.0), "fine": partial(_ok, 1.0)}, 2)

@@ -247,7 +247,7 @@ def test_headless_chromium_shows_the_arm_filling_the_view(short_study, tmp_path)
     html = page.read_text()
     assert len(COMMAND.findall(html)) > 10  # the scene and its animation, as Meshcat commands
     empty = tmp_path / "empty.html"
-    empty.write_text(_without_the_arm(html))
+    empty.write_text(_admitting_its_scripts(_without_the_arm(html)))
     assert len(COMMAND.findall(empty.read_text())) < len(COMMAND.findall(html))
     shot = _screenshot(page, tmp_path / "shot.png", tmp_path / "p1")
     blank = _screenshot(empty, tmp_path / "blank.png", tmp_path / "p2")
@@ -535,6 +535,18 @@ def test_standalone_html_escapes_the_name_and_states_the_speed(robot) -> None:
     assert re.search(r'id="scara-time"[^>]*>t = 0\.00 s of 4\.00 s \(×2\)</div>', html)
 
 
+def _admitting_its_scripts(html: str) -> str:
+    """``html``, changed by a test (a probe added, commands taken out), with its
+    Content-Security-Policy recomputed over the scripts it now holds: the page's policy admits
+    only the scripts it was built with (tests/test_faults_pages.py)."""
+    from scara._meshcat_static import SCRIPT, content_security_policy
+
+    policy = content_security_policy(SCRIPT.findall(html))
+    meta = re.compile(r'(<meta http-equiv="Content-Security-Policy" content=")[^"]*')
+    assert meta.search(html), "the replay page has no Content-Security-Policy"
+    return meta.sub(lambda m: m.group(1) + policy, html, count=1)
+
+
 def _probe_page(page: Path, points: np.ndarray, probe: Path, at_ms: int) -> Path:
     """``page`` with a script that, ``at_ms`` after loading, projects ``points`` (robot
     frame) with the viewer's own three.js camera and reads the clock shown."""
@@ -556,7 +568,7 @@ setTimeout(function () {{
 </script>"""
     html = page.read_text()
     at = html.rindex("</body>")
-    probe.write_text(html[:at] + script + html[at:])
+    probe.write_text(_admitting_its_scripts(html[:at] + script + html[at:]))
     return probe
 
 

@@ -37,7 +37,7 @@ FIGURES = [
     "robust_errors.png",
     "robust_torques.png",
     "robust_accelerations.png",
-    "robust_p_sweep.png",
+    "robust_eps_0.005_p_sweep.png",
     "adaptive_errors.png",
     "adaptive_parameters.png",
     "osc_errors.png",

@@ -23,7 +23,7 @@ from matplotlib.lines import Line2D
 from scipy.stats import spearmanr
 
 from scara.errors import InputError
-from scara.plots import run_colours, save, styled
+from scara.plots import literal, run_colours, save, styled
 
 Row = dict[str, Any]
 
@@ -232,7 +232,7 @@ def metric_figure(rows: Sequence[Row], runs: Sequence[tuple[str, str]], key: str
     rng = np.random.default_rng(0)  # the same jitter every time
     labels = []
     for k, ((name, label), (v, sat, total)) in enumerate(zip(runs, data)):
-        pos, color = n - 1 - k, styles[name][0]
+        pos, color, label = n - 1 - k, styles[name][0], literal(label)
         labels.append(label if v.size == total else f"{label}\n({v.size} of {total})")
         if not v.size:
             _note(ax, "no result", 0.5, pos, ax.get_yaxis_transform())
@@ -285,7 +285,7 @@ def cdf_figure(
     fig = Figure(figsize=(10.0, 5.0), layout="constrained")
     ax = fig.subplots()
     for (name, label), v in zip(runs, data):
-        color, ls = styles[name]
+        color, ls, label = *styles[name], literal(label)
         if not v.size:
             ax.plot([], [], color=color, ls=ls, label=f"{label} (no result)")
             continue
@@ -335,7 +335,7 @@ def _influence_panel(
     for mask, marker, lw in ((ok & ~sat, "o", 0.0), (ok & sat, "x", 1.0)):
         ax.scatter(x[mask], y[mask] * factor, s=12, color=color, alpha=0.6, lw=lw, marker=marker)
     words, p_unit = parameter_label(best.parameter)
-    ax.set_xlabel(f"{words} [{p_unit}]" if p_unit else words, fontsize=9)
+    ax.set_xlabel(literal(f"{words} [{p_unit}]" if p_unit else words), fontsize=9)
     ax.set_ylabel(_axis_label(METRICS[key], unit), fontsize=9)
     ax.tick_params(labelsize=8.5)
     ax.set_yscale("log" if _log_scale(y[ok]) else "linear")
@@ -374,7 +374,7 @@ def influence_figure(
     import textwrap
 
     for ax, (name, label) in zip(axes, runs):
-        ax.set_title("\n".join(textwrap.wrap(label, 34)), fontsize=10)
+        ax.set_title(literal("\n".join(textwrap.wrap(label, 34))), fontsize=10)
         _influence_panel(ax, rows, name, key, styles[name][0], factor, unit)
     if any(r.get("status") == "saturated-out" for r in rows):
         _marks_legend(fig)

@@ -8,10 +8,15 @@ captions (:func:`scara.campaign.figures.campaign_figures`).
 
 from __future__ import annotations
 
+import html
 import math
+import re
+import shlex
+import unicodedata
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote
 
 import numpy as np
 
@@ -37,6 +42,72 @@ _CSS = (
     "table{border-collapse:collapse;font-size:0.9em}td,th{border:1px solid #ccc;padding:3px 7px}"
     "img{max-width:100%}"
 )
+#: The Content-Security-Policy of every report page: no script at all (a report has none, so
+#: markup that slipped into it runs nothing), its images (``file:`` too: a browser may give a
+#: local page an origin of its own, which ``'self'`` would not match), its own styles.
+REPORT_CSP = (
+    "default-src 'none'; img-src 'self' file:; style-src 'unsafe-inline'; base-uri 'none'; "
+    "form-action 'none'"
+)
+#: What Python-Markdown reads as markup wherever it stands, backslash-escaped (``_`` only
+#: where it could open or close emphasis: not between two letters or digits, as in ``k_p``).
+_MD_ESCAPED = frozenset("\\`*_[]|#")
+_ENTITIES = {"&": "&amp;", "<": "&lt;", ">": "&gt;"}
+
+
+def _one_line(value: object) -> str:
+    """``str(value)`` with line breaks and other control characters as spaces: a name cannot
+    end a table row, a heading or a paragraph."""
+    return "".join(" " if unicodedata.category(c) in ("Cc", "Zl", "Zp") else c for c in str(value))
+
+
+def _inert(text: str, i: int) -> bool:
+    """Whether ``text[i]``, an underscore, is between two letters or digits (``k_p``): it can
+    neither open nor close emphasis."""
+    return 0 < i < len(text) - 1 and text[i - 1].isalnum() and text[i + 1].isalnum()
+
+
+def md_text(value: object) -> str:
+    """Text a user wrote (a name, a path, a label, a message) as Markdown that renders as
+    exactly that text: ``<``, ``>`` and ``&`` as character references (no raw HTML passes),
+    the characters Markdown reads as markup (``*``, ``_``, backticks, ``[``, ``]``, ``|``,
+    ``#``, backslashes) backslash-escaped, a leading list marker (``- ``, ``+ ``, ``1. ``) or
+    rule (``---``) escaped, line breaks as spaces. Links and images cannot form without ``[``, so ``(``,
+    ``!`` and the like stay as they are, and so do quotes: the text is never an attribute.
+    The one place user text enters a report's Markdown; :func:`md_code` for a code span."""
+    text = _one_line(value)
+    out = "".join(
+        _ENTITIES.get(c)
+        or ("\\" + c if c in _MD_ESCAPED and not (c == "_" and _inert(text, i)) else c)
+        for i, c in enumerate(text)
+    )
+    marker = re.match(r"\s*(?:[-+](?=[\s-]|$)|\d+(?=\.(?:\s|$)))", out)  # "- x", "1. x"
+    if marker:
+        at = marker.end() if out[marker.end() - 1].isdigit() else marker.end() - 1
+        out = out[:at] + "\\" + out[at:]
+    return out
+
+
+def md_code(value: object) -> str:
+    """Text a user wrote as a Markdown code span showing exactly it: fenced by more backticks
+    than it holds in a row (Markdown escapes ``<`` and ``&`` in code itself), line breaks as
+    spaces; a blank text as :func:`md_text` writes it."""
+    text = _one_line(value)
+    if not text.strip():
+        return md_text(text)
+    fence = "`" * (max((len(m) for m in re.findall("`+", text)), default=0) + 1)
+    pad = " " if text.startswith("`") or text.endswith("`") else ""
+    return f"{fence}{pad}{text}{pad}{fence}"
+
+
+def html_page(title: str, body: str, css: str) -> str:
+    """A report's HTML page: ``body`` (the Markdown's rendering) under the ``title`` (escaped
+    here) with its ``css`` and :data:`REPORT_CSP`."""
+    return (
+        "<!doctype html><html><head><meta charset='utf-8'>"
+        f'<meta http-equiv="Content-Security-Policy" content="{REPORT_CSP}">'
+        f"<title>{html.escape(title)}</title><style>{css}</style></head><body>{body}</body></html>"
+    )
 
 
 def number(v: float) -> str:
@@ -93,12 +164,12 @@ def _parameters_text(rows: Sequence[Row]) -> str:
         v = np.array([value(r, name) for r in rows], dtype=float)
         v = v[np.isfinite(v)]
         if name in NOT_RANKED:
-            parts.append(f"`{name}` (one sensor-noise seed per sample)")
+            parts.append(f"{md_code(name)} (one sensor-noise seed per sample)")
         elif v.size and np.ptp(v) == 0.0:
             words, unit = parameter_label(name)
-            parts.append(f"`{name}` (fixed at {_quantity(v[0], 1.0, unit)})")
+            parts.append(f"{md_code(name)} (fixed at {md_text(_quantity(v[0], 1.0, unit))})")
         else:
-            parts.append(f"`{name}`")
+            parts.append(md_code(name))
     return ", ".join(parts) if parts else "none (every plant is the nominal one)"
 
 
@@ -137,12 +208,13 @@ def run_findings(
         about = ""
         if best is not None:
             words, unit = parameter_label(best.parameter)
-            about = f", {words} = {_quantity(value(worst, best.parameter), 1.0, unit)}"
+            about = f", {md_text(words)} = {_quantity(value(worst, best.parameter), 1.0, unit)}"
         share = f" ({len(with_value)} with a result)" if len(with_value) < n else ""
         first = (
             f"On {_plural(n, 'sample')}{share} the median RMS position error was "
             f"{_quantity(stats['p50'], *scale)} and the 99th percentile "
-            f"{_quantity(stats['p99'], *scale)}; the worst sample (sample {worst.get('sample')}"
+            f"{_quantity(stats['p99'], *scale)}; the worst sample (sample "
+            f"{md_text(worst.get('sample'))}"
             f"{about}) reached {_quantity(value(worst, key), *scale)}."
         )
     if best is None:
@@ -151,7 +223,7 @@ def run_findings(
         )
     else:
         words, _ = parameter_label(best.parameter)
-        which = f"the {words} (`{best.parameter}`, Spearman ρ = {best.rho:.2f})"
+        which = f"the {md_text(words)} ({md_code(best.parameter)}, Spearman ρ = {best.rho:.2f})"
         second = (
             f"The error depends most on {which}"
             if abs(best.rho) >= WEAK
@@ -160,14 +232,19 @@ def run_findings(
         )
     out = [first, f"{second}; {_failure_clause(fails)}."]
     if with_value:
+        files = (shlex.quote(f"worst/{name}.{ext}") for ext in ("npz", "html"))
         out.append(
-            f"Replay the worst sample with `scara replay worst/{name}.npz --html "
-            f"worst/{name}.html`."
+            f"Replay the worst sample with {md_code('scara replay {} --html {}'.format(*files))}."
         )
     return out
 
 
 _KEYS = {"config": "campaign file", "study": "study file", "workers": "Dask workers"}
+
+
+def _campaign_name(camp: dict[str, Any]) -> str:
+    """The campaign's name, else its file's name, else ""."""
+    return str(camp.get("name") or (Path(str(camp["config"])).name if camp.get("config") else ""))
 
 
 def _intro(summary, rows, runs, fails, info) -> list[str]:
@@ -187,19 +264,19 @@ def _intro(summary, rows, runs, fails, info) -> list[str]:
             " A simulation saturated out when a joint spent more than "
             f"{camp['saturated_out']:.0%} of it at its effort limit."
         )
-    name = camp.get("name") or (Path(str(camp["config"])).name if camp.get("config") else "")
+    name = _campaign_name(camp)
     out = [
-        "# Monte-Carlo campaign" + (f": {name}" if name else ""),
+        "# Monte-Carlo campaign" + (f": {md_text(name)}" if name else ""),
         "",
         f"Each of the {_plural(len(runs), 'run')} below was simulated on the same "
-        f"{n_samples} sampled plants (seed {camp.get('seed', 'not recorded')}). Sampled "
+        f"{n_samples} sampled plants (seed {md_text(camp.get('seed', 'not recorded'))}). Sampled "
         f"parameters: {_parameters_text(rows)}. {failed} Percentiles are over the samples "
         "with a result (those that ran to the end or saturated out); worst is the largest.",
         "",
     ]
     skip = ("samples", "seed", "runs", "name", "saturated_out")
     extra = [
-        [_KEYS.get(k, str(k)), str(v)]
+        [md_text(_KEYS.get(k, k)), md_text(v)]
         for k, v in camp.items()
         if k not in skip and isinstance(v, str | int | float)
     ]
@@ -219,15 +296,18 @@ def _percentile_tables(summary, rows, runs, scales) -> list[str]:
             mine = [r for r in rows if r.get("run") == name]
             stats = _stats(per_run.get(name, {}), mine, key)
             cells = [number(stats[s] * factor) if stats else "–" for s, _ in STATS]
-            table.append([label, f"{run_values(rows, name, key).size} of {len(mine)}", *cells])
+            table.append(
+                [md_text(label), f"{run_values(rows, name, key).size} of {len(mine)}", *cells]
+            )
         title = spec.title[0].upper() + spec.title[1:]
-        out += [f"### {title} [{unit}]", "", _table(header, table, numeric_from=1), ""]
+        out += [f"### {title} [{md_text(unit)}]", "", _table(header, table, numeric_from=1), ""]
     return out
 
 
 def _message(row: Row) -> str:
-    text = " ".join(str(row.get("message", "")).replace("`", "'").split())
-    return f"- sample {row.get('sample')} ({row.get('status')}): `{text[:300]}`"
+    text = " ".join(str(row.get("message", "")).split())
+    sample, status = md_text(row.get("sample")), md_text(row.get("status"))
+    return f"- sample {sample} ({status}): {md_code(text[:300])}"
 
 
 def _examples(mine: Sequence[Row], most: int = 3) -> list[Row]:
@@ -246,12 +326,12 @@ def _failures_section(summary, rows, runs, fails) -> list[str]:
     table = []
     for name, label in runs:
         n = per_run.get(name, {}).get("samples", sum(r.get("run") == name for r in rows))
-        table.append([label, str(n), *(str(fails[name][s]) for s in FAILURES)])
+        table.append([md_text(label), md_text(n), *(str(fails[name][s]) for s in FAILURES)])
     out = ["## Failures", "", _table(["run", "samples", *FAILURES], table, numeric_from=1), ""]
     for name, label in runs:
         examples = _examples([r for r in rows if r.get("run") == name])
         if examples:
-            out += [f"Examples from {label}:", "", *map(_message, examples), ""]
+            out += [f"Examples from {md_text(label)}:", "", *map(_message, examples), ""]
     return out
 
 
@@ -278,12 +358,12 @@ def build_markdown(
     out += ["## Findings per run", ""]
     for name, label in runs:
         sentences = run_findings(name, rows, per_run.get(name, {}), scales["rms_position_error_m"])
-        out += [f"### {label} (`{name}`)", "", " ".join(sentences), ""]
+        out += [f"### {md_text(label)} ({md_code(name)})", "", " ".join(sentences), ""]
     out += _percentile_tables(summary, rows, runs, scales)
     out += _failures_section(summary, rows, runs, fails)
     out += ["## Figures", ""]
     for k, (file, caption) in enumerate(figures, 1):
-        out += [f"![Figure {k}]({file})", "", f"**Figure {k}.** {caption}", ""]
+        out += [f"![Figure {k}]({quote(file)})", "", f"**Figure {k}.** {md_text(caption)}", ""]
     return "\n".join(out)
 
 
@@ -315,11 +395,6 @@ def write_report(
     folder = Path(folder)
     md = build_markdown(summary, rows, runs, figures, info)
     body = markdown.markdown(md, extensions=["tables"])
-    html = (
-        "<!doctype html><html><head><meta charset='utf-8'><title>SCARA campaign</title><style>"
-        + _CSS
-        + "</style></head><body>"
-        + body
-        + "</body></html>"
-    )
-    return write_text(folder / "report.md", md), write_text(folder / "report.html", html)
+    name = _campaign_name({**summary.get("campaign", {}), **(info or {})})
+    page = html_page("SCARA campaign" + (f": {name}" if name else ""), body, _CSS)
+    return write_text(folder / "report.md", md), write_text(folder / "report.html", page)

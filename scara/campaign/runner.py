@@ -30,14 +30,25 @@ import math
 import numbers
 import os
 import signal
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from scara.campaign.store import (
+    campaign_key,
+    campaign_parts,
+    disk_full,
+    read_table,  # noqa: F401 (scara.campaign.runner.read_table, as before)
+    resume_hint,
+    write_error,
+    write_table,
+    writing,
+)
 from scara.campaign.uncertainty import Uncertainty, perturbed_plant
-from scara.errors import InputError, ScaraError, ScenarioError, SimulationError
+from scara.errors import InputError, OutputError, ScaraError, ScenarioError, SimulationError
 from scara.study_config import RunSpec, StudyConfig, load_study, run_labels
 from scara.study_runs import ControlTask
 from scara.trajectory.scenario import read_toml
@@ -85,6 +96,8 @@ def load_campaign(path: str | Path, samples: int | None = None, seed: int | None
         src = Path(path)
     except Exception as exc:  # an os.PathLike whose __fspath__ fails, or is not text
         raise InputError(f"path: {type(path).__name__} is not a usable path: {exc}") from None
+    if not src.is_absolute():
+        _check_current_folder(f"cannot read the campaign file {src}", ScenarioError)
     if samples is not None:
         samples = _whole_arg(samples, "samples", 1)
     if seed is not None:
@@ -247,19 +260,6 @@ def tasks(cfg: CampaignConfig, clik_dir: Path) -> list[SampleTask]:
     return out
 
 
-def campaign_key(cfg: CampaignConfig) -> str:
-    """The fingerprint of everything that decides the campaign's rows except the number of
-    samples (sample i does not depend on it): the toolkit's version, the seed, the
-    uncertainty, the runs' entries and the study's files (URDF, path)."""
-    from scara import __version__
-    from scara.campaign.store import fingerprint
-
-    st = cfg.study
-    urdf = None if st.urdf is None else Path(st.urdf)
-    return fingerprint([__version__, cfg.seed, cfg.uncertainty, cfg.runs, cfg.saturated_out,
-                        st.dt, Path(st.path_file), urdf or "reference SCARA"])  # fmt: skip
-
-
 def run_campaign(
     cfg: CampaignConfig,
     out: str | Path,
@@ -285,25 +285,37 @@ def run_campaign(
     cluster must see ``out``'s folder (the CLIK references are there). ``progress``: a tqdm
     bar with the runs done, the failures, the rate and the time left. ``batch_rows``: rows
     per batch file (default: about 1/50 of the campaign, 1 to 64; a batch is also written
-    every 10 s).
+    every 10 s). The cluster must start, and an existing scheduler have a worker, within
+    :data:`START_TIMEOUT` (120 s; the environment variable ``SCARA_START_TIMEOUT``, in
+    seconds, sets another: a cluster manager whose workers wait in a queue).
 
     Raises:
         InputError: ``cfg`` is not a :func:`load_campaign` result, ``out`` not a path,
             ``workers`` not a whole number in [1, :func:`max_workers`], ``scheduler`` not a
             Dask address (:func:`check_scheduler`), ``batch_rows`` not a whole number >= 1,
-            or a flag not True or False; all before any cluster starts.
+            or a flag not True or False, or ``SCARA_START_TIMEOUT`` not a number of seconds;
+            all before any cluster starts.
+        OutputError: ``out`` refused, the current folder deleted, an interrupted campaign
+            of another configuration there (naming what changed), or a file that cannot be
+            written (naming it and the cause: "no space left on device").
+        ScaraError: the cluster did not start, or the scheduler has no worker, in time.
     """
     from scara import outdir
     from scara.campaign.store import Partial
 
     check_run_arguments(cfg, out, workers, scheduler, batch_rows,
                         overwrite=overwrite, progress=progress, report=report)  # fmt: skip
+    timeout = start_timeout()
+    if scheduler is None:  # the local workers' processes start in the current folder
+        _check_current_folder("cannot start the local Dask cluster")
     workers = None if workers is None else int(workers)
     total = cfg.samples * len(cfg.runs)
     rows_per_batch = int(batch_rows) if batch_rows is not None else min(64, max(1, total // 50))
-    key = campaign_key(cfg)
+    parts = campaign_parts(cfg)
+    key = campaign_key(cfg, parts)
+    labels = _labels(cfg.runs) if report else None  # before the runs: never a crash after them
     with outdir.locked(out) as target:
-        partial, resumed = Partial.open(out, target, key, overwrite, rows_per_batch)
+        partial, resumed = Partial.open(out, target, key, overwrite, rows_per_batch, parts=parts)
         done = partial.rows()
         if not resumed:
             had_old = outdir.check_target(out, target, overwrite)
@@ -317,7 +329,9 @@ def run_campaign(
                 out, total - n_missing, total,
             )  # fmt: skip
         kept: dict[str, Any] = {}
-        with _Cluster(workers, scheduler) if n_missing else contextlib.nullcontext() as cluster:
+        with (
+            _Cluster(workers, scheduler, timeout) if n_missing else contextlib.nullcontext()
+        ) as cluster:
             # the cluster starts while the samples are drawn and the references computed
             todo = tasks(cfg, partial.folder / "clik")
             missing = [t for t in todo if (t.sample, t.task.run.name) not in have]
@@ -329,10 +343,62 @@ def run_campaign(
             if missing:
                 kept = _collect_worst(client, key, rows, partial.folder / "worst")
                 cluster.close_soon()  # while the outputs are written
-            with outdir.building(out, target, "campaign", had_old) as work:
-                finish(cfg, rows, work, todo, report=report, kept=kept)
+            try:
+                with outdir.building(out, target, "campaign", had_old) as work:
+                    finish(cfg, rows, work, todo, report=report, kept=kept, labels=labels)
+            except OutputError as exc:  # the rows stay in the partial folder
+                raise OutputError(f"{exc}{resume_hint(None)}") from None
         partial.remove()
     return rows
+
+
+def _labels(runs: tuple[RunSpec, ...]) -> list[tuple[str, str]]:
+    """(name, label) per run for the figures and the report (:func:`run_labels`); where it
+    cannot word a run's gains (a list that differs from run to run), the controller's title
+    and the run's name."""
+    try:
+        return run_labels(runs)
+    except (TypeError, ValueError):
+        titles = [getattr(r.controller_class(), "title", r.controller) for r in runs]
+        return [(r.name, f"{title} ({r.name})") for r, title in zip(runs, titles)]
+
+
+def _check_current_folder(what: str, error: type[ScaraError] = OutputError) -> None:
+    """The current folder exists (a relative path needs it, and so does a local worker's
+    process, which starts there), or an ``error`` that begins with ``what``."""
+    try:
+        os.getcwd()
+    except FileNotFoundError:
+        try:  # Linux names the deleted folder; elsewhere the shell's $PWD may
+            name = " " + os.readlink("/proc/self/cwd").removesuffix(" (deleted)")
+        except OSError:
+            pwd = os.environ.get("PWD", "")
+            name = f" {pwd}" if os.path.isabs(pwd) and not os.path.isdir(pwd) else ""
+        raise error(
+            f"{what}: the current folder{name} no longer exists (it was deleted); change to an "
+            "existing folder and run the command again"
+        ) from None
+
+
+def start_timeout() -> float:
+    """[s] how long a cluster may take to start, and an existing scheduler to have a
+    worker: ``SCARA_START_TIMEOUT`` if set, else :data:`START_TIMEOUT`.
+
+    Raises:
+        InputError: ``SCARA_START_TIMEOUT`` is not a number of seconds in (0, 86400].
+    """
+    text = os.environ.get("SCARA_START_TIMEOUT", "").strip()
+    if not text:
+        return START_TIMEOUT
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 0.0 < value <= 86400.0:
+        raise InputError(
+            f"SCARA_START_TIMEOUT must be a number of seconds in (0, 86400], got {text[:40]!r}"
+        )
+    return value
 
 
 def _write_references(cfg: CampaignConfig, folder: Path) -> None:
@@ -342,7 +408,9 @@ def _write_references(cfg: CampaignConfig, folder: Path) -> None:
     needed = {r.reference for r in cfg.runs if r.reference is not None}
     for name, task in clik_tasks(cfg.study).items():
         if name in needed:
-            task().save(folder / f"{name}.npz")
+            path = folder / f"{name}.npz"
+            with writing(path):
+                task().save(path)
 
 
 def check_run_arguments(
@@ -485,14 +553,19 @@ class _Cluster:
     thread each, 127.0.0.1, :data:`QUIET_WORKERS`), else on that scheduler; its workers
     import the toolkit at once. :meth:`close_soon` closes it in that thread (while the
     outputs are written); leaving the ``with`` block waits for that, and closes whatever is
-    still open whatever happened."""
+    still open whatever happened. ``timeout`` [s] (default :data:`START_TIMEOUT`) bounds the
+    start, and the wait for an existing scheduler's first worker."""
 
-    def __init__(self, workers: int | None, scheduler: str | None) -> None:
+    def __init__(
+        self, workers: int | None, scheduler: str | None, timeout: float | None = None
+    ) -> None:
         self.workers, self.scheduler = workers, scheduler
+        self.timeout = START_TIMEOUT if timeout is None else float(timeout)
         self.made: list[Any] = []
+        self.connected = math.inf  # time.monotonic() when the scheduler answered
         self.started = _in_thread(self._start)
         self.closing: Any = None
-        self.hung = False  # the start did not end within START_TIMEOUT
+        self.hung = False  # the start did not end within the timeout
 
     def _start(self):
         from distributed import Client, LocalCluster
@@ -515,6 +588,7 @@ class _Cluster:
         else:
             try:
                 self.made.append(Client(self.scheduler, timeout=SCHEDULER_TIMEOUT))
+                self.connected = time.monotonic()
             except OSError as exc:
                 raise ScaraError(
                     f"cannot reach the Dask scheduler {self.scheduler}: {exc}; is it running "
@@ -533,12 +607,13 @@ class _Cluster:
 
     def client(self):
         """The client, once started (its start's error raised here, and a start that takes
-        longer than :data:`START_TIMEOUT`: a scheduler that takes the connection and never
-        answers)."""
+        longer than the timeout: a scheduler that takes the connection and never answers),
+        and on an existing scheduler once it has a worker (none within the timeout of the
+        connection: an error naming the address)."""
         from concurrent.futures import TimeoutError as FutureTimeout
 
         try:
-            return self.started.result(timeout=START_TIMEOUT)
+            client = self.started.result(timeout=self.timeout)
         except FutureTimeout:
             self.hung = True
             where = (
@@ -546,7 +621,23 @@ class _Cluster:
                 if self.scheduler is None
                 else f"the Dask scheduler {self.scheduler} took the connection but did not answer"
             )
-            raise ScaraError(f"{where} within {START_TIMEOUT:g} s") from None
+            raise ScaraError(f"{where} within {self.timeout:g} s") from None
+        if self.scheduler is not None:
+            left = self.timeout - (time.monotonic() - self.connected)
+            try:
+                client.wait_for_workers(1, timeout=max(left, 0.01))
+            except TimeoutError:  # distributed's WorkerStartTimeoutError
+                raise ScaraError(
+                    f"the Dask scheduler {self.scheduler} has no workers: none joined within "
+                    f"{self.timeout:g} s; start some (dask worker {self.scheduler} --nthreads "
+                    "1), or set SCARA_START_TIMEOUT [s] to wait longer"
+                ) from None
+            except Exception as exc:  # the scheduler lost meanwhile
+                raise ScaraError(
+                    f"lost the Dask scheduler {self.scheduler} while waiting for a worker: "
+                    f"{type(exc).__name__}: {_short(exc)[:300]}"
+                ) from None
+        return client
 
     def _close(self) -> None:
         while self.made:
@@ -555,7 +646,7 @@ class _Cluster:
 
     def close_soon(self) -> None:
         started = self.started
-        self.closing = _in_thread(lambda: (_wait(started, START_TIMEOUT), self._close()))
+        self.closing = _in_thread(lambda: (_wait(started, self.timeout), self._close()))
 
     def __enter__(self) -> _Cluster:
         return self
@@ -563,13 +654,13 @@ class _Cluster:
     def __exit__(self, *exc: object) -> None:
         # a start or a close under way ends first, within bounds: a start that hangs (a
         # scheduler that never answers) is left to its daemon thread
-        _wait(self.started, 0.0 if self.hung else START_TIMEOUT)
+        _wait(self.started, 0.0 if self.hung else self.timeout)
         if self.closing is not None:
-            _wait(self.closing, START_TIMEOUT)
+            _wait(self.closing, self.timeout)
         self._close()
 
 
-START_TIMEOUT = 120.0  # [s] for a cluster to start or a scheduler to answer
+START_TIMEOUT = 120.0  # [s] for a cluster to start, a scheduler to answer and have a worker
 
 
 def _in_thread(fn: Any) -> Any:
@@ -766,10 +857,11 @@ def _final_rows(cfg: CampaignConfig, rows: list[dict[str, Any]]) -> list[dict[st
 
 
 def finish(
-    cfg: CampaignConfig, rows, work: Path, todo, report: bool = True, kept=None
+    cfg: CampaignConfig, rows, work: Path, todo, report: bool = True, kept=None, labels=None
 ) -> dict[str, Any]:
     """Write the complete campaign into ``work``: the table, the summary, the worst sample of
-    each run, and (with ``report``) the figures and the report. Returns the summary."""
+    each run, and (with ``report``) the figures and the report (the runs in words:
+    ``labels``, default :func:`_labels`). Returns the summary."""
     from scara.io import write_json
 
     write_table(rows, work / "runs.parquet", columns=columns(cfg, rows))
@@ -781,7 +873,7 @@ def finish(
         from scara.campaign.figures import campaign_figures
         from scara.campaign.report import write_report
 
-        labels = run_labels(cfg.runs)
+        labels = _labels(cfg.runs) if labels is None else labels
         figures = campaign_figures(rows, labels, work)
         write_report(work, summary, rows, labels, figures, info=info)
     return summary
@@ -855,23 +947,33 @@ def _take_worst(key: str, run: str | None = None) -> Any:
     return None
 
 
-def _save_kept(key: str, wanted: dict[str, str]) -> None:
+def _save_kept(key: str, wanted: dict[str, str]) -> tuple[bool, str] | None:
     """In a worker, as a task pinned to it: save the kept run of each ``wanted`` run (run ->
     file path) and forget it. The files are compressed in threads (zlib releases the GIL),
-    one per usable core."""
-    with _unpinned():
-        _save_all([(_WORST[(key, run)][2], path) for run, path in wanted.items()])
+    one per usable core. A file it cannot write is returned, not raised (Dask would log the
+    task's traceback): (a full disk?, the one-line error naming the file)."""
+    try:
+        with _unpinned():
+            _save_all([(_WORST[(key, run)][2], path) for run, path in wanted.items()])
+    except OSError as exc:
+        return disk_full(exc), str(write_error(None, exc, resumable=True))
     for run in wanted:
         del _WORST[(key, run)]
+    return None
 
 
 def _save_all(items: list[tuple[Any, str | Path]]) -> None:
-    """Save each (SimResult, path), in up to one thread per usable core."""
+    """Save each (SimResult, path), in up to one thread per usable core; an OSError names
+    the file it was writing."""
     from concurrent.futures import ThreadPoolExecutor
 
     with ThreadPoolExecutor(max(1, min(len(items), default_workers()))) as pool:
-        for future in [pool.submit(result.save, path) for result, path in items]:
-            future.result()
+        for future, path in [(pool.submit(result.save, path), path) for result, path in items]:
+            try:
+                future.result()
+            except OSError as exc:
+                exc.filename = str(path) if exc.filename is None else exc.filename
+                raise
 
 
 def _collect_worst(client, key: str, rows: list[dict[str, Any]], folder: Path) -> dict[str, Any]:
@@ -893,19 +995,27 @@ def _collect_worst(client, key: str, rows: list[dict[str, Any]], folder: Path) -
         for addr, runs in by_worker.items()
     }
     out: dict[str, Any] = {}
-    for addr, future in futures.items():
-        try:
-            future.result()
-            out.update({run: Path(path) for run, path in by_worker[addr].items()})
-        except Exception as exc:  # the worker cannot write the folder: it sends the runs
-            logging.getLogger("scara").info(
+    try:
+        for addr, future in futures.items():
+            try:
+                failed = future.result()
+            except Exception as exc:  # the task itself failed
+                failed = (False, _short(exc))
+            if failed is None:
+                out.update({run: Path(path) for run, path in by_worker[addr].items()})
+                continue
+            if failed[0]:  # a full disk: the client cannot write its own copy either
+                raise OutputError(failed[1])
+            logging.getLogger("scara").info(  # another folder than the client's: it sends them
                 "worker %s could not write the worst runs into %s (%s); it sends them instead",
-                addr, folder, _short(exc),
+                addr, folder, failed[1],
             )  # fmt: skip
             for run in by_worker[addr]:
                 with contextlib.suppress(Exception):
                     out[run] = client.run(_take_worst, key, run, workers=[addr])[addr]
-    client.run(_take_worst, key)
+    finally:
+        with contextlib.suppress(Exception):
+            client.run(_take_worst, key)
     return out
 
 
@@ -968,27 +1078,3 @@ def summarise(cfg: CampaignConfig, rows: list[dict[str, Any]]) -> dict[str, Any]
                 entry[key]["worst"] = float(values.max())
         out[run.name] = entry
     return out
-
-
-def write_table(rows: list[dict[str, Any]], path: Path, columns: list[str] | None = None) -> None:
-    """The rows as a Parquet table (pyarrow), written atomically; ``columns`` in that order
-    (default: as they first appear)."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    from scara.io import atomic_path
-
-    keys: list[str] = list(columns or [])
-    for r in rows:
-        keys += [k for k in r if k not in keys]
-    table = pa.Table.from_pylist([{k: r.get(k) for k in keys} for r in rows])
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(path) as tmp:
-        pq.write_table(table, tmp)
-
-
-def read_table(path: str | Path) -> list[dict[str, Any]]:
-    """The rows of a ``runs.parquet`` (absent values left out of each row)."""
-    import pyarrow.parquet as pq
-
-    return [{k: v for k, v in r.items() if v is not None} for r in pq.read_table(path).to_pylist()]

@@ -328,7 +328,16 @@ def check_acceleration_gains(kp: np.ndarray, kd: np.ndarray, dt: float, what: st
     multiplied by :data:`STABILITY_MARGIN`.
     """
     for i, (p, d) in enumerate(zip(np.atleast_1d(kp), np.atleast_1d(kd))):
-        if not second_order_spectral_radius(STABILITY_MARGIN * p, STABILITY_MARGIN * d, dt) < 1.0:
+        radius = second_order_spectral_radius(STABILITY_MARGIN * p, STABILITY_MARGIN * d, dt)
+        if not radius < 1.0 and p * dt**2 < 1e-3 and d * dt < 1e-3:
+            # far below both edges (KD dt near 2, KP dt^2 near 4): too small, not too large
+            raise GainError(
+                f"{what}: on axis {i + 1} the gains KP = {p:g}, KD = {d:g} are too small for the "
+                f"sampled loop at dt = {dt:g} s to converge (KD dt = {d * dt:.3g}, KP dt^2 = "
+                f"{p * dt**2:.3g}: spectral radius {radius:.6g}, not below 1 in double "
+                "precision); raise KP and KD"
+            )
+        if not radius < 1.0:
             kd_max = _largest_stable_kd(float(p), dt)
             raise GainError(
                 f"{what}: on axis {i + 1} the gains KP = {p:g}, KD = {d:g} are beyond the sampled-"

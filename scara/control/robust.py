@@ -171,7 +171,7 @@ class RobustController(JointSpaceController):
         )
         chat = ", ".join(quantity(sum(m["chatter_index"])) for _, m in by_eps)
         out = [f"Maximum position error {errs}; chatter index (sum over joints) {chat}.", ""]
-        sweep = summary.get("robust_p_sweep")
+        sweep = next((summary[f"{n}_p_sweep"] for n in runs if f"{n}_p_sweep" in summary), None)
         if sweep:
             ps = sorted(sweep.values(), key=lambda m: m["p"])
             out += [

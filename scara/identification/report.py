@@ -15,16 +15,17 @@ import math
 import textwrap
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote
 
 import numpy as np
 from matplotlib.figure import Figure
 
 from scara.campaign.figures import SUPERSCRIPT
-from scara.campaign.report import _CSS, _table, number
+from scara.campaign.report import _CSS, _table, html_page, md_code, md_text, number
 from scara.identification import excitation
 from scara.identification.estimation import WELL_EXCITED
 from scara.io import write_text
-from scara.plots import palette, save, styled
+from scara.plots import literal, palette, save, styled
 
 EXCITATION_FIGURE = "figures/excitation.png"
 BASE_FIGURE = "figures/base_parameters.png"
@@ -246,7 +247,7 @@ def torque_validation_figure(result, key: str) -> Figure:
         labels += lab
     fig.legend(handles, labels, loc="outside lower center", ncol=3, frameon=False)
     fig.suptitle(
-        f"Joint torque along {path_label(key)} ({number(t[-1] - t[0])} s, not used for the "
+        f"Joint torque along {literal(path_label(key))} ({number(t[-1] - t[0])} s, not used for the "
         "estimation): measured against predicted"
     )
     return fig
@@ -264,7 +265,8 @@ def base_parameter_figure(result) -> Figure:
     poor = np.array([not r["well_excited"] for r in rows])
     y = np.arange(n)
     c = palette()
-    labels = [_wrap(f"{r['name']} [{parameter_unit(r['name'], result.model)}]", 34) for r in rows]
+    labels = [literal(_wrap(f"{r['name']} [{parameter_unit(r['name'], result.model)}]", 34))
+              for r in rows]  # fmt: skip
     fig = Figure(figsize=(12.0, 1.9 + 0.44 * n), layout="constrained")
     ax_z, ax_r = fig.subplots(1, 2, sharey=True, width_ratios=[1.5, 1.0])
     ax_z.axvspan(-3, 3, color="0.88", zorder=0, label="within ±3 std")
@@ -368,7 +370,7 @@ def tracking_figure(result) -> Figure:
     axes[-1].set_xlabel("t [s]")
     fig.legend(loc="outside lower center", ncol=1, frameon=False)
     gains = (result.summary.get("tracking") or {}).get("gains") or {}
-    g = ", ".join(f"{k} = {v:g}" for k, v in gains.items())
+    g = literal(", ".join(f"{k} = {v:g}" for k, v in gains.items()))
     fig.suptitle(
         "Computed torque along the seed study's path on the plant with the payload: "
         "position error with each model" + (f"\n(gains {g})" if g else "")
@@ -411,7 +413,8 @@ class _Figures:
         if not (self.folder / file).is_file():
             return []
         self.k += 1
-        return [f"![Figure {self.k}]({file})", "", f"**Figure {self.k}.** {caption}", ""]
+        return [f"![Figure {self.k}]({quote(file)})", "", f"**Figure {self.k}.** {md_text(caption)}",
+                ""]  # fmt: skip
 
 
 def _yes(flag: bool) -> str:
@@ -478,7 +481,7 @@ def key_results(result) -> list[str]:
         rel, key, j = worst
         out.append(
             f"- **Torque validation**: the worst relative RMS torque error of a moving joint is "
-            f"{_percent(rel)} ({path_label(key)}, joint {j + 1})."
+            f"{_percent(rel)} ({md_text(path_label(key))}, joint {j + 1})."
         )
     c = s["consistency"]
     out.append(
@@ -522,7 +525,7 @@ def _excitation_section(result, fig: _Figures) -> list[str]:
         "effort limits (the model's torque, without payload). The optimiser (SLSQP) ran "
         f"{e['iterations']} iterations in {number(e['seconds'])} s and "
         + ("converged" if e["converged"] else "**did not converge**")
-        + f" ({e['message']}).",
+        + f" ({md_text(e['message'])}).",
         "",
     ]
     rows = []
@@ -536,7 +539,8 @@ def _excitation_section(result, fig: _Figures) -> list[str]:
     lim = e["limits_used"]
     words = {"position": "joint range", "velocity": "velocity limit", "effort": "effort limit"}
     table = [
-        [f"{words.get(k, k)} (design limit {_share(m[k])})" if k in m else words.get(k, k),
+        [f"{md_text(words.get(k, k))} (design limit {_share(m[k])})" if k in m
+         else md_text(words.get(k, k)),
          *(_percent(v) if v < 1.0 else f"**{_percent(v)}**" for v in lim[k])]
         for k in lim
     ]  # fmt: skip
@@ -567,7 +571,7 @@ def _measurement_section(result) -> list[str]:
     noise = [f"{number(m['torque_noise'] * model.effort_limit[j])} {torque_unit(model, j)}"
              for j in range(nv)]  # fmt: skip
     counts = m.get("counts")
-    gains = ", ".join(f"{k} = {v:g}" for k, v in m.get("gains", {}).items())
+    gains = ", ".join(f"{md_text(k)} = {v:g}" for k, v in m.get("gains", {}).items())
     rows = [
         ["encoder counts per motor revolution", "none (no quantisation)" if counts is None
          else str(counts)],
@@ -644,7 +648,7 @@ def _estimation_section(result, fig: _Figures) -> list[str]:
     ]
     table = []
     for r in s["base_parameters"]:
-        name = f"`{r['name']}`"
+        name = md_code(r["name"])
         if not r["well_excited"]:
             name = f"**{name}** (poorly excited)"
         z = _normalised_error(r)
@@ -668,7 +672,7 @@ def _estimation_section(result, fig: _Figures) -> list[str]:
 
 def _failed_within_noise(checks: list[dict[str, Any]], std: dict[str, float]) -> str:
     """A sentence on the failed checks whose estimate is within 3 std of the bound."""
-    near = [f"`{ck['parameter']}`" for ck in checks if not ck["holds"]
+    near = [md_code(ck["parameter"]) for ck in checks if not ck["holds"]
             and std.get(ck["parameter"], 0.0) > 0
             and abs(ck["value"]) < 3.0 * std[ck["parameter"]]]  # fmt: skip
     if not near:
@@ -688,7 +692,7 @@ def _consistency_section(result) -> list[str]:
         sd = std.get(ck["parameter"], 0.0)
         return in_std(ck["value"] / sd) if sd > 0 else "n/a"
 
-    rows = [[ck["check"], f"`{ck['parameter']}`", number(ck["value"]), ratio(ck),
+    rows = [[md_text(ck["check"]), md_code(ck["parameter"]), number(ck["value"]), ratio(ck),
              _yes(ck["holds"])] for ck in c["checks"]]  # fmt: skip
     eig = ", ".join(number(v) for v in r["min_pseudo_inertia_eigenvalue"])
     verdict = (
@@ -719,7 +723,7 @@ def _consistency_section(result) -> list[str]:
         )
         + " Largest relative base residual "
         f"{number(r['base_residual'])}; smallest eigenvalue of each link's pseudo-inertia "
-        f"{eig}; optimiser: {r['message']}.",
+        f"{eig}; optimiser: {md_text(r['message'])}.",
         "",
     ]
 
@@ -766,7 +770,7 @@ def _validation_section(result, fig: _Figures) -> list[str]:
             t = np.asarray(result.validations[key]["t"])
             span = f" ({number(float(t[-1] - t[0]))} s)"
         label = path_label(key)
-        out += [f"### {label[0].upper() + label[1:]}{span}", ""]
+        out += [f"### {md_text(label[0].upper() + label[1:])}{span}", ""]
         rows, joints = [], _joint_header(model, len(v["relative"]))
         for j in range(len(v["relative"])):
             u = torque_unit(model, j)
@@ -790,7 +794,7 @@ def _tracking_section(result, fig: _Figures) -> list[str]:
     tr = result.summary.get("tracking")
     if not tr:
         return []
-    gains = ", ".join(f"{k} = {v:g}" for k, v in (tr.get("gains") or {}).items())
+    gains = ", ".join(f"{md_text(k)} = {v:g}" for k, v in (tr.get("gains") or {}).items())
     rows = [
         [label, _mm(tr[key]["rms_position_error_m"]), _mm(tr[key]["max_position_error_m"]),
          f"{number(1e3 * tr[key]['max_orientation_error_rad'])} mrad"]
@@ -825,7 +829,7 @@ def _provenance_section(summary: dict[str, Any]) -> list[str]:
     try:
         return _provenance(p)
     except (KeyError, TypeError):  # a provenance of another shape: its fields as they are
-        rows = [[str(k), f"`{v}`"] for k, v in p.items()]
+        rows = [[md_text(k), md_code(v)] for k, v in p.items()]
         return ["## Provenance", "", _table(["what", "value"], rows), ""]
 
 
@@ -837,12 +841,12 @@ def build_markdown(result, folder: Path) -> str:
     o = s.get("options", {})
     arm = Path(result.model.urdf_path).name
     out = [
-        f"# Identification of the dynamic parameters: {arm}",
+        f"# Identification of the dynamic parameters: {md_text(arm)}",
         "",
         "The arm of the URDF is the simulated plant (the truth) and the nominal model; the "
         "estimator uses only the model's structure. The \"true\" values are the plant's, which "
         f"a real arm would not give. Noise scale {number(float(o.get('noise_scale', 1.0)))}, "
-        f"seed {o.get('seed', 'not recorded')}.",
+        f"seed {md_text(o.get('seed', 'not recorded'))}.",
         "",
     ]
     out += key_results(result)
@@ -872,9 +876,6 @@ def write_report(result, folder: Path) -> None:
     folder = Path(folder)
     md = build_markdown(result, folder)
     body = markdown.markdown(md, extensions=["tables"])
-    html = (
-        "<!doctype html><html><head><meta charset='utf-8'><title>SCARA identification</title>"
-        "<style>" + _CSS + "</style></head><body>" + body + "</body></html>"
-    )
+    page = html_page(f"SCARA identification: {Path(result.model.urdf_path).name}", body, _CSS)
     write_text(folder / "report.md", md)
-    write_text(folder / "report.html", html)
+    write_text(folder / "report.html", page)

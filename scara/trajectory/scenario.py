@@ -354,5 +354,11 @@ def _blends(raw: Any, n: int) -> dict[int, float]:
                 f"{where}: cannot blend at the {'first' if at == 1 else 'last'} waypoint ({at}); "
                 f"allowed: 2..{n - 1}"
             )
+        if at - 1 in out:
+            first = 1 + next(j for j, o in enumerate(raw) if o.get("at") == at)
+            raise ScenarioError(
+                f"{where}: a second blend at waypoint {at} (blend {first} is there already); "
+                "one blend per waypoint"
+            )
         out[at - 1] = number(b.get("dt"), f"{where} dt", positive=True)
     return out
