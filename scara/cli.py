@@ -19,8 +19,8 @@ import warnings
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
-from scara import __version__
-from scara.errors import ScaraError
+from scara.core.errors import ScaraError
+from scara.core.version import __version__
 
 EXIT_ERROR, EXIT_INTERNAL = 2, 3
 log = logging.getLogger("scara")
@@ -38,8 +38,8 @@ def _setup_logging(args: argparse.Namespace) -> None:
 
 
 def _info(args: argparse.Namespace) -> int:
-    from scara.info import describe
-    from scara.robot import load_robot
+    from scara.model.robot import load_robot
+    from scara.views.info import describe
 
     robot = load_robot(
         args.urdf, payload=args.payload, ee_frame=args.ee_frame, strict=not args.lenient
@@ -56,7 +56,7 @@ def _output(args: argparse.Namespace, kind: str) -> tuple[str, bool]:
         return args.out, args.overwrite
     from pathlib import Path
 
-    from scara.outdir import read_marker
+    from scara.apps.outdir import read_marker
 
     out = DEFAULT_OUT[kind]
     marker = read_marker(Path(out))
@@ -73,7 +73,7 @@ def _said_replaced(args: argparse.Namespace, kind: str, out: str) -> None:
 
 
 def _study(args: argparse.Namespace) -> int:
-    from scara.study import run_study
+    from scara.apps.study import run_study
 
     out, overwrite = _output(args, "study")
     log.debug("study: scenario %s, urdf %s, out %s, jobs %s", args.scenario or "the seed study",
@@ -93,7 +93,7 @@ def _study(args: argparse.Namespace) -> int:
 
 
 def _campaign(args: argparse.Namespace) -> int:
-    from scara.campaign.runner import load_campaign, run_campaign
+    from scara.apps.campaign.runner import load_campaign, run_campaign
 
     cfg = load_campaign(args.config, samples=args.samples, seed=args.seed)
     run_campaign(cfg, args.out, workers=args.workers, scheduler=args.scheduler,
@@ -103,7 +103,7 @@ def _campaign(args: argparse.Namespace) -> int:
 
 
 def _identify(args: argparse.Namespace) -> int:
-    from scara.identification.pipeline import IdentifyOptions, run_identify
+    from scara.apps.identification.pipeline import IdentifyOptions, run_identify
 
     out, overwrite = _output(args, "identify")
     opts = IdentifyOptions(urdf=args.urdf, payload=args.payload, noise_scale=args.noise_scale,
@@ -129,7 +129,7 @@ def _identify(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from scara.replay import replay_file
+    from scara.views.replay import replay_file
 
     replay_file(
         args.run,

@@ -3,10 +3,12 @@
 import sys
 from pathlib import Path
 
-import scara
-from scara import clik, plots
 from scara.control import RobustController
 from scara.simulation import simulate
+
+import scara
+from scara import clik, plots
+from scara.views.controllers import view_of
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "results/04_robust")
 model, plant = scara.load_robot(), scara.load_robot(payload=3.0)
@@ -21,6 +23,6 @@ runs = {
 for name, run in runs.items():
     m = run.metrics()
     print(f"{name:12s} max |e_p| {m['max_position_error_m']:.3e} m  peak tau {m['peak_torque']}")
-prefix = RobustController.figure_prefix or RobustController.name  # the study's file names
-for file, _, fig in RobustController.figures(runs, model, prefix):
+view = view_of(RobustController)  # the study's file names
+for file, _, fig in view.figures(runs, model, view.prefix):
     print(plots.save(fig, out / file))

@@ -3,10 +3,12 @@
 import sys
 from pathlib import Path
 
-import scara
-from scara import plots
 from scara.control import OperationalSpaceController
 from scara.simulation import simulate
+
+import scara
+from scara import plots
+from scara.views.controllers import view_of
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "results/06_operational_space")
 model, plant = scara.load_robot(), scara.load_robot(payload=3.0)
@@ -19,6 +21,6 @@ runs = {
 }
 for name, run in runs.items():
     print(f"{name:10s} final z error {run.error()[-1, 2]:+.3e} m")
-prefix = OperationalSpaceController.figure_prefix or OperationalSpaceController.name
-for file, _, fig in OperationalSpaceController.figures(runs, model, prefix):  # the study's names
+view = view_of(OperationalSpaceController)
+for file, _, fig in view.figures(runs, model, view.prefix):  # the study's names
     print(plots.save(fig, out / file))

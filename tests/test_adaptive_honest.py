@@ -21,10 +21,6 @@ import re
 
 import numpy as np
 import pytest
-
-import scara
-from scara import clik
-from scara import dynamics as dyn
 from scara.campaign.report import number
 from scara.control.adaptive import AdaptiveController
 from scara.estimates import (
@@ -39,6 +35,10 @@ from scara.estimates_report import metric_entries
 from scara.robot import GRAVITY
 from scara.simulation import simulate
 from scara.study import control_metrics
+
+import scara
+from scara import clik
+from scara import dynamics as dyn
 
 PAYLOAD = 3.0  # [kg] the seed study's
 RUN_S = 4.0  # [s] six time constants of m3 + m4
@@ -83,8 +83,10 @@ def entry(run):
 
 
 def report(entry: dict, payload: float = PAYLOAD) -> str:
+    from scara.views.controllers import view_of
+
     return "\n".join(
-        AdaptiveController.report({"adaptive": entry}, {"study": {"payload_kg": payload}})
+        view_of(AdaptiveController).report({"adaptive": entry}, {"study": {"payload_kg": payload}})
     )
 
 

@@ -11,9 +11,9 @@ import os
 
 import numpy as np
 import pytest
-
 from scara.campaign.runner import PERCENTILES, load_campaign, run_campaign, summarise
 from scara.errors import ScenarioError
+
 from tests.conftest import SHORT_PATH
 
 STUDY = """
@@ -177,7 +177,6 @@ def test_a_worker_that_cannot_write_the_folder_sends_its_worst_runs(tmp_path, mo
     import logging
 
     from distributed import LocalCluster
-
     from scara.campaign import runner
     from scara.simulation import SimResult
 
@@ -244,8 +243,9 @@ def test_an_external_cluster_gives_the_same_table(tables, tmp_path) -> None:
 
 
 def test_the_shipped_example_campaign_has_every_controller() -> None:
-    import scara
     from scara.control import CONTROLLERS
+
+    import scara
 
     cfg = load_campaign(scara.data_path("scenarios/campaign.toml"))
     assert {r.controller for r in cfg.runs} == set(CONTROLLERS) and cfg.samples == 200
@@ -260,7 +260,6 @@ def test_local_workers_start_without_the_nannys_malloc_trim_setting(monkeypatch)
     environment (distributed's own function, which drops a None) and keeps the rest."""
     import dask
     from distributed.nanny import _get_env_variables
-
     from scara.campaign.runner import QUIET_WORKERS
 
     monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)

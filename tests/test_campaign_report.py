@@ -11,10 +11,9 @@ import math
 import numpy as np
 import pytest
 from matplotlib.image import imread
-from scipy.stats import spearmanr
-
 from scara.campaign.figures import METRICS, campaign_figures, most_influential, run_values
 from scara.campaign.report import number, write_report
+from scipy.stats import spearmanr
 
 N = 60  # samples
 RUNS = [

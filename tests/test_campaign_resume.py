@@ -18,9 +18,9 @@ import time
 import numpy as np
 import psutil
 import pytest
-
 from scara.campaign.runner import load_campaign, read_table, run_campaign, tasks
 from scara.errors import OutputError
+
 from tests.test_campaign import CAMPAIGN, STUDY, _files
 
 

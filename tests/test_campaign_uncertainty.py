@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from scara import dynamics
 from scara.campaign import Uncertainty, perturbed_plant
 from scara.campaign.uncertainty import Dist
 from scara.errors import InputError, ScenarioError
+
+from scara import dynamics
 
 TABLE = {
     "mass_scale": {"dist": "truncnormal", "mean": 1.0, "std": 0.2, "low": 0.7, "high": 1.3},

@@ -8,9 +8,9 @@ import time
 from pathlib import Path
 
 import pytest
+from scara.urdf import write_variant
 
 from scara.cli import main
-from scara.urdf import write_variant
 
 
 def test_info_prints_model_derived_tables(capsys) -> None:

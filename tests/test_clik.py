@@ -6,12 +6,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scara.errors import GainError, SingularityError
+from scara.trajectory import build, load
 
 import scara
 from scara import clik
 from scara import kinematics as kin
-from scara.errors import GainError, SingularityError
-from scara.trajectory import build, load
 from tests.utils import assert_close, random_q
 
 SEED = Path(__file__).resolve().parent.parent / "scenarios" / "seed_path.toml"

@@ -34,10 +34,6 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-
-import scara
-from scara import clik
-from scara import kinematics as kin
 from scara.clik.base import constants
 from scara.clik.pseudoinverse import (
     joint_range_distance,
@@ -48,6 +44,10 @@ from scara.clik.pseudoinverse import (
     pseudoinverse_step,
 )
 from scara.errors import GainError
+
+import scara
+from scara import clik
+from scara import kinematics as kin
 
 K_RANGE = 6.0  # the study's joint-range weight (see the module docstring)
 TH2 = 1  # the elbow joint, the one the manipulability objective drives past its limit

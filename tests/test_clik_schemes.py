@@ -11,10 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-import scara
-from scara import clik
-from scara import kinematics as kin
 from scara.clik.base import Scheme, constants
 from scara.clik.inverse import inverse_step
 from scara.clik.pseudoinverse import manipulability_gradient, pseudoinverse_step
@@ -22,6 +18,10 @@ from scara.clik.second_order import second_order_acceleration, second_order_step
 from scara.clik.transpose import transpose_step
 from scara.errors import InputError
 from scara.trajectory import build
+
+import scara
+from scara import clik
+from scara import kinematics as kin
 
 ROWS = [0, 1, 2, 5]  # vx, vy, vz, wz of a 6-D Jacobian
 A1A2, REACH = 0.25, 1.0  # a1 a2 [m^2], a1 + a2 [m] of the reference arm

@@ -6,11 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-import scara
-from scara import clik
-from scara import dynamics as dyn
-from scara import kinematics as kin
 from scara.control import (
     AdaptiveController,
     Controller,
@@ -21,6 +16,11 @@ from scara.errors import GainError, ScaraError
 from scara.simulation import simulate
 from scara.trajectory import build
 from scara.urdf import write_variant
+
+import scara
+from scara import clik
+from scara import dynamics as dyn
+from scara import kinematics as kin
 
 SEED = Path(__file__).resolve().parent.parent / "scenarios" / "seed_path.toml"
 

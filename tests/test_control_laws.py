@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from scara.control.adaptive import SLOTINE_LI_ROWS, slotine_li_references, slotine_li_update
 from scara.control.computed_torque import computed_torque_acceleration
 from scara.control.operational_space import (

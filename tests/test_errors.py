@@ -6,9 +6,9 @@ import inspect
 
 import numpy as np
 import pytest
+from scara.errors import ScaraError
 
 from scara import errors
-from scara.errors import ScaraError
 
 CLASSES = [c for _, c in inspect.getmembers(errors, inspect.isclass) if issubclass(c, ScaraError)]
 

@@ -13,14 +13,14 @@ import json
 
 import numpy as np
 import pytest
+from scara.control import CONTROLLERS
+from scara.simulation import SimResult
+from scara.study_config import load_study
 
 import scara
 from scara import clik, comparison
 from scara import dynamics as dyn
 from scara.cli import main
-from scara.control import CONTROLLERS
-from scara.simulation import SimResult
-from scara.study_config import load_study
 
 FAST = scara.data_path("scenarios/fast_cycle.toml")
 

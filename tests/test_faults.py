@@ -52,12 +52,6 @@ import pinocchio as pin
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-import scara
-from scara import clik, simulation
-from scara import dynamics as dyn
-from scara import kinematics as kin
-from scara.cli import main
 from scara.control import (
     AdaptiveController,
     ConstantTorque,
@@ -86,6 +80,12 @@ from scara.trajectory import Trajectory, build, load
 from scara.urdf import example_robot_urdf, parse_urdf
 from scara.urdf_build import build_model, captured_output, cross_check
 from scara.urdf_check import MAX_DEPTH, MAX_JOINTS, MAX_LINKS
+
+import scara
+from scara import clik, simulation
+from scara import dynamics as dyn
+from scara import kinematics as kin
+from scara.cli import main
 from tests.utils import edited_urdf
 
 # =============================================================================================
@@ -1118,7 +1118,6 @@ def test_utf8_declarations_and_a_bom_still_load(tmp_path: Path, head: bytes) -> 
 )
 def test_every_error_of_the_xml_parser_is_one_line(monkeypatch, error: object) -> None:
     from lxml import etree
-
     from scara.urdf import parse_xml
 
     if error == "ParserError":

@@ -20,8 +20,6 @@ import time
 
 import numpy as np
 import pytest
-
-import scara
 from scara.campaign import runner
 from scara.campaign.runner import check_run_arguments, check_scheduler, load_campaign, run_campaign
 from scara.campaign.uncertainty import (
@@ -32,8 +30,10 @@ from scara.campaign.uncertainty import (
     Uncertainty,
     perturbed_plant,
 )
-from scara.cli import main
 from scara.errors import InputError, ScaraError, ScenarioError
+
+import scara
+from scara.cli import main
 from tests.test_campaign import CAMPAIGN, _files
 
 HEAD = '[campaign]\nstudy = "study.toml"\nsamples = 2\n'

@@ -26,13 +26,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scara.control import ConstantTorque
+from scara.errors import GainError, ScaraError, ScenarioError
+from scara.simulation import SimResult, simulate
 
 import scara
 from scara import kinematics as kin
 from scara.cli import main
-from scara.control import ConstantTorque
-from scara.errors import GainError, ScaraError, ScenarioError
-from scara.simulation import SimResult, simulate
 
 URDF = Path(scara.data_path("robots/scara/scara.urdf"))
 
@@ -240,8 +240,9 @@ def test_a_plugin_that_changes_its_model_gives_the_same_results_with_1_and_2_job
 def test_each_run_builds_its_controller_on_its_own_copy_of_the_model(tmp_path) -> None:
     """In one process (a worker's, a campaign's): the plug-in scales the armature of the model
     it was given, and the model the next run is built on is untouched."""
-    from scara import study_runs
     from scara.study_config import load_study
+
+    from scara import study_runs
 
     study = _study(tmp_path, _run("m0", "mutate"))
     cfg = load_study(study)

@@ -15,10 +15,10 @@ import os
 from pathlib import Path
 
 import pytest
+from scara.errors import OutputError
 
 from scara import io, manifest, outdir
 from scara.cli import DEFAULT_OUT, _output, main
-from scara.errors import OutputError
 from tests.test_campaign import _files
 
 FILES = {  # a small result: two files at the top, two in a sub-folder

@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from scara.errors import InputError, OutputError, ResourceError, ScaraError
 from scara.identification import pipeline
 from scara.identification.pipeline import IdentifyOptions, identify, run_identify

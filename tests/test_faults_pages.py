@@ -31,9 +31,9 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 from matplotlib.text import Text
+from scara.campaign.report import md_code, md_text
 
 from scara import plots
-from scara.campaign.report import md_code, md_text
 from tests.conftest import SHORT_PATH
 
 #: A name a user could write: an element, both quotes, an ampersand, mathtext and Markdown.
@@ -216,8 +216,9 @@ def assert_draws_literally(fig: Figure, *needles: str) -> None:
 
 
 def test_plot_figures_draw_user_names_literally(tmp_path) -> None:
-    from scara import comparison
     from scara.trajectory import load
+
+    from scara import comparison
 
     name = "pick $\\frac{1}$ place"
     path = tmp_path / "path.toml"

@@ -13,12 +13,12 @@ import math
 
 import numpy as np
 import pytest
-
-import scara
-from scara import dynamics as dyn
 from scara.errors import InputError
 from scara.identification import consistency, estimation, excitation, measurement, validation
 from scara.identification.pipeline import IdentifyOptions, _reference, identify
+
+import scara
+from scara import dynamics as dyn
 
 DT = 1e-3
 CLEAN = measurement.MeasurementOptions(counts=None, velocity_cutoff=None, delay=0).scaled(0.0)

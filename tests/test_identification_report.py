@@ -6,7 +6,6 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
-
 from scara.campaign.report import number
 from scara.identification import pipeline, report
 

@@ -28,11 +28,11 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from scara.errors import InputError
+from scara.robot import DEFAULT_URDF
 
 import scara
 from scara import data
-from scara.errors import InputError
-from scara.robot import DEFAULT_URDF
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / "scara"

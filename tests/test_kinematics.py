@@ -6,11 +6,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scara.errors import NotScaraError, ScaraError, SingularityError, UnreachablePoseError
+from scara.urdf import example_robot_urdf, write_variant
 
 import scara
 from scara import kinematics as kin
-from scara.errors import NotScaraError, ScaraError, SingularityError, UnreachablePoseError
-from scara.urdf import example_robot_urdf, write_variant
 from tests.utils import assert_close, random_q
 
 

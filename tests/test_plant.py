@@ -11,14 +11,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-import scara
-from scara import dynamics as dyn
-from scara import simulation
 from scara.control import ConstantTorque, Controller
 from scara.errors import InputError
 from scara.plant import PlantOptions
 from scara.simulation import SimResult
+
+import scara
+from scara import dynamics as dyn
+from scara import simulation
 
 Q0 = np.array([0.0, 0.5, 0.8, 0.0])
 
@@ -170,9 +170,9 @@ def _weak_quill_run(antiwindup: bool):
     payload (117.7 N of weight): the plant saturates from the first tenth of a second on
     and the quill rests on its hard stop."""
     import tomllib
-
     from scara.control import OperationalSpaceController
     from scara.trajectory import build
+
     from tests.conftest import SHORT_PATH
 
     model, plant = scara.load_robot(), scara.load_robot(payload=6.0)
@@ -204,9 +204,9 @@ def test_anti_windup_sees_a_plant_weaker_than_its_model() -> None:
     plant's applied torque (its log, bound by the simulator) tells the controller that it
     saturates, and the integral holds from the step after the saturation begins."""
     import tomllib
-
     from scara.control import OperationalSpaceController
     from scara.trajectory import build
+
     from tests.conftest import SHORT_PATH
 
     model, plant = scara.load_robot(), scara.load_robot(payload=6.0)
@@ -228,8 +228,9 @@ def test_the_shipped_coulomb_variant_is_what_write_coulomb_variant_writes(tmp_pa
     """robots/scara/scara_coulomb.urdf is generated: the reference SCARA with Coulomb friction
     (scara.data.COULOMB_VARIANT); regenerated, it is the same file byte for byte, and it
     differs from the reference only there."""
-    from scara import data
     from scara.urdf import write_coulomb_variant
+
+    from scara import data
 
     shipped = data.path(data.URDF_COULOMB)
     assert write_coulomb_variant(tmp_path / "c.urdf").read_bytes() == shipped.read_bytes()
@@ -243,8 +244,9 @@ def test_the_shipped_coulomb_variant_is_what_write_coulomb_variant_writes(tmp_pa
 def test_coulomb_friction_is_the_plants_alone(arm) -> None:
     """Every registered controller compensates the model's viscous friction and no Coulomb
     friction, even when its model's URDF has some."""
-    from scara import data
     from scara.control import CONTROLLERS
+
+    from scara import data
 
     model = scara.load_robot(data.path(data.URDF_COULOMB))
     for cls in CONTROLLERS.values():

@@ -12,13 +12,13 @@ import matplotlib
 import numpy as np
 import pytest
 from matplotlib.colors import to_hex
+from scara.campaign import figures as campaign_figures
+from scara.identification import report as identification_report
+from scara.simulation import SimResult
 
 import scara
 from scara import comparison, plots
 from scara import data as scara_data
-from scara.campaign import figures as campaign_figures
-from scara.identification import report as identification_report
-from scara.simulation import SimResult
 
 ROOT = Path(__file__).resolve().parents[1]
 TH2_DEG = (90.0, 45.0, 20.0, 5.0)
@@ -187,6 +187,8 @@ def test_runs_are_labelled_in_words_and_symbols_never_by_identifier(study_runs, 
     from scara.study import groups
     from scara.study_config import load_study
 
+    from scara.views.controllers import view_of
+
     cfg = load_study(scara.data_path("scenarios/seed_study.toml"))
     figs = [comparison.error_figure(study_runs), comparison.bar_figure(
         {n: {**r.metrics(), "controller": r.controller, "gains": r.gains}
@@ -194,7 +196,7 @@ def test_runs_are_labelled_in_words_and_symbols_never_by_identifier(study_runs, 
     for controller, names in groups(cfg).items():
         cls = next(s for s in cfg.runs if s.controller == controller).controller_class()
         runs = {n: study_runs[n] for n in names}
-        figs += [fig for _, _, fig in cls.figures(runs, robot, controller)]
+        figs += [fig for _, _, fig in view_of(cls).figures(runs, robot, controller)]
     for fig in figs:
         for text in _texts(fig):
             assert not any(n in text for n in study_runs if "_" in n), text
@@ -264,6 +266,8 @@ def test_scenario_scripts_write_the_studys_file_names(short_study) -> None:
     literally, the control ones through their class's figures hook and the study's prefix."""
     from scara.control import AdaptiveController, OperationalSpaceController, RobustController
 
+    from scara.views.controllers import view_of
+
     out, _, _ = short_study
     made = {p.name for p in (out / "figures").glob("*.png")}
     scripts = sorted((ROOT / "scenarios").glob("0*.py"))
@@ -273,7 +277,7 @@ def test_scenario_scripts_write_the_studys_file_names(short_study) -> None:
         names = set(re.findall(r"[\w.]+\.png", text))
         assert names <= made, (script.name, names - made)
         if "Controller" in text:
-            assert ".figures(" in text and "figure_prefix or" in text and not names, script.name
+            assert ".figures(" in text and "view_of(" in text and not names, script.name
     for cls in (RobustController, AdaptiveController, OperationalSpaceController):
-        prefix = cls.figure_prefix or cls.name
-        assert {f"{prefix}_{kind}.png" for kind in cls.figure_kinds} <= made, cls.name
+        view = view_of(cls)
+        assert {f"{view.prefix}_{kind}.png" for kind in view.figure_kinds} <= made, cls.name

@@ -19,10 +19,10 @@ from pathlib import Path
 
 import psutil
 import pytest
+from scara.errors import FrameNotFoundError, GainError, ScaraError
 
 from scara import manifest, outdir, study_runs
 from scara.cli import main
-from scara.errors import FrameNotFoundError, GainError, ScaraError
 from tests.conftest import SHORT_PATH
 
 CLI = [sys.executable, "-c", "from scara.cli import entry; entry()"]  # as the console script

@@ -18,11 +18,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import scipy
+from scara.robot import DEFAULT_URDF
 
 import scara
 from scara import provenance
 from scara.cli import main
-from scara.robot import DEFAULT_URDF
 
 ROOT = Path(__file__).resolve().parent.parent
 needs_git = pytest.mark.skipif(shutil.which("git") is None, reason="git is not installed")

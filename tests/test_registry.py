@@ -34,14 +34,14 @@ import re
 
 import numpy as np
 import pytest
-
-import scara
-from scara import clik
-from scara import kinematics as kin
 from scara.control import CONTROLLERS, JointSpaceController, controller_class
 from scara.errors import InputError
 from scara.simulation import SimResult, simulate
 from scara.study import control_metrics
+
+import scara
+from scara import clik
+from scara import kinematics as kin
 from tests.conftest import SHORT_PATH
 
 try:
@@ -270,7 +270,9 @@ def test_controller_metrics_are_finite_and_its_report_has_no_nan(controller_run,
         return {**control_metrics(run, CONTROLLERS[n]), "gains": run.gains, "controller": n}
 
     summary = {"control": {n: entry(n) for n in CONTROLLER_NAMES}}
-    lines = cls.report({name: summary["control"][name]}, summary)
+    from scara.views.controllers import view_of
+
+    lines = view_of(cls).report({name: summary["control"][name]}, summary)
     assert isinstance(lines, list) and lines
     for line in lines:
         assert isinstance(line, str), line
@@ -370,3 +372,12 @@ def test_each_compiled_law_is_checked_against_its_formula(name) -> None:
     text = (Path(__file__).parent / "test_control_laws.py").read_text()
     unchecked = [f for f in laws if not re.search(rf"\b{f}\(", text)]
     assert unchecked == [], f"{module.__name__}: no formula test calls {unchecked}"
+
+
+def test_the_run_files_list_of_package_logs_is_the_registrys() -> None:
+    """scara.runfile reads the package's logs as never NaN; its list is the registry's."""
+    from scara.control import CONTROLLERS
+    from scara.runfile import PACKAGE_LOGS
+
+    keys = {f"log_{k}" for cls in CONTROLLERS.values() for k in cls.log_keys}
+    assert keys == PACKAGE_LOGS

@@ -163,10 +163,10 @@ def test_static_html_is_the_page_the_meshcat_server_writes(robot, run_file, monk
     names from the same counter, so that any other difference would show.
     """
     import meshcat.geometry
-
-    from scara import replay
     from scara._meshcat_server import start_server
     from scara.runfile import load_npz
+
+    from scara import replay
 
     run = load_npz(run_file, ("t", "q"))
 

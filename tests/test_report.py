@@ -15,11 +15,11 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
-
-from scara import comparison
 from scara.report import build_markdown, quantity, write_report
 from scara.study import groups
 from scara.study_config import load_study
+
+from scara import comparison
 
 #: Table headers that name or count things rather than hold a quantity: no unit.
 NOT_QUANTITIES = {

@@ -7,11 +7,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-
-import scara
 from scara.errors import FrameNotFoundError, MotorDataError, ScaraError, UrdfError
 from scara.robot import DEFAULT_URDF
 from scara.urdf import example_robot_urdf
+
+import scara
 from tests.utils import edited_urdf
 
 

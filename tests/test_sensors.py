@@ -14,13 +14,13 @@ import math
 
 import numpy as np
 import pytest
+from scara.control import ConstantTorque
+from scara.errors import InputError
+from scara.sensors import SensorOptions, sense
 
 import scara
 from scara import dynamics as dyn
 from scara import simulation
-from scara.control import ConstantTorque
-from scara.errors import InputError
-from scara.sensors import SensorOptions, sense
 
 Q0 = np.array([0.0, 0.5, 0.8, 0.0])
 

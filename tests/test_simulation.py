@@ -6,13 +6,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scara.control import ConstantTorque, RobustController
+from scara.errors import RunFileError, ScaraError, SimulationError
+from scara.urdf import write_variant
 
 import scara
 from scara import clik, simulation
 from scara import dynamics as dyn
-from scara.control import ConstantTorque, RobustController
-from scara.errors import RunFileError, ScaraError, SimulationError
-from scara.urdf import write_variant
 
 SEED = Path(__file__).resolve().parent.parent / "scenarios" / "seed_path.toml"
 Q0 = np.array([0.3, 1.2, 0.7, 0.1])

@@ -7,11 +7,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from scara.cli import main
 from scara.clik import ClikResult
 from scara.simulation import SimResult
 from scara.study import control_metrics
+
+from scara.cli import main
 
 CLIK_RUNS = ["inverse", "transpose", "pseudoinverse", "second_order", "pseudoinverse_joint_range"]
 CONTROL_RUNS = [

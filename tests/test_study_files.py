@@ -18,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scara.simulation import SimResult
 
 import scara
 from scara import control
 from scara.cli import main
-from scara.simulation import SimResult
 from tests.conftest import SHORT_PATH
 
 REFERENCE_URDF = Path(scara.__file__).parent / "data" / "robots" / "scara" / "scara.urdf"
@@ -574,8 +574,9 @@ def test_a_run_is_a_small_picklable_description_that_runs_anywhere(tmp_path) -> 
     same arrays as the same task run here."""
     import pickle
 
-    from scara import study_runs
     from scara.study_config import load_study
+
+    from scara import study_runs
 
     edited = edited_urdf(tmp_path / "arm.urdf")
     scenario = write_study(tmp_path, PD_RUN + CT_RUN, head='urdf = "arm.urdf"')

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-import scara
 from scara.errors import ScenarioError
 from scara.trajectory import Arc, build, load, parse_angle
+
+import scara
 from tests.utils import assert_close
 
 if sys.version_info >= (3, 11):

@@ -19,7 +19,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from scara.errors import InputError
+from scara.core.errors import InputError
 
 #: The reference SCARA, relative to the data folder.
 URDF = "robots/scara/scara.urdf"

@@ -1,0 +1,446 @@
+"""Parameter estimates against the plant's true values: the base-parameter view.
+
+An adaptive controller's estimate pi^(t) (the 12 parameters per joint of
+:func:`scara.dynamics.parameters`) is judged against the parameters of the plant that ran
+(rebuilt from the run's record of it, :attr:`scara.simulation.SimResult.plant`): projected on
+the base parameters (:func:`scara.dynamics.base_parameters`), the only combinations the
+torque determines, each one's initial and final error says whether it converged; the
+remaining, non-identifiable coordinates may drift without changing any torque, and their
+drift is reported as such. :class:`EstimateStudy` holds the analysis of one run,
+:func:`estimate_study` builds it, :func:`estimate_paragraph` writes the report's words from
+its metrics (the adaptive controller's study hooks call them).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from scara.core.errors import InputError
+from scara.model.dynamics import BaseParameters, parameters
+from scara.model.robot import Robot
+
+#: A base parameter whose estimate started wrong has *converged* when its final error is at
+#: most this fraction of its initial error (in absolute value).
+CONVERGED_FRACTION = 0.1
+#: An estimate *started right* when its initial error is at most this times max(1, |true|).
+STARTED_RIGHT_TOL = 1e-9
+#: The figure and the report show a parameter (or base parameter) whose estimate is, at some
+#: time, off its true value or off its start by more than this fraction of its group's scale
+#: (the largest true value of its group, see :func:`parameter_groups`): less is not visible.
+SHOWN_FRACTION = 0.01
+#: Samples of the run at which the regressor is evaluated (evenly spread), for the path's
+#: excitation and the predicted time constants.
+PATH_SAMPLES = 3000
+#: Singular values of the column-scaled path regressor below this times the largest count as
+#: zero (its rank); a base parameter is *identifiable along the path* when its unit vector
+#: has less than :data:`NULL_SHARE` of its norm in the null space that leaves.
+PATH_RANK_TOL = 1e-6
+NULL_SHARE = 0.01
+
+#: The groups of :func:`parameter_groups`, in order, and their labels in figures and tables.
+GROUP_LABELS = {
+    "mass": "masses m",
+    "first moment": "first moments m c",
+    "inertia": "inertias about the joint frame",
+    "armature": "armature k_r^2 I_m",
+    "friction": "viscous friction F_v",
+}
+
+
+def parameter_groups(robot: Robot) -> list[tuple[str, str]]:
+    """(group, unit) of each entry of :func:`scara.dynamics.parameters`: ``mass`` [kg],
+    ``first moment`` [kg m], ``inertia`` [kg m^2] per body, then ``armature`` and
+    ``friction`` per joint, whose units depend on the joint (revolute: kg m^2 and N m s/rad,
+    prismatic: kg and N s/m)."""
+    nb = robot.model.njoints - 1
+    out = []
+    for _ in range(nb):
+        out += [("mass", "kg")] + [("first moment", "kg m")] * 3 + [("inertia", "kg m^2")] * 6
+    kinds = [robot.joint_kind(i) for i in range(robot.model.nv)]
+    out += [("armature", "kg" if k == "P" else "kg m^2") for k in kinds]
+    out += [("friction", "N s/m" if k == "P" else "N m s/rad") for k in kinds]
+    return out
+
+
+def group_label(group: str, unit: str) -> str:
+    """``masses m [kg]``: a panel's or a table's label for a (group, unit)."""
+    return f"{GROUP_LABELS.get(group, group)} [{unit}]"
+
+
+def base_combinations(base: BaseParameters, names: list[str]) -> list[str]:
+    """Each base parameter as the combination of pi it stands for,
+    ``joint3.m + joint4.m``, ``joint1.armature + 0.25 joint2.m + joint1.Izz``."""
+    out = []
+    for i, lead in enumerate(base.independent):
+        text = names[lead]
+        for k, b in enumerate(base.beta[i]):
+            if b != 0.0:
+                sign = "-" if b < 0 else "+"
+                coef = "" if np.isclose(abs(b), 1.0, rtol=1e-9, atol=0.0) else f"{abs(b):.4g} "
+                text += f" {sign} {coef}{names[base.dependent[k]]}"
+        out.append(text)
+    return out
+
+
+def reduce_rows(base: BaseParameters, P: np.ndarray) -> np.ndarray:
+    """:meth:`~scara.dynamics.BaseParameters.reduce` of every row of P (N, n_par): (N, rank)."""
+    return np.atleast_2d(P) @ base_map(base)
+
+
+def base_map(base: BaseParameters) -> np.ndarray:
+    """(n_par, rank) T with ``pi_b = pi @ T`` (:meth:`~scara.dynamics.BaseParameters.reduce`)."""
+    n = len(base.independent) + len(base.dependent)
+    T = np.zeros((n, base.rank))
+    T[base.independent, np.arange(base.rank)] = 1.0
+    T[base.dependent, :] = base.beta.T
+    return T
+
+
+def null_space_basis(base: BaseParameters) -> np.ndarray:
+    """(n_par, n_dep): column k changes pi[dependent[k]] by 1 and pi[independent] by
+    -beta[:, k], so that the base parameters, and with them Y pi, do not change."""
+    n = len(base.independent) + len(base.dependent)
+    N = np.zeros((n, len(base.dependent)))
+    N[base.dependent, np.arange(len(base.dependent))] = 1.0
+    N[base.independent, :] = -base.beta
+    return N
+
+
+def plant_of(run, payload: bool = True) -> Robot | None:
+    """The run's plant rebuilt from ``run.plant`` (``{"urdf", "payload"}``, and a campaign's
+    ``"sample"``: :func:`scara.campaign.uncertainty.perturbed_plant` applies it), without
+    its payloads if not ``payload``; None when the run does not record it or its URDF no
+    longer loads."""
+    from scara.core.errors import ScaraError
+    from scara.model.robot import load_robot
+
+    plant = getattr(run, "plant", None) or {}
+    if "urdf" not in plant:
+        return None
+    mass = float(plant.get("payload", 0.0)) if payload else 0.0
+    sample = dict(plant.get("sample") or {})
+    if not payload:
+        sample.pop("payload_kg", None)
+    for strict in (True, False):
+        try:
+            robot = load_robot(plant["urdf"], payload=mass, strict=strict)
+        except ScaraError:
+            continue
+        if sample:
+            from scara.model.uncertainty import perturbed_plant
+
+            robot = perturbed_plant(robot, sample)
+        return robot
+    return None
+
+
+def true_parameters(run) -> np.ndarray:
+    """pi of the run's plant (:func:`scara.dynamics.parameters` of :func:`plant_of`), the
+    payload included (a point mass at the end-effector frame, added to the last body).
+
+    Raises:
+        InputError: the run does not record a plant that loads.
+    """
+    plant = plant_of(run)
+    if plant is None:
+        raise InputError("the run does not record a plant that loads (run.plant is empty)")
+    return parameters(plant)
+
+
+@dataclass
+class EstimateStudy:
+    """The estimates of an adaptive run against the plant's true parameters.
+
+    Attributes:
+        t: (N,) [s].  pi_hat: (N, n_par) the estimates.  pi_true: (n_par,) the plant's.
+        pi_unloaded: (n_par,) the plant without its payload.
+        names, groups: of the entries of pi (:func:`parameter_groups`).
+        base: the base parameters; base_names: their combinations
+            (:func:`base_combinations`); base_units: the unit of each (its leading entry's).
+        base_true: (rank,); base_error: (N, rank) = base of pi^(t) - pi_true.
+        payload: (rank,) bool, the base parameters the payload changes.
+        tau_predicted: (rank,) [s] each base parameter's own time constant along the run
+            (the others held right): 1 / (gamma (1 + |beta_i|^2) <Y_b,i^T (KD + F_v)^-1
+            Y_b,i>), the average over :data:`PATH_SAMPLES` states of the run, with Y the
+            regressor of the plant's motion Y(q, dq, dq, ddq) (dq_r ~ dq while it tracks);
+            inf when not excited or the gains are not recorded.
+        tau_measured: (rank,) [s] from when on the error stays within 1/e of its initial
+            value (linear interpolation between the samples; NaN if it started right or the
+            final error is beyond 1/e): the time constant of a first-order decay.
+        path_rank, path_condition: of the run's regressor in base coordinates, columns
+            scaled to unit norm (:data:`PATH_RANK_TOL`); path_identifiable: (rank,) bool.
+        scale: (n_par,) each entry's group scale; base_scale: (rank,).
+        gamma: the run's K_pi^-1 = gamma I (None if not recorded).  payload_kg: the plant's.
+    """
+
+    t: np.ndarray
+    pi_hat: np.ndarray
+    pi_true: np.ndarray
+    pi_unloaded: np.ndarray
+    names: list[str]
+    groups: list[tuple[str, str]]
+    base: BaseParameters
+    base_names: list[str]
+    base_units: list[str]
+    base_true: np.ndarray
+    base_error: np.ndarray
+    payload: np.ndarray
+    tau_predicted: np.ndarray
+    tau_measured: np.ndarray
+    path_rank: int
+    path_condition: float
+    path_identifiable: np.ndarray
+    path_samples: int
+    scale: np.ndarray
+    base_scale: np.ndarray
+    gamma: float | None = None
+    payload_kg: float = 0.0
+
+    @property
+    def error(self) -> np.ndarray:
+        """(N, n_par) pi^(t) - pi_true."""
+        return self.pi_hat - self.pi_true
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+    def started_right(self) -> np.ndarray:
+        """(rank,) bool: the base parameter's initial error is within :data:`STARTED_RIGHT_TOL`."""
+        e0 = np.abs(self.base_error[0])
+        return e0 <= STARTED_RIGHT_TOL * np.maximum(1.0, np.abs(self.base_true))
+
+    def converged(self) -> np.ndarray:
+        """(rank,) bool: started wrong and the final error is at most
+        :data:`CONVERGED_FRACTION` of the initial one."""
+        e0, e1 = np.abs(self.base_error[0]), np.abs(self.base_error[-1])
+        return ~self.started_right() & (e1 <= CONVERGED_FRACTION * e0)
+
+    def shown(self) -> np.ndarray:
+        """Indices into pi of the entries whose estimate is, at some time, off the true value
+        or off its start by more than :data:`SHOWN_FRACTION` of its group's scale."""
+        off = np.abs(self.error).max(axis=0)
+        moved = np.abs(self.pi_hat - self.pi_hat[0]).max(axis=0)
+        return np.flatnonzero(np.maximum(off, moved) > SHOWN_FRACTION * self.scale)
+
+    def base_shown(self) -> np.ndarray:
+        """Indices of the base parameters shown by the same rule (:meth:`shown`)."""
+        off = np.abs(self.base_error).max(axis=0)
+        return np.flatnonzero(off > SHOWN_FRACTION * self.base_scale)
+
+    def free_change(self) -> np.ndarray:
+        """(n_dep,) the change of the error of each non-identifiable coordinate
+        pi[dependent] over the run (final minus initial)."""
+        d = self.base.dependent
+        return self.error[-1, d] - self.error[0, d]
+
+    def free_change_predicted(self) -> np.ndarray | None:
+        """(n_dep,) the change of pi[dependent] that the gains fix, from the change of the
+        base parameters alone: the law moves pi^ along K_pi^-1 Y^T sigma = gamma [I; beta^T]
+        Y_b^T sigma, so with s = the integral of Y_b^T sigma, the base change is
+        gamma (I + beta beta^T) s and the dependent change gamma beta^T s: the change of pi^
+        of least norm that realises the base change (K_pi^-1 = gamma I)."""
+        b = self.base.beta
+        db = self.base_error[-1] - self.base_error[0]
+        return b.T @ np.linalg.solve(np.eye(len(db)) + b @ b.T, db)
+
+    def metrics(self) -> dict[str, float]:
+        """Flat, finite numbers (the keys carry the names):
+
+        * ``pi_payload_kg`` (the plant's), ``pi_parameters``, ``pi_base_parameters``,
+          ``pi_free_parameters`` (dependent entries), ``pi_duration_s``,
+          ``pi_path_samples``, ``pi_path_rank``, ``pi_path_condition`` (if finite); the rules
+          ``pi_converged_fraction``, ``pi_shown_fraction``;
+        * counts: ``pi_base_started_wrong``, ``pi_base_converged``,
+          ``pi_base_not_converged``, ``pi_base_started_right``, ``pi_base_payload``,
+          ``pi_base_path_identifiable``, ``pi_base_fast`` (own time constant times ln 10
+          within the run: would reach the convergence rule within it if alone wrong),
+          ``pi_shown`` and ``pi_base_shown`` (:meth:`shown`, :meth:`base_shown`);
+        * per base parameter ``pi_base:<combination>:<unit>:<field>``, fields ``true``,
+          ``initial_error``, ``final_error``, ``max_abs_error``, ``initial_relative_error``
+          and ``final_relative_error`` (to the true value, if not zero), ``tau_predicted_s``
+          and ``tau_measured_s`` (if finite), ``converged`` (1 or 0, if it started wrong),
+          ``payload``, ``path_identifiable``, ``shown`` (1 or 0);
+        * per shown entry of pi (:meth:`shown`) ``pi:<name>:<unit>:<field>``, fields ``true``,
+          ``initial``, ``final``;
+        * per non-identifiable coordinate that moved (by the :meth:`shown` rule)
+          ``pi_free:<name>:<unit>:<field>``, fields ``initial_error``, ``final_error``,
+          ``predicted_final_error`` (:meth:`free_change_predicted`); ``pi_free_moved``
+          their count, and the largest change among the others,
+          ``pi_free_rest:<name>:<unit>:change``.
+        """
+        r = self.base.rank
+        e0, e1 = self.base_error[0], self.base_error[-1]
+        right, conv = self.started_right(), self.converged()
+        fast = self.tau_predicted * np.log(10.0) <= self.duration
+        out: dict[str, float] = {
+            "pi_payload_kg": self.payload_kg,
+            "pi_parameters": len(self.pi_true),
+            "pi_base_parameters": r,
+            "pi_free_parameters": len(self.base.dependent),
+            "pi_duration_s": self.duration,
+            "pi_path_samples": self.path_samples,
+            "pi_path_rank": self.path_rank,
+            "pi_converged_fraction": CONVERGED_FRACTION,
+            "pi_shown_fraction": SHOWN_FRACTION,
+            "pi_base_started_wrong": int(np.sum(~right)),
+            "pi_base_converged": int(np.sum(conv)),
+            "pi_base_not_converged": int(np.sum(~right & ~conv)),
+            "pi_base_started_right": int(np.sum(right)),
+            "pi_base_payload": int(np.sum(self.payload)),
+            "pi_base_path_identifiable": int(np.sum(self.path_identifiable)),
+            "pi_base_fast": int(np.sum(fast)),
+        }
+        if np.isfinite(self.path_condition):
+            out["pi_path_condition"] = float(self.path_condition)
+        shown_base = set(self.base_shown().tolist())
+        out["pi_shown"] = len(self.shown())
+        out["pi_base_shown"] = len(shown_base)
+        for i in range(r):
+            key = f"pi_base:{self.base_names[i]}:{self.base_units[i]}:"
+            out[key + "true"] = float(self.base_true[i])
+            out[key + "initial_error"] = float(e0[i])
+            out[key + "final_error"] = float(e1[i])
+            out[key + "max_abs_error"] = float(np.abs(self.base_error[:, i]).max())
+            if self.base_true[i] != 0.0:
+                out[key + "initial_relative_error"] = float(e0[i] / self.base_true[i])
+                out[key + "final_relative_error"] = float(e1[i] / self.base_true[i])
+            if np.isfinite(self.tau_predicted[i]):
+                out[key + "tau_predicted_s"] = float(self.tau_predicted[i])
+            if np.isfinite(self.tau_measured[i]):
+                out[key + "tau_measured_s"] = float(self.tau_measured[i])
+            if not right[i]:
+                out[key + "converged"] = int(conv[i])
+            out[key + "payload"] = int(self.payload[i])
+            out[key + "path_identifiable"] = int(self.path_identifiable[i])
+            out[key + "shown"] = int(i in shown_base)
+        for j in self.shown():
+            key = f"pi:{self.names[j]}:{self.groups[j][1]}:"
+            out[key + "true"] = float(self.pi_true[j])
+            out[key + "initial"] = float(self.pi_hat[0, j])
+            out[key + "final"] = float(self.pi_hat[-1, j])
+        d = self.base.dependent
+        change = np.abs(self.pi_hat[:, d] - self.pi_hat[0, d]).max(axis=0)
+        moved = change > SHOWN_FRACTION * self.scale[d]
+        predicted = self.free_change_predicted()
+        out["pi_free_moved"] = int(np.sum(moved))
+        for k in np.flatnonzero(moved):
+            j = d[k]
+            key = f"pi_free:{self.names[j]}:{self.groups[j][1]}:"
+            out[key + "initial_error"] = float(self.error[0, j])
+            out[key + "final_error"] = float(self.error[-1, j])
+            out[key + "predicted_final_error"] = float(self.error[0, j] + predicted[k])
+        rest = np.flatnonzero(~moved)
+        if rest.size:
+            k = rest[np.argmax(change[rest])]
+            key = f"pi_free_rest:{self.names[d[k]]}:{self.groups[d[k]][1]}:"
+            out[key + "change"] = float(change[k])
+        return out
+
+
+def estimate_study(run, model: Robot | None = None) -> EstimateStudy | None:
+    """:class:`EstimateStudy` of an adaptive run (a :class:`~scara.simulation.SimResult`
+    with ``logs["pi_hat"]``); None when the run has no estimates or does not record a plant
+    that loads. ``model``: whose :func:`scara.dynamics.base_parameters` to use (default the
+    plant without its payload: the study's model; the base depends on the kinematics only)."""
+    from scara.model.dynamics import base_parameters, parameter_names, regressor
+
+    P = (getattr(run, "logs", None) or {}).get("pi_hat")
+    plant = plant_of(run)
+    if P is None or plant is None or len(run.t) < 2:
+        return None
+    P = np.asarray(P, dtype=float)
+    pi_true = parameters(plant)
+    if P.ndim != 2 or P.shape[1] != len(pi_true):
+        return None
+    unloaded = plant_of(run, payload=False) if plant.payload else plant
+    model = model if model is not None else unloaded
+    base = base_parameters(model)
+    names, groups = parameter_names(plant), parameter_groups(plant)
+    pi_unloaded = parameters(unloaded)
+    base_true = base.reduce(pi_true)
+    base_error = reduce_rows(base, P - pi_true)
+    payload = np.abs(base_true - base.reduce(pi_unloaded)) > STARTED_RIGHT_TOL * np.maximum(
+        1.0, np.abs(base_true)
+    )
+
+    # the group scale of each entry, and of each base parameter (its leading entry's group,
+    # or its own true value if larger)
+    scale = np.ones(len(pi_true))
+    for g in set(groups):
+        idx = [j for j, gj in enumerate(groups) if gj == g]
+        top = float(np.abs(pi_true[idx]).max())
+        scale[idx] = top if top > 0.0 else 1.0
+    lead = base.independent
+    base_scale = np.maximum(np.abs(base_true), scale[lead])
+    base_units = [groups[j][1] for j in lead]
+
+    # the regressor of the plant's motion along the run, in base coordinates
+    n = len(run.t)
+    idx = np.unique(np.linspace(0, n - 1, min(n, PATH_SAMPLES)).round().astype(int))
+    Yb = np.stack([regressor(plant, run.q[k], run.dq[k], run.dq[k], run.ddq[k]) for k in idx])
+    Yb = Yb[:, :, lead]  # (S, nv, rank)
+    W = Yb.reshape(-1, base.rank)
+    norms = np.linalg.norm(W, axis=0)
+    excited = norms > 0.0
+    Ws = W[:, excited] / norms[excited]
+    lam, V = np.linalg.eigh(Ws.T @ Ws)  # singular values^2 of Ws, ascending (rank x rank)
+    sv = np.sqrt(np.clip(lam[::-1], 0.0, None))
+    V = V[:, ::-1]
+    rank = int(np.sum(sv > PATH_RANK_TOL * sv[0])) if sv.size else 0
+    condition = float(sv[0] / sv[rank - 1]) if rank else float("inf")
+    V0 = V[:, rank:]  # null space of the scaled regressor (excited columns)
+    identifiable = np.zeros(base.rank, bool)
+    identifiable[np.flatnonzero(excited)] = np.linalg.norm(V0, axis=1) < NULL_SHARE
+
+    # the predicted own time constants (quasi-static sigma, K_pi^-1 = gamma I)
+    gains = getattr(run, "gains", None) or {}
+    tau_pred = np.full(base.rank, np.inf)
+    gamma = gains.get("K_pi_inv")
+    kd = np.asarray(gains.get("KD", []), dtype=float).ravel()
+    nv = plant.model.nv
+    if gamma is not None and kd.size in (1, nv):
+        damping = np.broadcast_to(kd, (nv,)) + plant.viscous_friction  # KD + F_v per joint
+        excitation = np.einsum("sji,j->i", Yb**2, 1.0 / damping) / len(idx)
+        rate = float(gamma) * (1.0 + np.sum(base.beta**2, axis=1)) * excitation
+        with np.errstate(divide="ignore"):
+            tau_pred = np.where(rate > 0.0, 1.0 / rate, np.inf)
+
+    tau_meas = np.full(base.rank, np.nan)
+    t = np.asarray(run.t, dtype=float)
+    for i in range(base.rank):
+        e = np.abs(base_error[:, i])
+        if e[0] <= STARTED_RIGHT_TOL * max(1.0, abs(base_true[i])):
+            continue
+        level = e[0] / np.e
+        k = int(np.flatnonzero(e > level)[-1])  # the last sample above 1/e (e[0] is)
+        if k < len(e) - 1:  # it stays within 1/e of its start from between k and k + 1 on
+            f = (e[k] - level) / (e[k] - e[k + 1])
+            tau_meas[i] = t[k] + f * (t[k + 1] - t[k]) - t[0]
+
+    return EstimateStudy(
+        t=t,
+        pi_hat=P,
+        pi_true=pi_true,
+        pi_unloaded=pi_unloaded,
+        names=names,
+        groups=groups,
+        base=base,
+        base_names=base_combinations(base, names),
+        base_units=base_units,
+        base_true=base_true,
+        base_error=base_error,
+        payload=payload,
+        tau_predicted=tau_pred,
+        tau_measured=tau_meas,
+        path_rank=rank,
+        path_condition=condition,
+        path_identifiable=identifiable,
+        path_samples=len(idx),
+        scale=scale,
+        base_scale=base_scale,
+        gamma=None if gamma is None else float(gamma),
+        payload_kg=float(plant.payload),
+    )

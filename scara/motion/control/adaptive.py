@@ -1,0 +1,305 @@
+"""Adaptive control, Slotine-Li (Siciliano et al., sec. 8.5.4; seed section 6.3).
+
+``dq_r = dq_d + Lambda e``, ``sigma = dq_r - dq``,
+``u = Y(q, dq, dq_r, ddq_r) pi^ + KD sigma``, ``d(pi^)/dt = K_pi^-1 Y^T sigma``,
+with Y the regressor of :func:`scara.dynamics.regressor` and pi^ integrated by explicit
+Euler at the control rate.
+
+Choice of K_pi (:data:`DEFAULT_GAMMA`, K_pi^-1 = gamma I). With the plant's parameters pi
+and the error pi~ = pi^ - pi, the plant ``B ddq + C dq + F_v dq + g = u`` and
+``Y pi = B ddq_r + C dq_r + F_v dq_r + g`` give the closed loop
+
+    B sigma' + (C + F_v + KD) sigma = -Y pi~,        pi~' = K_pi^-1 Y^T sigma.
+
+sigma settles in B_ii / KD (at most 15 ms along the seed path), fast against the
+adaptation, so on the adaptation's time scale sigma ~ -(KD + F_v)^-1 Y pi~. The torque sees
+pi~ only through the base parameters (:func:`scara.dynamics.base_parameters`: ``Y pi = Y_b pi_b`` with
+``pi_b = pi[independent] + beta pi[dependent]``, ``Y_b = Y[:, independent]``,
+``Y[:, dependent] = Y_b beta``), and the law moves them as
+
+    pi~_b' = gamma (I + beta beta^T) Y_b^T sigma
+           ~ -gamma (I + beta beta^T) Y_b^T (KD + F_v)^-1 Y_b pi~_b,
+
+closed in pi~_b: the base errors decay with the rates of this matrix averaged along the path
+(:func:`estimate_study` computes each one's own time constant, the others held right), and
+the other coordinates pi[dependent] only follow (pi~_dep' = gamma beta^T Y_b^T sigma), by a
+change fixed by the gains, not by the data. The payload is a point mass on the last body (at
+the flange, the origin of joint 4's frame), so it changes one base parameter, m3 + m4 (the
+quill's and the flange's masses have the same column of Y): its row of beta holds a 1 for
+m4, hence the factor 1 + 1 = 2, and its column is g + ddq_r3 on the quill (the arm's rows add
+little), so its time constant is
+
+    tau(m3 + m4) ~ (KD + F_v3) / (2 gamma g^2) = 1251 / (2 * 10 * 9.81^2) = 0.650 s,
+
+not KD / (gamma g^2) = 1.3 s (that is one mass alone: here both masses adapt, at the same
+rate). Keeping sigma's own dynamics, the quill's loop is B_33 s^2 + (KD + F_v3) s +
+2 gamma g^2 = 0, whose slow root, with the plant's B_33 = 5 + 4 + 1.97 = 10.97 kg, is
+-1 / 0.641 s. Measured in the seed run (``scara study``, run "adaptive", K_pi^-1 = 10 I):
+the error of m^3 + m^4 decays from -3 kg with a log-slope time constant of 0.641 s (fit over
+0.5 to 3 s), stays within 1/e of its start from t = 0.648 s on (the start lags by sigma's
+build-up, B_33 / KD = 9 ms) and within 10 % from 1.48 s on; the study's predicted own time
+constant along the run is 0.650 s. m^3 and m^4 end at 6.5 and 2.5 kg against the true 5 and
+4 kg: only their sum is identifiable, and the split is the gains' (half each). The time
+constant is short against the 60 s path and long against the 1 ms step, so the discrete
+update stays smooth. The other 14 base parameters are excited by the path too, but at these
+gains their own time constants are 600 s and longer: they do not adapt within a run.
+
+The sampled loop on joint i goes unstable near KD dt / B_ii = 2; KD is refused above
+that estimate divided by the margin, with B_ii the smallest diagonal inertia over the joint
+range. The adaptation has its own sampled-data bound, dt (Y K_pi^-1 Y^T)_ii < KD_i
+(:func:`check_adaptation_gain`): about gamma = 6440 on the seed path, where the quill's
+loop starts to oscillate between 6600 and 7000 in simulation.
+
+Study hooks (:meth:`AdaptiveController.metrics`, :meth:`~AdaptiveController.report`,
+:meth:`~AdaptiveController.figures`): the estimates against the plant's true parameters (the
+run records its plant), projected onto the base parameters (:func:`estimate_study`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from scara.core.errors import GainError, InputError
+from scara.core.validate import as_numbers
+from scara.model.dynamics import (
+    parameters,
+    polarisation_arguments,
+    polarised_regressor,
+    regressor_terms,
+    smallest_diagonal_inertia,
+)
+from scara.model.robot import Robot
+from scara.motion.control.base import (
+    STABILITY_MARGIN,
+    JointSpaceController,
+    check_acceleration_gains,
+    diagonal_gain,
+)
+
+DEFAULT_GAMMA = 10.0
+
+#: Rows of the Slotine-Li workspace W (nv columns): the references, sigma, and the arguments
+#: of the two regressors (:func:`scara.dynamics.polarisation_arguments`).
+SLOTINE_LI_ROWS = ("dq_r", "ddq_r", "sigma", "v_plus", "v_minus", "half_ddq_r")
+
+
+@njit(cache=True)
+def slotine_li_references(k, R, q, dq, lam, W):
+    """``dq_r = dq_d + Lambda e``, ``ddq_r = ddq_d + Lambda de``, ``sigma = dq_r - dq`` at
+    step k (e = q_d - q, de = dq_d - dq), and the regressors' arguments, into the rows of W
+    (:data:`SLOTINE_LI_ROWS`). R: (N, 3 n), R[k] = [q_d, dq_d, ddq_d]; lam: (n,) Lambda."""
+    n = q.size
+    q_d, dq_d, ddq_d = R[k, :n], R[k, n : 2 * n], R[k, 2 * n :]
+    dq_r, ddq_r, sigma = W[0], W[1], W[2]
+    for i in range(n):
+        dq_r[i] = dq_d[i] + lam[i] * (q_d[i] - q[i])
+        ddq_r[i] = ddq_d[i] + lam[i] * (dq_d[i] - dq[i])
+        sigma[i] = dq_r[i] - dq[i]
+    polarisation_arguments(dq, dq_r, ddq_r, W[3], W[4], W[5])
+
+
+@njit(cache=True)
+def slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y):
+    """``u = Y pi^ + KD sigma`` (returned) and ``pi^ += dt K_pi^-1 Y^T sigma``.
+
+    Y = Y(q, dq, dq_r, ddq_r) is polarised from the two Pinocchio regressors Yp, Ym into the
+    workspace Y (:func:`scara.dynamics.polarised_regressor`); W holds dq_r, ddq_r, sigma
+    (:func:`slotine_li_references`); kd: (n,) KD; P = [pi^; dt K_pi^-1] (2, n_par), pi^
+    updated in place by explicit Euler and logged (before the update) in pi_log[k].
+    """
+    dq_r, ddq_r, sigma = W[0], W[1], W[2]
+    polarised_regressor(Yp, Ym, dq_r, ddq_r, Y)
+    nv, npar = Y.shape
+    pi_hat, dt_gamma = P[0], P[1]
+    pi_log[k] = pi_hat
+    u = np.empty(nv)
+    for i in range(nv):
+        s = 0.0
+        for j in range(npar):
+            s += Y[i, j] * pi_hat[j]
+        u[i] = s + kd[i] * sigma[i]
+    for j in range(npar):
+        g = 0.0  # (Y^T sigma)_j
+        for i in range(nv):
+            g += Y[i, j] * sigma[i]
+        pi_hat[j] = pi_hat[j] + dt_gamma[j] * g
+    return u
+
+
+class AdaptiveController(JointSpaceController):
+    """Slotine-Li adaptive controller; records the parameter estimates pi^(t)."""
+
+    name = "adaptive"
+    title = "Adaptive control (Slotine-Li)"
+    log_keys = ("pi_hat",)
+
+    def __init__(
+        self,
+        model: Robot,
+        lam: float | np.ndarray = 1.0,
+        kd: float | np.ndarray = 1250.0,
+        gamma: float | np.ndarray = DEFAULT_GAMMA,
+        pi0: np.ndarray | None = None,
+    ) -> None:
+        super().__init__(model)
+        n = model.model.nv
+        self.lam = diagonal_gain(lam, n, "Lambda", arg="lam")
+        self.kd = diagonal_gain(kd, n, "KD", arg="kd")
+        n_par = len(parameters(model))
+        try:
+            self.pi0 = (
+                parameters(model)
+                if pi0 is None
+                else as_numbers(pi0, (n_par,), "pi0 (scara.dynamics.parameters)").copy()
+            )
+        except InputError as exc:
+            raise GainError(str(exc)) from None
+        self.gamma = diagonal_gain(gamma, len(self.pi0), "K_pi^-1", arg="gamma")
+        self.b_min = smallest_diagonal_inertia(model)
+
+    def _after_prepare(self) -> None:
+        limit = 2.0 / STABILITY_MARGIN
+        ratio = self.kd * self.dt / self.b_min
+        bad = np.flatnonzero(ratio >= limit)
+        if bad.size:
+            i = int(bad[0])
+            raise GainError(
+                f"adaptive controller: KD = {self.kd[i]:g} on joint {self.model.joint_names[i]!r} "
+                f"is beyond the sampled-data estimate KD dt / B_ii = {ratio[i]:.3g} (unstable near 2, "
+                f"B_ii >= {self.b_min[i]:.4g}); with the {STABILITY_MARGIN:g}x margin the largest "
+                f"stable KD is {limit * self.b_min[i] / self.dt:.4g}"
+            )
+        check_slotine_li_gains(self.lam, self.kd, self.b_min, self.dt)
+        check_adaptation_gain(self.model, self.gamma, self.kd, self.dt, self.q_d, self.dq_d,
+                              self.ddq_d)  # fmt: skip
+        n, n_par = self.model.model.nv, len(self.pi0)
+        # the compiled law's arguments: the reference stack R = [q_d, dq_d, ddq_d], the
+        # workspace W (rows SLOTINE_LI_ROWS), P = [pi^; dt K_pi^-1] and the regressor Y
+        self._R = np.hstack([self.q_d, self.dq_d, self.ddq_d])
+        self._W = np.zeros((len(SLOTINE_LI_ROWS), n))
+        self._P = np.vstack([self.pi0, self.dt * self.gamma])
+        self.pi_hat = self._P[0]  # the current estimate (a view, updated in place)
+        self.pi_log = np.zeros((len(self.t), n_par))
+        self._Y = np.zeros((n, n_par))
+        W = self._W
+        # what a step touches, in one tuple: one attribute lookup per step (v_plus, v_minus
+        # and ddq_r / 2 are rows of W, the regressors' arguments)
+        self._hot = (self.model.model, self.data, self._R, self.lam, self.kd, W, W[3], W[4],
+                     W[5], np.zeros(n), self._P, self.pi_log, self._Y)  # fmt: skip
+
+    def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """u = Y pi^ + KD sigma, pi^ updated: :func:`slotine_li_references`, the two
+        Pinocchio regressors, then :func:`slotine_li_update`."""
+        m, d, R, lam, kd, W, v_plus, v_minus, half_ddq_r, zero, P, pi_log, Y = self._hot
+        slotine_li_references(k, R, q, dq, lam, W)
+        Yp, Ym = regressor_terms(m, d, q, v_plus, v_minus, half_ddq_r, zero)
+        return slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y)
+
+    def logs(self) -> dict[str, np.ndarray]:
+        return {"pi_hat": self.pi_log}
+
+    def columns_per_step(self) -> int:
+        return super().columns_per_step() + len(self.pi0)  # pi_log
+
+    def gains(self) -> dict[str, object]:
+        return {
+            "Lambda": self.lam.tolist(),
+            "KD": self.kd.tolist(),
+            "K_pi_inv": float(self.gamma[0]),
+        }
+
+    @classmethod
+    def log_columns(cls, nv: int) -> int:
+        return 12 * nv  # pi_hat: 10 inertial parameters, armature and friction per joint
+
+    @classmethod
+    def metrics(cls, run) -> dict[str, object]:
+        """The estimates against the plant's true parameters
+        (:meth:`scara.estimates.EstimateStudy.metrics`:
+        flat, finite numbers); none when the run does not record its plant or pi^."""
+        from scara.model.estimates import estimate_study
+
+        study = estimate_study(run)
+        return {} if study is None else study.metrics()
+
+
+#: Reference samples at which :func:`check_adaptation_gain` evaluates the regressor.
+ADAPTATION_SAMPLES = 256
+
+
+def check_adaptation_gain(model: Robot, gamma, kd, dt: float, q_d, dq_d, ddq_d) -> None:
+    """The adaptation's sampled-data stability estimate along the reference.
+
+    Linearised with Y frozen and z = Y pi~, one control step of the closed loop
+    (``B sigma' = -KD sigma - z`` with the torque held, ``z' = Y K_pi^-1 Y^T sigma`` by
+    explicit Euler) is, per joint with a = (Y K_pi^-1 Y^T)_ii and b = B_ii,
+
+        sigma+ = (1 - dt KD / b) sigma - (dt / b) z,     z+ = z + dt a sigma,
+
+    whose eigenvalues' product is 1 - dt KD / b + dt^2 a / b: the pair leaves the unit
+    circle when dt a = KD, whatever b (the other Jury condition is the check of KD alone).
+    a is largest where the regressor is (gravity on the quill: 2 g^2 gamma, the two masses
+    on it); it is taken at :data:`ADAPTATION_SAMPLES` samples of the reference, and
+    ``dt a`` must stay below KD with the gains' margin. On the seed path the estimate is
+    gamma = 6444 (quill), and simulation oscillates from between 6600 and 7000 on.
+
+    Raises:
+        GainError: names the joint, the estimate and the largest gamma that passes.
+    """
+    from scara.model.dynamics import regressor
+
+    gamma, kd = np.asarray(gamma, dtype=float), np.asarray(kd, dtype=float)
+    n = len(q_d)
+    a = np.zeros(len(kd))
+    for k in np.unique(np.linspace(0, n - 1, min(n, ADAPTATION_SAMPLES)).astype(int)):
+        Y = regressor(model, q_d[k], dq_d[k], dq_d[k], ddq_d[k])
+        with np.errstate(over="ignore", invalid="ignore"):
+            a = np.maximum(a, (Y * Y) @ gamma)
+    with np.errstate(over="ignore", invalid="ignore"):
+        ratio = STABILITY_MARGIN * dt * a / kd  # < 1 to pass
+    bad = np.flatnonzero(~(ratio < 1.0))
+    if bad.size:
+        i = int(bad[np.argmax(ratio[bad])]) if np.isfinite(ratio[bad]).all() else int(bad[0])
+        scale = 1.0 / ratio[i] if np.isfinite(ratio[i]) and ratio[i] > 0 else 0.0
+        largest = (
+            f"the largest gamma that passes is {float(gamma[0]) * scale:.4g}"
+            if np.all(gamma == gamma[0])
+            else f"scale K_pi^-1 by at most {scale:.3g}"
+        )
+        raise GainError(
+            f"adaptive controller: K_pi^-1 (gamma) = {_gains_text(gamma)} is beyond the "
+            f"adaptation's sampled-data estimate on joint {model.joint_names[i]!r}: "
+            f"dt (Y K_pi^-1 Y^T)_ii = {dt * a[i]:.4g} along the reference against KD = "
+            f"{kd[i]:g} (unstable when equal); with the {STABILITY_MARGIN:g}x margin {largest}"
+        )
+
+
+def _gains_text(g: np.ndarray) -> str:
+    return f"{g[0]:g}" if np.all(g == g[0]) else f"{g.min():g} to {g.max():g}"
+
+
+def check_slotine_li_gains(lam, kd, b_min, dt: float) -> None:
+    """The Slotine-Li loop's sampled-data stability estimate at ``dt``, with Lambda.
+
+    With the model matched, ``B (ddq_r - ddq) + KD sigma = 0`` (Coriolis terms left out), and
+    ``sigma = e' + Lambda e``, ``ddq_r = ddq_d + Lambda e'``: per joint ``e'' + (KD / B_ii +
+    Lambda) e' + (KD Lambda / B_ii) e = 0``. Its effective acceleration-level gains, at the
+    smallest diagonal inertia B_ii (the largest gains), go through the robust controller's
+    check (:func:`scara.control.base.check_acceleration_gains`: the torque held over ``dt``,
+    the same margin). The check of KD alone comes first in :meth:`AdaptiveController.prepare`;
+    this one adds Lambda, which otherwise shows only as a diverging run.
+
+    Raises:
+        GainError: names the joint's effective gains and the largest stable value.
+    """
+    lam, kd, b = (np.asarray(v, dtype=float) for v in (lam, kd, b_min))
+    with np.errstate(over="ignore", invalid="ignore"):
+        kp_eff = kd * lam / b
+        kd_eff = kd / b + lam
+    check_acceleration_gains(
+        kp_eff,
+        kd_eff,
+        dt,
+        "adaptive controller (effective gains KD Lambda / B_ii, KD / B_ii + Lambda)",
+    )

@@ -1,0 +1,71 @@
+"""Computed-torque control: inverse dynamics with PD in joint space (Siciliano et al.,
+sec. 8.5.2).
+
+``u = B^(q) y + n^(q, dq)``, ``y = ddq_d + KD de + KP e`` with e = q_d - q, de = dq_d - dq,
+B^ and n^ (Coriolis, gravity, the rotors' viscous friction) of the controllers' model.
+With a perfect model the loop is linear and decoupled, ``e'' + KD e' + KP e = 0``; what the
+model misses (the payload) enters as a disturbance the PD alone must reject. It is the
+robust controller without its robust term (:mod:`scara.control.robust` builds on
+:func:`computed_torque_acceleration`), and so the baseline of the study's comparisons: the
+seed study runs it with the robust runs' KP and KD.
+
+Gains: acceleration-level, per joint [1/s^2] and [1/s]; the sampled loop with the
+acceleration held over dt must stay stable with every gain 25 % larger
+(:func:`scara.control.base.check_acceleration_gains`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from numba import njit
+
+from scara.core.kernels import add_friction
+from scara.model.robot import Robot
+from scara.motion.control.base import JointPDController, check_acceleration_gains
+
+DEFAULT_GAINS = {"kp": 50.0, "kd": 150.0}
+
+
+@njit(cache=True)
+def computed_torque_acceleration(k, R, q, dq, kp, kd, y):
+    """``y = ddq_d + (KP e + KD de)`` at step k, into y (e = q_d - q, de = dq_d - dq).
+
+    Args:
+        R: (N, 3 n) the reference on the grid, R[k] = [q_d, dq_d, ddq_d].
+        kp, kd: (n,) the diagonals of KP [1/s^2] and KD [1/s].
+    """
+    n = q.size
+    for i in range(n):
+        e, de = R[k, i] - q[i], R[k, n + i] - dq[i]
+        y[i] = R[k, 2 * n + i] + (kp[i] * e + kd[i] * de)
+
+
+class ComputedTorqueController(JointPDController):
+    """Inverse dynamics on the model with a PD on the joint error."""
+
+    name = "computed_torque"
+    title = "Computed-torque control"
+
+    def __init__(
+        self,
+        model: Robot,
+        kp: float | np.ndarray = DEFAULT_GAINS["kp"],
+        kd: float | np.ndarray = DEFAULT_GAINS["kd"],
+    ) -> None:
+        super().__init__(model, kp, kd)
+
+    def _after_prepare(self) -> None:
+        check_acceleration_gains(self.kp, self.kd, self.dt, "computed-torque controller")
+        self._R = np.hstack([self.q_d, self.dq_d, self.ddq_d])
+        self._y = np.zeros(self.model.model.nv)
+        self._F = self.friction_model()
+        self._hot = (self.model.model, self.data, self._R, self.kp, self.kd, self._y, self._F)
+
+    def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """u = B^ y + n^ + friction: y from :func:`computed_torque_acceleration`, then RNEA."""
+        m, d, R, kp, kd, y, F = self._hot
+        computed_torque_acceleration(k, R, q, dq, kp, kd, y)
+        tau = pin.rnea(m, d, q, dq, y)
+        add_friction(tau, dq, F)
+        return tau

@@ -1,0 +1,77 @@
+"""PD control with gravity compensation (Siciliano et al., sec. 8.5.1).
+
+``u = KP e + KD de + g^(q)`` with e = q_d - q, de = dq_d - dq and g^ the gravity of the
+controllers' model. For a constant q_d (de = -dq) it is the textbook regulator, whose
+equilibrium q = q_d is globally asymptotically stable with a Lyapunov function of energy
+type; along a trajectory it is the simplest tracking law: no model of the inertia, Coriolis
+or friction, so its error grows with the reference's speed and acceleration, and a load
+the model misses leaves a steady error ``KP^-1 g_load`` (3 kg on the quill and
+KP = 2000 N/m: 1.5 cm).
+
+Gains: torque-level, per joint [N m/rad or N/m] and [N m s/rad or N s/m] (a scalar means
+the same on every joint). Per joint the loop is ``B_ii e'' + KD e' + KP e = 0`` to first
+order; the sampled-data check uses the acceleration-level gains KP / B_ii and KD / B_ii at
+the smallest diagonal inertia over the joint range
+(:func:`scara.dynamics.smallest_diagonal_inertia`), with the torque held over dt and every
+gain 25 % larger (:func:`scara.control.base.check_acceleration_gains`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from numba import njit
+
+from scara.model.dynamics import smallest_diagonal_inertia
+from scara.model.robot import Robot
+from scara.motion.control.base import JointPDController, check_acceleration_gains
+
+DEFAULT_GAINS = {"kp": 1000.0, "kd": 200.0}
+
+
+@njit(cache=True)
+def pd_gravity_torque(k, R, q, dq, kp, kd, g, tau):
+    """``tau = (KP e + KD de) + g`` at step k, into tau (e = q_d - q, de = dq_d - dq).
+
+    Args:
+        R: (N, 2 n) the reference on the grid, R[k] = [q_d, dq_d].
+        kp, kd: (n,) the diagonals of KP and KD.  g: (n,) gravity g^(q) of the model.
+    """
+    n = q.size
+    for i in range(n):
+        e, de = R[k, i] - q[i], R[k, n + i] - dq[i]
+        tau[i] = (kp[i] * e + kd[i] * de) + g[i]
+
+
+class PDGravityController(JointPDController):
+    """PD on the joint error plus the model's gravity torque."""
+
+    name = "pd_gravity"
+    title = "PD control with gravity compensation"
+
+    def __init__(
+        self,
+        model: Robot,
+        kp: float | np.ndarray = DEFAULT_GAINS["kp"],
+        kd: float | np.ndarray = DEFAULT_GAINS["kd"],
+    ) -> None:
+        super().__init__(model, kp, kd)
+        self.b_min = smallest_diagonal_inertia(model)
+
+    def _after_prepare(self) -> None:
+        check_acceleration_gains(
+            self.kp / self.b_min,
+            self.kd / self.b_min,
+            self.dt,
+            "PD with gravity compensation (gains KP / B_ii, KD / B_ii at the smallest B_ii)",
+        )
+        self._R = np.hstack([self.q_d, self.dq_d])
+        self._tau = np.zeros(self.model.model.nv)
+        self._hot = (self.model.model, self.data, self._R, self.kp, self.kd, self._tau)
+
+    def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """u = KP e + KD de + g^(q): g^ from Pinocchio, then :func:`pd_gravity_torque`."""
+        m, d, R, kp, kd, tau = self._hot
+        g = pin.computeGeneralizedGravity(m, d, q)
+        pd_gravity_torque(k, R, q, dq, kp, kd, g, tau)
+        return tau

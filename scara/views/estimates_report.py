@@ -1,0 +1,257 @@
+"""The report's words on an adaptive run's parameter estimates, from their metrics.
+
+:func:`estimate_paragraph` turns the flat metrics of :meth:`scara.estimates.EstimateStudy.metrics`
+(as the study's summary keeps them) into Markdown: the base parameters' table, what converged
+and what only drifted; every number in it is one of those metrics.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from scara.core.numbers import number
+from scara.views.text import md_text
+
+
+def metric_entries(m: dict, prefix: str) -> dict[tuple[str, str], dict[str, float]]:
+    """The per-name entries of :meth:`EstimateStudy.metrics` with ``prefix`` (``pi_base``,
+    ``pi``, ``pi_free``, ``pi_free_rest``): (name, unit) -> {field: value}, in order."""
+    out: dict[tuple[str, str], dict[str, float]] = {}
+    for key, value in m.items():
+        head, sep, rest = key.partition(":")
+        if not sep or head != prefix:
+            continue
+        name, unit, field = rest.rsplit(":", 2)
+        out.setdefault((name, unit), {})[field] = value
+    return out
+
+
+def _as_text(entries: dict[tuple[str, str], dict]) -> dict[tuple[str, str], dict]:
+    """:func:`metric_entries` with each (name, unit) as Markdown text (:func:`md_text`): the
+    names come from the URDF's joints, text a user wrote."""
+    return {(md_text(name), md_text(unit)): v for (name, unit), v in entries.items()}
+
+
+def _n(x: float, unit: str = "") -> str:
+    """A number for the report, 3 significant digits (:func:`scara.campaign.report.number`:
+    ``0.000259``, ``-2.13 × 10⁻⁸``), with its unit."""
+    return number(x) + (f" {unit}" if unit else "")
+
+
+def _q(x: float, unit: str = "") -> str:
+    """A number for the report, 4 significant digits (3, as :func:`_n`, where that would take
+    an exponent), with its unit."""
+    text = f"{x:.4g}"
+    return (_n(x) if "e" in text else text) + (f" {unit}" if unit else "")
+
+
+def _s(x: float) -> str:
+    """A time [s] for the report: three decimals below 10 s, else 3 significant digits."""
+    return f"{x:.3f}" if abs(x) < 10.0 else _n(x)
+
+
+def _pct(x: float) -> str:
+    """A measured fraction in per cent, 3 significant digits."""
+    return f"{_n(100.0 * x)} %"
+
+
+def _rule_pct(x: float) -> str:
+    """A set fraction (a rule's threshold) in per cent, as it was set: ``10 %``."""
+    return f"{100.0 * x:g} %"
+
+
+def _join(items: list[str]) -> str:
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def estimate_paragraph(m: dict, payload: float, who: str) -> tuple[list[str], str]:
+    """The report's lines on the estimates of one run (from its metrics), and the clause the
+    conclusion may add (only if the numbers support it)."""
+    if "pi_base_parameters" not in m:
+        return (
+            [
+                f"**Parameter estimates{who}.** The run does not record its plant: its estimates "
+                "are not compared with true parameters.",
+                "",
+            ],
+            "",
+        )
+    base, full, free, rest = (_as_text(metric_entries(m, prefix))
+                              for prefix in ("pi_base", "pi", "pi_free", "pi_free_rest"))  # fmt: skip
+    n_par, n_base, n_free = m["pi_parameters"], m["pi_base_parameters"], m["pi_free_parameters"]
+    frac, shown_frac = m["pi_converged_fraction"], m["pi_shown_fraction"]
+    wrong = [(k, v) for k, v in base.items() if "converged" in v]
+    right = [(k, v) for k, v in base.items() if "converged" not in v]
+    loaded = [(k, v) for k, v in base.items() if v["payload"]]
+    k = m["pi_base_path_identifiable"]
+    ident = f"all {n_base} are" if k == n_base else f"{k} of the {n_base} are"
+    cond = (
+        f", condition number {_n(m['pi_path_condition'])} with its columns scaled"
+        if "pi_path_condition" in m
+        else ""
+    )
+    plant = (
+        f"The plant carries a {payload:g} kg payload that the model does not know. "
+        if payload
+        else "The plant carries no payload. "
+    )
+    out = [
+        f"**Parameter estimates{who}.** {plant}The torque depends on the {n_par} parameters "
+        f"only through {n_base} base parameters (combinations of them, "
+        "`scara.dynamics.base_parameters`); along this run the regressor of the plant's "
+        f"motion has rank {m['pi_path_rank']} of {n_base}{cond}, over {m['pi_path_samples']} "
+        f"sampled states: {ident} identifiable along the path. Estimate errors pi^ - pi "
+        "(pi: the plant's true parameters), projected onto the base parameters:",
+        "",
+        "| base parameter | true [row's unit] | initial error [row's unit] | final error "
+        "[row's unit] | final / initial [-] | own time constant [s] | status |",
+        "|---|--:|--:|--:|--:|--:|---|",
+    ]
+    for (name, unit), v in base.items():
+        rel0 = (
+            f" ({_pct(v['initial_relative_error'])})"
+            if v.get("initial_relative_error", 0.0) != 0.0
+            else ""
+        )
+        rel1 = f" ({_pct(v['final_relative_error'])})" if "final_relative_error" in v else ""
+        ratio = _n(abs(v["final_error"] / v["initial_error"])) if "converged" in v else "-"
+        tau = _s(v["tau_predicted_s"]) if "tau_predicted_s" in v else "not excited"
+        if "converged" not in v:
+            status = "started right"
+        else:
+            status = "converged" if v["converged"] else "not converged"
+        if v["payload"]:
+            status += ", carries the payload"
+        out.append(
+            f"| {name} [{unit}] | {_q(v['true'])} | {_q(v['initial_error'])}{rel0} | "
+            f"{_n(v['final_error'])}{rel1} | {ratio} | {tau} | {status} |"
+        )
+    out += [
+        "",
+        f"Rule: a base parameter that started wrong has converged when its final error is at "
+        f"most {_rule_pct(frac)} of its initial error. The own time constant is that of its error "
+        "if it alone were wrong, averaged along the run (see `scara/control/adaptive.py`): at "
+        f"these gains, {m['pi_base_fast']} of the {n_base} would meet the rule within the "
+        f"{m['pi_duration_s']:g} s run (time constant x ln 10 within the run).",
+        "",
+    ]
+    # what started wrong and what converged
+    if not wrong:
+        text = f"All {n_base} base parameters started at their true values."
+    else:
+        parts = []
+        for (name, unit), v in wrong:
+            done = "converged" if v["converged"] else "not converged"
+            meas = (
+                f"; its error stayed within 1/e of its start from t = {_s(v['tau_measured_s'])} s on"
+                if "tau_measured_s" in v
+                else "; its error did not stay within 1/e of its start"
+            )
+            pred = (
+                f" (own time constant {_s(v['tau_predicted_s'])} s)"
+                if "tau_predicted_s" in v
+                else ""
+            )
+            parts.append(
+                f"{name}: error {_q(v['initial_error'], unit)} at the start, "
+                f"{_n(v['final_error'], unit)} at the end ({done}){meas}{pred}"
+            )
+        text = (
+            f"{m['pi_base_started_wrong']} of the {n_base} started wrong, and "
+            f"{m['pi_base_converged']} converged. " + "; ".join(parts) + "."
+        )
+    if payload:
+        if loaded:
+            text += (
+                f" The payload changes {len(loaded)} base parameter"
+                f"{'s' if len(loaded) > 1 else ''}: "
+                + _join(
+                    [
+                        f"{n} ({_q(v['true'] + v['initial_error'], u)} in the initial "
+                        f"estimate, {_q(v['true'], u)} in the plant)"
+                        for (n, u), v in loaded
+                    ]
+                )  # fmt: skip
+                + "."
+            )
+        else:
+            text += " The payload changes none of the base parameters."
+    if right:
+        drift = sorted(
+            [(abs(v["final_relative_error"]), n, u, v) for (n, u), v in right
+             if "final_relative_error" in v], key=lambda x: x[0], reverse=True,
+        )  # fmt: skip
+        slow = [v["tau_predicted_s"] for _, v in right if "tau_predicted_s" in v]
+        text += (
+            f" The other {len(right)} started right"
+            if len(wrong)
+            else f" All {len(right)} started right"
+        )
+        if drift:
+            worst, name, unit, v = drift[0]
+            text += (
+                f"; at the end the one furthest off, relative to its true value, is {name}: "
+                f"{_n(v['final_error'], unit)} against {_q(v['true'], unit)} ({_pct(worst)})"
+            )
+            if len(drift) > 1:
+                text += f", the next {drift[1][1]} ({_pct(drift[1][0])})"
+        zero = [(abs(v["final_error"]), n, u) for (n, u), v in right
+                if "final_relative_error" not in v]  # fmt: skip
+        if zero:
+            e, name, unit = max(zero)
+            text += f"; those whose true value is zero ended within {_n(e, unit)} of it ({name})"
+        text += "."
+        if slow:
+            text += (
+                f" Their own time constants along this path are {_n(min(slow), 's')} to "
+                f"{_n(max(slow), 's')} against the {m['pi_duration_s']:g} s run"
+                + (
+                    ": had they started wrong, they would not have converged within it."
+                    if min(slow) * np.log(10.0) > m["pi_duration_s"]
+                    else "."
+                )
+            )
+    out += [text, ""]
+    # the non-identifiable coordinates
+    text = (
+        f"**Non-identifiable coordinates{who}.** Beyond the {n_base} base parameters, pi has "
+        f"{n_free} coordinates the torque does not depend on (the dependent entries of the "
+        "base: changing one with the base parameters fixed leaves Y pi unchanged). No run "
+        "can measure them; the law moves them only as its gains split each base change: pi^ "
+        "moves along K_pi^-1 Y^T, which with K_pi^-1 = gamma I is the change of least norm "
+        "that realises the base change."
+    )
+    ends = [f"{n} ends at {_q(v['final'], u)} against the true {_q(v['true'], u)}"
+            for (n, u), v in full.items()]  # fmt: skip
+    if ends:
+        text += (
+            f" Of the {n_par} parameters, {m['pi_shown']} are off their true value or their start "
+            f"by more than {_rule_pct(shown_frac)} of their group's scale at some time: "
+            + _join(ends)
+            + "."
+        )
+    if free:
+        text += (
+            f" {m['pi_free_moved']} of the {n_free} dependent coordinates moved that much: "
+            + _join([f"{n} (error {_q(v['initial_error'], u)} at the start, "
+                     f"{_q(v['final_error'], u)} at the end; the least-norm split predicts "
+                     f"{_q(v['predicted_final_error'], u)})" for (n, u), v in free.items()])
+            + "."
+        )  # fmt: skip
+    else:
+        text += f" None of the {n_free} dependent coordinates moved that much."
+    for (n, u), v in rest.items():
+        text += f" The others changed by at most {_n(v['change'], u)} ({n})."
+    out += [text, ""]
+    why = ""
+    loaded_wrong = [(n, v) for (n, _), v in loaded if "converged" in v]
+    failed = [n for n, v in loaded_wrong if not v["converged"]]
+    if payload and failed:
+        why = (
+            f", although the estimate of {_join(failed)}, which carries the payload, did not "
+            "converge"
+        )
+    elif payload and loaded_wrong:
+        what = _join([n for n, _ in loaded_wrong])
+        why = f", as the estimate of {what}, which carries the payload, converged"
+    return out, why
