@@ -50,6 +50,20 @@ TOLERATED_LOGS = (("matplotlib.font_manager", "Matplotlib is building the font c
 # ":class:`~scara.errors.InputError`": pdoc keeps the tilde (Sphinx's "show the last part"),
 # which then shows and defeats the link; dropped, the full name is linked.
 _TILDE_ROLE = re.compile(r"(:(?:py:)?[a-z]+:`)~")
+# ":func:`scara.kinematics.pose`": the name a user imports (README) is the module in its layer
+# (scara.model.kinematics), which is where the reference documents it and links to.
+_REFERENCE = re.compile(r"(:(?:py:)?[a-z]+:`)(scara\.[\w.]+)")
+
+
+def layered(docstring: str) -> str:
+    """``docstring`` with the tilde of its references dropped and each ``scara.<name>`` of a
+    reference written as the module of its layer (:data:`scara.MOVED`), so that pdoc links it."""
+    import scara
+
+    def where(m: re.Match[str]) -> str:
+        return m.group(1) + (scara._target(m.group(2)) or m.group(2))
+
+    return _REFERENCE.sub(where, _TILDE_ROLE.sub(r"\1", docstring))
 
 
 def literal_blocks(docstring: str) -> str:
@@ -101,7 +115,7 @@ def literal_blocks(docstring: str) -> str:
 def summary(module: pdoc.doc.Module) -> Markup:
     """The first paragraph of a module's docstring as HTML, for the index page."""
     first = module.docstring.split("\n\n", 1)[0]
-    html = str(to_html(convert(_TILDE_ROLE.sub(r"\1", first), "google", None))).strip()
+    html = str(to_html(convert(layered(first), "google", None))).strip()
     return Markup(html.removeprefix("<p>").removesuffix("</p>"))
 
 
@@ -179,7 +193,7 @@ def _configure() -> None:
 
     @pass_context
     def scara_docstrings(context: Context, docstring: str) -> str:
-        return to_markdown(context, literal_blocks(_TILDE_ROLE.sub(r"\1", docstring)))
+        return to_markdown(context, literal_blocks(layered(docstring)))
 
     scara_docstrings.scara_docstrings = True  # type: ignore[attr-defined]
     env.filters["to_markdown"] = scara_docstrings

@@ -217,7 +217,7 @@ def test_registry_maps_each_name_to_its_scheme_class() -> None:
     for name, cls in clik.SCHEMES.items():
         assert issubclass(cls, Scheme) and cls.name == name
         assert clik.DEFAULT_GAINS[name] == cls.default_gains
-        assert cls.__module__ == f"scara.clik.{name}"
+        assert cls.__module__ == f"scara.motion.clik.{name}"
     assert set(FAST) == set(clik.SCHEMES)  # a new scheme needs its gains in this test
 
 

@@ -43,6 +43,16 @@ EXAMPLE_MODULES = (
 PAGES = ("scara", "scara.kinematics", "scara.clik", "scara.control.robust", "scara.identification")
 
 
+def _layered(name: str) -> str:
+    """The module a public name of the README is, in its layer (``scara.kinematics`` ->
+    ``scara.model.kinematics``): the reference documents each module once, where it lives."""
+    return importlib.import_module(name).__name__
+
+
+EXAMPLE_MODULES = tuple(_layered(m) for m in EXAMPLE_MODULES)
+PAGES = tuple(_layered(m) for m in PAGES)
+
+
 @pytest.fixture(scope="module")
 def built(tmp_path_factory) -> tuple[Path, list[str]]:
     """The reference built into a fresh folder, and the warnings of the build."""
@@ -64,6 +74,7 @@ def text_of(path: Path) -> str:
 def first_line(module: str) -> str:
     """The first docstring line as pdoc shows it: roles and code marks removed."""
     line = (importlib.import_module(module).__doc__ or "").strip().splitlines()[0]
+    line = build.layered(line)  # a reference names the module of its layer
     line = re.sub(r":(?:func|meth):`~?([^`]+)`", r"\1()", line)
     line = re.sub(r":[a-z]+:`~?([^`]+)`", r"\1", line).replace("`", "")
     return " ".join(line.split())
@@ -95,9 +106,8 @@ def test_a_warning_or_a_log_record_during_the_build_is_reported() -> None:
 def test_every_public_module_has_a_page(built) -> None:
     out, _ = built
     modules = build.public_modules()
-    assert {"scara.robot", "scara.trajectory.timing", "scara.identification.pipeline"} <= set(
-        modules
-    )
+    expected = {"scara.model.robot", "scara.motion.trajectory.timing"}
+    assert expected | {"scara.apps.identification.pipeline"} <= set(modules)
     missing = [m for m in modules if not page(out, m).is_file()]
     assert missing == []
     assert not any(part.startswith("_") for m in modules for part in m.split("."))
@@ -122,8 +132,8 @@ def test_the_package_page_links_every_submodule_not_only_those_in_all(built) -> 
     out, _ = built
     scara_page = page(out, "scara").read_text()
     children = [m for m in build.public_modules() if m.count(".") == 1]
-    assert "scara.robot" in children
-    assert "robot" not in importlib.import_module("scara").__all__  # pdoc alone would miss it
+    assert "scara.model" in children
+    assert "model" not in importlib.import_module("scara").__all__  # pdoc alone would miss it
     for child in children:
         assert f'href="scara/{child.split(".")[1]}.html"' in scara_page, child
     assert 'href="index.html"' in scara_page  # back to the module list
@@ -145,8 +155,8 @@ def test_examples_render_as_highlighted_doctests_without_the_literal_marker(buil
 
 def test_references_are_linked_without_sphinx_tildes(built) -> None:
     out, _ = built
-    kinematics = page(out, "scara.kinematics").read_text()
-    assert '<a href="errors.html#InputError">scara.errors.InputError</a>' in kinematics
+    kinematics = page(out, "scara.model.kinematics").read_text()
+    assert '<a href="../core/errors.html#InputError">scara.core.errors.InputError</a>' in kinematics
     assert "~scara." not in kinematics
 
 

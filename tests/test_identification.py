@@ -256,8 +256,11 @@ def test_a_negative_mass_fails_the_checks_and_has_no_consistent_reconstruction(a
 
 
 def test_pseudo_inertia_of_a_physical_body_is_positive_definite() -> None:
-    # a 2 kg point at (0.1, 0.2, 0.3): J = m [[r r^T, r], [r^T, 1]] (rank 1), plus a cuboid
-    I = pin_inertia(2.0, np.array([0.1, 0.2, 0.3]), np.diag([0.01, 0.02, 0.03]))
+    # a 2 kg point at (0.1, 0.2, 0.3): J = m [[r r^T, r], [r^T, 1]] (rank 1), plus a solid
+    # body about its centre whose principal moments keep the strict triangle inequality
+    # (0.02 + 0.02 > 0.03: every second moment of its mass positive, so J is definite and not
+    # on the edge where rounding decides the sign, as a flat body's 0.01 + 0.02 = 0.03 is)
+    I = pin_inertia(2.0, np.array([0.1, 0.2, 0.3]), np.diag([0.02, 0.02, 0.03]))
     assert np.linalg.eigvalsh(consistency.pseudo_inertia(I))[0] > 0
     bad = I.copy()
     bad[9] = -0.5  # Izz < 0

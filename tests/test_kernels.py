@@ -85,7 +85,7 @@ def test_every_module_with_compiled_code_is_listed_for_the_cache_check() -> None
     """_kernels.cached() looks at COMPILED_MODULES: it must name every module that compiles."""
     from pathlib import Path
 
-    root = Path(_kernels.__file__).parent
+    root = Path(_kernels.__file__).resolve().parents[1]  # the package folder
     compiling = {
         str(p.relative_to(root).with_suffix(""))
         for p in root.rglob("*.py")

@@ -698,10 +698,10 @@ def check_gains(cfg: StudyConfig, model: Any) -> None:
     traj = load_trajectory(cfg.path_file)
     index = {r.name: i for i, r in enumerate(cfg.runs)}
     for run in cfg.runs:
-        for spec in (run, *run.sweep_runs().values()):
+        for label, spec in (("", run), *run.sweep_runs().items()):
             where = f"{cfg.source}: runs[{index[run.name]}] ({run.name})"
             if spec is not run:
-                where += f" with {spec.name}"
+                where += f" with {label}"  # the sweep's value, "p = 0"
             if spec.disturbance is not None and len(spec.disturbance) != nv:
                 raise ScenarioError(
                     f"{where}.disturbance has {len(spec.disturbance)} values; the arm has "

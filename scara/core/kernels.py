@@ -26,20 +26,20 @@ TWO_PI = 2.0 * math.pi
 
 #: The package's modules that hold compiled functions (paths below ``scara/``, no suffix).
 COMPILED_MODULES = (
-    "_kernels",
-    "kinematics",
-    "dynamics",
-    "clik/base",
-    "clik/inverse",
-    "clik/transpose",
-    "clik/pseudoinverse",
-    "clik/second_order",
-    "control/robust",
-    "control/adaptive",
-    "control/operational_space",
-    "control/computed_torque",
-    "control/pd_gravity",
-    "sensors",
+    "core/kernels",
+    "model/forward",
+    "model/dynamics",
+    "motion/clik/base",
+    "motion/clik/inverse",
+    "motion/clik/transpose",
+    "motion/clik/pseudoinverse",
+    "motion/clik/second_order",
+    "motion/control/robust",
+    "motion/control/adaptive",
+    "motion/control/operational_space",
+    "motion/control/computed_torque",
+    "motion/control/pd_gravity",
+    "motion/sensors",
 )
 
 
@@ -50,7 +50,7 @@ def cached() -> bool:
     Looks where Numba writes it: ``__pycache__`` beside each module, ``NUMBA_CACHE_DIR``, or
     the user-wide cache for a read-only install.
     """
-    root = Path(__file__).parent
+    root = Path(__file__).resolve().parents[1]  # the package folder
     shared = [Path.home() / ".cache" / "numba"]
     cache_dir = getattr(numba.config, "CACHE_DIR", "")  # NUMBA_CACHE_DIR
     if cache_dir:
