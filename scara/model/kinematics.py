@@ -53,8 +53,8 @@ from scara.model.forward import (  # the kinematics, and helpers used as kin.<na
     poses_from_homogeneous,
     transform,
     unwrap_phi,
-    wrap_float,
     wrap_angle,
+    wrap_float,
 )
 from scara.model.manipulability import (  # singularities and manipulability
     Ellipsoid,
