@@ -177,13 +177,13 @@ def test_a_worker_that_cannot_write_the_folder_sends_its_worst_runs(tmp_path, mo
     import logging
 
     from distributed import LocalCluster
-    from scara.campaign import runner
+    from scara.campaign import runner, worst
     from scara.simulation import SimResult
 
     def cannot_write(key, wanted):
         raise OSError(30, "Read-only file system")
 
-    monkeypatch.setattr(runner, "_save_kept", cannot_write)
+    monkeypatch.setattr(worst, "_save_kept", cannot_write)
     caplog.set_level(logging.INFO, logger="scara")
     cfg = load_campaign(_files(tmp_path))
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp",

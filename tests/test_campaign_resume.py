@@ -207,10 +207,10 @@ def test_an_unreachable_scheduler_is_a_clear_error(tmp_path, monkeypatch) -> Non
     folder holds no rows (a retry on the right address starts from there)."""
     import socket
 
-    from scara.campaign import runner
+    from scara.campaign import cluster
     from scara.errors import ScaraError
 
-    monkeypatch.setattr(runner, "SCHEDULER_TIMEOUT", 2.0)
+    monkeypatch.setattr(cluster, "SCHEDULER_TIMEOUT", 2.0)
     with socket.socket() as sock:  # a free port, closed again
         sock.bind(("127.0.0.1", 0))
         port = sock.getsockname()[1]

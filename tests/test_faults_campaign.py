@@ -531,6 +531,7 @@ def test_a_scheduler_that_never_answers_is_a_one_line_error_not_a_hang(
     import time
 
     import scara.campaign.runner as runner
+    from scara.campaign import cluster
 
     server = socket.socket()
     server.bind(("127.0.0.1", 0))
@@ -538,7 +539,7 @@ def test_a_scheduler_that_never_answers_is_a_one_line_error_not_a_hang(
     held: list[socket.socket] = []
     threading.Thread(target=lambda: held.append(server.accept()[0]), daemon=True).start()
     port = server.getsockname()[1]
-    monkeypatch.setattr(runner, "START_TIMEOUT", 2.0)
+    monkeypatch.setattr(cluster, "START_TIMEOUT", 2.0)
     from scara import data
 
     cfg = runner.load_campaign(data.path("scenarios/campaign.toml"), samples=1)
@@ -569,8 +570,9 @@ def in_process_cluster(monkeypatch):
     """A Dask cluster in this process on 127.0.0.1 (one worker thread: the patches of a test
     reach it), closed at the end; the runs its worker keeps start and end empty."""
     from distributed import LocalCluster
+    from scara.campaign import worst
 
-    monkeypatch.setattr(runner, "_WORST", {})
+    monkeypatch.setattr(worst, "_WORST", {})
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp",
                       host="127.0.0.1", dashboard_address=None) as cluster:  # fmt: skip
         yield cluster.scheduler_address

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scara.errors import InputError, OutputError, ResourceError, ScaraError
-from scara.identification import pipeline
+from scara.identification import steps
 from scara.identification.pipeline import IdentifyOptions, identify, run_identify
 
 BAD_OPTIONS = [
@@ -153,8 +153,8 @@ def no_work(monkeypatch):
     def refuse(*args, **kwargs):
         raise AssertionError("the identification started")
 
-    monkeypatch.setattr(pipeline, "load_robot", refuse)
-    monkeypatch.setattr(pipeline.excitation, "design", refuse)
+    monkeypatch.setattr(steps, "load_robot", refuse)
+    monkeypatch.setattr(steps.excitation, "design", refuse)
 
 
 def test_identify_refuses_the_reported_options_before_any_work(no_work) -> None:

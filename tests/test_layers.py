@@ -21,20 +21,6 @@ LAYERS = ("core", "model", "motion", "views", "apps", "cli")
 FOUNDATION = {"data": "core"}  # top-level names that belong to a layer without its folder
 TOP = {"cli": "cli", "_entry": "cli"}
 MAX_LINES = 500
-#: Modules still over MAX_LINES, each with the length it may not exceed until it is split by
-#: concept (the issue's item 4 is open for these; a new module over 500 lines fails).
-NOT_YET_SPLIT = {
-    "scara.apps.campaign.runner": 1080,
-    "scara.apps.identification.pipeline": 601,
-    "scara.apps.study_config": 850,
-    "scara.cli": 530,
-    "scara.motion.runfile": 535,
-    "scara.motion.simulation": 650,
-    "scara.views.identification_report": 885,
-    "scara.views.plots": 790,
-    "scara.views.replay": 615,
-    "scara.views.report": 580,
-}
 #: third-party libraries that only the presentation and the applications may import
 HEAVY = ("matplotlib", "markdown", "meshcat", "dask", "distributed", "pyarrow")
 
@@ -203,8 +189,7 @@ def test_there_is_no_import_cycle() -> None:
 @pytest.mark.parametrize("module", sorted(MODULES))
 def test_no_module_is_over_500_lines(module: str) -> None:
     n = len(MODULES[module].read_text(encoding="utf-8").splitlines())
-    limit = NOT_YET_SPLIT.get(module, MAX_LINES)
-    assert n <= limit, f"{MODULES[module].relative_to(PACKAGE.parent)}: {n} lines (at most {limit})"
+    assert n <= MAX_LINES, f"{MODULES[module].relative_to(PACKAGE.parent)}: {n} lines"
 
 
 def test_the_checks_see_what_they_look_for(tmp_path) -> None:
@@ -213,5 +198,5 @@ def test_the_checks_see_what_they_look_for(tmp_path) -> None:
     g = {"a": {"b": 1}, "b": {"c": 2}, "c": {"a": 3}, "d": {"a": 4}}
     assert cycles(g) == [["a", "b", "c"]]
     # nested imports count: the CLI imports the applications inside its functions
-    assert any(name.startswith("scara.apps") for _, name in imports("scara.cli"))
+    assert any(name.startswith("scara.apps") for _, name in imports("scara.cli.study"))
     assert layer("scara.motion.control.robust") == "motion" and layer("scara.data") == "core"

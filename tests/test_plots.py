@@ -121,7 +121,8 @@ def test_ellipse_figures_share_one_scale_and_fit_the_arm_and_the_ellipses(
     robot, monkeypatch
 ) -> None:
     drawn = []
-    monkeypatch.setattr(plots, "save", lambda fig, path: drawn.append(fig) or path)
+    # save_ellipsoid_figures saves through the name in its own module
+    monkeypatch.setattr(plots.kinematics, "save", lambda fig, path: drawn.append(fig) or path)
     plots.save_ellipsoid_figures(robot, TH2_DEG, Path("unused"))
     assert len(drawn) == 4
     mid = 0.5 * (robot.q_lower[2] + robot.q_upper[2])

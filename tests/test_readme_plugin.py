@@ -19,13 +19,38 @@ from tests.conftest import SHORT_PATH
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
-def _blocks() -> tuple[str, str]:
+def _code() -> list[tuple[str, str]]:
     text = README.read_text()
     section = text.split("## Adding a controller", 1)[1].split("\n## ", 1)[0]
-    code = re.findall(r"```(\w+)\n(.*?)```", section, flags=re.S)
+    return re.findall(r"```(\w+)\n(.*?)```", section, flags=re.S)
+
+
+def _blocks() -> tuple[str, str]:
+    code = _code()
     python = next(body for lang, body in code if lang == "python")
     toml = next(body for lang, body in code if lang == "toml")
     return python, toml
+
+
+def test_the_plugins_own_view_draws_its_figures_and_writes_its_paragraph(
+    tmp_path: Path, capfd
+) -> None:
+    """The README's second Python block, added below the controller as it says: the study
+    draws the view's two figures (not the default three) and prints its paragraph."""
+    python, toml = _blocks()
+    view = [body for lang, body in _code() if lang == "python"][1]
+    assert view.startswith("# my_controllers.py, below the controller")
+    (tmp_path / "my_controllers.py").write_text(python + "\n\n" + view)
+    (tmp_path / "short.toml").write_text(SHORT_PATH)
+    study = tmp_path / "my_study.toml"
+    study.write_text('[study]\npath = "short.toml"\n\n' + toml)
+    out = tmp_path / "out"
+    argv = ["study", "--scenario", str(study), "--out", str(out), "--quiet", "--jobs", "1"]
+    assert main(argv) == 0, capfd.readouterr().err
+    figures = {p.name for p in (out / "figures").glob("joint_pd_*.png")}
+    assert figures == {"joint_pd_errors.png", "joint_pd_torques.png"}
+    report = (out / "report.md").read_text()
+    assert re.search(r"\*\*Conclusion\.\*\* The joint PD stays within \d+\.\d mm\.", report)
 
 
 def test_the_example_is_about_twenty_lines() -> None:

@@ -103,10 +103,12 @@ def run_study(
 
 
 def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> dict[str, Any]:
+    """The study's stages in order, each writing its part of the summary (and, with
+    ``figures``, its figures); then the replays, the report and ``summary.json``."""
     step = Progress(8 if figures else 5, show)
     model = load_robot(cfg.urdf)
     plant = load_robot(cfg.urdf, payload=cfg.payload)
-    fig_dir = out / "figures"
+    fig_dir = out / "figures" if figures else None
     summary: dict[str, Any] = {
         "study": {
             "name": cfg.name,
@@ -117,18 +119,42 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
         }
     }
     summary["provenance"] = provenance.collect(model.urdf_path, cfg.source, cfg.path_file)
-
     step("kinematics and manipulability ellipsoids")
     summary["kinematics"] = _kinematics(model, cfg)
-    if figures:
+    if fig_dir is not None:
         plots.save_ellipsoid_figures(model, cfg.ellipsoid_th2_deg, fig_dir)
         plots.save_manipulability_figure(model, fig_dir)
-
     step("trajectory")
+    summary["trajectory"] = _trajectory_stage(cfg, model, fig_dir)
+    step(f"CLIK: inverse, transpose, pseudoinverse, second order ({jobs} processes)")
+    runs = _clik_stage(cfg, out, fig_dir, show, jobs)
+    summary["clik"] = {k: {**r.metrics(), "gains": r.gains} for k, r in runs.items()}
+    step("dynamic model")
+    summary["dynamics"] = _dynamics(model, plant, runs[cfg.reference_scheme].q[0])
+    ctrl_runs, captions = _control_stage(cfg, out, fig_dir, summary, model, step, show, jobs)
+    if fig_dir is not None:
+        step("Meshcat replays")
+        from scara.views.replay import write_replays
+
+        write_replays({n: out / "control" / f"{n}.npz" for n in ctrl_runs}, out / "replay", model)
+        step("report")
+        from scara.views.report import write_report
+
+        write_report(summary, out, cfg, captions)
+    write_json(out / "summary.json", summary)
+    return summary
+
+
+def _trajectory_stage(cfg: StudyConfig, model, fig_dir: Path | None) -> dict[str, Any]:
+    """The path's summary (duration, segments, speeds, distance to the singularities) and,
+    with ``fig_dir``, its two figures."""
     traj = load_trajectory(cfg.path_file)
     feas = traj.check_feasible(model)
     s = traj.sample(np.arange(0.0, traj.duration + cfg.dt / 2, cfg.dt))
-    summary["trajectory"] = {
+    if fig_dir is not None:
+        plots.save(plots.trajectory_3d_figure(traj), fig_dir / "trajectory_3d.png")
+        plots.save(plots.trajectory_time_figure(traj), fig_dir / "trajectory_time.png")
+    return {
         "duration_s": traj.duration,
         "waypoints": len(traj.waypoints),
         "segments": len(traj.primitives),
@@ -138,11 +164,11 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
         "min_singularity_distance": feas.min_singularity_distance,
         "min_abs_sin_th2": feas.min_abs_sin_th2,
     }
-    if figures:
-        plots.save(plots.trajectory_3d_figure(traj), fig_dir / "trajectory_3d.png")
-        plots.save(plots.trajectory_time_figure(traj), fig_dir / "trajectory_time.png")
 
-    step(f"CLIK: inverse, transpose, pseudoinverse, second order ({jobs} processes)")
+
+def _clik_stage(cfg: StudyConfig, out: Path, fig_dir: Path | None, show: bool, jobs: int):
+    """The CLIK runs on ``jobs`` processes, their run files written (the controllers read
+    them) and, with ``fig_dir``, their figures."""
     if show and not _kernels.cached():
         note = "compiling the hot loops once (Numba; about 20 s, cached for later runs)"
         print(f"      {note}", file=sys.stderr, flush=True)
@@ -151,16 +177,19 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
         done = [saver.submit(r.save, out / "clik" / f"{k}.npz") for k, r in runs.items()]
     for f in done:
         f.result()
-    summary["clik"] = {k: {**r.metrics(), "gains": r.gains} for k, r in runs.items()}
-    if figures:
+    if fig_dir is not None:
         plots.save(plots.clik_error_figure(runs), fig_dir / "clik_errors.png")
         pair = {k: runs[k] for k in ("inverse", "pseudoinverse", "pseudoinverse_joint_range")
                 if k in runs}  # fmt: skip
         plots.save(plots.clik_manipulability_figure(pair), fig_dir / "clik_manipulability.png")
+    return runs
 
-    step("dynamic model")
-    summary["dynamics"] = _dynamics(model, plant, runs[cfg.reference_scheme].q[0])
 
+def _control_stage(cfg, out, fig_dir, summary, model, step, show, jobs):
+    """The controller runs (and, with figures, their sweeps) on ``jobs`` processes: their run
+    files, metrics, the comparison and, with ``fig_dir``, every controller's figures;
+    returns (runs by name, captions by controller for the report)."""
+    figures = fig_dir is not None
     names = ", ".join(r.name for r in cfg.runs)
     sweeps = [f"{r.name} for each {r.sweep[0]}" for r in cfg.runs if r.sweep and figures]
     step(
@@ -171,6 +200,7 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
     results = study_runs.run_all(tasks, jobs, progress=show, desc="control runs")
     ctrl_runs: dict[str, SimResult] = {r.name: results[r.name] for r in cfg.runs}
     summary["control"] = {}
+    captions: dict[str, list[tuple[str, str]]] = {}
     # the run files are compressed while the figures are drawn (zlib releases the GIL)
     with ThreadPoolExecutor(SAVE_THREADS) as saver:  # waits for every write, also on error
         saved = [saver.submit(r.save, out / "control" / f"{n}.npz") for n, r in ctrl_runs.items()]
@@ -186,33 +216,30 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
 
         table = comparison.rows(summary["control"])
         summary["comparison"] = {"runs": table, "best": comparison.best(table)}
-
         if figures:
             step("figures")
-            sweeps = {s.name: _sweep(s, results, ctrl_runs) for s in cfg.runs if s.sweep}
-            for name, sweep in sweeps.items():
-                spec = next(s for s in cfg.runs if s.name == name)
-                cls, (key, values) = spec.controller_class(), spec.sweep
-                summary[spec.sweep_id] = {
-                    label: {**_scalar_gains(spec.gains), key: float(v), **control_metrics(r, cls)}
-                    for (label, r), v in zip(sweep.items(), values)
-                }
-            captions = _control_figures(cfg, ctrl_runs, sweeps, model, fig_dir)
-            plots.save(comparison.error_figure(ctrl_runs), fig_dir / "comparison_errors.png")
-            plots.save(comparison.bar_figure(summary["control"]), fig_dir / "comparison_bars.png")
+            captions = _sweeps_and_figures(cfg, results, ctrl_runs, summary, model, fig_dir)
     for f in saved:
         f.result()  # a failed write raises here
-    if figures:
-        step("Meshcat replays")
-        from scara.views.replay import write_replays
+    return ctrl_runs, captions
 
-        write_replays({n: out / "control" / f"{n}.npz" for n in ctrl_runs}, out / "replay", model)
-        step("report")
-        from scara.views.report import write_report
 
-        write_report(summary, out, cfg, captions)
-    write_json(out / "summary.json", summary)
-    return summary
+def _sweeps_and_figures(cfg, results, ctrl_runs, summary, model, fig_dir: Path):
+    """The sweeps' entries of the summary, every controller's figures and the comparison's."""
+    from scara.views import comparison
+
+    sweeps = {s.name: _sweep(s, results, ctrl_runs) for s in cfg.runs if s.sweep}
+    for name, sweep in sweeps.items():
+        spec = next(s for s in cfg.runs if s.name == name)
+        cls, (key, values) = spec.controller_class(), spec.sweep
+        summary[spec.sweep_id] = {
+            label: {**_scalar_gains(spec.gains), key: float(v), **control_metrics(r, cls)}
+            for (label, r), v in zip(sweep.items(), values)
+        }
+    captions = _control_figures(cfg, ctrl_runs, sweeps, model, fig_dir)
+    plots.save(comparison.error_figure(ctrl_runs), fig_dir / "comparison_errors.png")
+    plots.save(comparison.bar_figure(summary["control"]), fig_dir / "comparison_bars.png")
+    return captions
 
 
 def control_metrics(run: SimResult, cls: type | None = None) -> dict[str, Any]:

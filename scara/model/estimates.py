@@ -19,6 +19,14 @@ import numpy as np
 
 from scara.core.errors import InputError
 from scara.model.dynamics import BaseParameters, parameters
+from scara.model.estimate_path import NULL_SHARE as NULL_SHARE  # the path's rules, re-exported
+from scara.model.estimate_path import PATH_RANK_TOL as PATH_RANK_TOL
+from scara.model.estimate_path import PATH_SAMPLES as PATH_SAMPLES
+from scara.model.estimate_path import (
+    path_identifiability,
+    path_regressor,
+    predicted_time_constants,
+)
 from scara.model.robot import Robot
 
 #: A base parameter whose estimate started wrong has *converged* when its final error is at
@@ -30,14 +38,6 @@ STARTED_RIGHT_TOL = 1e-9
 #: time, off its true value or off its start by more than this fraction of its group's scale
 #: (the largest true value of its group, see :func:`parameter_groups`): less is not visible.
 SHOWN_FRACTION = 0.01
-#: Samples of the run at which the regressor is evaluated (evenly spread), for the path's
-#: excitation and the predicted time constants.
-PATH_SAMPLES = 3000
-#: Singular values of the column-scaled path regressor below this times the largest count as
-#: zero (its rank); a base parameter is *identifiable along the path* when its unit vector
-#: has less than :data:`NULL_SHARE` of its norm in the null space that leaves.
-PATH_RANK_TOL = 1e-6
-NULL_SHARE = 0.01
 
 #: The groups of :func:`parameter_groups`, in order, and their labels in figures and tables.
 GROUP_LABELS = {
@@ -271,14 +271,20 @@ class EstimateStudy:
           their count, and the largest change among the others,
           ``pi_free_rest:<name>:<unit>:change``.
         """
-        r = self.base.rank
-        e0, e1 = self.base_error[0], self.base_error[-1]
+        out = self._count_metrics()
+        out.update(self._base_metrics())
+        out.update(self._entry_metrics())
+        out.update(self._free_metrics())
+        return out
+
+    def _count_metrics(self) -> dict[str, float]:
+        """The sizes, the rules and the counts of :meth:`metrics`, in its order."""
         right, conv = self.started_right(), self.converged()
         fast = self.tau_predicted * np.log(10.0) <= self.duration
         out: dict[str, float] = {
             "pi_payload_kg": self.payload_kg,
             "pi_parameters": len(self.pi_true),
-            "pi_base_parameters": r,
+            "pi_base_parameters": self.base.rank,
             "pi_free_parameters": len(self.base.dependent),
             "pi_duration_s": self.duration,
             "pi_path_samples": self.path_samples,
@@ -295,10 +301,17 @@ class EstimateStudy:
         }
         if np.isfinite(self.path_condition):
             out["pi_path_condition"] = float(self.path_condition)
-        shown_base = set(self.base_shown().tolist())
         out["pi_shown"] = len(self.shown())
-        out["pi_base_shown"] = len(shown_base)
-        for i in range(r):
+        out["pi_base_shown"] = len(self.base_shown())
+        return out
+
+    def _base_metrics(self) -> dict[str, float]:
+        """``pi_base:<combination>:<unit>:<field>`` of :meth:`metrics`, per base parameter."""
+        e0, e1 = self.base_error[0], self.base_error[-1]
+        right, conv = self.started_right(), self.converged()
+        shown_base = set(self.base_shown().tolist())
+        out: dict[str, float] = {}
+        for i in range(self.base.rank):
             key = f"pi_base:{self.base_names[i]}:{self.base_units[i]}:"
             out[key + "true"] = float(self.base_true[i])
             out[key + "initial_error"] = float(e0[i])
@@ -316,16 +329,26 @@ class EstimateStudy:
             out[key + "payload"] = int(self.payload[i])
             out[key + "path_identifiable"] = int(self.path_identifiable[i])
             out[key + "shown"] = int(i in shown_base)
+        return out
+
+    def _entry_metrics(self) -> dict[str, float]:
+        """``pi:<name>:<unit>:<field>`` of :meth:`metrics`, per shown entry of pi."""
+        out: dict[str, float] = {}
         for j in self.shown():
             key = f"pi:{self.names[j]}:{self.groups[j][1]}:"
             out[key + "true"] = float(self.pi_true[j])
             out[key + "initial"] = float(self.pi_hat[0, j])
             out[key + "final"] = float(self.pi_hat[-1, j])
+        return out
+
+    def _free_metrics(self) -> dict[str, float]:
+        """``pi_free_moved``, ``pi_free:<name>:<unit>:<field>`` per non-identifiable
+        coordinate that moved, and ``pi_free_rest:<name>:<unit>:change`` of :meth:`metrics`."""
         d = self.base.dependent
         change = np.abs(self.pi_hat[:, d] - self.pi_hat[0, d]).max(axis=0)
         moved = change > SHOWN_FRACTION * self.scale[d]
         predicted = self.free_change_predicted()
-        out["pi_free_moved"] = int(np.sum(moved))
+        out: dict[str, float] = {"pi_free_moved": int(np.sum(moved))}
         for k in np.flatnonzero(moved):
             j = d[k]
             key = f"pi_free:{self.names[j]}:{self.groups[j][1]}:"
@@ -345,81 +368,24 @@ def estimate_study(run, model: Robot | None = None) -> EstimateStudy | None:
     with ``logs["pi_hat"]``); None when the run has no estimates or does not record a plant
     that loads. ``model``: whose :func:`scara.dynamics.base_parameters` to use (default the
     plant without its payload: the study's model; the base depends on the kinematics only)."""
-    from scara.model.dynamics import base_parameters, parameter_names, regressor
+    from scara.model.dynamics import base_parameters, parameter_names
 
-    P = (getattr(run, "logs", None) or {}).get("pi_hat")
-    plant = plant_of(run)
-    if P is None or plant is None or len(run.t) < 2:
+    found = _estimates_and_plant(run)
+    if found is None:
         return None
-    P = np.asarray(P, dtype=float)
-    pi_true = parameters(plant)
-    if P.ndim != 2 or P.shape[1] != len(pi_true):
-        return None
+    P, plant, pi_true = found
     unloaded = plant_of(run, payload=False) if plant.payload else plant
-    model = model if model is not None else unloaded
-    base = base_parameters(model)
+    base = base_parameters(model if model is not None else unloaded)
     names, groups = parameter_names(plant), parameter_groups(plant)
     pi_unloaded = parameters(unloaded)
     base_true = base.reduce(pi_true)
     base_error = reduce_rows(base, P - pi_true)
-    payload = np.abs(base_true - base.reduce(pi_unloaded)) > STARTED_RIGHT_TOL * np.maximum(
-        1.0, np.abs(base_true)
-    )
-
-    # the group scale of each entry, and of each base parameter (its leading entry's group,
-    # or its own true value if larger)
-    scale = np.ones(len(pi_true))
-    for g in set(groups):
-        idx = [j for j, gj in enumerate(groups) if gj == g]
-        top = float(np.abs(pi_true[idx]).max())
-        scale[idx] = top if top > 0.0 else 1.0
+    scale = _group_scales(pi_true, groups)
     lead = base.independent
-    base_scale = np.maximum(np.abs(base_true), scale[lead])
-    base_units = [groups[j][1] for j in lead]
-
-    # the regressor of the plant's motion along the run, in base coordinates
-    n = len(run.t)
-    idx = np.unique(np.linspace(0, n - 1, min(n, PATH_SAMPLES)).round().astype(int))
-    Yb = np.stack([regressor(plant, run.q[k], run.dq[k], run.dq[k], run.ddq[k]) for k in idx])
-    Yb = Yb[:, :, lead]  # (S, nv, rank)
-    W = Yb.reshape(-1, base.rank)
-    norms = np.linalg.norm(W, axis=0)
-    excited = norms > 0.0
-    Ws = W[:, excited] / norms[excited]
-    lam, V = np.linalg.eigh(Ws.T @ Ws)  # singular values^2 of Ws, ascending (rank x rank)
-    sv = np.sqrt(np.clip(lam[::-1], 0.0, None))
-    V = V[:, ::-1]
-    rank = int(np.sum(sv > PATH_RANK_TOL * sv[0])) if sv.size else 0
-    condition = float(sv[0] / sv[rank - 1]) if rank else float("inf")
-    V0 = V[:, rank:]  # null space of the scaled regressor (excited columns)
-    identifiable = np.zeros(base.rank, bool)
-    identifiable[np.flatnonzero(excited)] = np.linalg.norm(V0, axis=1) < NULL_SHARE
-
-    # the predicted own time constants (quasi-static sigma, K_pi^-1 = gamma I)
-    gains = getattr(run, "gains", None) or {}
-    tau_pred = np.full(base.rank, np.inf)
-    gamma = gains.get("K_pi_inv")
-    kd = np.asarray(gains.get("KD", []), dtype=float).ravel()
-    nv = plant.model.nv
-    if gamma is not None and kd.size in (1, nv):
-        damping = np.broadcast_to(kd, (nv,)) + plant.viscous_friction  # KD + F_v per joint
-        excitation = np.einsum("sji,j->i", Yb**2, 1.0 / damping) / len(idx)
-        rate = float(gamma) * (1.0 + np.sum(base.beta**2, axis=1)) * excitation
-        with np.errstate(divide="ignore"):
-            tau_pred = np.where(rate > 0.0, 1.0 / rate, np.inf)
-
-    tau_meas = np.full(base.rank, np.nan)
+    Yb = path_regressor(run, plant, lead)
+    rank, condition, identifiable = path_identifiability(Yb)
+    gamma = (getattr(run, "gains", None) or {}).get("K_pi_inv")
     t = np.asarray(run.t, dtype=float)
-    for i in range(base.rank):
-        e = np.abs(base_error[:, i])
-        if e[0] <= STARTED_RIGHT_TOL * max(1.0, abs(base_true[i])):
-            continue
-        level = e[0] / np.e
-        k = int(np.flatnonzero(e > level)[-1])  # the last sample above 1/e (e[0] is)
-        if k < len(e) - 1:  # it stays within 1/e of its start from between k and k + 1 on
-            f = (e[k] - level) / (e[k] - e[k + 1])
-            tau_meas[i] = t[k] + f * (t[k + 1] - t[k]) - t[0]
-
     return EstimateStudy(
         t=t,
         pi_hat=P,
@@ -429,18 +395,69 @@ def estimate_study(run, model: Robot | None = None) -> EstimateStudy | None:
         groups=groups,
         base=base,
         base_names=base_combinations(base, names),
-        base_units=base_units,
+        base_units=[groups[j][1] for j in lead],
         base_true=base_true,
         base_error=base_error,
-        payload=payload,
-        tau_predicted=tau_pred,
-        tau_measured=tau_meas,
+        payload=_differs(base_true, base.reduce(pi_unloaded)),
+        tau_predicted=predicted_time_constants(run, plant, base, Yb),
+        tau_measured=_measured_time_constants(t, base_error, base_true),
         path_rank=rank,
         path_condition=condition,
         path_identifiable=identifiable,
-        path_samples=len(idx),
+        path_samples=len(Yb),
         scale=scale,
-        base_scale=base_scale,
+        # each base parameter's: its leading entry's group scale, or its own true value if larger
+        base_scale=np.maximum(np.abs(base_true), scale[lead]),
         gamma=None if gamma is None else float(gamma),
         payload_kg=float(plant.payload),
     )
+
+
+def _estimates_and_plant(run) -> tuple[np.ndarray, Robot, np.ndarray] | None:
+    """(pi^ (N, n_par), the plant, its pi) of an adaptive run; None when the run has no
+    estimates, fewer than two samples, or does not record a plant that loads, or when the
+    estimates do not have one column per parameter of the plant."""
+    P = (getattr(run, "logs", None) or {}).get("pi_hat")
+    plant = plant_of(run)
+    if P is None or plant is None or len(run.t) < 2:
+        return None
+    P = np.asarray(P, dtype=float)
+    pi_true = parameters(plant)
+    if P.ndim != 2 or P.shape[1] != len(pi_true):
+        return None
+    return P, plant, pi_true
+
+
+def _differs(base_true: np.ndarray, base_other: np.ndarray) -> np.ndarray:
+    """(rank,) bool: the base parameters of another pi (the plant without its payload) that
+    differ from the true ones by more than :data:`STARTED_RIGHT_TOL` times max(1, |true|)."""
+    return np.abs(base_true - base_other) > STARTED_RIGHT_TOL * np.maximum(1.0, np.abs(base_true))
+
+
+def _group_scales(pi_true: np.ndarray, groups: list[tuple[str, str]]) -> np.ndarray:
+    """(n_par,) each entry's group scale: the largest |true value| of its (group, unit) of
+    :func:`parameter_groups` (1 where that is zero)."""
+    scale = np.ones(len(pi_true))
+    for g in set(groups):
+        idx = [j for j, gj in enumerate(groups) if gj == g]
+        top = float(np.abs(pi_true[idx]).max())
+        scale[idx] = top if top > 0.0 else 1.0
+    return scale
+
+
+def _measured_time_constants(
+    t: np.ndarray, base_error: np.ndarray, base_true: np.ndarray
+) -> np.ndarray:
+    """(rank,) [s] from when on each base parameter's error stays within 1/e of its initial
+    value (:attr:`EstimateStudy.tau_measured`; NaN if it started right or it ends beyond)."""
+    tau_meas = np.full(base_error.shape[1], np.nan)
+    for i in range(base_error.shape[1]):
+        e = np.abs(base_error[:, i])
+        if e[0] <= STARTED_RIGHT_TOL * max(1.0, abs(base_true[i])):
+            continue
+        level = e[0] / np.e
+        k = int(np.flatnonzero(e > level)[-1])  # the last sample above 1/e (e[0] is)
+        if k < len(e) - 1:  # it stays within 1/e of its start from between k and k + 1 on
+            f = (e[k] - level) / (e[k] - e[k + 1])
+            tau_meas[i] = t[k] + f * (t[k + 1] - t[k]) - t[0]
+    return tau_meas

@@ -11,13 +11,14 @@ Example::
     >>> print(scara.load_robot(payload=3.0).payload)  # a point mass at the flange [kg]
     3.0
 
-The file is read once; every parser sees the same bytes. lxml checks the raw XML first
-(:mod:`scara.urdf_check`: no DTD, size limits, one tree, finite plain numbers, sane joint
-limits); yourdfpy parses the kinematic tree and the inertial blocks; lxml reads the
-``<transmission>`` blocks with their extension elements (``<rotorInertia>``,
-``<viscousFriction>``), which yourdfpy does not keep. Pinocchio then builds the model from
-the same text, with urdfdom's stderr captured, and the model is cross-checked against what
-yourdfpy read (:mod:`scara.urdf_build`).
+The file is read once; every parser sees the same bytes (:func:`scara.urdf.read_checked_urdf`).
+lxml parses and checks the raw XML first (:mod:`scara.urdf_check`: no DTD, size limits, one
+tree, finite plain numbers, sane joint limits); yourdfpy parses the kinematic tree and the
+inertial blocks; the ``<transmission>`` blocks, with their extension elements
+(``<rotorInertia>``, ``<viscousFriction>``) that yourdfpy does not keep, are read from the
+checked lxml document, not parsed again. Pinocchio then builds the model from the same text,
+with urdfdom's stderr captured, and the model is cross-checked against what yourdfpy read
+(:mod:`scara.urdf_build`).
 """
 
 from __future__ import annotations
@@ -28,14 +29,16 @@ import numbers
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
+from lxml import etree
 
 from scara import data as shipped_data
 from scara.core.errors import FrameNotFoundError, InputError, MotorDataError, UrdfError
 from scara.core.validate import describe
-from scara.model.urdf import check_inertials, parse_urdf, parse_xml
+from scara.model.urdf import CheckedUrdf, check_inertials, read_checked_urdf
 from scara.model.urdf_build import build_model, check_model_finite, cross_check
 from scara.model.urdf_check import MAX_MAGNITUDE, MOTOR_BOUNDS, parse_numbers
 
@@ -117,6 +120,17 @@ class Robot:
         return "R"
 
 
+class _Motors(NamedTuple):
+    """The motor data of the movable joints, in configuration order (see :class:`Robot`)."""
+
+    joint_names: list[str]
+    gear_ratio: np.ndarray  # k_r [-, or rad/m]
+    rotor_inertia: np.ndarray  # I_m [kg m^2]
+    motor_friction: np.ndarray  # f_m [N m s/rad], motor side
+    viscous_friction: np.ndarray  # F_v = k_r^2 f_m [N m s/rad or N s/m], joint side
+    coulomb_friction: np.ndarray  # [N m or N]
+
+
 def load_robot(
     urdf: str | Path | None = None,
     payload: float = 0.0,
@@ -148,16 +162,73 @@ def load_robot(
         InputError: a wrong type for an argument, or a negative or non-finite payload.
     """
     path, payload = _check_arguments(urdf, payload, ee_frame, strict)
-    xml, doc = parse_urdf(path, strict)
-    check_inertials(doc, path, allow_massless=not strict)
-    model, note = build_model(xml, path)
-    _check_joint_kinds(model, doc, path, note)
-    cross_check(model, doc, path, note)
+    source = read_checked_urdf(path, strict)
+    model, note = _build_checked_model(source, strict)
+    motors = _motor_data(model, source, strict)
+    model.armature = motors.gear_ratio**2 * motors.rotor_inertia
+    model.damping = motors.viscous_friction
+    model.friction = motors.coulomb_friction
+    if not model.existFrame(ee_frame):
+        raise FrameNotFoundError(ee_frame, [f.name for f in model.frames])
+    fid = model.getFrameId(ee_frame)
+    if payload > 0.0:
+        add_payload(model, fid, payload)
+    check_model_finite(model, path, note)
+    return _assemble(model, source, motors, ee_frame, fid, payload)
 
+
+def _assemble(
+    model: pin.Model, source: CheckedUrdf, motors: _Motors, ee_frame: str, fid: int, payload: float
+) -> Robot:
+    """The :class:`Robot` of a finished ``model``, its limits read from the model."""
+    return Robot(
+        model=model,
+        data=model.createData(),
+        urdf_path=source.path,
+        ee_frame=ee_frame,
+        ee_frame_id=fid,
+        joint_names=motors.joint_names,
+        q_lower=np.array(model.lowerPositionLimit, dtype=float),
+        q_upper=np.array(model.upperPositionLimit, dtype=float),
+        velocity_limit=np.array(model.velocityLimit, dtype=float),
+        effort_limit=np.array(model.effortLimit, dtype=float),
+        gear_ratio=motors.gear_ratio,
+        rotor_inertia=motors.rotor_inertia,
+        motor_friction=motors.motor_friction,
+        viscous_friction=motors.viscous_friction,
+        coulomb_friction=motors.coulomb_friction,
+        payload=float(payload),
+        link_masses={ln.name: float(ln.inertial.mass) for ln in source.doc.links if ln.inertial},
+    )
+
+
+def _build_checked_model(source: CheckedUrdf, strict: bool) -> tuple[pin.Model, str]:
+    """Pinocchio's model of the checked file and urdfdom's note, after the inertial blocks
+    are checked, the joints found to be 1-DOF and the model cross-checked against the file."""
+    check_inertials(source.doc, source.path, allow_massless=not strict)
+    model, note = build_model(source.xml, source.path)
+    _check_joint_kinds(model, source.doc, source.path, note)
+    cross_check(model, source.doc, source.path, note)
+    return model, note
+
+
+def _motor_data(model: pin.Model, source: CheckedUrdf, strict: bool) -> _Motors:
+    """The motor data of ``model``'s joints: the ``<transmission>`` blocks of the checked
+    document and the joints' ``<dynamics>``."""
     names = [model.names[i] for i in range(1, model.njoints)]
-    joints = {j.name: j for j in doc.joints}
-    motors = _read_motors(xml, path, names, joints, strict)
+    joints = {j.name: j for j in source.doc.joints}
+    motors = _read_motors(source.text_root(), source.path, names, joints, strict)
     k_r, I_m, f_m = (np.array([motors[n][k] for n in names]) for k in range(3))
+    F_v = _viscous_friction(k_r, f_m, names, joints, source.path, strict)
+    coulomb = _coulomb_friction(names, joints, source.path)
+    return _Motors(names, k_r, I_m, f_m, F_v, coulomb)
+
+
+def _viscous_friction(
+    k_r: np.ndarray, f_m: np.ndarray, names: list[str], joints: dict, path: Path, strict: bool
+) -> np.ndarray:
+    """F_v = k_r^2 f_m per joint [N m s/rad or N s/m], which a ``<dynamics damping>`` may
+    repeat but not contradict; lenient: a joint without motor data takes its damping."""
     F_v = k_r**2 * f_m  # finite: MOTOR_BOUNDS bound it by 1e18 (checked in _read_motors)
     for i, n in enumerate(names):
         damping = _attr_float(joints[n].dynamics, "damping")
@@ -170,6 +241,11 @@ def load_robot(
                 f"{k_r[i]:g}^2 * {f_m[i]:g} = {F_v[i]:g}; remove one or make them agree",
                 path,
             )
+    return F_v
+
+
+def _coulomb_friction(names: list[str], joints: dict, path: Path) -> np.ndarray:
+    """The ``<dynamics friction>`` per joint [N m or N], 0 if absent, finite and bounded."""
     coulomb = np.array([_attr_float(joints[n].dynamics, "friction") or 0.0 for n in names])
     for i, n in enumerate(names):
         if not (math.isfinite(coulomb[i]) and 0.0 <= coulomb[i] <= MAX_MAGNITUDE):
@@ -178,36 +254,7 @@ def load_robot(
                 f"finite, >= 0 and at most {MAX_MAGNITUDE:g} N m or N",
                 path,
             )
-
-    model.armature = k_r**2 * I_m
-    model.damping = F_v
-    model.friction = coulomb
-    if not model.existFrame(ee_frame):
-        raise FrameNotFoundError(ee_frame, [f.name for f in model.frames])
-    fid = model.getFrameId(ee_frame)
-    if payload > 0.0:
-        add_payload(model, fid, payload)
-    check_model_finite(model, path, note)
-
-    return Robot(
-        model=model,
-        data=model.createData(),
-        urdf_path=path,
-        ee_frame=ee_frame,
-        ee_frame_id=fid,
-        joint_names=names,
-        q_lower=np.array(model.lowerPositionLimit, dtype=float),
-        q_upper=np.array(model.upperPositionLimit, dtype=float),
-        velocity_limit=np.array(model.velocityLimit, dtype=float),
-        effort_limit=np.array(model.effortLimit, dtype=float),
-        gear_ratio=k_r,
-        rotor_inertia=I_m,
-        motor_friction=f_m,
-        viscous_friction=F_v,
-        coulomb_friction=coulomb,
-        payload=float(payload),
-        link_masses={ln.name: float(ln.inertial.mass) for ln in doc.links if ln.inertial},
-    )
+    return coulomb
 
 
 def payload_inertia(model: pin.Model, frame_id: int, mass: float) -> tuple[int, pin.Inertia]:
@@ -326,11 +373,16 @@ def _check_derived(
             )
 
 
+#: The ``<actuator>`` elements of a transmission, with the value a lenient load takes for a
+#: missing one: k_r [-], I_m [kg m^2], f_m [N m s/rad].
+_ACTUATOR_DEFAULTS = (("mechanicalReduction", 1.0), ("rotorInertia", 0.0), ("viscousFriction", 0.0))
+
+
 def _read_motors(
-    xml: str, path: Path, names: list[str], joints: dict, required: bool
+    root: etree._Element, path: Path, names: list[str], joints: dict, required: bool
 ) -> dict[str, tuple[float, float, float]]:
-    """Gear ratio, rotor inertia and motor friction per joint from ``<transmission>``."""
-    root = parse_xml(xml.encode("utf-8"), path)  # the checked text, errors as UrdfError
+    """Gear ratio, rotor inertia and motor friction per joint from the ``<transmission>``
+    blocks of the checked document ``root``."""
     found: dict[str, tuple[float, float, float]] = {}
     for tr in root.findall("transmission"):
         joint_el = tr.find("joint")
@@ -352,34 +404,7 @@ def _read_motors(
             )
         if jname in found:
             raise MotorDataError(f"joint {jname!r} has two transmissions", path)
-        values = []
-        for tag, default in (
-            ("mechanicalReduction", 1.0),
-            ("rotorInertia", 0.0),
-            ("viscousFriction", 0.0),
-        ):
-            if len(actuator.findall(tag)) > 1:  # which one would urdfdom or ros_control take?
-                raise MotorDataError(
-                    f"transmission {tr.get('name')!r} (joint {jname!r}): <actuator> has "
-                    f"{len(actuator.findall(tag))} <{tag}> elements; give one",
-                    path,
-                )
-            el = actuator.find(tag)
-            if (el is None or not (el.text or "").strip()) and not required:
-                values.append(default)
-                continue
-            if el is None or not (el.text or "").strip():
-                raise MotorDataError(
-                    f"transmission {tr.get('name')!r} (joint {jname!r}): <actuator> has no <{tag}>",
-                    path,
-                )
-            what = f"transmission {tr.get('name')!r} (joint {jname!r}) <{tag}>"
-            try:
-                (v,) = parse_numbers((el.text or "").strip(), what, path)
-            except UrdfError as exc:
-                raise MotorDataError(str(exc).removeprefix(f"{path}: "), path) from None
-            values.append(_bounded_motor_value(v, tag, what, path, required))
-        found[jname] = (values[0], values[1], values[2])
+        found[jname] = _actuator_values(tr, actuator, jname, path, required)
         _check_derived(found[jname], jname, tr.get("name"), path)
     for n in names:
         if n not in found:
@@ -391,6 +416,37 @@ def _read_motors(
                 )
             found[n] = (1.0, 0.0, 0.0)
     return found
+
+
+def _actuator_values(
+    tr: etree._Element, actuator: etree._Element, jname: str, path: Path, required: bool
+) -> tuple[float, float, float]:
+    """k_r, I_m and f_m from one ``<actuator>``, each given once and within
+    :data:`MOTOR_BOUNDS`; lenient (not ``required``): a missing one takes its default."""
+    values = []
+    for tag, default in _ACTUATOR_DEFAULTS:
+        if len(actuator.findall(tag)) > 1:  # which one would urdfdom or ros_control take?
+            raise MotorDataError(
+                f"transmission {tr.get('name')!r} (joint {jname!r}): <actuator> has "
+                f"{len(actuator.findall(tag))} <{tag}> elements; give one",
+                path,
+            )
+        el = actuator.find(tag)
+        if (el is None or not (el.text or "").strip()) and not required:
+            values.append(default)
+            continue
+        if el is None or not (el.text or "").strip():
+            raise MotorDataError(
+                f"transmission {tr.get('name')!r} (joint {jname!r}): <actuator> has no <{tag}>",
+                path,
+            )
+        what = f"transmission {tr.get('name')!r} (joint {jname!r}) <{tag}>"
+        try:
+            (v,) = parse_numbers((el.text or "").strip(), what, path)
+        except UrdfError as exc:
+            raise MotorDataError(str(exc).removeprefix(f"{path}: "), path) from None
+        values.append(_bounded_motor_value(v, tag, what, path, required))
+    return values[0], values[1], values[2]
 
 
 def as_robot(x: object, name: str = "robot") -> Robot:

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import codecs
 import importlib.metadata
 import io
 import logging
+import os
 import re
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -29,8 +32,38 @@ _DECLARATION = re.compile(rb"\A(?:\xef\xbb\xbf)?\s*<\?xml\b([^>]*)\?>")
 _ENCODING = re.compile(rb"""\sencoding\s*=\s*(?:"([^"]*)"|'([^']*)')""")
 
 
-def parse_urdf(path: Path, strict: bool = True) -> tuple[str, yourdfpy.Robot]:
-    """Read and check ``path``; return its XML text and the yourdfpy robot description.
+@dataclass(frozen=True)
+class CheckedUrdf:
+    """A URDF file read once and checked, as each parser of the loader sees it.
+
+    Attributes:
+        path: the file.
+        xml: its text (a UTF-8 byte-order mark removed), which Pinocchio builds from.
+        root: lxml's ``<robot>`` element of the file's bytes, checked by
+            :func:`scara.urdf_check.check_xml`.
+        doc: yourdfpy's description of the same bytes.
+        bom: whether the bytes start with a UTF-8 byte-order mark.
+    """
+
+    path: Path
+    xml: str
+    root: etree._Element
+    doc: yourdfpy.Robot
+    bom: bool
+
+    def text_root(self) -> etree._Element:
+        """lxml's document of :attr:`xml`, for the ``<transmission>`` blocks: :attr:`root`,
+        parsed once, unless the file starts with a byte-order mark. Then the text without
+        the mark is parsed (:func:`parse_xml`): libxml2 reads the marked bytes as UTF-8
+        whatever the declaration says, the text as its declaration says, so a file that
+        declares ASCII and holds other characters is refused as malformed XML."""
+        if self.bom:
+            return parse_xml(self.xml.encode("utf-8"), self.path)
+        return self.root
+
+
+def read_checked_urdf(path: Path, strict: bool = True) -> CheckedUrdf:
+    """Read ``path`` once and check it (:class:`UrdfError` naming what is wrong).
 
     The checks of :mod:`scara.urdf_check` (size, DTD, tree, numbers, joint limits) run on
     the raw XML before yourdfpy reads it; yourdfpy parses the same bytes (not the file
@@ -44,7 +77,15 @@ def parse_urdf(path: Path, strict: bool = True) -> tuple[str, yourdfpy.Robot]:
         raise UrdfError(f"not UTF-8 text (invalid byte at offset {exc.start})", path) from None
     root = parse_xml(data, path)
     check_xml(root, path, strict)
-    return xml, _read_yourdfpy(data, path)
+    doc = _read_yourdfpy(data, path)
+    return CheckedUrdf(path, xml, root, doc, bom=data.startswith(codecs.BOM_UTF8))
+
+
+def parse_urdf(path: Path, strict: bool = True) -> tuple[str, yourdfpy.Robot]:
+    """Read and check ``path``; return its XML text and the yourdfpy robot description
+    (:func:`read_checked_urdf` without the lxml document)."""
+    checked = read_checked_urdf(path, strict)
+    return checked.xml, checked.doc
 
 
 def read_urdf(path: Path) -> bytes:
@@ -224,19 +265,41 @@ def write_variant(
         coulomb: joint name -> Coulomb friction [N m or N], written as the joint's
             ``<dynamics friction>`` (the plant's alone: scara.control.Controller.friction_model).
 
-    The geometry is edited through yourdfpy; the transmissions, which yourdfpy does not
-    keep, are copied from the source and edited with lxml.
+    The source is read and checked once (:func:`read_checked_urdf`). The geometry is edited
+    through yourdfpy; the transmissions, which yourdfpy does not keep, are taken from the
+    checked lxml document and edited there.
     """
     src = Path(urdf) if urdf is not None else shipped_data.path(shipped_data.URDF)
-    xml, _ = parse_urdf(src)
-    u = yourdfpy.URDF.load(str(src), build_scene_graph=False, load_meshes=False)
-    robot = u.robot
-    joints = {j.name: j for j in robot.joints}
-    links = {ln.name: ln for ln in robot.links}
-    by_parent: dict[str, list] = {}
-    for j in robot.joints:
-        by_parent.setdefault(j.parent, []).append(j)
+    source = read_checked_urdf(src)
+    u = _editable(source)
+    _set_lengths(u.robot, src, a1, a2, d0)
+    _set_masses(u.robot, masses or {}, src)
+    for name in motors or {}:
+        if name not in u.joint_map:
+            raise UrdfError(f"no joint {name!r} for motor data", src)
+    _set_coulomb(u.robot, coulomb or {}, src)
+    tree = u.write_xml()
+    root = tree.getroot() if hasattr(tree, "getroot") else tree
+    _append_transmissions(root, source, motors or {})
+    return _write_tidy(root, Path(out))
 
+
+def _editable(source: CheckedUrdf) -> yourdfpy.URDF:
+    """yourdfpy's URDF over the checked description (the file is not read again), its mesh
+    file names resolved from the file's folder, as ``yourdfpy.URDF.load(path)`` does."""
+    return yourdfpy.URDF(
+        robot=source.doc,
+        build_scene_graph=False,
+        load_meshes=False,
+        mesh_dir=os.path.dirname(str(source.path)),
+    )
+
+
+def _set_lengths(
+    robot: yourdfpy.Robot, src: Path, a1: float | None, a2: float | None, d0: float | None
+) -> None:
+    """The base column's height ``d0`` and the lengths ``a1``, ``a2`` of links 1 and 2 [m]."""
+    links = {ln.name: ln for ln in robot.links}
     if d0 is not None:
         _first_joint(robot).origin[2, 3] = d0
         base = links[_first_joint(robot).parent]
@@ -244,6 +307,9 @@ def write_variant(
             if v.geometry.cylinder is not None:
                 v.geometry.cylinder.length = d0 - 0.1
                 v.origin[2, 3] = (d0 - 0.1) / 2
+    by_parent: dict[str, list] = {}
+    for j in robot.joints:
+        by_parent.setdefault(j.parent, []).append(j)
     for length, link_name in ((a1, "link1"), (a2, "link2")):
         if length is None:
             continue
@@ -253,16 +319,23 @@ def write_variant(
         for j in by_parent.get(link_name, []):
             j.origin[0, 3] = length
         _resize_link(link, length)
-    for name, mass in (masses or {}).items():
+
+
+def _set_masses(robot: yourdfpy.Robot, masses: Mapping[str, float], src: Path) -> None:
+    """Link name -> new mass [kg]; the inertia tensor scales with the mass."""
+    links = {ln.name: ln for ln in robot.links}
+    for name, mass in masses.items():
         if name not in links or links[name].inertial is None:
             raise UrdfError(f"no link {name!r} with an <inertial> block", src)
         inertial = links[name].inertial
         inertial.inertia = np.asarray(inertial.inertia) * (mass / inertial.mass)
         inertial.mass = mass
-    for name in motors or {}:
-        if name not in joints:
-            raise UrdfError(f"no joint {name!r} for motor data", src)
-    for name, value in (coulomb or {}).items():
+
+
+def _set_coulomb(robot: yourdfpy.Robot, coulomb: Mapping[str, float], src: Path) -> None:
+    """Joint name -> Coulomb friction [N m or N], as the joint's ``<dynamics friction>``."""
+    joints = {j.name: j for j in robot.joints}
+    for name, value in coulomb.items():
         if name not in joints:
             raise UrdfError(f"no joint {name!r} for Coulomb friction", src)
         if not (np.isfinite(value) and value >= 0):
@@ -273,18 +346,24 @@ def write_variant(
         else:
             joint.dynamics.friction = float(value)
 
-    tree = u.write_xml()
-    root = tree.getroot() if hasattr(tree, "getroot") else tree
-    for tr in parse_xml(xml.encode("utf-8"), src).findall("transmission"):
+
+def _append_transmissions(
+    root: etree._Element, source: CheckedUrdf, motors: Mapping[str, Mapping[str, float]]
+) -> None:
+    """Move the source's ``<transmission>`` blocks under ``root``, with ``motors``' values."""
+    for tr in source.text_root().findall("transmission"):
         jname = tr.find("joint").get("name") if tr.find("joint") is not None else None
         actuator = tr.find("actuator")
-        for tag, value in (motors or {}).get(jname or "", {}).items():
+        for tag, value in motors.get(jname or "", {}).items():
             el = actuator.find(tag) if actuator is not None else None
             if el is None:
-                raise UrdfError(f"transmission of {jname!r} has no <{tag}> to change", src)
+                raise UrdfError(f"transmission of {jname!r} has no <{tag}> to change", source.path)
             el.text = repr(float(value))
         root.append(tr)
-    out = Path(out)
+
+
+def _write_tidy(root: etree._Element, out: Path) -> Path:
+    """Write ``root`` to ``out``, indented anew, with an XML declaration."""
     flat = etree.tostring(root, encoding="utf-8")  # re-parsed without blanks: indented anew
     tidy = etree.fromstring(flat, etree.XMLParser(remove_blank_text=True))
     out.write_bytes(etree.tostring(tidy, pretty_print=True, xml_declaration=True, encoding="utf-8"))

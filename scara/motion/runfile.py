@@ -4,17 +4,17 @@ Run files are read defensively (:func:`load_npz`): the zip directory and every a
 ``.npy`` header are inspected before anything is loaded, so a truncated or corrupt file, a
 zip bomb, a pickle or an array too large for memory is refused with a one-line
 :class:`~scara.errors.RunFileError` before any allocation; the loaded arrays are then
-checked against :data:`RUN_SCHEMA` by :func:`check_run_arrays`.
+checked against :data:`RUN_SCHEMA` by :func:`check_run_arrays`. The schema and the check of
+one array live in :mod:`scara.motion.run_schema`, the JSON text checks in
+:mod:`scara.motion.json_text`; their names import from here as before.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import zipfile
 from collections.abc import Mapping
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -23,94 +23,28 @@ import numpy as np
 from scara.core.errors import InputError, ResourceError, RunFileError
 from scara.core.io import atomic_path, check_path_argument, file_kind
 from scara.core.validate import check_memory, memory_limit
-
-
-@dataclass(frozen=True)
-class ArraySpec:
-    """What one array of a run file must be.
-
-    Attributes:
-        shape: per axis ``"N"`` (the samples: the length of ``t``), ``"nv"`` (the joints: the
-            columns of ``q``), ``"k"`` (any length >= 1) or a fixed length; ``()`` a scalar.
-        kind: ``"float"`` (float64 after loading; integer arrays are converted), ``"int"``
-            (integers only), ``"text"`` (a string) or ``"json"`` (a string holding a JSON
-            object).
-        values: ``"finite"`` (every value finite), ``"nan_ok"`` (NaN marks "not
-            available", never +-inf, and not every value NaN), ``"all_or_no_nan"`` (every
-            value finite, or every value NaN: the whole array not available) or ``"no_nan"``
-            (+inf allowed, never NaN).
-        minimum, maximum: allowed range (``minimum`` exclusive with ``positive``).
-        bound: largest magnitude of a finite value (positions: :data:`_POS`).
-    """
-
-    shape: tuple[str | int, ...]
-    kind: str = "float"
-    values: str = "finite"
-    minimum: float | None = None
-    maximum: float | None = None
-    positive: bool = False
-    bound: float | None = None
-
-
-#: [rad or m] positions in a run file: within the bound the public functions accept
-#: (scara.validate.POSITION_MAX); beyond it no pose or replay means anything
-_POS = 1e6
-
-
-# The keys the package writes (ClikResult.save, SimResult.save); see DESIGN.md.
-RUN_SCHEMA: dict[str, ArraySpec] = {
-    "t": ArraySpec(("N",)),  # [s], strictly increasing
-    "q": ArraySpec(("N", "nv"), bound=_POS),
-    "dq": ArraySpec(("N", "nv")),
-    "ddq": ArraySpec(("N", "nv")),
-    "tau": ArraySpec(("N", "nv")),
-    "tau_cmd": ArraySpec(("N", "nv")),  # the commanded torque (tau: the applied one)
-    "q_meas": ArraySpec(("N", "nv"), bound=_POS),  # what the controller measured (scara.sensors)
-    "dq_meas": ArraySpec(("N", "nv")),
-    # NaN marks a whole array as "not available"; the package never writes a partly-NaN one
-    "x": ArraySpec(
-        ("N", 4), values="all_or_no_nan", bound=_POS
-    ),  # all NaN for arms that are not a SCARA
-    "x_ref": ArraySpec(
-        ("N", 4), values="all_or_no_nan", bound=_POS
-    ),  # all NaN: a controller without a pose
-    "q_ref": ArraySpec(
-        ("N", "nv"), values="all_or_no_nan", bound=_POS
-    ),  # all NaN: operational space
-    "manipulability": ArraySpec(("N",), minimum=0.0),
-    "manipulability_reduced": ArraySpec(("N",), minimum=0.0),
-    "effort_limit": ArraySpec(("nv",), values="no_nan", positive=True),
-    "q_lower": ArraySpec(
-        ("nv",), values="no_nan", bound=_POS
-    ),  # the joint limits a CLIK run is held to
-    "q_upper": ArraySpec(("nv",), values="no_nan", bound=_POS),
-    "joint_limit_steps": ArraySpec(("nv",), kind="int", minimum=0),
-    "torque_limit_steps": ArraySpec(("nv",), kind="int", minimum=0),
-    "tracked": ArraySpec(("k",), kind="int", minimum=0, maximum=3),
-    "scheme": ArraySpec((), kind="text"),
-    "meta": ArraySpec((), kind="json"),
-    "gains": ArraySpec((), kind="json"),
-}
-LOG_PREFIX = "log_"  # controller logs: (N, ...) floats, never +-inf
-
-
-# The logs the package's controllers write (Controller.logs()): computed from the finite
-# state of a run that did not diverge, so never NaN. Other logs (a user's controller) may
-# mark "not available" with NaN, but a log that holds no number at all is refused.
-#: ``log_<key>`` of every key of the registered controllers' ``log_keys`` (the controllers
-#: live above this module; tests/test_registry.py holds the two equal).
-PACKAGE_LOGS = frozenset({"log_pi_hat", "log_error_integral", "log_w_norm"})
+from scara.motion.json_text import (  # noqa: F401 (as before)
+    MAX_JSON_DEPTH,
+    MAX_TEXT,
+    parse_json_text,
+)
+from scara.motion.run_schema import (  # noqa: F401 (as before)
+    LOG_PREFIX,
+    LOG_SPEC,
+    MAX_JOINTS,
+    PACKAGE_LOGS,
+    RUN_SCHEMA,
+    ArraySpec,
+    check_array,
+    check_dtype,
+)
 
 
 def _package_logs() -> frozenset[str]:
     return PACKAGE_LOGS
 
 
-LOG_SPEC = ArraySpec(("N",), values="nan_ok")
-MAX_JSON_DEPTH = 32  # nesting of the JSON arrays (meta, gains); the package writes depth 3
-MAX_JOINTS = 64
 MAX_MEMBERS = 256
-MAX_TEXT = 2**20  # characters of a text array
 REPLAY_FPS = 25  # frames per second of playback, as scara.replay.FPS
 REPLAY_FRAME_BYTES = 16_000  # [bytes] peak per replay frame: the animation's per-link
 # transforms as Python objects and the scene's HTML (measured: 14 kB for the seed arm + ghost)
@@ -344,16 +278,16 @@ def check_run_arrays(
         dims["nv"] = q.shape[1]
     for key, a in arrays.items():
         if key in RUN_SCHEMA:
-            out[key] = _check_array(np.asarray(a), RUN_SCHEMA[key], key, dims, where)
+            out[key] = check_array(np.asarray(a), RUN_SCHEMA[key], key, dims, where)
         elif key.startswith(LOG_PREFIX):
             a = np.asarray(a)
             if not 1 <= a.ndim <= 3:
                 raise RunFileError(f"{where}: array {key!r} must be (N,), (N, m) or (N, m, p)")
             values = "finite" if key in _package_logs() else "nan_ok"
             spec = ArraySpec(("N",) + ("k",) * (a.ndim - 1), values=values)
-            out[key] = _check_array(a, spec, key, dims, where)
+            out[key] = check_array(a, spec, key, dims, where)
         else:
-            out[key] = _check_dtype(np.asarray(a), "any", key, where)
+            out[key] = check_dtype(np.asarray(a), "any", key, where)
     if "q_lower" in out and "q_upper" in out:
         bad = np.flatnonzero(~(out["q_lower"] <= out["q_upper"]))  # equal: "not given"
         if bad.size:
@@ -371,142 +305,6 @@ def check_run_arrays(
                 f"{out['t'][k + 1]:g} s follows t[{k}] = {out['t'][k]:g} s"
             )
     return out
-
-
-def _check_dtype(a: np.ndarray, kind: str, key: str, where: str) -> np.ndarray:
-    k = a.dtype.kind
-    if a.dtype.hasobject:
-        raise RunFileError(f"{where}: array {key!r} holds Python objects; refused")
-    if kind == "float":
-        if k not in "fiu":
-            raise RunFileError(
-                f"{where}: array {key!r} must hold real numbers, got dtype {a.dtype}"
-            )
-        return a.astype(np.float64, copy=False)
-    if kind == "int":
-        if k not in "iu":
-            raise RunFileError(f"{where}: array {key!r} must hold integers, got dtype {a.dtype}")
-        return a.astype(np.int64, copy=False)
-    if kind in ("text", "json"):
-        if k != "U":
-            raise RunFileError(f"{where}: array {key!r} must hold text, got dtype {a.dtype}")
-        return a
-    if k not in "biufU":
-        raise RunFileError(f"{where}: array {key!r} has an unsupported dtype {a.dtype}")
-    return a
-
-
-def _check_array(
-    a: np.ndarray, spec: ArraySpec, key: str, dims: dict[str, int], where: str
-) -> np.ndarray:
-    a = _check_dtype(a, spec.kind, key, where)
-    expected = tuple(dims.get(s, s) if isinstance(s, str) else s for s in spec.shape)
-    text = "(" + ", ".join(str(s) for s in expected) + ("," if len(expected) == 1 else "") + ")"
-    if a.ndim != len(expected) or any(
-        (e == "k" and n < 1) or (isinstance(e, int) and n != e) for e, n in zip(expected, a.shape)
-    ):
-        detail = f"t has {dims['N']} samples" if "N" in spec.shape and "N" in dims else ""
-        detail += (", " if detail else "") + (
-            f"q has {dims['nv']} joints" if "nv" in spec.shape and "nv" in dims else ""
-        )
-        raise RunFileError(
-            f"{where}: array {key!r} must have shape {text}, got {a.shape}"
-            + (f" ({detail})" if detail else "")
-        )
-    if spec.kind in ("text", "json"):
-        value = str(a)
-        if len(value) > MAX_TEXT:
-            raise RunFileError(f"{where}: array {key!r} holds {len(value)} characters; too long")
-        if spec.kind == "json":
-            obj = parse_json_text(value, f"{where}: array {key!r}")
-            if not isinstance(obj, dict):
-                raise RunFileError(f"{where}: array {key!r} must hold a JSON object")
-        return a
-    bad = None
-    if spec.values == "finite":
-        bad = ~np.isfinite(a)
-    elif spec.values == "nan_ok":
-        bad = np.isinf(a)
-        if a.size and not np.any(bad) and np.all(np.isnan(a)):
-            raise RunFileError(
-                f"{where}: array {key!r} is NaN throughout; it holds no value (not a run of "
-                "this package, or a diverged one)"
-            )
-    elif spec.values == "all_or_no_nan":
-        inf = np.isinf(a)
-        bad = inf if np.any(inf) else (None if np.all(np.isnan(a)) else np.isnan(a))
-    elif spec.values == "no_nan":
-        bad = np.isnan(a)
-    if bad is not None and np.any(bad):
-        idx = tuple(int(i) for i in np.argwhere(bad)[0])
-        rule = {
-            "finite": "finite",
-            "nan_ok": "finite or NaN",
-            "all_or_no_nan": "finite (or all NaN: not available)",
-            "no_nan": "a number, not NaN",
-        }
-        raise RunFileError(
-            f"{where}: array {key!r}{list(idx)} is {a[idx]}; its values must be {rule[spec.values]}"
-        )
-    finite = a[np.isfinite(a)] if spec.kind == "float" else a
-    if finite.size:
-        lo, hi = finite.min(), finite.max()
-        if spec.minimum is not None and (
-            lo <= spec.minimum if spec.positive else lo < spec.minimum
-        ):
-            raise RunFileError(
-                f"{where}: array {key!r} holds {lo:g}, below its minimum {spec.minimum:g}"
-            )
-        if spec.positive and lo <= 0:
-            raise RunFileError(f"{where}: array {key!r} holds {lo:g}; its values must be > 0")
-        if spec.maximum is not None and hi > spec.maximum:
-            raise RunFileError(
-                f"{where}: array {key!r} holds {hi:g}, above its maximum {spec.maximum:g}"
-            )
-        if spec.bound is not None and max(-lo, hi) > spec.bound:
-            raise RunFileError(
-                f"{where}: array {key!r} holds {hi if hi > -lo else lo:g}, beyond +-"
-                f"{spec.bound:g} (rad or m): no joint moves that far"
-            )
-    return a
-
-
-def parse_json_text(text: str, what: str) -> Any:
-    """``text`` parsed as strict JSON (RFC 8259), bounded; ``what`` starts the messages.
-
-    Refused with a :class:`RunFileError`: more than :data:`MAX_TEXT` characters, arrays or
-    objects nested deeper than :data:`MAX_JSON_DEPTH` (checked before parsing, so a
-    ``[[[[...`` bomb costs no recursion), ``NaN``, ``Infinity`` and ``-Infinity`` (not JSON;
-    the package writes none) and anything that is not JSON.
-    """
-    if len(text) > MAX_TEXT:
-        raise RunFileError(f"{what} holds {len(text)} characters; too long (at most {MAX_TEXT})")
-    depth = _json_depth(text)
-    if depth > MAX_JSON_DEPTH:
-        raise RunFileError(
-            f"{what}: its JSON is nested {depth} levels deep; at most {MAX_JSON_DEPTH} allowed"
-        )
-
-    def refuse(name: str) -> Any:
-        raise RunFileError(f"{what} holds {name}, which is not JSON (values must be finite)")
-
-    try:
-        return json.loads(text, parse_constant=refuse)
-    except RunFileError:
-        raise
-    except (ValueError, RecursionError):
-        raise RunFileError(f"{what} is not valid JSON") from None
-
-
-def _json_depth(text: str) -> int:
-    """Largest nesting of [ and { in JSON ``text``, outside its strings."""
-    import re
-
-    bare = re.sub(r'"(?:[^"\\]|\\.)*"', '""', text)
-    b = np.frombuffer(bare.encode("utf-8", "surrogatepass"), dtype=np.uint8)
-    step = np.isin(b, (ord("["), ord("{"))).astype(np.int64)
-    step -= np.isin(b, (ord("]"), ord("}")))
-    return int(np.cumsum(step).max()) if step.size else 0
 
 
 def check_replay_frames(

@@ -134,6 +134,35 @@ def solve(
         SingularityError, SimulationError: the run met a singularity or diverged (naming
             the scheme, the time and the configuration).
     """
+    law, g = _law(robot, trajectory, scheme, dt, damping, sin_min, progress, gains)
+    cls, dt, sin_min = type(law), law.dt, law.sin_min
+    t, ref, q_start = _grid(robot, trajectory, scheme, dt, duration, q0)
+    run, S = _workspace(robot, trajectory, ref, q_start)
+    q, dq = S  # the state, advanced in place by the scheme's compiled step
+    law.bind(run)
+    steps = range(len(t))
+    if progress:
+        from tqdm import tqdm
+
+        steps = tqdm(steps, desc=f"CLIK {scheme}", unit="step", mininterval=0.5)
+    step = law.step
+    for k in steps:
+        c = step(k)
+        if c >= 0.0:
+            # a state that blew up is a divergence, not a singularity
+            _check_finite(scheme, t[: k + 1], run.Q[: k + 1], run.DQ[: k + 1], robot)
+            _check_finite(scheme, t[k : k + 1], q[None], dq[None], robot)
+            raise SingularityError(
+                f"{scheme} CLIK: J_A is singular at t = {t[k]:.3f} s, "
+                f"q = {_fmt(q)} (closeness {c:.2e} < sin_min = {sin_min:g}); "
+                "pass damping=... for a damped least-squares inverse"
+            )
+    return _result(robot, scheme, cls, g, t, ref, run, dt)
+
+
+def _law(robot, trajectory, scheme, dt, damping, sin_min, progress, gains):
+    """:func:`solve`'s arguments checked, and the scheme's law built with its gains (checked
+    against the discrete stability bounds); (law, the gains with their defaults)."""
     if not isinstance(scheme, str) or scheme not in SCHEMES:
         raise InputError(
             f"unknown CLIK scheme {scheme!r}; choose one of {', '.join(SCHEMES)} (argument scheme)"
@@ -171,7 +200,12 @@ def solve(
     extra = {"k_range": weights["k_range"]} if "k_range" in g else {}
     law = cls(robot, mats, weights["k0"], dt, sin_min, damping, **extra)
     law.check_gains()
+    return law, g
 
+
+def _grid(robot, trajectory, scheme, dt, duration, q0):
+    """The run's time grid (the path, or its first ``duration`` seconds), checked against the
+    memory budget, the sampled reference on it, and the checked start ``q0`` (or None)."""
     span = trajectory.duration
     if duration is not None:
         d = as_scalar(duration, "duration", positive=True, unit="s")
@@ -189,7 +223,13 @@ def solve(
     q_start = None if q0 is None else kin._check_q(robot, q0, "q0")
     n = int(round(steps_f)) + 1
     t = np.arange(n) * dt
-    ref = trajectory.sample(t)
+    return t, trajectory.sample(t), q_start
+
+
+def _workspace(robot, trajectory, ref, q_start):
+    """The run's arrays (:class:`ClikRun`) and its state S = [q; dq], q from ``q_start`` or
+    the closed-form inverse kinematics of the first pose with the path's elbow."""
+    n = len(ref.x)
     q = kin.inverse_kinematics(robot, ref.x[0], trajectory.elbow) if q_start is None else q_start
     S = np.zeros((2, 4))
     S[0] = q
@@ -203,25 +243,12 @@ def solve(
         JH=np.zeros((n, 4, 4)),  # J_A along the run: manipulability is computed from it afterwards
         heading=np.array(kin.heading_coefficients(robot)),
     )
-    q, dq = S  # the state, advanced in place by the scheme's compiled step
-    law.bind(run)
-    steps = range(n)
-    if progress:
-        from tqdm import tqdm
+    return run, S
 
-        steps = tqdm(steps, desc=f"CLIK {scheme}", unit="step", mininterval=0.5)
-    step = law.step
-    for k in steps:
-        c = step(k)
-        if c >= 0.0:
-            # a state that blew up is a divergence, not a singularity
-            _check_finite(scheme, t[: k + 1], run.Q[: k + 1], run.DQ[: k + 1], robot)
-            _check_finite(scheme, t[k : k + 1], q[None], dq[None], robot)
-            raise SingularityError(
-                f"{scheme} CLIK: J_A is singular at t = {t[k]:.3f} s, "
-                f"q = {_fmt(q)} (closeness {c:.2e} < sin_min = {sin_min:g}); "
-                "pass damping=... for a damped least-squares inverse"
-            )
+
+def _result(robot, scheme, cls, g, t, ref, run, dt) -> ClikResult:
+    """The run's result: the logged joints, ddq for a first-order scheme (the difference of
+    the held velocity), the planar and the reduced manipulability from the logged J_A."""
     Q, DQ, DDQ, JH = run.Q, run.DQ, run.DDQ, run.JH
     _check_finite(scheme, t, Q, DQ, robot)
     if not cls.second_order:  # the velocity held over [t_k, t_k+1): its difference is ddq

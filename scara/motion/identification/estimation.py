@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from scipy.signal import butter, sosfiltfilt
@@ -223,6 +224,100 @@ def _lstsq(W: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.linalg.lstsq(W, y, rcond=None)[0]
 
 
+def _regressor(robot: Robot, f: Filtered, basis: dyn.BaseParameters, coulomb: bool) -> np.ndarray:
+    """The base regressor stacked over the filtered log (n nv, p), then the Coulomb columns
+    (the filtered ``sign(dq)``) if ``coulomb``.
+
+    Raises:
+        InputError: the regressor is rank-deficient.
+    """
+    W = base_regressor(stacked_regressor(robot, f.q, f.dq, f.ddq), basis)
+    if coulomb:
+        W = np.hstack([W, coulomb_columns(f.sign_dq)])
+    p = W.shape[1]
+    rank = np.linalg.matrix_rank(W)
+    if rank < p:
+        raise InputError(
+            f"the log excites {rank} of the {p} parameters: the regressor is rank-deficient "
+            "(a richer excitation is needed)"
+        )
+    return W
+
+
+def _joint_rms(r: np.ndarray, joint: np.ndarray, nv: int) -> np.ndarray:
+    """(nv,) the RMS of each joint's entries of the stacked ``r`` (``joint`` their joints)."""
+    return np.array([np.sqrt(np.mean(r[joint == j] ** 2)) for j in range(nv)])
+
+
+def _sigmas(res: np.ndarray, keep: np.ndarray, y: np.ndarray, joint: np.ndarray,
+            nv: int, p: int) -> np.ndarray:  # fmt: skip
+    """(nv,) each joint's residual standard deviation over the kept equations (``p / nv``
+    degrees of freedom taken per joint), at least 1e-15 of its torque's RMS (or of 1)."""
+    s = np.zeros(nv)
+    for j in range(nv):
+        rj = res[keep & (joint == j)]
+        dof = max(1.0, rj.size - p / nv)
+        s[j] = math.sqrt(float(rj @ rj) / dof)
+    scale = _joint_rms(y, joint, nv)
+    return np.maximum(s, 1e-15 * np.maximum(scale, 1.0))
+
+
+def _ordinary(W: np.ndarray, y: np.ndarray, dq: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """(theta_ols, keep): ordinary least squares, on the equations of joints moving faster
+    than :data:`SLOW` of their peak speed if ``dq`` (n, nv) is given (with Coulomb friction:
+    near a reversal the plant may stick, and sign(dq) says nothing of its friction)."""
+    if dq is None:
+        return _lstsq(W, y), np.ones(y.size, bool)
+    speed = np.abs(dq)
+    keep = (speed > SLOW * speed.max(axis=0)).ravel()
+    return _lstsq(W[keep], y[keep]), keep
+
+
+def _noise(W: np.ndarray, y: np.ndarray, theta_ols: np.ndarray, keep: np.ndarray,
+           joint: np.ndarray, nv: int, outlier_threshold: float) -> np.ndarray:  # fmt: skip
+    """(nv,) sigma_j from the residuals of ``theta_ols``; if ``outlier_threshold`` is finite,
+    the equations whose residual exceeds it times sigma_j are dropped from ``keep`` (in
+    place) and sigma_j is that of a least squares on the rest."""
+    p = W.shape[1]
+    res = y - W @ theta_ols
+    sigma = _sigmas(res, keep, y, joint, nv, p)
+    if math.isfinite(outlier_threshold):
+        keep &= np.abs(res) <= outlier_threshold * sigma[joint]
+        theta_ols_kept = _lstsq(W[keep], y[keep])
+        sigma = _sigmas(y - W @ theta_ols_kept, keep, y, joint, nv, p)
+    return sigma
+
+
+class _Fit(NamedTuple):
+    """Weighted least squares on the kept equations.
+
+    Attributes:
+        theta, std, rel_std: the estimate, its standard deviation and ``std / |theta|``.
+        covariance: ``s^2 (W^T W)^-1`` of the weighted regressor ``Ww``.
+        Ww: the weighted regressor of the kept equations.
+    """
+
+    theta: np.ndarray
+    std: np.ndarray
+    rel_std: np.ndarray
+    covariance: np.ndarray
+    Ww: np.ndarray
+
+
+def _weighted(W: np.ndarray, y: np.ndarray, keep: np.ndarray, w: np.ndarray) -> _Fit:
+    """Least squares on the equations ``keep`` of ``W theta = y``, each weighted by ``w``."""
+    p = W.shape[1]
+    Ww, yw = W[keep] * w[keep, None], y[keep] * w[keep]
+    theta = _lstsq(Ww, yw)
+    rw = yw - Ww @ theta
+    s2 = float(rw @ rw) / max(1, keep.sum() - p)
+    cov = s2 * np.linalg.pinv(Ww.T @ Ww)
+    std = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    with np.errstate(divide="ignore"):
+        rel = np.where(theta != 0, std / np.abs(theta), np.inf)
+    return _Fit(theta, std, rel, cov, Ww)
+
+
 def estimate(
     robot: Robot,
     log: MeasurementLog,
@@ -252,67 +347,29 @@ def estimate(
         raise InputError(f"the log has {log.q.shape[1]} joints, the robot {nv}")
     basis = dyn.base_parameters(robot) if basis is None else basis
     f = filter_log(log, bandwidth, cutoff)
-    W = base_regressor(stacked_regressor(robot, f.q, f.dq, f.ddq), basis)
-    if coulomb:
-        W = np.hstack([W, coulomb_columns(f.sign_dq)])
+    W = _regressor(robot, f, basis, coulomb)
     y = f.tau.ravel()
-    n, p = len(f.t), W.shape[1]
-    rank = np.linalg.matrix_rank(W)
-    if rank < p:
-        raise InputError(
-            f"the log excites {rank} of the {p} parameters: the regressor is rank-deficient "
-            "(a richer excitation is needed)"
-        )
-    theta_ols = _lstsq(W, y)
-    joint = np.tile(np.arange(nv), n)
-
-    def sigmas(res: np.ndarray, keep: np.ndarray) -> np.ndarray:
-        s = np.zeros(nv)
-        for j in range(nv):
-            rj = res[keep & (joint == j)]
-            dof = max(1.0, rj.size - p / nv)
-            s[j] = math.sqrt(float(rj @ rj) / dof)
-        scale = np.array([np.sqrt(np.mean(y[joint == j] ** 2)) for j in range(nv)])
-        return np.maximum(s, 1e-15 * np.maximum(scale, 1.0))
-
-    keep = np.ones(y.size, bool)
-    if coulomb:  # near a reversal the plant may stick: sign(dq) says nothing of its friction
-        speed = np.abs(f.dq)
-        keep = (speed > SLOW * speed.max(axis=0)).ravel()
-        theta_ols = _lstsq(W[keep], y[keep])
+    joint = np.tile(np.arange(nv), len(f.t))
+    theta_ols, keep = _ordinary(W, y, f.dq if coulomb else None)
     slow = int((~keep).sum())
-    res = y - W @ theta_ols
-    sigma = sigmas(res, keep)
-    if math.isfinite(outlier_threshold):
-        keep &= np.abs(res) <= outlier_threshold * sigma[joint]
-        theta_ols_kept = _lstsq(W[keep], y[keep])
-        sigma = sigmas(y - W @ theta_ols_kept, keep)
+    sigma = _noise(W, y, theta_ols, keep, joint, nv, outlier_threshold)
     w = 1.0 / sigma[joint] if weighted else np.ones(y.size)
-    Ww, yw = W[keep] * w[keep, None], y[keep] * w[keep]
-    theta = _lstsq(Ww, yw)
-    rw = yw - Ww @ theta
-    s2 = float(rw @ rw) / max(1, keep.sum() - p)
-    cov = s2 * np.linalg.pinv(Ww.T @ Ww)
-    std = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    with np.errstate(divide="ignore"):
-        rel = np.where(theta != 0, std / np.abs(theta), np.inf)
-    final = y - W @ theta
-    res_rms = np.array([np.sqrt(np.mean(final[joint == j] ** 2)) for j in range(nv)])
+    fit = _weighted(W, y, keep, w)
     names = base_names(robot, basis) + ([f"{j}.Fc" for j in robot.joint_names] if coulomb else [])
     return Estimate(
         names=names,
-        theta=theta,
-        std=std,
-        rel_std=rel,
+        theta=fit.theta,
+        std=fit.std,
+        rel_std=fit.rel_std,
         theta_ols=theta_ols,
         sigma=sigma,
-        residual_rms=res_rms,
+        residual_rms=_joint_rms(y - W @ fit.theta, joint, nv),
         rows=int(keep.sum()),
         outliers=int((~keep).sum()) - slow,
         slow=slow,
-        condition_number=float(np.linalg.cond(Ww)),
+        condition_number=float(np.linalg.cond(fit.Ww)),
         basis=basis,
         coulomb=coulomb,
         filtered=f,
-        covariance=cov,
+        covariance=fit.covariance,
     )

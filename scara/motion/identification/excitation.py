@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from scipy.optimize import minimize
@@ -296,6 +297,127 @@ def limits_used(robot: Robot, ex: FourierExcitation, coulomb: bool = True,
     }
 
 
+def _margins(margins: dict[str, float] | None) -> dict[str, float]:
+    """:data:`DEFAULT_MARGINS` with those of ``margins`` in their place, each checked.
+
+    Raises:
+        InputError: an unknown margin, or one outside (0, 1].
+    """
+    m = dict(DEFAULT_MARGINS)
+    for key, value in (margins or {}).items():
+        if key not in m:
+            raise InputError(f"unknown margin {key!r}; known: {', '.join(m)}")
+        v = as_scalar(value, f"margin {key}", positive=True)
+        if v > 1.0:
+            raise InputError(f"margin {key} must be in (0, 1] (a fraction of the limit), got {v}")
+        m[key] = v
+    return m
+
+
+def _problem(robot: Robot, H: int, f: float, margins: dict[str, float] | None,
+             basis: dyn.BaseParameters | None) -> _Problem:  # fmt: skip
+    """The design problem of ``robot`` (H harmonics of f [Hz], Coulomb friction in the
+    torque), its margins and limits checked.
+
+    Raises:
+        InputError: a bad margin, or an effort limit that is not finite and positive.
+    """
+    m = _margins(margins)
+    if not (np.all(np.isfinite(robot.effort_limit)) and np.all(robot.effort_limit > 0)):
+        raise InputError("the excitation needs finite effort limits on every joint")
+    basis = dyn.base_parameters(robot) if basis is None else basis
+    return _Problem(robot, basis, H, f, m, coulomb=True)
+
+
+def _start(problem: _Problem, seed: int) -> np.ndarray:
+    """The unoptimised start: random coefficients decaying with the harmonic, offsets at the
+    middle of the ranges, scaled until every limit is at most half used (at most 60 times by
+    0.8). ``problem`` holds the condition number of the last point it evaluated."""
+    nv, H, f = problem.nv, problem.H, problem.f
+    rng = np.random.default_rng(seed)
+    reach = np.where(np.isfinite(problem.half), problem.half * 2 * math.pi * f, np.inf)
+    span = np.minimum(problem.vmax, reach)
+    span = np.where(np.isfinite(span), span, 1.0)
+    af = rng.uniform(-1, 1, (nv, H - 1)) * span[:, None] / np.arange(1, H)
+    bf = rng.uniform(-1, 1, (nv, H - 1)) * span[:, None] / np.arange(1, H)
+    z0 = np.concatenate([problem.mid, af.ravel(), bf.ravel()])
+    for _ in range(60):
+        used = 1.0 - problem.constraints(z0)
+        if used.max() <= 0.5:
+            break
+        z0 = np.concatenate([problem.mid, 0.8 * z0[nv:]])
+        z0[:nv] = problem.mid + (z0[:nv] - problem.mid)
+    return z0
+
+
+class _Candidates:
+    """SLSQP's callback. Its iterates may leave the limits far behind (the first steps by 100
+    times): each iterate, scaled back inside if need be, is a candidate, and the best (the
+    lowest condition number, ``cond`` at ``z``) is kept. Counts the iterations and moves the
+    progress bar ``bar`` if there is one."""
+
+    def __init__(self, problem: _Problem, z0: np.ndarray, cond0: float, bar=None) -> None:
+        self.problem, self.bar = problem, bar
+        self.iterations = 0
+        self.cond, self.z = cond0, z0.copy()
+
+    def __call__(self, z: np.ndarray) -> None:
+        self.iterations += 1
+        zf = _feasible(self.problem, z)
+        if zf is not None and self.problem.cond < self.cond:
+            self.cond, self.z = self.problem.cond, zf
+        if self.bar is not None:
+            self.bar.update(1)
+            self.bar.set_postfix(cond=f"{self.problem.cond:.4g}")
+
+
+class _Search(NamedTuple):
+    """What :func:`_optimise` found.
+
+    Attributes:
+        z: the free variables chosen (``problem`` evaluated there last).
+        cond: the base regressor's condition number at ``z`` on the design grid.
+        iterations, seconds, converged, message: the optimiser's account.
+    """
+
+    z: np.ndarray
+    cond: float
+    iterations: int
+    seconds: float
+    converged: bool
+    message: str
+
+
+def _optimise(problem: _Problem, z0: np.ndarray, cond0: float, max_iterations: int,
+              progress: bool) -> _Search:  # fmt: skip
+    """SLSQP from ``z0`` (of condition number ``cond0``): its last iterate if it holds every
+    limit and is no worse than the best candidate (:class:`_Candidates`), else that one."""
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=max_iterations, desc="excitation", unit="it", leave=False)
+    candidates = _Candidates(problem, z0, cond0, bar)
+    start = time.perf_counter()
+    res = minimize(
+        problem.objective,
+        z0,
+        method="SLSQP",
+        constraints=[{"type": "ineq", "fun": problem.constraints}],
+        options={"maxiter": max_iterations, "ftol": 1e-6},
+        callback=candidates,
+    )
+    seconds = time.perf_counter() - start
+    if bar is not None:
+        bar.close()
+    z = res.x
+    if np.min(problem.constraints(z)) < 0.0 or problem.cond > candidates.cond:
+        z = candidates.z
+    problem.constraints(z)
+    return _Search(z, problem.cond, candidates.iterations, seconds, bool(res.success),
+                   str(res.message))  # fmt: skip
+
+
 def design(
     robot: Robot,
     harmonics: int = 5,
@@ -328,83 +450,21 @@ def design(
     periods = as_int(periods, "periods", minimum=1)
     seed = as_int(seed, "seed", minimum=0)
     max_iterations = as_int(max_iterations, "max_iterations", minimum=1)
-    m = dict(DEFAULT_MARGINS)
-    for key, value in (margins or {}).items():
-        if key not in m:
-            raise InputError(f"unknown margin {key!r}; known: {', '.join(m)}")
-        v = as_scalar(value, f"margin {key}", positive=True)
-        if v > 1.0:
-            raise InputError(f"margin {key} must be in (0, 1] (a fraction of the limit), got {v}")
-        m[key] = v
-    if not (np.all(np.isfinite(robot.effort_limit)) and np.all(robot.effort_limit > 0)):
-        raise InputError("the excitation needs finite effort limits on every joint")
-    basis = dyn.base_parameters(robot) if basis is None else basis
-    problem = _Problem(robot, basis, H, f, m, coulomb=True)
-    nv = robot.model.nv
-
-    # the unoptimised start: random coefficients decaying with the harmonic, offsets at the
-    # middle of the ranges, scaled until every limit is at most half used
-    rng = np.random.default_rng(seed)
-    reach = np.where(np.isfinite(problem.half), problem.half * 2 * math.pi * f, np.inf)
-    span = np.minimum(problem.vmax, reach)
-    span = np.where(np.isfinite(span), span, 1.0)
-    af = rng.uniform(-1, 1, (nv, H - 1)) * span[:, None] / np.arange(1, H)
-    bf = rng.uniform(-1, 1, (nv, H - 1)) * span[:, None] / np.arange(1, H)
-    z0 = np.concatenate([problem.mid, af.ravel(), bf.ravel()])
-    for _ in range(60):
-        used = 1.0 - problem.constraints(z0)
-        if used.max() <= 0.5:
-            break
-        z0 = np.concatenate([problem.mid, 0.8 * z0[nv:]])
-        z0[:nv] = problem.mid + (z0[:nv] - problem.mid)
+    problem = _problem(robot, H, f, margins, basis)
+    z0 = _start(problem, seed)
     cond0 = problem.cond
     duration = periods / f
     initial = problem.excitation(z0, duration)
-
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=max_iterations, desc="excitation", unit="it", leave=False)
-    iterations = [0]
-    # SLSQP's iterates may leave the limits far behind (the first steps by 100 times):
-    # each iterate, scaled back inside if need be, is a candidate, and the best is kept
-    best = [cond0, z0.copy()]
-
-    def step(z: np.ndarray) -> None:
-        iterations[0] += 1
-        zf = _feasible(problem, z)
-        if zf is not None and problem.cond < best[0]:
-            best[0], best[1] = problem.cond, zf
-        if bar is not None:
-            bar.update(1)
-            bar.set_postfix(cond=f"{problem.cond:.4g}")
-
-    start = time.perf_counter()
-    res = minimize(
-        problem.objective,
-        z0,
-        method="SLSQP",
-        constraints=[{"type": "ineq", "fun": problem.constraints}],
-        options={"maxiter": max_iterations, "ftol": 1e-6},
-        callback=step,
-    )
-    seconds = time.perf_counter() - start
-    if bar is not None:
-        bar.close()
-    z = res.x
-    if np.min(problem.constraints(z)) < 0.0 or problem.cond > best[0]:
-        z = best[1]
-    problem.constraints(z)
-    optimised = problem.excitation(z, duration)
+    search = _optimise(problem, z0, cond0, max_iterations, progress)
+    optimised = problem.excitation(search.z, duration)
     return ExcitationDesign(
         excitation=optimised,
         initial=initial,
         condition_initial=cond0,
-        condition_optimised=problem.cond,
+        condition_optimised=search.cond,
         limits_used=limits_used(robot, optimised),
-        iterations=iterations[0],
-        seconds=seconds,
-        converged=bool(res.success),
-        message=str(res.message),
+        iterations=search.iterations,
+        seconds=search.seconds,
+        converged=search.converged,
+        message=search.message,
     )

@@ -1,0 +1,178 @@
+"""The study report's sections on motion control: the dynamic model and the runs' tables
+(section 6), a section per controller with its sweeps and figures, the controllers side by
+side (section 7) and the links to the replays."""
+
+from __future__ import annotations
+
+from typing import Any
+from urllib.parse import quote
+
+from scara.core.numbers import quantity
+from scara.views.controllers import view_of
+from scara.views.report_blocks import Figures, JointUnits, quantity_list, table
+from scara.views.text import md_text
+
+#: Units of the gains the report prints by name, per controller, for the controller classes
+#: that do not state them (a ``gain_units`` class attribute, read first).
+GAIN_UNITS = {"robust": {"kp": "s^-2", "kd": "s^-1", "rho": "rad/s^2 or m/s^2", "p": "-"}}
+
+
+def dynamic_model(s: dict[str, Any], units: JointUnits) -> list[str]:
+    """Section 6 and 6.1: the dynamic model of the controllers, then the runs' tables
+    (:func:`control_tables`)."""
+    dyn, arm = s["dynamics"], units.inertia
+    armature, friction = (quantity_list(dyn[key], u) for key, u in
+                          (("armature", arm), ("viscous_friction", units.viscous)))  # fmt: skip
+    return [
+        "## 6. Motion control",
+        "### 6.1 Dynamic model",
+        f"B(q) from CRBA with the reflected rotor inertias k_r^2 I_m = "
+        f"{armature} (joints 1 to {len(arm)}) on its diagonal, C(q, dq) from "
+        f"Christoffel symbols, viscous friction F_v = {friction}, "
+        f"g(q) acting on the quill only: {quantity(dyn['g_at_start_model'][2], 'N')} for the "
+        f"model, {quantity(dyn['g_at_start_plant'][2], 'N')} for the plant with its payload. Of "
+        f"the {dyn['n_parameters']} parameters, {dyn['n_base_parameters']} are identifiable.",
+        "",
+        "### Control results",
+        "",
+        *control_tables(s["control"], units.position, units.effort),
+    ]
+
+
+def control_tables(ct: dict[str, dict], pos: list[str], eff: list[str]) -> list[str]:
+    """The runs' tracking errors (operational space, then per joint) and their efforts (peak
+    torque, chatter index per joint); the effort limits under the table when the runs share
+    them, else beside each peak."""
+    j = range(1, len(pos) + 1)
+    limits = {tuple(m["effort_limit"]) for m in ct.values()}
+    shared = len(limits) == 1
+    peak = lambda m: [  # noqa: E731
+        quantity(p) if shared else f"{quantity(p)} ({lim:g})"
+        for p, lim in zip(m["peak_torque"], m["effort_limit"])
+    ]
+    errors = table(
+        ["run", "max pos. error [m]", "RMS pos. error [m]", "max phi error [rad]"]
+        + [f"max error, joint {i} [{u}]" for i, u in zip(j, pos)],
+        [
+            [md_text(n), quantity(m["max_position_error_m"]), quantity(m["rms_position_error_m"]),
+             quantity(m["max_orientation_error_rad"]),
+             *(quantity(e) for e in m.get("max_joint_error", []))]
+            for n, m in ct.items()
+        ],
+        numeric_from=1,
+    )  # fmt: skip
+    efforts = table(
+        ["run"]
+        + [f"peak torque, joint {i} [{u}]" for i, u in zip(j, eff)]
+        + [f"chatter index, joint {i} [{u}]" for i, u in zip(j, eff)],
+        [[md_text(n), *peak(m), *(quantity(c) for c in m["chatter_index"])] for n, m in ct.items()],
+        numeric_from=1,
+    )
+    limit = (
+        "Effort limits: " + ", ".join(f"{v:g} {u}" for v, u in zip(next(iter(limits)), eff)) + "."
+        if shared
+        else "In brackets: the run's effort limit."
+    )
+    return [
+        "Tracking errors:", "", errors, "", "Efforts:", "", efforts, "",
+        f"{limit} Chatter index: the mean absolute second difference of the joint's torque "
+        "from one step to the next.",
+        "",
+    ]  # fmt: skip
+
+
+def controllers(
+    s: dict[str, Any], cfg, captions: dict[str, list[tuple[str, str]]], fig: Figures
+) -> list[str]:
+    """Sections 6.2 on: one per controller, in the order of the study file: its class's
+    paragraph (:meth:`scara.control.Controller.report`), the table of each sweep, its figures
+    (``captions``: each controller's, [(file name, caption)])."""
+    ct = s["control"]
+    specs = {r.name: r for r in cfg.runs}
+    out: list[str] = []
+    for i, (controller, names) in enumerate(cfg.groups().items()):
+        cls = specs[names[0]].controller_class()
+        out += [f"### 6.{i + 2} {md_text(cls.title)}", ""]
+        out += view_of(cls).report({n: ct[n] for n in names}, s)
+        for n in names:
+            spec = specs[n]
+            sweep = s.get(spec.sweep_id) if spec.sweep else None
+            if sweep:
+                out += sweep_table(cls, controller, n, spec.sweep[0], spec.gains, sweep)
+        out += [fig(file, caption) for file, caption in captions.get(controller, [])]
+    return out
+
+
+def sweep_table(cls, controller: str, name: str, key: str, gains: dict, sweep: dict) -> list:
+    """The table of a run's sweep of ``key``, the other gains fixed (named above it)."""
+    units = getattr(cls, "gain_units", None) or GAIN_UNITS.get(controller, {})
+    unit = lambda g: f" {units[g]}" if units.get(g, "-") != "-" else ""  # noqa: E731
+    fixed = [g for g in gains if g != key and isinstance(gains[g], float)]
+    head = md_text(f"{key} [{units[key]}]" if key in units else key)
+    text = ", ".join(f"{md_text(g)} = {gains[g]:g}{md_text(unit(g))}" for g in fixed)
+    return [
+        f"Run {md_text(name)} again for each {md_text(key)}" + (f", with {text}:" if text else ":"),
+        "",
+        table(
+            [head, "max pos. error [m]", "RMS pos. error [m]"],
+            [
+                [
+                    f"{m[key]:g}",
+                    quantity(m["max_position_error_m"]),
+                    quantity(m["rms_position_error_m"]),
+                ]
+                for m in sweep.values()
+            ],
+            numeric_from=0,
+        ),
+        "",
+    ]
+
+
+def side_by_side(ct: dict[str, dict], fig: Figures) -> list[str]:
+    """Section 7: every run in one table (:func:`comparison_table`) and its figures."""
+    return [
+        "## 7. The controllers side by side",
+        "",
+        "Every run of the study on the same plant, the best value of each column in bold "
+        "(the smallest, and any value that reads the same; the boundary-layer fraction "
+        "describes the robust law and is not ranked):",
+        "",
+        comparison_table(ct),
+        "",
+        fig("comparison_errors.png", "Position error of every controller"),
+        fig("comparison_bars.png", "The comparison table's columns as bars"),
+    ]
+
+
+def comparison_table(ct: dict[str, dict]) -> str:
+    """The table of :mod:`scara.comparison` (its columns, rows and best values), the numbers
+    for people; in bold the best value of each ranked column and every value that reads the
+    same (a tie at the precision shown)."""
+    from scara.views import comparison
+
+    runs = comparison.rows(ct)
+    top = comparison.best(runs)
+    keys = [c for c in comparison.COLUMNS if any(r[c[0]] is not None for r in runs.values())]
+    shown = {key: quantity(runs[names[0]][key]) for key, names in top.items()}
+
+    def cell(v: float | None, key: str) -> str:
+        text = "" if v is None else quantity(v)
+        return f"**{text}**" if v is not None and shown.get(key) == text else text
+
+    return table(
+        ["run", *(f"{h} [{u}]" for _, h, u, _, _ in keys)],
+        [[md_text(n), *(cell(r[key], key) for key, *_ in keys)] for n, r in runs.items()],
+        numeric_from=1,
+    )
+
+
+def replays(ct: dict[str, dict]) -> list[str]:
+    """The section "Replays": a link to each run's standalone Meshcat page."""
+    return [
+        "## Replays",
+        "",
+        "Standalone Meshcat replays (open in a browser): "
+        + ", ".join(f"[{md_text(n)}]({quote(f'replay/{n}.html')})" for n in ct),
+        "",
+    ]
