@@ -20,8 +20,8 @@ import numpy as np
 from scara.apps import outdir, provenance, study_runs
 from scara.apps.study_config import StudyConfig, load_study
 from scara.core import kernels as _kernels
-from scara.core.errors import ControllerError, NotScaraError, ScaraError
-from scara.core.io import json_safe, write_json
+from scara.core.errors import NotScaraError, ScaraError
+from scara.core.io import write_json
 from scara.core.validate import as_int, describe
 from scara.model import dynamics
 from scara.model import kinematics as kin
@@ -265,16 +265,9 @@ def control_metrics(run: SimResult, cls: type | None = None) -> dict[str, Any]:
 def _checked_metrics(cls: type, run: SimResult) -> dict[str, Any]:
     """``cls.metrics(run)``, a dict of JSON data, or a one-line error naming the run, the
     class and the key (a plug-in's metrics go into summary.json)."""
+    from scara.motion.sim_arguments import checked_json, plugin_label
 
-    who = f"run {run.name!r}: controller {cls.__module__}:{cls.__qualname__}"
-    extra = cls.metrics(run)
-    if not isinstance(extra, dict):
-        raise ControllerError(f"{who}: metrics() returned a {type(extra).__name__}, not a dict")
-    try:
-        json_safe(extra, path="metrics()")
-    except ScaraError as exc:
-        raise ControllerError(f"{who}: {exc}") from None
-    return extra
+    return checked_json(cls.metrics(run), "metrics()", plugin_label(cls, run.name))
 
 
 def _scalar_gains(gains: dict[str, Any]) -> dict[str, float]:

@@ -203,6 +203,23 @@ def checked_torque(tau: object, nv: int, who: tuple[str, str]) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=float)
 
 
+def plugin_label(cls: type, run: str) -> str:
+    """``run 'r': controller module:Class``, how the end-of-run checks name what failed."""
+    return f"run {run!r}: controller {cls.__module__}:{cls.__qualname__}"
+
+
+def checked_json(value: object, what: str, who: str) -> dict:
+    """``value`` (what a controller's ``what``, e.g. ``gains()``, returned) if it is a dict of
+    JSON data, else a one-line :class:`ControllerError` naming ``who``, ``what`` and the key."""
+    if not isinstance(value, dict):
+        raise ControllerError(f"{who}: {what} returned a {type(value).__name__}, not a dict")
+    try:
+        json_safe(value, path=what)
+    except ScaraError as exc:
+        raise ControllerError(f"{who}: {exc}") from None
+    return value
+
+
 def checked_outputs(controller: Controller, n: int, label: str) -> tuple[dict, dict]:
     """The controller's :meth:`~Controller.logs` and :meth:`~Controller.gains` at the end of
     a run, checked: logs a mapping of names to float arrays of ``n`` rows (one per logged
@@ -212,15 +229,8 @@ def checked_outputs(controller: Controller, n: int, label: str) -> tuple[dict, d
         ControllerError: one line naming the run, the controller's class and what is wrong.
     """
 
-    cls = type(controller)
-    who = f"run {label!r}: controller {cls.__module__}:{cls.__qualname__}"
-    gains = controller.gains()
-    if not isinstance(gains, dict):
-        raise ControllerError(f"{who}: gains() returned a {type(gains).__name__}, not a dict")
-    try:
-        json_safe(gains, path="gains()")
-    except ScaraError as exc:
-        raise ControllerError(f"{who}: {exc}") from None
+    who = plugin_label(type(controller), label)
+    gains = checked_json(controller.gains(), "gains()", who)
     logs = controller.logs()
     if not isinstance(logs, dict):
         raise ControllerError(f"{who}: logs() returned a {type(logs).__name__}, not a dict")
