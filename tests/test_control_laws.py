@@ -227,3 +227,124 @@ def test_finish_torque_adds_the_friction_then_integrates_with_anti_windup() -> N
         assert finish_torque(0, tau, dq, F, W, dt, log, same) == advances
         np.testing.assert_allclose(tau, np.array([0.0, base, 0.0, 0.0]) + F[0] * dq, rtol=1e-15)
         np.testing.assert_array_equal(integral, dt * e if advances else np.zeros(4))
+
+
+# --- the whole compiled laws: the kernels above with Pinocchio's algorithms around them ------
+
+
+@pytest.fixture(scope="module")
+def prepared():
+    """Each built-in controller prepared on 50 ms of the seed path (model: the reference
+    arm), with a random state near the reference at step k = 20."""
+    import scara
+    from scara import clik
+    from scara.control import CONTROLLERS
+
+    model = scara.load_robot()
+    traj = scara.trajectory.load(scara.data_path("scenarios/seed_path.toml"))
+    t = np.arange(51) * 1e-3
+    ref = clik.solve(model, traj, "second_order", dt=1e-3, duration=0.05)
+    out = {}
+    for name, cls in CONTROLLERS.items():
+        ctrl = cls(model)
+        ctrl.prepare(traj if ctrl.reference_kind == "pose" else ref, t)
+        out[name] = ctrl
+    return model, ref, out
+
+
+def _state(model, ref, k, seed):
+    rng = np.random.default_rng(seed)
+    return ref.q[k] + 1e-3 * rng.normal(size=4), ref.dq[k] + 1e-2 * rng.normal(size=4)
+
+
+def _rnea(model, q, dq, y):
+    import pinocchio as pin
+
+    return pin.rnea(model.model, model.model.createData(), q, dq, y)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_computed_torque_law_is_rnea_of_the_pd_acceleration_plus_friction(prepared, seed):
+    from scara.control.computed_torque import computed_torque_law
+
+    model, ref, ctrls = prepared
+    c, k = ctrls["computed_torque"], 20
+    q, dq = _state(model, ref, k, seed)
+    y = c.ddq_d[k] + c.kd * (c.dq_d[k] - dq) + c.kp * (c.q_d[k] - q)
+    expected = _rnea(model, q, dq, y) + model.viscous_friction * dq
+    tau = np.full(4, np.nan)
+    assert computed_torque_law(k, q, dq, tau, c.law_context()) == 0
+    assert rel_err(tau, expected) < 1e-12
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_robust_law_is_rnea_of_the_robust_acceleration_plus_friction(prepared, seed):
+    from scara.control.robust import robust_law
+
+    model, ref, ctrls = prepared
+    c, k = ctrls["robust"], 20
+    q, dq = _state(model, ref, k, seed)
+    e, de = c.q_d[k] - q, c.dq_d[k] - dq
+    z = c.DtQ @ np.r_[e, de]
+    w = c.rho * z / max(np.linalg.norm(z), c.eps)
+    y = c.ddq_d[k] + c.kd * de + c.kp * e + w
+    expected = _rnea(model, q, dq, y) + model.viscous_friction * dq
+    tau = np.full(4, np.nan)
+    assert robust_law(k, q, dq, tau, c.law_context()) == 0
+    assert rel_err(tau, expected) < 1e-12
+    assert c.w_norm[k] == pytest.approx(np.linalg.norm(w), rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_pd_gravity_law_is_the_pd_torque_plus_pinocchios_gravity(prepared, seed):
+    import pinocchio as pin
+    from scara.control.pd_gravity import pd_gravity_law
+
+    model, ref, ctrls = prepared
+    c, k = ctrls["pd_gravity"], 20
+    q, dq = _state(model, ref, k, seed)
+    g = pin.computeGeneralizedGravity(model.model, model.model.createData(), q)
+    expected = c.kp * (c.q_d[k] - q) + c.kd * (c.dq_d[k] - dq) + g
+    tau = np.full(4, np.nan)
+    assert pd_gravity_law(k, q, dq, tau, c.law_context()) == 0
+    assert rel_err(tau, expected) < 1e-12
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_adaptive_law_is_the_slotine_li_regressor_times_the_estimate(prepared, seed):
+    from scara.control.adaptive import adaptive_law
+    from scara.dynamics import regressor
+
+    model, ref, ctrls = prepared
+    c, k = ctrls["adaptive"], 20
+    q, dq = _state(model, ref, k, seed)
+    dq_r = c.dq_d[k] + c.lam * (c.q_d[k] - q)
+    ddq_r = c.ddq_d[k] + c.lam * (c.dq_d[k] - dq)
+    pi = c.pi_hat.copy()
+    Y = regressor(model, q, dq, dq_r, ddq_r)
+    tau = np.full(4, np.nan)
+    assert adaptive_law(k, q, dq, tau, c.law_context()) == 0
+    assert rel_err(tau, Y @ pi + c.kd * (dq_r - dq)) < 1e-10
+    assert rel_err(c.pi_hat, pi + c.dt * c.gamma * (Y.T @ (dq_r - dq))) < 1e-10
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_operational_space_law_is_rnea_of_its_acceleration_plus_friction(prepared, seed):
+    import pinocchio as pin
+    from scara.control.operational_space import operational_space_law
+
+    model, ref, ctrls = prepared
+    c, k = ctrls["operational_space"], 20
+    q, dq = _state(model, ref, k, seed)
+    m, d, fid = model.model, model.model.createData(), model.ee_frame_id
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    pin.computeJointJacobiansTimeVariation(m, d, q, dq)
+    J6 = pin.getFrameJacobian(m, d, fid, lwa)
+    Jdot6 = pin.getFrameJacobianTimeVariation(m, d, fid, lwa)
+    W = c._W.copy()  # the law's workspace before the step: the integral as it stands
+    operational_space_acceleration(k, J6, Jdot6, d.oMf[fid].homogeneous, q, dq, c._R,
+                                   c._constants, W)  # fmt: skip
+    expected = _rnea(model, q, dq, W[2]) + model.viscous_friction * dq
+    tau = np.full(4, np.nan)
+    assert operational_space_law(k, q, dq, tau, c.law_context()) == 0
+    assert rel_err(tau, expected) < 1e-12

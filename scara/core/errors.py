@@ -79,3 +79,8 @@ class OutputError(ScaraError):
 
 class ResourceError(ScaraError):
     """A run would need more memory (or disk) than this toolkit allows; says how much."""
+
+
+class NativeBuildError(ScaraError):
+    """The compiled Pinocchio shim could not be built or loaded (no C++ compiler, headers
+    missing, a library of another Pinocchio); the message names the fix."""

@@ -32,26 +32,28 @@ Steps outside the joint limits or above the effort limits are counted in the res
 from __future__ import annotations
 
 import sys
-from collections.abc import Iterable
 from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from scara.core.errors import ControllerError, ScaraError, SimulationError, SingularityError
-from scara.core.kernels import (
-    PLANT_ROWS,
-    net_torque,
-    plant_hold,
-    plant_stage,
-    plant_update,
-    state_ok,
-)
+from scara.core.kernels import PLANT_ROWS
 from scara.core.validate import as_numbers, check_memory
 from scara.model import kinematics as kin
+from scara.model.native import NativeModel
 from scara.model.robot import Robot, as_robot
-from scara.motion.control.base import Controller
+from scara.motion.control.base import Controller, compiled_law
 from scara.motion.divergence import DivergenceGuard, check_state, divergence_guard
+from scara.motion.loop import (
+    CHECK_FAILED,
+    CHUNK,
+    LAW_FAILED,
+    compiled_run,
+    plant_ok,
+    plant_step,
+    run_law,
+)
 from scara.motion.plant import PlantOptions
 from scara.motion.run_result import RUN_KEYS, SimResult  # noqa: F401 (RUN_KEYS: as before)
 from scara.motion.sensors import SensorOptions
@@ -129,8 +131,8 @@ def simulate(
     logs = _logs(n, model.nv, q, dq)
     controller.bind_plant_log(logs.TT)  # what the plant applies, as the run goes
     rows = _plant_rows(plant, q, dq, args.d_ext, limits)
-    steps = _steps(n, progress, label)
-    _loop(controller, guard, rows, logs, sensed, steps, t, dt, substeps)
+    native = _native_plant(plant, guard, rows, dt, substeps)
+    _loop(controller, guard, native, logs, sensed, _progress(n, progress, label), t)
     check_state(guard, t, n - 1, rows.q, rows.dq, logs.TT[0], logs.Q)
     return _result(plant, controller, name, label, t, logs, opts, sens, sensed)
 
@@ -158,6 +160,8 @@ class _Sensed(NamedTuple):
 #: what the loop holds for the sensors when the controller reads the true state (never read)
 _EMPTY = np.empty((0, 0))
 _NO_SENSORS = _Sensed(_EMPTY, _EMPTY, _EMPTY, _EMPTY, 0)
+#: the same for the compiled loop, whose arguments must have one type per run kind
+_NO_SENSORS_1D = _Sensed(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)), 0)
 
 
 class _PlantRows(NamedTuple):
@@ -208,85 +212,59 @@ def _plant_rows(
     return _PlantRows(S, *(rows[r] for r in _PlantRows._fields[1:]))
 
 
-def _steps(n: int, progress: bool | None, label: str) -> Iterable[int]:
-    """range(n), in a tqdm bar if ``progress`` (None: only when stderr is a terminal)."""
-    steps = range(n)
+def _progress(n: int, progress: bool | None, label: str):
+    """A tqdm bar over the run's n steps if ``progress`` (None: only when stderr is a
+    terminal), else None."""
     if progress is None:
         progress = sys.stderr.isatty()
-    if progress:
-        from tqdm import tqdm
+    if not progress:
+        return None
+    from tqdm import tqdm
 
-        steps = tqdm(steps, desc=label, unit="step", mininterval=0.5, leave=False)
-    return steps
+    return tqdm(total=n, desc=label, unit="step", mininterval=0.5, leave=False)
+
+
+class _Plant(NamedTuple):
+    """The plant's step in compiled code (:func:`scara.motion.loop.plant_step`): the native
+    model, the workspace rows, ABA's scratch, the torque, the RK4 steps; the state check's
+    bounds and CRBA's scratch."""
+
+    native: NativeModel
+    args: tuple  # (nat, h, S, A, tau, substeps, hh, hs, h6): run_law's `plant`
+    checks: tuple  # (check_every, lower, upper, B, e_max): run_law's `checks`
+
+
+def _native_plant(plant: Robot, guard: DivergenceGuard, rows: _PlantRows, dt: float,
+                  substeps: int) -> _Plant:  # fmt: skip
+    native = NativeModel(plant)
+    nv = plant.model.nv
+    h = dt / substeps
+    args = (native.nat, native.h, rows.S, np.zeros(nv), np.zeros(nv), substeps, 0.5 * h, h,
+            h / 6.0)  # fmt: skip
+    checks = (CHECK_EVERY, guard.lower, guard.upper, np.zeros((nv, nv)), float(guard.e_max))
+    return _Plant(native, args, checks)
 
 
 def _loop(
     controller: Controller,
     guard: DivergenceGuard,
-    rows: _PlantRows,
+    native: _Plant,
     logs: _Logs,
     sensed: _Sensed | None,
-    steps: Iterable[int],
+    bar,
     t: np.ndarray,
-    dt: float,
-    substeps: int,
 ) -> None:
-    """The hot loop: the controller's torque held over each step (ZOH), ``substeps`` RK4 steps
-    of the plant, the logs filled in place; divergence checked every :data:`CHECK_EVERY` steps."""
-    plant, model, data, lower, upper, e_max, _, _, who = guard
-    S, q, dq, tau_net, q2, v2, q3, v3, q4, v4 = rows
-    Q, DQ, DDQ, TT, H = logs
-    TAU, n, nv, label = TT[0], len(Q), Q.shape[1], who[0]
-    sensing, sense = sensed is not None, _sense
-    C, NOISE, QM, DQM, delay = sensed if sensed is not None else _NO_SENSORS  # read if sensing
-    h = dt / substeps
-    hh, h6 = 0.5 * h, h / 6.0
-    # ABA in Pinocchio's WORLD convention also leaves the joint placements in data (and was
-    # a little faster than LOCAL here): the logged pose then costs one frame placement
-    aba, world, place = pin.aba, pin.Convention.WORLD, pin.updateFramePlacement
-    hold, net, stage, update = plant_hold, net_torque, plant_stage, plant_update
-    torque, fid, f64, shape = controller.torque, plant.ee_frame_id, np.dtype(np.float64), (nv,)
-    placement = data.oMf[fid]  # a live view: the placement at Q[k] after place()
-    # Hot loop: the controller sees the logged rows Q[k], DQ[k]; the plant state lives in q, dq.
-    # No per-step checks beyond the logs (see check_state, every CHECK_EVERY steps). The try
-    # costs nothing per step; it puts the run's name into a divergence raised inside.
-    k = 0
+    """The run: a compiled law with the plant in one compiled loop (:func:`_compiled`), or a
+    controller's Python ``torque`` with the compiled plant step (:func:`_stepped`); errors
+    raised inside named after the run."""
+    label = guard.who[0]
+    law = compiled_law(controller)
+    k = [0]  # the step reached, for a controller's error
     try:
-        if sensing:
-            j = sense(0, Q, DQ, C, NOISE, QM, DQM, dt, delay)
-            tau = checked_torque(torque(0, QM[j], DQM[j]), nv, who)
+        if law is None:
+            _stepped(controller, guard, native, logs, sensed, bar, t, k)
         else:
-            tau = checked_torque(torque(0, Q[0], DQ[0]), nv, who)
-        for k in steps:
-            if k:
-                if sensing:
-                    j = sense(k, Q, DQ, C, NOISE, QM, DQM, dt, delay)
-                    tau = torque(k, QM[j], DQM[j])
-                else:
-                    tau = torque(k, Q[k], DQ[k])
-                if type(tau) is not np.ndarray or tau.dtype != f64 or tau.shape != shape:
-                    tau = checked_torque(tau, nv, who)
-            hold(S, tau, TT, k)
-            a1 = aba(model, data, q, dq, tau_net, world)
-            place(model, data, fid)
-            H[k] = placement.homogeneous
-            if k == n - 1:
-                DDQ[k] = a1
-                break
-            for sub in range(substeps):
-                if sub:
-                    net(S, 1)
-                    a1 = aba(model, data, q, dq, tau_net, world)
-                stage(S, a1, hh, 2, DDQ, -1 if sub else k)
-                a2 = aba(model, data, q2, v2, tau_net, world)
-                stage(S, a2, hh, 3, DDQ, -1)
-                a3 = aba(model, data, q3, v3, tau_net, world)
-                stage(S, a3, h, 4, DDQ, -1)
-                update(S, aba(model, data, q4, v4, tau_net, world), h6, Q, DQ, k + 1)
-            if k % CHECK_EVERY == CHECK_EVERY - 1 and not state_ok(
-                TAU, k + 1 - CHECK_EVERY, k + 1, S, lower, upper, pin.crba(model, data, q), e_max
-            ):
-                check_state(guard, t, k + 1, q, dq, TAU, Q)
+            _compiled(controller, law, guard, native, logs, sensed, bar, t, k)
     except (SimulationError, SingularityError) as exc:  # e.g. a controller's singularity
         if str(exc).startswith(f"run {label!r}"):
             raise
@@ -294,7 +272,74 @@ def _loop(
     except (Exception, SystemExit) as exc:  # a controller of the user's may call exit()
         if isinstance(exc, ScaraError) or type(controller).__module__.split(".")[0] == "scara":
             raise  # the package's own: a bug is a bug, an input error already says so
-        raise _controller_failed(controller, exc, label, k, t[k]) from exc
+        raise _controller_failed(controller, exc, label, k[0], t[k[0]]) from exc
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _compiled(controller, law, guard, native, logs, sensed, bar, t, k) -> None:
+    """The whole run in compiled code, :data:`scara.motion.loop.CHUNK` steps per call (the
+    loop returns to Python between two chunks: signals, the progress bar)."""
+    fn, ctx = law
+    plant, checks = native.args, native.checks
+    C, NOISE, QM, DQM, delay = sensed if sensed is not None else _NO_SENSORS_1D
+    sensors = (sensed is not None, C, NOISE, QM, DQM, float(t[1] - t[0]), delay)
+    n = len(t)
+    compiled_run(fn, ctx, 0, 0, plant, logs, sensors, checks)
+    while k[0] < n:
+        k1 = min(n, k[0] + CHUNK)
+        k[0], what, code = run_law(fn, ctx, k[0], k1, plant, logs, sensors, checks)
+        if what == LAW_FAILED:
+            raise controller.law_error(code, k[0], logs.Q[k[0]])
+        if what == CHECK_FAILED:
+            _check_failed(guard, t, k[0], native, logs)
+            k[0] += 1
+        if bar is not None:
+            bar.n = k[0]
+            bar.refresh()
+
+
+def _stepped(controller, guard, native, logs, sensed, bar, t, k) -> None:
+    """A controller's Python ``torque`` each step, then the compiled plant step: one crossing
+    into compiled code per control step."""
+    nat, h, S, A, _, substeps, hh, hs, h6 = native.args
+    check_every, lower, upper, B, e_max = native.checks
+    Q, DQ, DDQ, TT, H = logs
+    TAU, n, nv, who = TT[0], len(Q), Q.shape[1], guard.who
+    sensing, sense = sensed is not None, _sense
+    C, NOISE, QM, DQM, delay = sensed if sensed is not None else _NO_SENSORS
+    dt = float(t[1] - t[0])
+    torque, f64, shape = controller.torque, np.dtype(np.float64), (nv,)
+    step, ok = plant_step, plant_ok
+    tick = max(1, n // 200)
+    for i in range(n):
+        k[0] = i
+        if sensing:
+            j = sense(i, Q, DQ, C, NOISE, QM, DQM, dt, delay)
+            tau = torque(i, QM[j], DQM[j])
+        else:
+            tau = torque(i, Q[i], DQ[i])
+        if type(tau) is not np.ndarray or tau.dtype != f64 or tau.shape != shape or i == 0:
+            tau = np.ascontiguousarray(checked_torque(tau, nv, who))
+        elif not tau.flags.c_contiguous:
+            tau = np.ascontiguousarray(tau)
+        step(nat, h, S, A, tau, TT, i, Q, DQ, DDQ, H, substeps, hh, hs, h6, i == n - 1)
+        if i == n - 1:
+            break
+        if not ok(nat, h, S, B, TAU, i, check_every, lower, upper, e_max):
+            _check_failed(guard, t, i, native, logs)
+        if bar is not None and i % tick == 0:
+            bar.n = i
+            bar.refresh()
+
+
+def _check_failed(guard: DivergenceGuard, t: np.ndarray, k: int, native: _Plant,
+                  logs: _Logs) -> None:  # fmt: skip
+    """The cheap check after step k failed: the full check, which raises with its message
+    (or lets a borderline state pass)."""
+    S = native.args[2]
+    check_state(guard, t, k + 1, S[0], S[1], logs.TT[0], logs.Q)
 
 
 def _controller_failed(

@@ -66,12 +66,14 @@ from scara.model.dynamics import (
     parameters,
     polarisation_arguments,
     polarised_regressor,
-    regressor_terms,
     smallest_diagonal_inertia,
 )
+from scara.model.native import NativeModel
+from scara.model.native.calls import regressor as joint_torque_regressor
 from scara.model.robot import Robot
 from scara.motion.control.base import (
     STABILITY_MARGIN,
+    CompiledLaw,
     JointSpaceController,
     check_acceleration_gains,
     diagonal_gain,
@@ -97,6 +99,21 @@ def slotine_li_references(k, R, q, dq, lam, W):
         ddq_r[i] = ddq_d[i] + lam[i] * (dq_d[i] - dq[i])
         sigma[i] = dq_r[i] - dq[i]
     polarisation_arguments(dq, dq_r, ddq_r, W[3], W[4], W[5])
+
+
+@njit(cache=True)
+def adaptive_law(k, q, dq, tau, ctx):
+    """u = Y pi^ + KD sigma, pi^ updated: :func:`slotine_li_references`, the two Pinocchio
+    regressors (:func:`scara.dynamics.regressor_terms`, through the shim), then
+    :func:`slotine_li_update` (the compiled law, :class:`scara.control.base.CompiledLaw`)."""
+    nat, h, R, lam, kd, W, zero, P, pi_log, Y, Yp, Ym = ctx
+    slotine_li_references(k, R, q, dq, lam, W)
+    joint_torque_regressor(nat, h, q, W[3], W[5], Yp)
+    joint_torque_regressor(nat, h, q, W[4], zero, Ym)
+    u = slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y)
+    for i in range(tau.size):
+        tau[i] = u[i]
+    return 0
 
 
 @njit(cache=True)
@@ -127,11 +144,12 @@ def slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y):
     return u
 
 
-class AdaptiveController(JointSpaceController):
+class AdaptiveController(CompiledLaw, JointSpaceController):
     """Slotine-Li adaptive controller; records the parameter estimates pi^(t)."""
 
     name = "adaptive"
     title = "Adaptive control (Slotine-Li)"
+    law = staticmethod(adaptive_law)
     log_keys = ("pi_hat",)
 
     def __init__(
@@ -182,19 +200,10 @@ class AdaptiveController(JointSpaceController):
         self.pi_hat = self._P[0]  # the current estimate (a view, updated in place)
         self.pi_log = np.zeros((len(self.t), n_par))
         self._Y = np.zeros((n, n_par))
-        W = self._W
-        # what a step touches, in one tuple: one attribute lookup per step (v_plus, v_minus
-        # and ddq_r / 2 are rows of W, the regressors' arguments)
-        self._hot = (self.model.model, self.data, self._R, self.lam, self.kd, W, W[3], W[4],
-                     W[5], np.zeros(n), self._P, self.pi_log, self._Y)  # fmt: skip
-
-    def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """u = Y pi^ + KD sigma, pi^ updated: :func:`slotine_li_references`, the two
-        Pinocchio regressors, then :func:`slotine_li_update`."""
-        m, d, R, lam, kd, W, v_plus, v_minus, half_ddq_r, zero, P, pi_log, Y = self._hot
-        slotine_li_references(k, R, q, dq, lam, W)
-        Yp, Ym = regressor_terms(m, d, q, v_plus, v_minus, half_ddq_r, zero)
-        return slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y)
+        self._native = NativeModel(self.model)
+        nat, h, n_in = self._native.nat, self._native.h, 10 * self.model.model.njoints - 10
+        self._ctx = (nat, h, self._R, self.lam, self.kd, self._W, np.zeros(n), self._P,
+                     self.pi_log, self._Y, np.zeros((n, n_in)), np.zeros((n, n_in)))  # fmt: skip
 
     def logs(self) -> dict[str, np.ndarray]:
         return {"pi_hat": self.pi_log}

@@ -23,7 +23,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from scara.core.errors import GainError, InputError, NotScaraError
+from scara.core.errors import ControllerError, GainError, InputError, NotScaraError
 from scara.core.validate import as_numbers
 from scara.model import kinematics as kin
 from scara.model.robot import Robot
@@ -161,6 +161,62 @@ class Controller(ABC):
             raise InputError("the control grid must be an increasing array of at least 2 times")
         self.t = t
         self.dt = float(t[1] - t[0])
+
+
+class CompiledLaw:
+    """A controller whose law is one Numba function, run with the plant in compiled code.
+
+    A subclass sets ``law = staticmethod(f)`` with ``f(k, q, dq, tau, ctx) -> int`` compiled
+    by ``numba.njit(cache=True)``: the torque at step k for the measured (q, dq), written
+    into ``tau``; ``ctx`` the tuple :meth:`law_context` returns after :meth:`prepare` (the
+    law's arrays and numbers: reference, gains, workspaces, logs, and its model's handle
+    from :class:`scara.model.native.NativeModel` for Pinocchio's algorithms through
+    :mod:`scara.model.native.calls`); it returns 0, or a code that :meth:`law_error`
+    explains. The simulator then runs the whole loop compiled
+    (:func:`scara.motion.loop.run_law`); :meth:`torque` calls the same law from Python.
+    """
+
+    law = None
+    _ctx: tuple = ()
+
+    def law_context(self) -> tuple:
+        """The law's ``ctx`` (after :meth:`prepare` and :meth:`bind_plant_log`)."""
+        return self._ctx
+
+    def law_error(self, code: int, k: int, q: np.ndarray) -> Exception:
+        """The error for the law's return ``code`` (not 0) at step k, measured position q."""
+        return ControllerError(
+            f"the {self.name} controller's law returned the error code {code} at step {k} "
+            f"(q = {np.round(q, 6).tolist()})"
+        )
+
+    def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """The law's torque at step k, stepped from Python (a new array)."""
+        q = np.ascontiguousarray(q, dtype=np.float64)
+        dq = np.ascontiguousarray(dq, dtype=np.float64)
+        tau = np.zeros(q.size)
+        code = type(self).law(k, q, dq, tau, self._ctx)
+        if code:
+            raise self.law_error(code, k, q)
+        return tau
+
+
+def compiled_law(controller: Controller) -> tuple[object, tuple] | None:
+    """(law, ctx) when ``controller`` runs compiled, else None (its Python ``torque``).
+
+    A controller runs compiled when its class has a law (:class:`CompiledLaw`) and the
+    class that gives it the law is the one that gives it its ``torque`` or a subclass of
+    it: a subclass that writes its own Python ``torque`` over a compiled controller runs
+    that ``torque``.
+    """
+    cls = type(controller)
+    if getattr(cls, "law", None) is None:
+        return None
+    owner = next(c for c in cls.__mro__ if "law" in vars(c))
+    torque_owner = next(c for c in cls.__mro__ if "torque" in vars(c))
+    if not issubclass(owner, torque_owner):
+        return None
+    return cls.law, controller.law_context()
 
 
 class JointSpaceController(Controller):

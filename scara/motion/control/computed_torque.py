@@ -17,12 +17,13 @@ acceleration held over dt must stay stable with every gain 25 % larger
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 from numba import njit
 
 from scara.core.kernels import add_friction
+from scara.model.native import NativeModel
+from scara.model.native.calls import rnea
 from scara.model.robot import Robot
-from scara.motion.control.base import JointPDController, check_acceleration_gains
+from scara.motion.control.base import CompiledLaw, JointPDController, check_acceleration_gains
 
 DEFAULT_GAINS = {"kp": 50.0, "kd": 150.0}
 
@@ -41,11 +42,23 @@ def computed_torque_acceleration(k, R, q, dq, kp, kd, y):
         y[i] = R[k, 2 * n + i] + (kp[i] * e + kd[i] * de)
 
 
-class ComputedTorqueController(JointPDController):
+@njit(cache=True)
+def computed_torque_law(k, q, dq, tau, ctx):
+    """u = B^ y + n^ + friction: y from :func:`computed_torque_acceleration`, then RNEA
+    (the compiled law, :class:`scara.control.base.CompiledLaw`)."""
+    nat, h, R, kp, kd, y, F = ctx
+    computed_torque_acceleration(k, R, q, dq, kp, kd, y)
+    rnea(nat, h, q, dq, y, tau)
+    add_friction(tau, dq, F)
+    return 0
+
+
+class ComputedTorqueController(CompiledLaw, JointPDController):
     """Inverse dynamics on the model with a PD on the joint error."""
 
     name = "computed_torque"
     title = "Computed-torque control"
+    law = staticmethod(computed_torque_law)
 
     def __init__(
         self,
@@ -60,12 +73,6 @@ class ComputedTorqueController(JointPDController):
         self._R = np.hstack([self.q_d, self.dq_d, self.ddq_d])
         self._y = np.zeros(self.model.model.nv)
         self._F = self.friction_model()
-        self._hot = (self.model.model, self.data, self._R, self.kp, self.kd, self._y, self._F)
-
-    def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """u = B^ y + n^ + friction: y from :func:`computed_torque_acceleration`, then RNEA."""
-        m, d, R, kp, kd, y, F = self._hot
-        computed_torque_acceleration(k, R, q, dq, kp, kd, y)
-        tau = pin.rnea(m, d, q, dq, y)
-        add_friction(tau, dq, F)
-        return tau
+        self._native = NativeModel(self.model)
+        nat, h = self._native.nat, self._native.h
+        self._ctx = (nat, h, self._R, self.kp, self.kd, self._y, self._F)

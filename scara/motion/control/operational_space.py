@@ -33,11 +33,18 @@ from numba import njit
 from scara.core.errors import InputError, SingularityError, UnreachablePoseError
 from scara.core.kernels import add_friction
 from scara.model import kinematics as kin
+from scara.model.native import NativeModel
+from scara.model.native.calls import frame_jacobians, rnea
 from scara.model.robot import Robot
 from scara.motion import clik
 from scara.motion.clik.base import analytic_jacobian_rows, pose_and_error, sin_theta2
 from scara.motion.clik.second_order import second_order_acceleration
-from scara.motion.control.base import Controller, check_acceleration_gains, diagonal_gain
+from scara.motion.control.base import (
+    CompiledLaw,
+    Controller,
+    check_acceleration_gains,
+    diagonal_gain,
+)
 
 OMEGA = 10.0  # [rad/s]
 DEFAULT_GAINS = {"kp": 3 * OMEGA**2, "kd": 3 * OMEGA, "ki": OMEGA**3}
@@ -137,11 +144,32 @@ def finish_torque(k, tau, dq, F, W, dt, log, P):
     return integrate_error(k, W, tau, dt, log, P)
 
 
-class OperationalSpaceController(Controller):
+@njit(cache=True)
+def operational_space_law(k, q, dq, tau, ctx):
+    """u = B^ y + n^ + friction: the frame's Jacobians and placement (one Pinocchio pass),
+    y from :func:`operational_space_acceleration`, RNEA, then :func:`finish_torque` (the
+    compiled law, :class:`scara.control.base.CompiledLaw`). Returns 1, |sin th2| in
+    kin[3][0, 0], where J_A is singular."""
+    nat, h, jac, law, y, F, integral = ctx
+    J6, Jdot6, H, s_out = jac
+    frame_jacobians(nat, h, q, dq, J6, Jdot6, H)
+    R, constants, W = law
+    s = operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, W)
+    if s < constants[0].sin_min:
+        s_out[0, 0] = s
+        return 1
+    rnea(nat, h, q, dq, y, tau)
+    W_, dt, log, P = integral
+    finish_torque(k, tau, dq, F, W_, dt, log, P)
+    return 0
+
+
+class OperationalSpaceController(CompiledLaw, Controller):
     """Inverse dynamics in operational space, optionally with integral action."""
 
     name = "operational_space"
     title = "Operational-space inverse dynamics"
+    law = staticmethod(operational_space_law)
     log_keys = ("error_integral",)
 
     def __init__(
@@ -206,14 +234,25 @@ class OperationalSpaceController(Controller):
             self._pack()
 
     def _pack(self) -> None:
-        """The tuples a step reads, in one attribute lookup."""
-        placement = self.data.oMf[self.model.ee_frame_id]  # a live view into self.data
+        """The law's ctx (:func:`operational_space_law`)."""
+        if getattr(self, "_native", None) is None:
+            self._native = NativeModel(self.model)
+        nat, h, nv = self._native.nat, self._native.h, self.model.model.nv
+        jac = (np.zeros((6, nv)), np.zeros((6, nv)), np.zeros((4, 4)), np.zeros((1, 1)))
         law = (self._R, self._constants, self._W)
         # finish_torque's arguments after (k, tau, dq, F)
-        integral = (self._W, self.dt, self.integral_log, self._plant_log)
-        # what a step touches, in one tuple: one attribute lookup per step
-        self._hot = (self.model.model, self.data, self.model.ee_frame_id, placement, law,
-                     self._y, self._F, integral)  # fmt: skip
+        integral = (self._W, float(self.dt), self.integral_log, self._plant_log)
+        self._ctx = (nat, h, jac, law, self._y, self._F, integral)
+
+    def law_error(self, code: int, k: int, q: np.ndarray) -> Exception:
+        """J_A singular (code 1) at step k."""
+        if code != 1:
+            return super().law_error(code, k, q)
+        s = self._ctx[2][3][0, 0]
+        return SingularityError(
+            f"operational-space controller: J_A singular at t = {self.t[k]:.3f} s, "
+            f"q = {np.round(q, 6).tolist()} (|sin th2| = {s:.2e})"
+        )
 
     def _joint_reference(self) -> np.ndarray | None:
         """q_ref on the grid: the inverse kinematics of x_d with the trajectory's elbow (None
@@ -233,22 +272,6 @@ class OperationalSpaceController(Controller):
 
     def reference_arrays(self) -> tuple[np.ndarray, np.ndarray | None]:
         return self.x_d, self.q_ref
-
-    def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """u = B^ y + n^ + friction: y from :func:`operational_space_acceleration`, then RNEA."""
-        m, d, fid, placement, law, y, F, integral = self._hot
-        pin.computeJointJacobiansTimeVariation(m, d, q, dq)  # joint J and dJ/dt in one pass
-        J6 = pin.getFrameJacobian(m, d, fid, LWA)  # also places the frame
-        Jdot6 = pin.getFrameJacobianTimeVariation(m, d, fid, LWA)
-        s = operational_space_acceleration(k, J6, Jdot6, placement.homogeneous, q, dq, *law)
-        if s < SIN_MIN:
-            raise SingularityError(
-                f"operational-space controller: J_A singular at t = {self.t[k]:.3f} s, "
-                f"q = {np.round(q, 6).tolist()} (|sin th2| = {s:.2e})"
-            )
-        tau = pin.rnea(m, d, q, dq, y)
-        finish_torque(k, tau, dq, F, *integral)
-        return tau
 
     def logs(self) -> dict[str, np.ndarray]:
         return {"error_integral": self.integral_log}

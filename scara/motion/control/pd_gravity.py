@@ -19,12 +19,13 @@ gain 25 % larger (:func:`scara.control.base.check_acceleration_gains`).
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 from numba import njit
 
 from scara.model.dynamics import smallest_diagonal_inertia
+from scara.model.native import NativeModel
+from scara.model.native.calls import gravity
 from scara.model.robot import Robot
-from scara.motion.control.base import JointPDController, check_acceleration_gains
+from scara.motion.control.base import CompiledLaw, JointPDController, check_acceleration_gains
 
 DEFAULT_GAINS = {"kp": 1000.0, "kd": 200.0}
 
@@ -43,11 +44,22 @@ def pd_gravity_torque(k, R, q, dq, kp, kd, g, tau):
         tau[i] = (kp[i] * e + kd[i] * de) + g[i]
 
 
-class PDGravityController(JointPDController):
+@njit(cache=True)
+def pd_gravity_law(k, q, dq, tau, ctx):
+    """u = KP e + KD de + g^(q): g^ from Pinocchio, then :func:`pd_gravity_torque` (the
+    compiled law, :class:`scara.control.base.CompiledLaw`)."""
+    nat, h, R, kp, kd, g = ctx
+    gravity(nat, h, q, g)
+    pd_gravity_torque(k, R, q, dq, kp, kd, g, tau)
+    return 0
+
+
+class PDGravityController(CompiledLaw, JointPDController):
     """PD on the joint error plus the model's gravity torque."""
 
     name = "pd_gravity"
     title = "PD control with gravity compensation"
+    law = staticmethod(pd_gravity_law)
 
     def __init__(
         self,
@@ -66,12 +78,6 @@ class PDGravityController(JointPDController):
             "PD with gravity compensation (gains KP / B_ii, KD / B_ii at the smallest B_ii)",
         )
         self._R = np.hstack([self.q_d, self.dq_d])
-        self._tau = np.zeros(self.model.model.nv)
-        self._hot = (self.model.model, self.data, self._R, self.kp, self.kd, self._tau)
-
-    def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """u = KP e + KD de + g^(q): g^ from Pinocchio, then :func:`pd_gravity_torque`."""
-        m, d, R, kp, kd, tau = self._hot
-        g = pin.computeGeneralizedGravity(m, d, q)
-        pd_gravity_torque(k, R, q, dq, kp, kd, g, tau)
-        return tau
+        self._native = NativeModel(self.model)
+        nat, h = self._native.nat, self._native.h
+        self._ctx = (nat, h, self._R, self.kp, self.kd, np.zeros(self.model.model.nv))

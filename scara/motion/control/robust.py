@@ -18,14 +18,20 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pinocchio as pin
 from numba import njit
 from scipy.linalg import solve_continuous_lyapunov
 
 from scara.core.errors import GainError
 from scara.core.kernels import add_friction
+from scara.model.native import NativeModel
+from scara.model.native.calls import rnea
 from scara.model.robot import Robot
-from scara.motion.control.base import JointSpaceController, check_acceleration_gains, diagonal_gain
+from scara.motion.control.base import (
+    CompiledLaw,
+    JointSpaceController,
+    check_acceleration_gains,
+    diagonal_gain,
+)
 from scara.motion.control.computed_torque import computed_torque_acceleration
 from scara.motion.gains import gain_scalar
 
@@ -65,11 +71,23 @@ def robust_acceleration(k, R, q, dq, DtQ, kp, kd, rho, eps, z, y):
     return rho * min(1.0, z_norm / eps)
 
 
-class RobustController(JointSpaceController):
+@njit(cache=True)
+def robust_law(k, q, dq, tau, ctx):
+    """u = B^ y + n^ + friction: y from :func:`robust_acceleration` (||w|| logged), then
+    RNEA (the compiled law, :class:`scara.control.base.CompiledLaw`)."""
+    nat, h, R, DtQ, kp, kd, rho, eps, z, y, w_norm, F = ctx
+    w_norm[k] = robust_acceleration(k, R, q, dq, DtQ, kp, kd, rho, eps, z, y)
+    rnea(nat, h, q, dq, y, tau)
+    add_friction(tau, dq, F)
+    return 0
+
+
+class RobustController(CompiledLaw, JointSpaceController):
     """Inverse dynamics on the model plus a robust term against model uncertainty."""
 
     name = "robust"
     title = "Robust control"
+    law = staticmethod(robust_law)
     log_keys = ("w_norm",)
 
     def __init__(
@@ -120,18 +138,11 @@ class RobustController(JointSpaceController):
         self._y = np.zeros(self.model.model.nv)
         self._z = np.zeros(self.model.model.nv)
         self._F = self.friction_model()
-        # what a step touches, in one tuple: one attribute lookup per step
         DtQ = np.ascontiguousarray(self.DtQ)
-        self._hot = (self.model.model, self.data, self._R, DtQ, self.kp, self.kd, self.rho,
-                     self.eps, self._z, self._y, self.w_norm, self._F)  # fmt: skip
-
-    def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """u = B^ y + n^ + friction: y from :func:`robust_acceleration`, then RNEA."""
-        m, d, R, DtQ, kp, kd, rho, eps, z, y, w_norm, F = self._hot
-        w_norm[k] = robust_acceleration(k, R, q, dq, DtQ, kp, kd, rho, eps, z, y)
-        tau = pin.rnea(m, d, q, dq, y)
-        add_friction(tau, dq, F)
-        return tau
+        self._native = NativeModel(self.model)
+        nat, h = self._native.nat, self._native.h
+        self._ctx = (nat, h, self._R, DtQ, self.kp, self.kd, float(self.rho), float(self.eps),
+                     self._z, self._y, self.w_norm, self._F)  # fmt: skip
 
     def logs(self) -> dict[str, np.ndarray]:
         return {"w_norm": self.w_norm}

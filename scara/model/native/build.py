@@ -1,0 +1,197 @@
+"""Build, at first use, the C ABI shim over Pinocchio (``shim.cpp``) and load it.
+
+The shim is compiled once per machine against the very ``pin`` the Python package imports
+(its headers under ``cmeel.prefix/include``, ``libpinocchio_default`` under
+``cmeel.prefix/lib``, Eigen from ``cmeel-eigen``) with the system's C++ compiler (``$CXX``,
+else ``g++``, ``c++`` or ``clang++``), into a cache folder (``$SCARA_NATIVE_CACHE``, else
+``$XDG_CACHE_HOME/scara/native``, else ``~/.cache/scara/native``). The library's name holds a
+digest of the source, the Pinocchio version and library, the compiler and its flags: an
+upgraded ``pin`` or an edited shim builds a new one, and a library is never loaded against
+a Pinocchio it was not built for (its version is checked at load as well). Concurrent first
+uses (test workers, campaign workers) wait for one build under a file lock. The build takes
+about 1 to 2 minutes of one core; a missing compiler or header is one line naming the fix.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import fcntl
+import hashlib
+import logging
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import pinocchio as pin
+
+from scara.core.errors import NativeBuildError
+
+SOURCE = Path(__file__).with_name("shim.cpp")
+#: Pinocchio's CMake config's compile definitions (its targets' INTERFACE_COMPILE_DEFINITIONS).
+DEFINES = (
+    "BOOST_MPL_LIMIT_LIST_SIZE=30",
+    "BOOST_MPL_LIMIT_VECTOR_SIZE=30",
+    "BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
+    "BOOST_FUSION_INVOKE_MAX_ARITY=12",
+    "PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION",
+    "NDEBUG",
+)
+#: No -march=native: Eigen's alignment and vector width must match the library's build.
+FLAGS = ("-O3", "-std=c++17", "-fPIC", "-shared")
+LIBRARY = "pinocchio_default"
+
+_loaded: ctypes.CDLL | None = None
+
+
+def prefix() -> Path:
+    """The ``cmeel.prefix`` folder that holds the imported Pinocchio's headers and library."""
+    for folder in Path(pin.__file__).resolve().parents:
+        if (folder / "include" / "pinocchio" / "config.hpp").is_file():
+            return folder
+    raise NativeBuildError(
+        f"the Pinocchio headers of the installed pin {pin.__version__} were not found above "
+        f"{Path(pin.__file__).parent}: reinstall it with 'pip install --force-reinstall pin'"
+    )
+
+
+def compiler() -> str:
+    """The C++ compiler: ``$CXX``, else the first of g++, c++, clang++ on PATH."""
+    for name in (os.environ.get("CXX", ""), "g++", "c++", "clang++"):
+        if name and shutil.which(name):
+            return shutil.which(name)  # type: ignore[return-value]
+    raise NativeBuildError(
+        "the compiled loop needs a C++ compiler once, to build its Pinocchio shim, and none was "
+        "found (CXX, g++, c++, clang++): install one (Debian/Ubuntu: apt-get install g++)"
+    )
+
+
+def command(cxx: str, out: Path) -> list[str]:
+    """The compiler's command line building the shim into ``out``."""
+    root = prefix()
+    include, lib = root / "include", root / "lib"
+    eigen = include / "eigen3"
+    if not (eigen / "Eigen" / "Core").is_file():
+        raise NativeBuildError(
+            f"Eigen's headers are missing from {include}: pip install cmeel-eigen (the compiled "
+            "loop's build needs them)"
+        )
+    if not any(lib.glob(f"lib{LIBRARY}.so*")):
+        raise NativeBuildError(f"lib{LIBRARY}.so is missing from {lib}: reinstall pin")
+    return [
+        cxx,
+        *FLAGS,
+        *(f"-D{d}" for d in DEFINES),
+        f"-I{include}",
+        f"-I{eigen}",
+        str(SOURCE),
+        "-o",
+        str(out),
+        f"-L{lib}",
+        f"-l{LIBRARY}",
+        f"-Wl,-rpath,{lib}",
+    ]
+
+
+def cache_dir() -> Path:
+    """Where built shims are kept (see the module's docstring)."""
+    env = os.environ.get("SCARA_NATIVE_CACHE")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "scara" / "native"
+
+
+def _digest(cxx: str) -> str:
+    """A digest of all that the built library depends on."""
+    try:
+        version = subprocess.run(
+            [cxx, "--version"], capture_output=True, text=True, timeout=60
+        ).stdout.splitlines()[:1]
+    except (OSError, subprocess.SubprocessError) as exc:
+        raise NativeBuildError(
+            f"the C++ compiler {cxx} does not run ({exc}): reinstall it"
+        ) from None
+    lib = next((prefix() / "lib").glob(f"lib{LIBRARY}.so*"), None)
+    stat = lib.stat() if lib else None
+    parts = [
+        SOURCE.read_text(),
+        pin.__version__,
+        str(lib),
+        f"{stat.st_size}:{stat.st_mtime_ns}" if stat else "",
+        *version,
+        " ".join((*FLAGS, *DEFINES)),
+        sys.implementation.cache_tag,
+    ]
+    return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:16]
+
+
+def _build(target: Path, cxx: str) -> None:
+    """Compile the shim into ``target`` (atomically: a temporary file renamed)."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".build-", suffix=".so", dir=target.parent)
+    os.close(fd)
+    logging.getLogger("scara").warning(
+        "compiling the compiled loop's Pinocchio shim once for pin %s (about 1-2 minutes) into %s",
+        pin.__version__,
+        target.parent,
+    )
+    try:
+        done = subprocess.run(command(cxx, Path(tmp)), capture_output=True, text=True)
+        if done.returncode != 0:
+            log = target.with_suffix(".log")
+            log.write_text(done.stderr)
+            first = next((ln for ln in done.stderr.splitlines() if "error" in ln), "")
+            raise NativeBuildError(
+                f"building the Pinocchio shim failed ({first.strip()[:200] or 'see the log'}); "
+                f"the compiler's output is in {log}"
+            )
+        os.replace(tmp, target)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def library_path() -> Path:
+    """The built shim for this Pinocchio and compiler, built now if it is not in the cache."""
+    cxx = compiler()
+    folder = cache_dir()
+    target = folder / f"libscara_pin-{_digest(cxx)}.so"
+    if target.is_file():
+        return target
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with open(folder / ".lock", "a") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # one build; the others wait and load it
+            if not target.is_file():
+                _build(target, cxx)
+    except OSError as exc:
+        raise NativeBuildError(
+            f"the compiled loop's cache folder {folder} cannot be written ({exc.strerror}): set "
+            "SCARA_NATIVE_CACHE to a writable folder"
+        ) from None
+    return target
+
+
+def library() -> ctypes.CDLL:
+    """The shim, loaded (once per process) and checked against the imported Pinocchio."""
+    global _loaded
+    if _loaded is None:
+        path = library_path()
+        try:
+            lib = ctypes.CDLL(str(path))
+        except OSError as exc:
+            raise NativeBuildError(
+                f"the Pinocchio shim {path} does not load ({exc}): delete it to rebuild"
+            ) from None
+        lib.scara_pinocchio_version.restype = ctypes.c_char_p
+        built = lib.scara_pinocchio_version().decode()
+        if built != pin.__version__:
+            raise NativeBuildError(
+                f"the Pinocchio shim {path} was built for pinocchio {built}, but pin "
+                f"{pin.__version__} is imported: delete {path} to rebuild it"
+            )
+        _loaded = lib
+    return _loaded
