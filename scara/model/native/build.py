@@ -17,6 +17,7 @@ from __future__ import annotations
 import ctypes
 import fcntl
 import hashlib
+import importlib.metadata
 import logging
 import os
 import shutil
@@ -57,6 +58,21 @@ def prefix() -> Path:
     )
 
 
+def eigen_include() -> Path:
+    """Eigen's include folder, from the files of the ``cmeel-eigen`` distribution."""
+    try:
+        files = importlib.metadata.files("cmeel-eigen") or []
+    except importlib.metadata.PackageNotFoundError:
+        files = []
+    for f in files:
+        if str(f).endswith("eigen3/Eigen/Core"):
+            return Path(str(f.locate())).resolve().parents[1]
+    raise NativeBuildError(
+        "Eigen's headers are missing (the compiled loop's build needs them): pip install "
+        "cmeel-eigen"
+    )
+
+
 def compiler() -> str:
     """The C++ compiler: ``$CXX``, else the first of g++, c++, clang++ on PATH."""
     for name in (os.environ.get("CXX", ""), "g++", "c++", "clang++"):
@@ -72,12 +88,7 @@ def command(cxx: str, out: Path) -> list[str]:
     """The compiler's command line building the shim into ``out``."""
     root = prefix()
     include, lib = root / "include", root / "lib"
-    eigen = include / "eigen3"
-    if not (eigen / "Eigen" / "Core").is_file():
-        raise NativeBuildError(
-            f"Eigen's headers are missing from {include}: pip install cmeel-eigen (the compiled "
-            "loop's build needs them)"
-        )
+    eigen = eigen_include()
     if not any(lib.glob(f"lib{LIBRARY}.so*")):
         raise NativeBuildError(f"lib{LIBRARY}.so is missing from {lib}: reinstall pin")
     return [
