@@ -20,8 +20,9 @@ def size(folder: Path, pattern: str = "**/*.npz") -> int:
 
 
 def main() -> None:
-    from scara import runfile
     from scara.study import run_study
+
+    from scara import runfile
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--rounds", type=int, default=3)

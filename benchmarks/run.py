@@ -28,6 +28,13 @@ from tqdm import tqdm
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+import cpp_loop  # noqa: E402  (benchmarks/cpp_loop.py)
+from scara.plant import PlantOptions  # noqa: E402
+from scara.sensors import SensorOptions  # noqa: E402
+from scara.simulation import simulate  # noqa: E402
+from scara.study import run_study  # noqa: E402
 
 import scara  # noqa: E402
 from scara import clik  # noqa: E402
@@ -40,10 +47,6 @@ from scara.control import (  # noqa: E402
     PDGravityController,
     RobustController,
 )
-from scara.plant import PlantOptions  # noqa: E402
-from scara.sensors import SensorOptions  # noqa: E402
-from scara.simulation import simulate  # noqa: E402
-from scara.study import run_study  # noqa: E402
 
 SEED_PATH = ROOT / "scenarios" / "seed_path.toml"
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -201,9 +204,15 @@ def main() -> None:
     controllers.append(("computed torque", lambda: ComputedTorqueController(model), ref, "RP"))
     pd_gains = {"kp": [1000.0, 500.0, 2000.0, 100.0], "kd": [200.0, 100.0, 250.0, 20.0]}
     controllers.append(("pd gravity", lambda: PDGravityController(model, **pd_gains), ref, "gP"))
+    # the same loop in C++ (benchmarks/cpp_loop.cpp) for the laws it has, timed back to back
+    cpp: dict[str, Callable[[], float]] = {}
     for name, make, reference, calls in controllers:
         run = lambda mk=make, r=reference: simulate(plant, mk(), r, dt=dt, progress=False)  # noqa: E731
         cases.append((name, run, calls))
+        probe = make()
+        if probe.name in cpp_loop.LAWS:
+            probe.prepare(reference, grid)
+            cpp[name] = lambda c=probe: cpp_loop.run(plant, model, c, n, dt)[0]
     # the realistic plant and sensors of the demanding scenario, on the seed path: the cost
     # of the options per step against the same run without them (robust eps=0.005 above)
     realistic = {
@@ -219,8 +228,12 @@ def main() -> None:
     times: dict[str, list[float]] = {name: [] for name, _, _ in cases}
     ratios: dict[str, list[float]] = {name: [] for name, _, _ in cases}
     floor_times: dict[str, list[float]] = {name: [] for name, _, _ in cases}
+    cpp_times: dict[str, list[float]] = {name: [] for name in cpp}
+    cpp_ratios: dict[str, list[float]] = {name: [] for name in cpp}
     for _, fn, _ in cases:
         fn()  # warm-up
+    for fn in cpp.values():
+        fn()
     for _ in tqdm(range(R), desc="repeats", leave=False, disable=not sys.stderr.isatty()):
         for name, fn, calls in cases:
             t0 = time.perf_counter()
@@ -229,6 +242,9 @@ def main() -> None:
             if calls:
                 floor_times[name].append(floor_loop(model, plant, calls, n))
                 ratios[name].append(times[name][-1] / floor_times[name][-1])
+            if name in cpp:
+                cpp_times[name].append(cpp[name]())
+                cpp_ratios[name].append(times[name][-1] / cpp_times[name][-1])
     with tempfile.TemporaryDirectory() as tmp:
         counter = iter(range(1000))
         t_study = median_time(
@@ -241,13 +257,17 @@ def main() -> None:
     print(
         "(overhead: median over the repeats of run time / floor time, each pair timed together)\n"
     )
-    head = f"{'run':36s} {'wall [s]':>9s} {'range [s]':>13s} {'x real time':>11s}"
-    print(f"{head} {'floor [s]':>9s} {'overhead':>8s}")
+    print("(vs C++: median of run time / time of the same loop in C++, benchmarks/cpp_loop.cpp)\n")
+    head = f"{'run':36s} {'wall [s]':>9s} {'range [s]':>13s} {'us/step':>8s} {'x real time':>11s}"
+    print(f"{head} {'floor [s]':>9s} {'overhead':>8s} {'C++ [s]':>8s} {'vs C++':>7s}")
     for name, _, calls in cases:
         ts = times[name]
-        line = f"{name:36s} {med(ts):9.3f} {min(ts):6.3f}-{max(ts):6.3f} {T / med(ts):11.1f}"
+        line = (f"{name:36s} {med(ts):9.3f} {min(ts):6.3f}-{max(ts):6.3f} "
+                f"{med(ts) / n * 1e6:8.2f} {T / med(ts):11.1f}")  # fmt: skip
         if calls:
             line += f" {med(floor_times[name]):9.3f} {med(ratios[name]):8.2f}"
+        if name in cpp:
+            line += f" {med(cpp_times[name]):8.3f} {med(cpp_ratios[name]):7.2f}"
         print(line)
     name = "scara study --no-figures (all of it)"
     print(f"{name:36s} {t_study:9.3f} {'':13s} {T / t_study:11.1f}  (60 s path / wall time)")

@@ -167,16 +167,21 @@ def test_the_compiled_loop_allocates_nothing_between_two_chunks(setting, monkeyp
     traj = scara.trajectory.load(scara.data_path("scenarios/seed_path.toml"))
     ref = clik.solve(model, traj, "second_order", dt=1e-3, duration=8.0)
     growth, calls = [], []
-    real = simulation.run_law
+    real = simulation.compiled_run
 
-    def traced(*args):
-        before = tracemalloc.get_traced_memory()[0]
-        out = real(*args)
-        growth.append(tracemalloc.get_traced_memory()[0] - before)
-        calls.append(args[3] - args[2])
-        return out
+    def compiled_run(*args):
+        run = real(*args)
 
-    monkeypatch.setattr(simulation, "run_law", traced)
+        def traced(*args):
+            before = tracemalloc.get_traced_memory()[0]
+            out = run(*args)
+            growth.append(tracemalloc.get_traced_memory()[0] - before)
+            calls.append(args[3] - args[2])
+            return out
+
+        return traced
+
+    monkeypatch.setattr(simulation, "compiled_run", compiled_run)
     simulation.simulate(plant, CONTROLLERS["robust"](model), ref, duration=1.0)  # warm-up
     tracemalloc.start()
     try:

@@ -77,3 +77,37 @@ def test_the_readme_plugin_runs_in_a_study(tmp_path: Path, capfd) -> None:
     # PD with gravity on a 3 s path from rest at the reference: millimetres, not a divergence
     assert math.isfinite(run["max_position_error_m"]) and run["max_position_error_m"] < 0.05
     assert (out / "control" / "joint_pd.npz").is_file()
+
+
+def test_the_readmes_compiled_plugin_runs_compiled_and_tracks(tmp_path: Path, monkeypatch):
+    """The README's third Python block (the compiled PD) as a module: its run goes through
+    the compiled loop (scara.control.base.compiled_law) and equals the first block's Python
+    PD to 1e-9 m (the same law, stepped from Python)."""
+    import sys
+
+    import numpy as np
+    from scara.control.base import compiled_law
+
+    import scara
+    from scara import clik, simulation
+
+    blocks = [body for lang, body in _code() if lang == "python"]
+    (tmp_path / "my_controllers.py").write_text(blocks[0])
+    (tmp_path / "my_fast_controllers.py").write_text(blocks[2])
+    monkeypatch.syspath_prepend(str(tmp_path))
+    for mod in ("my_controllers", "my_fast_controllers"):
+        sys.modules.pop(mod, None)
+    import my_controllers
+    import my_fast_controllers
+
+    model = scara.load_robot()
+    traj = scara.trajectory.load(scara.data_path("scenarios/seed_path.toml"))
+    ref = clik.solve(model, traj, "second_order", duration=2.0)
+    fast = my_fast_controllers.FastJointPD(model, kp=1500.0, kd=250.0)
+    run = simulation.simulate(model, fast, ref, duration=2.0)
+    assert compiled_law(fast) is not None
+    slow = simulation.simulate(
+        model, my_controllers.JointPD(model, kp=1500.0, kd=250.0), ref, duration=2.0
+    )
+    assert np.abs(run.q - slow.q).max() < 1e-9
+    assert run.metrics()["max_position_error_m"] < 0.05

@@ -77,7 +77,6 @@ def plant_ok(nat, h, S, B, TAU, k, check_every, lower, upper, e_max):
     return state_ok(TAU, k + 1 - check_every, k + 1, S, lower, upper, B, e_max)
 
 
-@njit(cache=True)
 def run_law(law, ctx, k0, k1, plant, logs, sensors, checks):
     """Steps k0 .. k1 - 1 of a run: the law's torque from the (measured) state, the plant's
     step, the state check; returns (k, DONE, 0) at k1 or the end of the run,
@@ -121,11 +120,21 @@ def law_type(ctx) -> types.FunctionType:
     return types.FunctionType(types.int64(types.int64, _VECTOR, _VECTOR, _VECTOR, typeof(ctx)))
 
 
-def compiled_run(law, ctx, *args) -> None:
-    """Compile (or load from Numba's cache) ``law`` and :func:`run_law` for this ``ctx``
-    and these arguments, so that the call dispatches to the cached code."""
+_RUNNERS: dict = {}
+
+
+def compiled_run(law, ctx, *args):
+    """:func:`run_law` compiled (or loaded from Numba's cache) for ``law`` taking this
+    ``ctx`` and for these further arguments: a dispatcher with that one explicit signature,
+    whose ``law`` argument is a first-class function (so one compiled loop serves every law
+    of that signature, in every process, from the cache). ``law`` is compiled for its
+    signature first."""
     from numba import typeof
 
     ftype = law_type(ctx)
     law.compile(ftype.signature.args)
-    run_law.compile((ftype, typeof(ctx), *(typeof(a) for a in args)))
+    sig = (ftype, typeof(ctx), *(typeof(a) for a in args))
+    runner = _RUNNERS.get(sig)
+    if runner is None:
+        runner = _RUNNERS[sig] = njit(sig, cache=True)(run_law)
+    return runner

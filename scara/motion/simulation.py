@@ -52,7 +52,6 @@ from scara.motion.loop import (
     compiled_run,
     plant_ok,
     plant_step,
-    run_law,
 )
 from scara.motion.plant import PlantOptions
 from scara.motion.run_result import RUN_KEYS, SimResult  # noqa: F401 (RUN_KEYS: as before)
@@ -286,10 +285,10 @@ def _compiled(controller, law, guard, native, logs, sensed, bar, t, k) -> None:
     C, NOISE, QM, DQM, delay = sensed if sensed is not None else _NO_SENSORS_1D
     sensors = (sensed is not None, C, NOISE, QM, DQM, float(t[1] - t[0]), delay)
     n = len(t)
-    compiled_run(fn, ctx, 0, 0, plant, logs, sensors, checks)
+    run = compiled_run(fn, ctx, 0, 0, plant, logs, sensors, checks)
     while k[0] < n:
         k1 = min(n, k[0] + CHUNK)
-        k[0], what, code = run_law(fn, ctx, k[0], k1, plant, logs, sensors, checks)
+        k[0], what, code = run(fn, ctx, k[0], k1, plant, logs, sensors, checks)
         if what == LAW_FAILED:
             raise controller.law_error(code, k[0], logs.Q[k[0]])
         if what == CHECK_FAILED:

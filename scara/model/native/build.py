@@ -84,8 +84,9 @@ def compiler() -> str:
     )
 
 
-def command(cxx: str, out: Path) -> list[str]:
-    """The compiler's command line building the shim into ``out``."""
+def command(cxx: str, out: Path, source: Path = SOURCE) -> list[str]:
+    """The compiler's command line building ``source`` (default the shim) into the shared
+    library ``out``, against the imported Pinocchio."""
     root = prefix()
     include, lib = root / "include", root / "lib"
     eigen = eigen_include()
@@ -97,7 +98,7 @@ def command(cxx: str, out: Path) -> list[str]:
         *(f"-D{d}" for d in DEFINES),
         f"-I{include}",
         f"-I{eigen}",
-        str(SOURCE),
+        str(source),
         "-o",
         str(out),
         f"-L{lib}",
