@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import pytest
 
 import scara
 from scara.model.native import NativeModel, calls
@@ -92,3 +93,38 @@ def test_the_native_model_keeps_an_edited_model():
     for r, out in zip((robot, edited), B):
         close(out[upper], pin.crba(r.model, r.model.createData(), q)[upper], "B")
     assert abs(B[1][0, 0] - B[0][0, 0]) > 1e-3  # the edit shows
+
+
+def test_a_missing_compiler_is_one_line_naming_the_fix(monkeypatch, tmp_path) -> None:
+    """No shim in the cache and no C++ compiler: one line with the install command (not a
+    crash inside the build)."""
+    from scara.errors import NativeBuildError
+
+    from scara.model.native import build
+
+    monkeypatch.setattr(build, "_loaded", None)
+    monkeypatch.setenv("SCARA_NATIVE_CACHE", str(tmp_path))
+    monkeypatch.delenv("CXX", raising=False)
+    monkeypatch.setattr(build.shutil, "which", lambda name: None)
+    with pytest.raises(NativeBuildError) as info:
+        NativeModel(scara.load_robot())
+    message = str(info.value)
+    assert "\n" not in message and "apt-get install g++" in message
+    assert not list(tmp_path.iterdir())  # nothing half-built
+
+
+def test_a_shim_built_for_another_pinocchio_is_refused_naming_the_file(monkeypatch) -> None:
+    """A library whose compiled-in Pinocchio version is not the imported pin's (pin upgraded
+    under a kept file): one line naming the file to delete, never a call into it."""
+    from scara.errors import NativeBuildError
+
+    from scara.model.native import build
+
+    path = build.library_path()  # the real one, built for the installed pin
+    monkeypatch.setattr(build, "_loaded", None)
+    monkeypatch.setattr(build, "library_path", lambda: path)
+    monkeypatch.setattr(build.pin, "__version__", "0.0.1")
+    with pytest.raises(NativeBuildError) as info:
+        build.library()
+    message = str(info.value)
+    assert "\n" not in message and "pin 0.0.1" in message and f"delete {path}" in message
