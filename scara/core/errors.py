@@ -79,3 +79,8 @@ class OutputError(ScaraError):
 
 class ResourceError(ScaraError):
     """A run would need more memory (or disk) than this toolkit allows; says how much."""
+
+
+class TimingError(ScaraError):
+    """No timing along a path keeps the arm within its limits (the time-optimal timing is
+    infeasible, e.g. the arm cannot even hold a pose of the path at rest)."""

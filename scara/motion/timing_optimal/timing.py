@@ -1,0 +1,151 @@
+"""The result of a time-optimal timing: s(t) piece by piece, the trajectory it makes, and
+which limit holds the arm back where.
+
+Between two grid points s_k, s_k+1 the path acceleration is constant (TOPP-RA's profile:
+s'^2 is linear in s there), so the interval lasts ``2 (s_k+1 - s_k) / (s'_k + s'_k+1)`` and
+s(t) is a quadratic in it: the timing is exact at the grid, not a fit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from scara.core.errors import TimingError
+from scara.motion.timing_optimal.constraints import TorqueRows
+from scara.motion.timing_optimal.path import JointPath
+from scara.motion.trajectory.trajectory import Trajectory
+
+ACTIVE = 0.99  # a limit is active at a grid point where its fraction is at least this
+
+
+@dataclass(frozen=True)
+class Piece:
+    """One rest-to-rest piece of the timing.
+
+    Attributes:
+        s: (N,) grid along the path measure [m].  sd: (N,) s' there [m/s].
+        sdd: (N-1,) s'' on each interval [m/s^2].  t: (N,) time at the grid points [s].
+        rows: the torque's coefficients at the grid points.  Qs: (N, nq) q'(s) there.
+    """
+
+    s: np.ndarray
+    sd: np.ndarray
+    sdd: np.ndarray
+    t: np.ndarray
+    rows: TorqueRows
+    Qs: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+    @classmethod
+    def from_profile(cls, s: np.ndarray, sd: np.ndarray, t0: float, rows: TorqueRows,
+                     Qs: np.ndarray) -> Piece:  # fmt: skip
+        ds = np.diff(s)
+        mean = sd[:-1] + sd[1:]
+        if np.any(mean <= 0.0):
+            k = int(np.argmax(mean <= 0.0))
+            raise TimingError(f"the optimal profile stops inside the path at s = {s[k]:.4g} m")
+        t = t0 + np.concatenate([[0.0], np.cumsum(2.0 * ds / mean)])
+        sdd = (sd[1:] ** 2 - sd[:-1] ** 2) / (2.0 * ds)
+        return cls(s, sd, sdd, t, rows, Qs)
+
+    def torque(self) -> np.ndarray:
+        """(N, nq) the full model's torque at the grid points [N m or N] (viscous friction
+        exactly), with s'' of the interval that starts there (of the last, at the end)."""
+        u = np.concatenate([self.sdd, self.sdd[-1:]])[:, None]
+        sd = self.sd[:, None]
+        r = self.rows
+        return r.a * u + r.b * sd**2 + r.c + r.V * sd
+
+    def speed(self) -> np.ndarray:
+        """(N, nq) joint speeds |q' s'| at the grid points [rad/s or m/s]."""
+        return np.abs(self.Qs) * self.sd[:, None]
+
+
+class OptimalLaw:
+    """Primitive i's timing law u(t) = (s(t) - S_i) / m_i on its window [t0, t1]."""
+
+    def __init__(self, timing: OptimalTiming, i: int) -> None:
+        self._timing, path = timing, timing.path
+        self._s0, self._m = float(path.bounds[i]), float(path.measures[i])
+        self.t0, self.t1 = (float(v) for v in timing.time_at(path.bounds[i : i + 2]))
+
+    def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        inside = (t >= self.t0) & (t < self.t1)
+        u = np.where(t >= self.t1, 1.0, 0.0)
+        du, ddu = np.zeros_like(t), np.zeros_like(t)
+        s, sd, sdd = self._timing.sample(t[inside])
+        u[inside] = np.clip((s - self._s0) / self._m, 0.0, 1.0)
+        du[inside], ddu[inside] = sd / self._m, sdd / self._m
+        return u, du, ddu
+
+
+@dataclass
+class OptimalTiming:
+    """The time-optimal timing of a path (:func:`~.solve.time_optimal`).
+
+    Attributes:
+        path: the joint path.  pieces: its rest-to-rest pieces, in order.
+        effort_limit, velocity_limit: (nq,) the limits it holds.
+        acceleration_limit: (nq,) or None.
+    """
+
+    path: JointPath
+    pieces: list[Piece]
+    effort_limit: np.ndarray
+    velocity_limit: np.ndarray
+    acceleration_limit: np.ndarray | None = None
+
+    @property
+    def duration(self) -> float:
+        """The whole time [s]."""
+        return float(self.pieces[-1].t[-1])
+
+    def grid(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """s, s', t at every grid point of every piece (a piece's end and the next one's
+        start both appear)."""
+        return tuple(np.concatenate([getattr(p, k) for p in self.pieces]) for k in ("s", "sd", "t"))  # type: ignore[return-value]
+
+    def time_at(self, s: np.ndarray) -> np.ndarray:
+        """t(s) [s] at path positions (s increases along the path, so t is its inverse)."""
+        gs, _, gt = self.grid()
+        return np.interp(s, gs, gt)
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """s(t) [m], s'(t) [m/s], s''(t) [m/s^2] at the times ``t`` (clamped to the cycle)."""
+        t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
+        s, sd, sdd = (np.empty_like(t) for _ in range(3))
+        for j, p in enumerate(self.pieces):
+            last = j == len(self.pieces) - 1
+            k = (t >= p.t[0]) & ((t < p.t[-1]) | last)
+            i = np.clip(np.searchsorted(p.t, t[k], side="right") - 1, 0, len(p.sdd) - 1)
+            dt = t[k] - p.t[i]
+            s[k] = p.s[i] + p.sd[i] * dt + 0.5 * p.sdd[i] * dt**2
+            sd[k] = np.maximum(p.sd[i] + p.sdd[i] * dt, 0.0)
+            sdd[k] = p.sdd[i]
+        return s, sd, sdd
+
+    def joint_motion(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q, dq, ddq (N, nq) along the timing at the times ``t``: q(s), q' s', q'' s'^2 + q' s''."""
+        s, sd, sdd = self.sample(t)
+        Q, Qs, Qss = self.path.joints(np.clip(s, 0.0, self.path.length))
+        return Q, Qs * sd[:, None], Qss * sd[:, None] ** 2 + Qs * sdd[:, None]
+
+    def trajectory(self, name: str = "time_optimal") -> Trajectory:
+        """The timing as a :class:`~scara.trajectory.Trajectory` of the planner's primitives,
+        for CLIK, the controllers and the figures."""
+        path = self.path
+        laws = [OptimalLaw(self, i) for i in range(len(path.primitives))]
+        knots = np.concatenate([[0.0], [law.t1 for law in laws]])
+        return Trajectory(path.primitives, laws, knots, name=name, elbow=path.elbow)
+
+    def scaled(self, factor: float) -> OptimalTiming:
+        """The same path at ``factor`` times the time (t -> factor t: 1.1 is 10 % slower)."""
+        pieces = [Piece(p.s, p.sd / factor, p.sdd / factor**2, p.t * factor, p.rows, p.Qs)
+                  for p in self.pieces]  # fmt: skip
+        return OptimalTiming(self.path, pieces, self.effort_limit, self.velocity_limit,
+                             self.acceleration_limit)  # fmt: skip
