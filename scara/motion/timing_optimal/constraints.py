@@ -71,10 +71,12 @@ def linear_rows(rows: TorqueRows, x0: np.ndarray, x_max: np.ndarray) -> tuple[np
     return (np.hstack([rows.a, rows.a]), np.hstack([b_up, b_lo]), np.hstack([c_up, c_lo]))
 
 
-def toppra_constraint(abc: tuple[np.ndarray, ...], effort: np.ndarray) -> Any:
-    """A TOPP-RA linear constraint of the rows ``abc`` (upper rows <= effort, lower rows >=
-    -effort), on the first-order interpolation discretisation (the rows also hold between
-    grid points to second order, Pham and Pham 2018, sec. IV)."""
+def toppra_constraint(sides: list[tuple[np.ndarray, ...]], effort: np.ndarray) -> Any:
+    """A TOPP-RA linear constraint of the rows (a, b, c) of each side (upper rows <= effort,
+    lower rows >= -effort), on the first-order interpolation discretisation: the rows of grid
+    point k+1 also hold with the s'' of the interval [k, k+1] (Pham and Pham 2018, sec. IV).
+    Two sides (the joint path's left and right limits at a grid point) hold both where q''
+    jumps, from a line to an arc."""
     from toppra.constraint import DiscretizationType
     from toppra.constraint.linear_constraint import (
         LinearConstraint,
@@ -82,8 +84,9 @@ def toppra_constraint(abc: tuple[np.ndarray, ...], effort: np.ndarray) -> Any:
     )
 
     n = len(effort)
-    F = np.diag(np.concatenate([np.ones(n), -np.ones(n)]))
-    g = np.concatenate([effort, effort])
+    F = np.diag(np.tile(np.concatenate([np.ones(n), -np.ones(n)]), len(sides)))
+    g = np.tile(effort, 2 * len(sides))
+    abc = tuple(np.hstack([side[j] for side in sides]) for j in range(3))
 
     class _Rows(LinearConstraint):  # type: ignore[misc]
         def __init__(self) -> None:

@@ -51,22 +51,24 @@ class JointPath:
             i = int(np.argmin(self.measures > 0.0))
             raise ScenarioError(f"{self.primitives[i].name}: has no length (no motion)")
         self.bounds = np.concatenate([[0.0], np.cumsum(self.measures)])  # S_i [m]
-        self._cache: tuple[np.ndarray, tuple[np.ndarray, ...]] | None = None
+        self._cache: dict[str, tuple[np.ndarray, tuple[np.ndarray, ...]]] = {}
 
     @property
     def length(self) -> float:
         """The whole path measure [m]."""
         return float(self.bounds[-1])
 
-    def segment_of(self, s: np.ndarray) -> np.ndarray:
-        """Index of the primitive that holds each ``s`` (a boundary belongs to the next)."""
-        i = np.searchsorted(self.bounds, s, side="right") - 1
+    def segment_of(self, s: np.ndarray, side: str = "right") -> np.ndarray:
+        """Index of the primitive that holds each ``s``: a boundary belongs to the next
+        primitive (``side="right"``) or to the one before (``"left"``)."""
+        i = np.searchsorted(self.bounds, s, side="left" if side == "left" else "right") - 1
         return np.clip(i, 0, len(self.primitives) - 1)
 
-    def poses(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """x(s), x'(s), x''(s), each (N, 4), at the path positions ``s`` (N,) [m]."""
+    def poses(self, s: np.ndarray, side: str = "right") -> tuple[np.ndarray, ...]:
+        """x(s), x'(s), x''(s), each (N, 4), at the path positions ``s`` (N,) [m]; at a
+        boundary between primitives, the derivatives of the one on ``side``."""
         s = np.asarray(s, dtype=float)
-        seg = self.segment_of(s)
+        seg = self.segment_of(s, side)
         x, xs, xss = (np.empty((len(s), 4)) for _ in range(3))
         for i in np.unique(seg):
             k = seg == i
@@ -81,16 +83,18 @@ class JointPath:
         turns (a corner: the arm must stop there)."""
         out = []
         for k in range(1, len(self.primitives)):
-            _, a, _ = self.poses(np.array([self.bounds[k] - 1e-12 * self.length]))
-            _, b, _ = self.poses(np.array([self.bounds[k]]))
+            _, a, _ = self.poses(np.array([self.bounds[k]]), "left")
+            _, b, _ = self.poses(np.array([self.bounds[k]]), "right")
             na, nb = np.linalg.norm(a), np.linalg.norm(b)
             cos = float(a[0] @ b[0]) / (na * nb)
             if np.arccos(np.clip(cos, -1.0, 1.0)) > CORNER_TOL:
                 out.append(k)
         return out
 
-    def joints(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """q(s), q'(s), q''(s), each (N, nq), by the closed-form inverse kinematics.
+    def joints(self, s: np.ndarray, side: str = "right") -> tuple[np.ndarray, ...]:
+        """q(s), q'(s), q''(s), each (N, nq), by the closed-form inverse kinematics (at a
+        boundary between primitives, the derivatives of the one on ``side``: q' jumps at a
+        corner, q'' where the curvature changes, from a line to an arc).
 
         Raises:
             UnreachablePoseError: a pose of the path is outside the workspace or the joint
@@ -99,9 +103,10 @@ class JointPath:
                 singularity, where q' is unbounded.
         """
         s = np.asarray(s, dtype=float)
-        if self._cache is not None and np.array_equal(self._cache[0], s):
-            return self._cache[1]  # type: ignore[return-value]
-        x, xs, xss = self.poses(s)
+        cache = self._cache.get(side)
+        if cache is not None and np.array_equal(cache[0], s):
+            return cache[1]
+        x, xs, xss = self.poses(s, side)
         Q = kin.inverse_kinematics_many(self.robot, x, self.elbow)
         Qs, Qss = np.empty_like(Q), np.empty_like(Q)
         for k, q in enumerate(Q):
@@ -116,5 +121,5 @@ class JointPath:
             dJ = kin.analytic_jacobian_dot(self.robot, q, Qs[k])
             Qss[k] = np.linalg.solve(J, xss[k] - dJ @ Qs[k])
         out = (Q, Qs, Qss)
-        self._cache = (s.copy(), out)
+        self._cache[side] = (s.copy(), out)
         return out

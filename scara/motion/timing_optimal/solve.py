@@ -109,18 +109,29 @@ def _check_static(robot: Robot, path: JointPath, grid: np.ndarray, c: np.ndarray
         )
 
 
+def _side(path: JointPath, grid: np.ndarray, side: str) -> tuple[np.ndarray, ...]:
+    """The joint path at the grid of a piece from ``side``; the piece's first point from
+    the right and its last from the left whatever ``side`` (the piece lies between them)."""
+    Q, Qs, Qss = (a.copy() for a in path.joints(grid, side))
+    first, last = path.joints(grid[:1], "right"), path.joints(grid[-1:], "left")
+    for a, f, e in zip((Q, Qs, Qss), first, last):
+        a[0], a[-1] = f[0], e[0]
+    return Q, Qs, Qss
+
+
 def _solve_piece(robot: Robot, path: JointPath, s0: float, s1: float, step: float,
                  acc: np.ndarray | None, t0: float) -> Piece:  # fmt: skip
     import toppra
 
     grid = _grid(path, s0, s1, step)
-    Q, Qs, Qss = path.joints(grid)
-    rows = torque_rows(robot, Q, Qs, Qss)
-    _check_static(robot, path, grid, rows.c)
+    sides = [_side(path, grid, "left"), _side(path, grid, "right")]
+    rows = [torque_rows(robot, *side) for side in sides]
+    _check_static(robot, path, grid, rows[1].c)
+    Qs = np.maximum(np.abs(sides[0][1]), np.abs(sides[1][1]))
     with np.errstate(divide="ignore"):
-        x_max = np.min((robot.velocity_limit / np.abs(Qs)) ** 2, axis=1)
+        x_max = np.min((robot.velocity_limit / Qs) ** 2, axis=1)
     x_max = np.minimum(x_max, 1e12)
-    adapter = _ToppraPath(path, grid, (Q, Qs, Qss))
+    adapter = _ToppraPath(path, grid, sides[1])
     vlim = np.stack([-robot.velocity_limit, robot.velocity_limit], axis=1)
     fixed = [toppra.constraint.JointVelocityConstraint(vlim)]
     if acc is not None:
@@ -129,7 +140,8 @@ def _solve_piece(robot: Robot, path: JointPath, s0: float, s1: float, step: floa
             alim, discretization_scheme=toppra.constraint.DiscretizationType.Interpolation))  # fmt: skip
     x0, best = x_max, None
     for _ in range(PASSES):
-        torque = toppra_constraint(linear_rows(rows, x0, x_max), robot.effort_limit)
+        abc = [linear_rows(r, x0, x_max) for r in rows]
+        torque = toppra_constraint(abc, robot.effort_limit)
         algo = toppra.algorithm.TOPPRA([*fixed, torque], adapter, gridpoints=grid,
                                        solver_wrapper="seidel")  # fmt: skip
         sdd, sd, _ = algo.compute_parameterization(0.0, 0.0)

@@ -27,14 +27,15 @@ class Piece:
     Attributes:
         s: (N,) grid along the path measure [m].  sd: (N,) s' there [m/s].
         sdd: (N-1,) s'' on each interval [m/s^2].  t: (N,) time at the grid points [s].
-        rows: the torque's coefficients at the grid points.  Qs: (N, nq) q'(s) there.
+        rows: the torque's coefficients at the grid points, from the left and from the
+            right (they differ where q'' jumps).  Qs: (N, nq) |q'(s)| there, the larger side.
     """
 
     s: np.ndarray
     sd: np.ndarray
     sdd: np.ndarray
     t: np.ndarray
-    rows: TorqueRows
+    rows: list[TorqueRows]
     Qs: np.ndarray
 
     @property
@@ -42,7 +43,7 @@ class Piece:
         return float(self.t[-1] - self.t[0])
 
     @classmethod
-    def from_profile(cls, s: np.ndarray, sd: np.ndarray, t0: float, rows: TorqueRows,
+    def from_profile(cls, s: np.ndarray, sd: np.ndarray, t0: float, rows: list[TorqueRows],
                      Qs: np.ndarray) -> Piece:  # fmt: skip
         ds = np.diff(s)
         mean = sd[:-1] + sd[1:]
@@ -58,8 +59,8 @@ class Piece:
         exactly), with s'' of the interval that starts there (of the last, at the end)."""
         u = np.concatenate([self.sdd, self.sdd[-1:]])[:, None]
         sd = self.sd[:, None]
-        r = self.rows
-        return r.a * u + r.b * sd**2 + r.c + r.V * sd
+        sides = [r.a * u + r.b * sd**2 + r.c + r.V * sd for r in self.rows]
+        return np.where(np.abs(sides[0]) >= np.abs(sides[1]), sides[0], sides[1])
 
     def speed(self) -> np.ndarray:
         """(N, nq) joint speeds |q' s'| at the grid points [rad/s or m/s]."""
