@@ -47,11 +47,15 @@ def segment_table(robot: Robot, timing: OptimalTiming) -> list[dict[str, Any]]:
     """Per primitive of the path: the constraint active for the longest time on it (a joint's
     torque or velocity at >= :data:`ACTIVE` of its limit), with that share of its time."""
     path = timing.path
-    labels = [f"{n} torque" for n in robot.joint_names] + [f"{n} velocity" for n in robot.joint_names]
+    labels = [f"{n} torque" for n in robot.joint_names] + [
+        f"{n} velocity" for n in robot.joint_names
+    ]
     share = np.zeros((len(path.primitives), len(labels)))
     seg_time = np.zeros(len(path.primitives))
     for p in timing.pieces:
-        frac = np.hstack([np.abs(p.torque()) / robot.effort_limit, p.speed() / robot.velocity_limit])
+        frac = np.hstack(
+            [np.abs(p.torque()) / robot.effort_limit, p.speed() / robot.velocity_limit]
+        )
         w = np.zeros(len(p.t))  # each grid point holds half of its neighbouring intervals
         w[:-1] += 0.5 * np.diff(p.t)
         w[1:] += 0.5 * np.diff(p.t)

@@ -72,7 +72,9 @@ class CycleResult:
     files: dict[str, Path] = field(default_factory=dict)
 
 
-def _spec_and_primitives(o: CycleOptions, robot_for_path: Robot) -> tuple[CycleSpec | None, list, str]:
+def _spec_and_primitives(
+    o: CycleOptions, robot_for_path: Robot
+) -> tuple[CycleSpec | None, list, str]:
     from scara import data as shipped
     from scara.core.io import check_path_argument
     from scara.motion.trajectory.scenario import read_toml

@@ -18,6 +18,7 @@ import numpy as np
 from scara.core.errors import InputError, TimingError
 from scara.model.robot import Robot
 from scara.motion.timing_optimal.constraints import (
+    TorqueRows,
     linear_rows,
     toppra_constraint,
     torque_rows,
@@ -138,27 +139,34 @@ def _solve_piece(robot: Robot, path: JointPath, s0: float, s1: float, step: floa
         alim = np.stack([-acc, acc], axis=1)
         fixed.append(toppra.constraint.JointAccelerationConstraint(
             alim, discretization_scheme=toppra.constraint.DiscretizationType.Interpolation))  # fmt: skip
-    x0, best = x_max, None
-    for _ in range(PASSES):
-        abc = [linear_rows(r, x0, x_max) for r in rows]
+
+    def run(sides: list[TorqueRows], x0: np.ndarray) -> np.ndarray | None:
+        abc = [linear_rows(r, x0, x_max) for r in sides]
         torque = toppra_constraint(abc, robot.effort_limit)
         algo = toppra.algorithm.TOPPRA([*fixed, torque], adapter, gridpoints=grid,
                                        solver_wrapper="seidel")  # fmt: skip
-        sdd, sd, _ = algo.compute_parameterization(0.0, 0.0)
-        if sd is None:
-            if best is not None:
-                break
-            raise TimingError(
-                f"TOPP-RA finds no feasible timing of the path from s = {s0:.4g} m to "
-                f"{s1:.4g} m ({algo.problem_data.return_code.value}): the limits cannot stop "
-                "or start the arm there"
-            )
-        piece = Piece.from_profile(grid, np.maximum(sd, 0.0), t0, rows, Qs)
-        if best is not None and piece.duration > best.duration * (1.0 - CONVERGED):
-            best = piece if piece.duration < best.duration else best
+        _, sd, _ = algo.compute_parameterization(0.0, 0.0)
+        return None if sd is None else np.maximum(sd, 0.0)
+
+    # a first pass without viscous friction places the tangents (it is not itself sound)
+    sd = run([r._replace(V=np.zeros_like(r.V)) for r in rows], x_max)
+    best = None
+    for _ in range(PASSES if sd is not None else 0):
+        sd_next = run(rows, sd**2)
+        if sd_next is None:
             break
-        best, x0 = piece, np.maximum(sd, 0.0) ** 2
-    assert best is not None
+        piece = Piece.from_profile(grid, sd_next, t0, rows, Qs)
+        done = best is not None and piece.duration > best.duration * (1.0 - CONVERGED)
+        if best is None or piece.duration < best.duration:
+            best = piece
+        if done:
+            break
+        sd = sd_next
+    if best is None:
+        raise TimingError(
+            f"TOPP-RA finds no feasible timing of the path from s = {s0:.4g} m to {s1:.4g} m: "
+            "the limits cannot start or stop the arm there (its controllable set is empty)"
+        )
     return best
 
 
@@ -177,4 +185,3 @@ class _ToppraPath:
         else:
             out = self._path.joints(s_arr)[order] if order < 3 else np.zeros((len(s_arr), self.dof))
         return out[0] if np.ndim(s) == 0 else out
-
