@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from scara.apps.cycle.config import CycleSpec, cycle_path
 from scara.core.errors import InputError, TimingError
 from scara.model.robot import load_robot

@@ -19,7 +19,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from scara.core.errors import ScenarioError, SingularityError
-from scara.model import forward, kinematics as kin
+from scara.model import forward
+from scara.model import kinematics as kin
 from scara.model.robot import Robot
 from scara.motion.trajectory.primitives import Primitive
 
