@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from scara.apps.cycle import analysis
+from scara.apps.cycle import analysis, sizing, tracking
 from scara.apps.cycle.config import CycleSpec, cycle_path, load_spec
 from scara.core.errors import InputError
 from scara.model.robot import Robot, load_robot
@@ -55,6 +55,7 @@ class CycleOptions:
     sweep_points: int = 9
     slowdowns: tuple[float, ...] = (1.0, 1.1, 1.25, 1.5)
     dt: float = 1e-3
+    study: str | None = None
 
 
 @dataclass
@@ -97,9 +98,9 @@ def _spec_and_primitives(
     return spec, cycle_path(robot_for_path, spec), spec.elbow
 
 
-def solve(robot: Robot, primitives: list, elbow: str, grid_step: float) -> OptimalTiming:
-    """The time-optimal timing of ``primitives`` on ``robot``."""
-    return time_optimal(robot, JointPath(robot, primitives, elbow), grid_step=grid_step)
+def solve(robot: Robot, path: JointPath, grid_step: float) -> OptimalTiming:
+    """The time-optimal timing of ``path`` on ``robot`` (an arm of the path's kinematics)."""
+    return time_optimal(robot, path, grid_step=grid_step)
 
 
 def cycle(options: CycleOptions | None = None, progress: bool = False) -> CycleResult:
@@ -117,7 +118,8 @@ def cycle(options: CycleOptions | None = None, progress: bool = False) -> CycleR
     if not (np.isfinite(payload) and payload >= 0.0):
         raise InputError(f"payload must be >= 0 kg, got {payload:g}")
     robot = load_robot(o.urdf, payload=payload)
-    timing = solve(robot, prims, elbow, o.grid_step)
+    path = JointPath(robot, prims, elbow)
+    timing = solve(robot, path, o.grid_step)
     t_solve = time.perf_counter() - start
     log.info("cycle: %.4g s on %s with %g kg (timing solved in %.1f s)", timing.duration,
              robot.urdf_path.name, payload, t_solve)  # fmt: skip
@@ -132,7 +134,32 @@ def cycle(options: CycleOptions | None = None, progress: bool = False) -> CycleR
         "timing": {"solve_s": t_solve},
     }
     result = CycleResult(robot, timing, summary, motion)
+    say = _progress(progress)
+    say(f"time-optimal timing: {timing.duration:.4g} s")
+    if o.sizing:
+        t0 = time.perf_counter()
+        result.sweeps = sizing.sweep(robot, timing,
+                                     lambda arm: solve(arm, path, o.grid_step).duration,
+                                     points=o.sweep_points, progress=say)  # fmt: skip
+        summary["gear_sweep"] = {"joints": result.sweeps,
+                                 "first_to_change": sizing.first_to_change(result.sweeps,
+                                                                           timing.duration)}  # fmt: skip
+        summary["timing"]["sizing_s"] = time.perf_counter() - t0
+    if o.controllers:
+        t0 = time.perf_counter()
+        table, result.runs = tracking.track(robot, timing, o.slowdowns, dt=o.dt,
+                                            study=o.study, progress=say)  # fmt: skip
+        summary["controllers"] = table
+        summary["timing"]["controllers_s"] = time.perf_counter() - t0
     return result
+
+
+def _progress(on: bool):
+    def say(text: str) -> None:
+        if on:
+            log.info("cycle: %s", text)
+
+    return say
 
 
 def _spec_record(robot: Robot, spec: CycleSpec) -> dict[str, Any]:

@@ -25,6 +25,7 @@ from scara.model.robot import Robot
 from scara.motion.trajectory.primitives import Primitive
 
 SIN_MIN = 1e-3  # |sin th2| below which the joint path is refused (a singular Jacobian)
+CACHED = 16  # joint paths kept per path (a grid and its sides, for every arm timed on it)
 CORNER_TOL = 1e-6  # [rad] a turn of the tangent above which two primitives meet at a corner
 
 
@@ -52,7 +53,7 @@ class JointPath:
             i = int(np.argmin(self.measures > 0.0))
             raise ScenarioError(f"{self.primitives[i].name}: has no length (no motion)")
         self.bounds = np.concatenate([[0.0], np.cumsum(self.measures)])  # S_i [m]
-        self._cache: dict[str, tuple[np.ndarray, tuple[np.ndarray, ...]]] = {}
+        self._cache: dict[tuple[str, bytes], tuple[np.ndarray, ...]] = {}
 
     @property
     def length(self) -> float:
@@ -104,9 +105,9 @@ class JointPath:
                 singularity, where q' is unbounded.
         """
         s = np.asarray(s, dtype=float)
-        cache = self._cache.get(side)
-        if cache is not None and np.array_equal(cache[0], s):
-            return cache[1]
+        key = (side, s.tobytes())
+        if key in self._cache:
+            return self._cache[key]
         x, xs, xss = self.poses(s, side)
         Q = kin.inverse_kinematics_many(self.robot, x, self.elbow)
         Qs, Qss = np.empty_like(Q), np.empty_like(Q)
@@ -122,5 +123,7 @@ class JointPath:
             dJ = kin.analytic_jacobian_dot(self.robot, q, Qs[k])
             Qss[k] = np.linalg.solve(J, xss[k] - dJ @ Qs[k])
         out = (Q, Qs, Qss)
-        self._cache[side] = (s.copy(), out)
+        if len(self._cache) >= CACHED:
+            self._cache.pop(next(iter(self._cache)))
+        self._cache[key] = out
         return out
