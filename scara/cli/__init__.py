@@ -1,4 +1,5 @@
-"""The ``scara`` command: ``info``, ``study``, ``campaign``, ``identify`` and ``replay``.
+"""The ``scara`` command: ``info``, ``study``, ``campaign``, ``identify``, ``cycle`` and
+``replay``.
 
 Every failure is one line on stderr: exit status 2 for bad input, refused or unwritable
 output and resource limits, 3 for an internal error (``SCARA_DEBUG=1`` shows its
@@ -6,7 +7,8 @@ traceback), 130 after Ctrl-C and 128 + the signal number after SIGTERM or SIGHUP
 study's workers are stopped and its temporary folder removed first).
 
 One module per command (:mod:`scara.cli.info`, :mod:`~scara.cli.study`,
-:mod:`~scara.cli.campaign`, :mod:`~scara.cli.identify`, :mod:`~scara.cli.replay`: its
+:mod:`~scara.cli.campaign`, :mod:`~scara.cli.identify`, :mod:`~scara.cli.cycle`,
+:mod:`~scara.cli.replay`: its
 options, examples and what it runs), the parser that gathers them
 (:mod:`scara.cli.parser`, its number types in :mod:`scara.cli.argtypes`), and what they
 share: messages, warnings and the error line (:mod:`scara.cli.common`), the output folders

@@ -8,7 +8,7 @@ import argparse
 from scara.cli.common import log
 
 DEFAULT_OUT = {"study": "results/seed-study", "campaign": "results/campaign",
-               "identify": "results/identify"}  # fmt: skip
+               "identify": "results/identify", "cycle": "results/cycle"}  # fmt: skip
 
 
 def _output(args: argparse.Namespace, kind: str) -> tuple[str, bool]:

@@ -7,13 +7,13 @@ from __future__ import annotations
 import argparse
 from typing import NoReturn
 
-from scara.cli import campaign, identify, info, replay, study
+from scara.cli import campaign, cycle, identify, info, replay, study
 from scara.cli.common import EXIT_ERROR, _one_line
 from scara.core.version import __version__
 
 #: the commands, in the order of ``scara --help``: each module's NAME, HELP, EXAMPLES,
 #: add_parser(command) and run(args)
-COMMANDS = (info, study, campaign, identify, replay)
+COMMANDS = (info, study, campaign, identify, cycle, replay)
 EXAMPLES = {c.NAME: c.EXAMPLES for c in COMMANDS}
 
 
@@ -59,7 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="scara",
         description="Analysis and control of a 4-DOF SCARA arm: the study, Monte-Carlo "
-        "campaigns, identification and Meshcat replays.",
+        "campaigns, identification, cycle time and Meshcat replays.",
         epilog="Run 'scara COMMAND --help' for a command's options and examples.",
         formatter_class=_Formatter,
     )

@@ -150,3 +150,31 @@ class OptimalTiming:
                   for p in self.pieces]  # fmt: skip
         return OptimalTiming(self.path, pieces, self.effort_limit, self.velocity_limit,
                              self.acceleration_limit)  # fmt: skip
+
+
+def torque_limit_curve(piece: Piece, effort: np.ndarray, x_cap: float = 1e3) -> np.ndarray:
+    """(N,) the largest s' [m/s] at each grid point at which some s'' keeps every joint's
+    torque (the full model, viscous friction exactly) within ``effort``: the torque's maximum
+    velocity curve of the phase plane, by bisection on x = s'^2 up to ``x_cap``."""
+    lo, hi = np.zeros(len(piece.s)), np.full(len(piece.s), x_cap)
+
+    def feasible(x: np.ndarray) -> np.ndarray:
+        ok = np.ones(len(x), dtype=bool)
+        u_lo, u_hi = np.full(len(x), -np.inf), np.full(len(x), np.inf)
+        for r in piece.rows:
+            rest = r.b * x[:, None] + r.c + r.V * np.sqrt(x)[:, None]
+            up, down = (effort - rest), (-effort - rest)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                b1, b2 = down / r.a, up / r.a
+            pos, neg, zero = r.a > 1e-12, r.a < -1e-12, np.abs(r.a) <= 1e-12
+            u_lo = np.maximum(u_lo, np.where(pos, b1, np.where(neg, b2, -np.inf)).max(axis=1))
+            u_hi = np.minimum(u_hi, np.where(pos, b2, np.where(neg, b1, np.inf)).min(axis=1))
+            ok &= ~np.any(zero & ((up < 0) | (down > 0)), axis=1)
+        return ok & (u_lo <= u_hi)
+
+    top = feasible(hi)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        good = feasible(mid)
+        lo, hi = np.where(good, mid, lo), np.where(good, hi, mid)
+    return np.sqrt(np.where(top, x_cap, lo))
