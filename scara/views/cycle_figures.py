@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter
 
 from scara.motion.timing_optimal.timing import torque_limit_curve
 from scara.views.plots import literal, palette, save, styled
@@ -140,6 +141,7 @@ def sizing_figure(result: Any) -> Figure:
         ax.set_ylabel("cycle time [s]")
         ax.legend(loc="upper center")
         ax.set_xticks([0.5, 0.71, 1.0, 1.41, 2.0], ["0.5", "0.71", "1", "1.41", "2"])
+        ax.xaxis.set_minor_formatter(NullFormatter())
     return fig
 
 

@@ -34,6 +34,10 @@ def _ms(v: float | None) -> str:
     return "n/a" if v is None else f"{number(v * 1e3)} ms"
 
 
+def _seconds(v: float | None) -> str:
+    return "n/a" if v is None else f"{number(v)} s"
+
+
 def _pct(v: float) -> str:
     return f"{number(100.0 * v)} %"
 
@@ -49,7 +53,9 @@ def key_results(s: dict[str, Any]) -> list[str]:
     if limits:
         ranked = sorted(limits.items(), key=lambda kv: -kv[1])
         parts = [f"{md_text(k)} {number(v / s['cycle_time_s'] * 100)} %" for k, v in ranked]
-        out.append("- **What limits it** (share of the cycle at the limit): " + ", ".join(parts) + ".")
+        out.append(
+            "- **What limits it** (share of the cycle at the limit): " + ", ".join(parts) + "."
+        )
     sweep = s.get("gear_sweep")
     if sweep and sweep.get("first_to_change"):
         f = sweep["first_to_change"]
@@ -104,7 +110,7 @@ def _sizing(s: dict[str, Any]) -> list[str]:
         rows.append([md_text(r["joint"]), number(r["gear_ratio"]), number(r["inertia_ratio"]),
                      f"{number(min(times))}-{number(max(times))} s" if times else "n/a",
                      "n/a" if r["best_factor"] is None else f"{number(r['best_factor'])} x",
-                     "n/a" if r["best_cycle_time_s"] is None else f"{number(r['best_cycle_time_s'])} s"])  # fmt: skip
+                     _seconds(r["best_cycle_time_s"])])  # fmt: skip
     n = len(sweep["joints"][0]["factors"]) if sweep["joints"] else 0
     return ["## Drive sizing", "", f"Each joint's gear reduction from 0.5 to 2 times the URDF's "
             f"({n} points), its motor held: the effort limit grows with the reduction, the "
@@ -123,10 +129,14 @@ def _controllers(s: dict[str, Any]) -> list[str]:
     rows = [[md_text(name)] + [f"{number(r['max_position_error_m'] * 1e3)} mm, "
                                f"{_ms(r['saturated_time_s'])}" for r in per]
             for name, per in ctl["runs"].items()]  # fmt: skip
-    return ["## Controllers on the cycle", "", "Every run of the demanding scenario (its gains, "
-            "saturation, hard stops, encoders with noise, filtered velocity, one period of "
-            "delay) on the arm with the payload, which the controllers' model does not know; "
-            "at the optimal timing and slowed.", "", _table(head, rows, numeric_from=1), ""]  # fmt: skip
+    return ["## Controllers on the cycle", "", "Every run of the study file (by default the "
+            "demanding scenario's: every registered controller with its gains, saturation at the "
+            "effort limits, hard stops, encoders with noise, a filtered velocity, one period of "
+            "delay) on the arm with the payload, which the controllers' model knows too; at the "
+            "optimal timing and slowed. Joint-space controllers track the timing's exact joint "
+            "path, operational-space ones its trajectory. Worst position error of the tool, and "
+            "the time any joint's torque was saturated.", "",
+            _table(head, rows, numeric_from=1), ""]  # fmt: skip
 
 
 def build_markdown(result: Any, folder: Path) -> str:

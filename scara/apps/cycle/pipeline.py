@@ -3,7 +3,7 @@ drives' sizing and whether the controllers hold the arm on it.
 
 :func:`cycle` computes everything in memory (:class:`CycleResult`); :func:`run_cycle`
 writes it to an output folder, atomically like the study: ``cycle.json``, the time-optimal
-trajectory as a run file (``trajectory.npz``, the second-order CLIK's joint reference on it,
+trajectory as a run file (``trajectory.npz``: its exact joint path, :mod:`.reference`,
 replayable with ``scara replay``), figures and ``report.md``/``report.html``. Every input is
 checked, and the timing solved, before the folder is touched: a bad input writes nothing.
 """
@@ -196,10 +196,9 @@ def run_cycle(options: CycleOptions | None = None, out: str | Path = "results/cy
 
 
 def _write_runs(result: CycleResult, work: Path) -> None:
-    from scara.motion import clik
+    from scara.apps.cycle.reference import exact_reference
 
-    traj = result.timing.trajectory()
-    ref = clik.solve(result.robot, traj, "second_order", dt=1e-3)
+    ref = exact_reference(result.robot, result.timing)
     result.reference = ref
     ref.save(work / "trajectory.npz")
     result.summary["files"] = {"trajectory": "trajectory.npz"}

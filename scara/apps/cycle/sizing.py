@@ -50,8 +50,8 @@ def inertia_ratios(robot: Robot, timing: OptimalTiming, n: int = 200) -> np.ndar
     return load.max(axis=0) / robot.rotor_inertia
 
 
-def sweep(robot: Robot, timing: OptimalTiming, solve: Callable[[Robot], float],
-          points: int = 9, progress: Callable[[str], None] | None = None) -> list[dict[str, Any]]:  # fmt: skip
+def sweep(robot: Robot, timing: OptimalTiming, solve: Callable[[Robot], float], points: int = 9,
+          progress: Callable[[str], None] | None = None) -> list[dict[str, Any]]:  # fmt: skip
     """Per joint: the cycle time at ``points`` reductions from 0.5 to 2 times the URDF's
     (geometric steps, 1 among them for an odd count), the best reduction, the inertia ratio.
 

@@ -3,9 +3,11 @@ scenario (``fast_cycle.toml``: every registered controller with its gains, satur
 the effort limits, hard stops, quantised and noisy encoders, a filtered velocity, one period
 of delay), or of a study file, on the cycle at the optimal timing and slowed.
 
-The plant is the cycle's arm with its payload; the controllers' model is the same arm
-without it (the payload is unknown to them, as in the demanding scenario). A joint-space
-controller tracks the second-order CLIK's joint reference on the slowed trajectory.
+The plant is the cycle's arm with its payload, and so is the controllers' model (an
+integrator sets the payload of the cycle he times; ``known_payload=False`` hides it from
+the model, as the demanding scenario does). A joint-space controller tracks the
+exact joint path of the slowed timing (:mod:`.reference`), an operational-space one its
+trajectory.
 """
 
 from __future__ import annotations
@@ -17,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from scara.apps.cycle.reference import exact_reference
 from scara.model.robot import Robot, load_robot
-from scara.motion import clik
 from scara.motion.timing_optimal import OptimalTiming
 
 THRESHOLDS = (1e-4, 1e-3)  # [m] the worst position errors the report asks about
@@ -33,19 +35,19 @@ def _study(study: str | Path | None, urdf: str | Path | None) -> Any:
 
 
 def track(robot: Robot, timing: OptimalTiming, slowdowns: tuple[float, ...], dt: float = 1e-3,
-          study: str | Path | None = None,
-          progress: Callable[[str], None] | None = None) -> dict[str, Any]:  # fmt: skip
+          study: str | Path | None = None, known_payload: bool = True,
+          progress: Callable[[str], None] | None = None) -> tuple[dict[str, Any], dict]:  # fmt: skip
     """Run every run of the study at each slowdown; ``{"slowdowns", "runs": {name: [row per
     slowdown]}, "first_to": {threshold: (name, slowdown) or None}}`` and the SimResults."""
     from scara.motion.simulation import simulate
 
     cfg = _study(study, robot.urdf_path)
-    model = load_robot(robot.urdf_path)
+    model = load_robot(robot.urdf_path, payload=robot.payload if known_payload else 0.0)
     rows: dict[str, list[dict[str, Any]]] = {r.name: [] for r in cfg.runs}
     sims: dict[str, Any] = {}
     for f in slowdowns:
         traj = timing.scaled(f).trajectory(name=f"time_optimal_x{f:g}")
-        ref = clik.solve(model, traj, "second_order", dt=dt)
+        ref = exact_reference(model, timing.scaled(f), dt=dt)
         for run in cfg.runs:
             cls = run.controller_class()
             ctrl = cls(model.copy(), **run.gains)
