@@ -112,6 +112,8 @@ def cycle(options: CycleOptions | None = None, progress: bool = False) -> CycleR
     """
     o = options or CycleOptions()
     start = time.perf_counter()
+    if o.urdf is not None:
+        check_scara_urdf(Path(o.urdf))
     probe = load_robot(o.urdf)
     spec, prims, elbow = _spec_and_primitives(o, probe)
     payload = o.payload if o.payload is not None else (spec.payload if spec else 2.0)
@@ -152,6 +154,23 @@ def cycle(options: CycleOptions | None = None, progress: bool = False) -> CycleR
         summary["controllers"] = table
         summary["timing"]["controllers_s"] = time.perf_counter() - t0
     return result
+
+
+def check_scara_urdf(path: Path) -> None:
+    """Refuse, in one line and before loading it, a URDF whose movable joints are not a
+    SCARA's revolute, revolute, prismatic, revolute (the cycle's geometry is a SCARA's)."""
+    from scara.core.errors import NotScaraError
+    from scara.model.urdf import parse_xml, read_urdf
+
+    root = parse_xml(read_urdf(path), path)
+    kinds = [j.get("type") for j in root.iter("joint") if j.get("type") not in ("fixed", None)]
+    letters = "".join({"revolute": "R", "continuous": "R", "prismatic": "P"}.get(k, "?")
+                      for k in kinds)  # fmt: skip
+    if letters != "RRPR":
+        raise NotScaraError(
+            f"{path}: not a SCARA: its movable joints are {', '.join(kinds) or 'none'}; "
+            "scara cycle times an arm of joints revolute, revolute, prismatic, revolute"
+        )
 
 
 def _progress(on: bool):
