@@ -134,3 +134,18 @@ def test_unbounded_or_zero_limits_are_refused(what) -> None:
     getattr(robot, what)[1] = 0.0
     with pytest.raises(InputError, match=rf"joint2.*{what.split('_')[0]} limit 0"):
         _cycle(robot)
+
+
+def test_the_timing_written_as_a_scenario_reads_back_as_the_same_trajectory(standard, tmp_path):
+    from scara.motion.trajectory import load, scenario_text
+
+    path = standard.path
+    text = scenario_text("optimal", path.primitives, standard.profile(), path.elbow,
+                         path.orientation_length)  # fmt: skip
+    (tmp_path / "optimal.toml").write_text(text)
+    back = load(tmp_path / "optimal.toml")
+    here = standard.trajectory()
+    assert back.duration == pytest.approx(standard.duration, rel=1e-12)
+    t = np.linspace(0.0, standard.duration, 301)
+    a, b = back.sample(t), here.sample(t)
+    assert np.abs(a.x - b.x).max() < 1e-12 and np.abs(a.xddot - b.xddot).max() < 1e-9

@@ -216,8 +216,18 @@ def run_cycle(options: CycleOptions | None = None, out: str | Path = "results/cy
 
 def _write_runs(result: CycleResult, work: Path) -> None:
     from scara.apps.cycle.reference import exact_reference
+    from scara.core.io import write_text
+    from scara.motion.trajectory.profile import scenario_text
 
     ref = exact_reference(result.robot, result.timing)
     result.reference = ref
     ref.save(work / "trajectory.npz")
-    result.summary["files"] = {"trajectory": "trajectory.npz"}
+    path = result.timing.path
+    text = scenario_text("time_optimal_cycle", path.primitives, result.timing.profile(),
+                         path.elbow, path.orientation_length,
+                         comment=f"The time-optimal timing of scara cycle on "
+                         f"{result.robot.urdf_path.name} with {result.robot.payload:g} kg: "
+                         f"{result.timing.duration:.6g} s.\nA study file names it as its "
+                         "study.path; scara.trajectory.load reads it.")  # fmt: skip
+    write_text(work / "trajectory.toml", text)
+    result.summary["files"] = {"trajectory": "trajectory.npz", "scenario": "trajectory.toml"}

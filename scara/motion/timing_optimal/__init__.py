@@ -18,6 +18,6 @@ in TOPP-RA's form (viscous friction bounded soundly), :mod:`.solve` the solver a
 
 from scara.motion.timing_optimal.path import JointPath
 from scara.motion.timing_optimal.solve import check_limits, time_optimal
-from scara.motion.timing_optimal.timing import OptimalLaw, OptimalTiming, Piece
+from scara.motion.timing_optimal.timing import OptimalTiming, Piece
 
-__all__ = ["JointPath", "OptimalLaw", "OptimalTiming", "Piece", "check_limits", "time_optimal"]
+__all__ = ["JointPath", "OptimalTiming", "Piece", "check_limits", "time_optimal"]

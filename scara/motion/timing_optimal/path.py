@@ -47,6 +47,7 @@ class JointPath:
         self.robot = robot
         self.primitives = list(primitives)
         self.elbow = elbow
+        self.orientation_length = float(orientation_length)
         m = [np.hypot(p.length, orientation_length * (p.end[3] - p.start[3])) for p in primitives]
         self.measures = np.asarray(m, dtype=float)  # [m] per primitive
         if not np.all(self.measures > 0.0):

@@ -15,6 +15,7 @@ import numpy as np
 from scara.core.errors import TimingError
 from scara.motion.timing_optimal.constraints import TorqueRows
 from scara.motion.timing_optimal.path import JointPath
+from scara.motion.trajectory.profile import SpeedProfile
 from scara.motion.trajectory.trajectory import Trajectory
 
 ACTIVE = 0.99  # a limit is active at a grid point where its fraction is at least this
@@ -65,24 +66,6 @@ class Piece:
     def speed(self) -> np.ndarray:
         """(N, nq) joint speeds |q' s'| at the grid points [rad/s or m/s]."""
         return np.abs(self.Qs) * self.sd[:, None]
-
-
-class OptimalLaw:
-    """Primitive i's timing law u(t) = (s(t) - S_i) / m_i on its window [t0, t1]."""
-
-    def __init__(self, timing: OptimalTiming, i: int) -> None:
-        self._timing, path = timing, timing.path
-        self._s0, self._m = float(path.bounds[i]), float(path.measures[i])
-        self.t0, self.t1 = (float(v) for v in timing.time_at(path.bounds[i : i + 2]))
-
-    def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        inside = (t >= self.t0) & (t < self.t1)
-        u = np.where(t >= self.t1, 1.0, 0.0)
-        du, ddu = np.zeros_like(t), np.zeros_like(t)
-        s, sd, sdd = self._timing.sample(t[inside])
-        u[inside] = np.clip((s - self._s0) / self._m, 0.0, 1.0)
-        du[inside], ddu[inside] = sd / self._m, sdd / self._m
-        return u, du, ddu
 
 
 @dataclass
@@ -136,13 +119,21 @@ class OptimalTiming:
         Q, Qs, Qss = self.path.joints(np.clip(s, 0.0, self.path.length))
         return Q, Qs * sd[:, None], Qss * sd[:, None] ** 2 + Qs * sdd[:, None]
 
+    def profile(self) -> SpeedProfile:
+        """The timing as a tabulated path speed (the pieces' grids joined at their rests)."""
+        s = np.concatenate([p.s[: None if k == len(self.pieces) - 1 else -1]
+                            for k, p in enumerate(self.pieces)])  # fmt: skip
+        sd = np.concatenate([p.sd[: None if k == len(self.pieces) - 1 else -1]
+                             for k, p in enumerate(self.pieces)])  # fmt: skip
+        sd[0] = sd[-1] = 0.0
+        return SpeedProfile(s, sd)
+
     def trajectory(self, name: str = "time_optimal") -> Trajectory:
         """The timing as a :class:`~scara.trajectory.Trajectory` of the planner's primitives,
         for CLIK, the controllers and the figures."""
         path = self.path
-        laws = [OptimalLaw(self, i) for i in range(len(path.primitives))]
-        knots = np.concatenate([[0.0], [law.t1 for law in laws]])
-        return Trajectory(path.primitives, laws, knots, name=name, elbow=path.elbow)
+        return self.profile().trajectory(path.primitives, path.orientation_length, name=name,
+                                         elbow=path.elbow)  # fmt: skip
 
     def scaled(self, factor: float) -> OptimalTiming:
         """The same path at ``factor`` times the time (t -> factor t: 1.1 is 10 % slower)."""

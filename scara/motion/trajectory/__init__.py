@@ -15,6 +15,7 @@ Example::
 """
 
 from scara.motion.trajectory.primitives import ARC_RADIUS_TOL, Arc, Line
+from scara.motion.trajectory.profile import SpeedProfile, scenario_text
 from scara.motion.trajectory.scenario import build, load, parse_angle
 from scara.motion.trajectory.timing import GlobalSpline, RestToRest, global_spline_laws
 from scara.motion.trajectory.trajectory import Feasibility, Trajectory, TrajectorySample
@@ -26,10 +27,12 @@ __all__ = [
     "GlobalSpline",
     "Line",
     "RestToRest",
+    "SpeedProfile",
     "Trajectory",
     "TrajectorySample",
     "build",
     "global_spline_laws",
     "load",
     "parse_angle",
+    "scenario_text",
 ]

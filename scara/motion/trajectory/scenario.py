@@ -13,6 +13,11 @@ Schema (waypoints are numbered from 1, as in the seed report)::
                  direction = "ccw"}, ...]
     blends = [{at = 4, dt = 0.3}, ...]   # via-point blend at a waypoint, dt [s]
 
+    timing = "tabulated"             # instead: the path speed at points of the path measure
+    [profile]                        # (a time-optimal timing, :mod:`.profile`); no duration
+    s = [0.0, ...]                   # [m] from 0 to the path's measure
+    sd = [0.0, ...]                  # [m/s] >= 0, 0 at both ends
+
 Time split: segment i gets a duration proportional to its measure
 ``m_i = sqrt(L_i^2 + (orientation_length * dphi_i)^2)``, L_i its length [m] and dphi_i its
 orientation change [rad]; blends overlap consecutive windows, so the durations add up to
@@ -51,6 +56,7 @@ TOP_KEYS = {
     "waypoints",
     "segments",
     "blends",
+    "profile",
 }
 SEGMENT_KEYS = {
     "line": {"type", "from", "to"},
@@ -225,8 +231,10 @@ def build(data: dict, source: str = "scenario") -> Trajectory:
     if ell < 0:
         raise ScenarioError(f"orientation_length must be >= 0 m/rad, got {ell:g}")
     timing = data.get("timing", "per_segment")
-    if not isinstance(timing, str) or timing not in ("per_segment", "global"):
-        raise ScenarioError(f"timing must be 'per_segment' or 'global', got {show(timing)}")
+    if not isinstance(timing, str) or timing not in ("per_segment", "global", "tabulated"):
+        raise ScenarioError(
+            f"timing must be 'per_segment', 'global' or 'tabulated', got {show(timing)}"
+        )
     elbow = data.get("elbow", "positive")
     if not isinstance(elbow, str) or elbow not in ("positive", "negative"):
         raise ScenarioError(f"elbow must be 'positive' or 'negative', got {show(elbow)}")
@@ -248,6 +256,8 @@ def build(data: dict, source: str = "scenario") -> Trajectory:
     blends = _blends(data.get("blends", []), len(wps))
     if blends and timing == "global":
         raise ScenarioError("blends need timing = 'per_segment' (the global spline does not stop)")
+    if timing == "tabulated" or "profile" in data:
+        return _tabulated(data, prims, blends, ell, name, elbow)
 
     measures = np.array(
         [math.hypot(p.length, ell * (p.end[3] - p.start[3])) for p in prims], dtype=float
@@ -284,6 +294,27 @@ def build(data: dict, source: str = "scenario") -> Trajectory:
     else:
         laws = [RestToRest(float(a), float(b)) for a, b in zip(starts, np.minimum(ends, duration))]
     return Trajectory(prims, laws, knots, blended=sorted(blends), name=name, elbow=elbow)
+
+
+def _tabulated(data: dict, prims: list[Primitive], blends: dict, ell: float, name: str,
+               elbow: str) -> Trajectory:  # fmt: skip
+    """The trajectory of a ``[profile]`` (timing = "tabulated"): see :mod:`.profile`."""
+    from scara.motion.trajectory.profile import SpeedProfile
+
+    if data.get("timing") != "tabulated":
+        raise ScenarioError("a [profile] table needs timing = 'tabulated'")
+    for key, why in (("duration", "the duration follows from the profile"),
+                     ("blends", "the profile times the path itself")):  # fmt: skip
+        if key in data and (key != "blends" or blends):
+            raise ScenarioError(f"timing = 'tabulated' takes no {key}: {why}")
+    table = _check_keys(data.get("profile"), {"s", "sd"}, "profile")
+    cols = []
+    for key in ("s", "sd"):
+        raw = table.get(key)
+        if not isinstance(raw, list):
+            raise ScenarioError(f"profile: {key} must be a list of numbers, got {show(raw)}")
+        cols.append([number(v, f"profile {key}[{i}]") for i, v in enumerate(raw)])
+    return SpeedProfile(*cols).trajectory(prims, ell, name=name, elbow=elbow)
 
 
 def _segments(raw: Any, wps: list[np.ndarray]) -> list[Primitive]:
