@@ -155,3 +155,20 @@ def test_the_command_writes_its_json_run_file_figures_and_report(capsys, tmp_pat
     for f in s["figures"]:
         assert (out / f).is_file()
     assert "Cycle time" in (out / "report.md").read_text()
+
+
+def test_a_study_file_can_name_the_time_optimal_trajectory(tmp_path) -> None:
+    from scara.apps.study_config import load_study
+    from scara.motion.trajectory import scenario_text
+
+    timing = cycle(CycleOptions(**QUICK)).timing
+    path = timing.path
+    (tmp_path / "optimal.toml").write_text(scenario_text("optimal", path.primitives,
+                                                         timing.profile()))  # fmt: skip
+    study = tmp_path / "study.toml"
+    study.write_text('[study]\nname = "on_the_optimal_cycle"\npath = "optimal.toml"\n'
+                     'payload = 2.0\n\n[[runs]]\nname = "computed_torque"\n'
+                     'controller = "computed_torque"\ngains = { kp = 50.0, kd = 150.0 }\n')  # fmt: skip
+    cfg = load_study(study)
+    assert cfg.duration == pytest.approx(timing.duration, rel=1e-12)
+    assert [r.name for r in cfg.runs] == ["computed_torque"]
