@@ -14,13 +14,14 @@ from nbclient import NotebookClient
 NOTEBOOKS = sorted((Path(__file__).resolve().parent.parent / "notebooks").glob("*.ipynb"))
 
 
-def test_there_are_five_notebooks() -> None:
+def test_there_are_six_notebooks() -> None:
     assert [p.name for p in NOTEBOOKS] == [
         "00_quickstart.ipynb",
         "01_kinematics.ipynb",
         "02_trajectory_clik.ipynb",
         "03_dynamics_control.ipynb",
         "04_identification.ipynb",
+        "05_cycle_time.ipynb",
     ]
 
 
