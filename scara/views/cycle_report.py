@@ -166,7 +166,11 @@ def build_markdown(result: Any, folder: Path) -> str:
                 out += [f"![Figure {k}]({quote(file)})", "",
                         f"**Figure {k}.** {CAPTIONS[key]}", ""]  # fmt: skip
     timing = s.get("timing") or {}
-    words = {"solve_s": "timing", "sizing_s": "gear sweeps", "controllers_s": "controllers"}
+    words = {
+        "solve_s": "loading and the timing",
+        "sizing_s": "gear sweeps",
+        "controllers_s": "controllers",
+    }
     rows = [[words.get(k, md_text(k)), f"{number(v)} s"] for k, v in timing.items()]
     if rows:
         out += ["## Computing time", "", _table(["stage", "time"], rows, numeric_from=1), ""]

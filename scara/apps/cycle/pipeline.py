@@ -196,6 +196,7 @@ def run_cycle(options: CycleOptions | None = None, out: str | Path = "results/cy
     """:func:`cycle`, written to ``out`` (replaced atomically with ``overwrite``)."""
     from scara import data as shipped
     from scara.apps import outdir, provenance
+    from scara.core.io import write_text
 
     o = options or CycleOptions()
     result = cycle(o, progress=progress)
@@ -204,13 +205,14 @@ def run_cycle(options: CycleOptions | None = None, out: str | Path = "results/cy
         result.summary["provenance"] = provenance.collect(result.robot.urdf_path, path_file,
                                                           path_file)  # fmt: skip
         _write_runs(result, work)
-        if figures:
-            from scara.views import cycle_report
+        _progress(progress)("figures and report" if figures else "report")
+        from scara.views import cycle_report
 
+        if figures:
             result.summary["figures"] = cycle_report.write_figures(result, work)
-            cycle_report.write_report(result, work)
+        cycle_report.write_report(result, work)
         text = json.dumps(result.summary, indent=2, allow_nan=False)
-        (work / "cycle.json").write_text(text + "\n")
+        write_text(work / "cycle.json", text + "\n")
     return result
 
 
