@@ -219,7 +219,7 @@ def test_help_has_no_markup_and_every_command_has_examples_and_defaults(capsys) 
 
     text = build_parser().format_help()
     assert "``" not in text and "COMMAND" in text
-    for command in ("info", "study", "campaign", "identify", "replay"):
+    for command in ("info", "study", "campaign", "identify", "cycle", "replay"):
         assert main([command, "--help"]) == 0
         out = capsys.readouterr().out
         assert "``" not in out

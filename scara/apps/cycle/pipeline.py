@@ -120,6 +120,7 @@ def cycle(options: CycleOptions | None = None, progress: bool = False) -> CycleR
     if not (np.isfinite(payload) and payload >= 0.0):
         raise InputError(f"payload must be >= 0 kg, got {payload:g}")
     robot = load_robot(o.urdf, payload=payload)
+    runs = tracking.load_runs(o.study, robot.urdf_path) if o.controllers else None  # up front
     path = JointPath(robot, prims, elbow)
     timing = solve(robot, path, o.grid_step)
     t_solve = time.perf_counter() - start
@@ -150,7 +151,7 @@ def cycle(options: CycleOptions | None = None, progress: bool = False) -> CycleR
     if o.controllers:
         t0 = time.perf_counter()
         table, result.runs = tracking.track(robot, timing, o.slowdowns, dt=o.dt,
-                                            study=o.study, progress=say)  # fmt: skip
+                                            study=runs, progress=say)  # fmt: skip
         summary["controllers"] = table
         summary["timing"]["controllers_s"] = time.perf_counter() - t0
     return result

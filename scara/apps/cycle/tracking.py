@@ -26,7 +26,8 @@ from scara.motion.timing_optimal import OptimalTiming
 THRESHOLDS = (1e-4, 1e-3)  # [m] the worst position errors the report asks about
 
 
-def _study(study: str | Path | None, urdf: str | Path | None) -> Any:
+def load_runs(study: str | Path | None, urdf: str | Path | None) -> Any:
+    """The study whose runs go on the cycle (default: the demanding scenario), checked."""
     from scara import data as shipped
     from scara.apps.study_config import load_study
 
@@ -35,13 +36,14 @@ def _study(study: str | Path | None, urdf: str | Path | None) -> Any:
 
 
 def track(robot: Robot, timing: OptimalTiming, slowdowns: tuple[float, ...], dt: float = 1e-3,
-          study: str | Path | None = None, known_payload: bool = True,
+          study: Any = None, known_payload: bool = True,
           progress: Callable[[str], None] | None = None) -> tuple[dict[str, Any], dict]:  # fmt: skip
-    """Run every run of the study at each slowdown; ``{"slowdowns", "runs": {name: [row per
-    slowdown]}, "first_to": {threshold: (name, slowdown) or None}}`` and the SimResults."""
+    """Run every run of the study (a file, or what :func:`load_runs` read) at each slowdown;
+    ``{"slowdowns", "runs": {name: [row per slowdown]}, "first_to": {threshold: {run,
+    slowdown, error} or None}}`` and the SimResults."""
     from scara.motion.simulation import simulate
 
-    cfg = _study(study, robot.urdf_path)
+    cfg = study if hasattr(study, "runs") else load_runs(study, robot.urdf_path)
     model = load_robot(robot.urdf_path, payload=robot.payload if known_payload else 0.0)
     rows: dict[str, list[dict[str, Any]]] = {r.name: [] for r in cfg.runs}
     sims: dict[str, Any] = {}
