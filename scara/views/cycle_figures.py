@@ -53,7 +53,7 @@ def path_figure(result: Any) -> Figure:
         if mask.sum() > 1:
             pts = np.stack([h[mask] * 1e3, z[mask] * 1e3], axis=1)
             segs = np.stack([pts[:-1], pts[1:]], axis=1)
-            lc = LineCollection(segs, cmap="viridis", linewidths=3.0)
+            lc = LineCollection(list(segs), cmap="viridis", linewidths=3.0)
             lc.set_array(speed[mask][:-1])
             lc.set_clim(*norm)
             ax.add_collection(lc)

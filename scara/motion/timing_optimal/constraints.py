@@ -88,7 +88,7 @@ def toppra_constraint(sides: list[tuple[np.ndarray, ...]], effort: np.ndarray) -
     g = np.tile(effort, 2 * len(sides))
     abc = tuple(np.hstack([side[j] for side in sides]) for j in range(3))
 
-    class _Rows(LinearConstraint):  # type: ignore[misc]
+    class _Rows(LinearConstraint):
         def __init__(self) -> None:
             super().__init__()
             self.identical = True

@@ -152,6 +152,7 @@ def _solve_piece(robot: Robot, path: JointPath, s0: float, s1: float, step: floa
     sd = run([r._replace(V=np.zeros_like(r.V)) for r in rows], x_max)
     best = None
     for _ in range(PASSES if sd is not None else 0):
+        assert sd is not None
         sd_next = run(rows, sd**2)
         if sd_next is None:
             break

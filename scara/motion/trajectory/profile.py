@@ -32,8 +32,9 @@ class SpeedProfile:
             finite, the ends are not at rest, or two consecutive points are both at rest.
     """
 
-    def __init__(self, s: Sequence[float], sd: Sequence[float]) -> None:
-        s, sd = np.asarray(s, dtype=float), np.asarray(sd, dtype=float)
+    def __init__(self, s_points: Sequence[float] | np.ndarray,
+                 sd_points: Sequence[float] | np.ndarray) -> None:  # fmt: skip
+        s, sd = np.asarray(s_points, dtype=float), np.asarray(sd_points, dtype=float)
         if s.ndim != 1 or s.shape != sd.shape or len(s) < 2 or len(s) > MAX_POINTS:
             raise ScenarioError(f"profile: s and sd must be two lists of the same length, 2 to "
                                 f"{MAX_POINTS}, got {s.shape} and {sd.shape}")  # fmt: skip
@@ -106,7 +107,7 @@ class ProfileLaw:
         return u, du, ddu
 
 
-def _numbers(v: Sequence[float]) -> str:
+def _numbers(v: Sequence[float] | np.ndarray) -> str:
     return "[" + ", ".join(repr(float(x)) for x in v) + "]"
 
 
