@@ -30,7 +30,8 @@ def _fractions(robot, timing, dt=5e-4):
     t = np.arange(0.0, timing.duration, dt)
     q, dq, ddq = timing.joint_motion(t)
     tau = np.array([pin.rnea(robot.model, robot.data, a, b, c) for a, b, c in zip(q, dq, ddq)])
-    tau += robot.viscous_friction * dq + robot.coulomb_friction * np.sign(dq)
+    moving = np.where(np.abs(dq) > 1e-9, np.sign(dq), 0.0)  # a still joint's dq is round-off
+    tau += robot.viscous_friction * dq + robot.coulomb_friction * moving
     return (np.abs(tau).max(0) / robot.effort_limit, np.abs(dq).max(0) / robot.velocity_limit)
 
 
@@ -149,3 +150,23 @@ def test_the_timing_written_as_a_scenario_reads_back_as_the_same_trajectory(stan
     t = np.linspace(0.0, standard.duration, 301)
     a, b = back.sample(t), here.sample(t)
     assert np.abs(a.x - b.x).max() < 1e-12 and np.abs(a.xddot - b.xddot).max() < 1e-9
+
+
+def test_acceleration_limits_where_given_hold(arm) -> None:
+    limit = np.array([5.0, 8.0, 6.0, 20.0])  # [rad/s^2, rad/s^2, m/s^2, rad/s^2]
+    prims = cycle_path(arm, CycleSpec())
+    timing = time_optimal(arm, JointPath(arm, prims), grid_step=STEP, acceleration_limit=limit)
+    t = np.arange(0.0, timing.duration, 5e-4)
+    _, _, ddq = timing.joint_motion(t)
+    assert (np.abs(ddq).max(0) / limit).max() <= 1.0 + 1e-2  # between grid points, as torque
+    assert (np.abs(ddq).max(0) / limit).max() >= 0.99  # and some joint is at it
+    with pytest.raises(InputError, match="acceleration_limit must be 4 numbers > 0"):
+        time_optimal(arm, JointPath(arm, prims), acceleration_limit=np.array([1.0, 0.0, 1, 1]))
+
+
+def test_coulomb_friction_is_held_too() -> None:
+    from scara import data as shipped
+
+    robot = load_robot(shipped.path(shipped.URDF_COULOMB), payload=2.0)
+    torque, speed = _fractions(robot, _cycle(robot, step=1e-3))
+    assert torque.max() <= 1.0 + TORQUE_TOL and speed.max() <= 1.0 + 1e-6, (torque, speed)

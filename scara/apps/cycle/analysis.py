@@ -14,15 +14,18 @@ from scara.motion.timing_optimal import OptimalTiming
 from scara.motion.timing_optimal.timing import ACTIVE
 
 SAMPLE_DT = 1e-3  # [s] the recomputation's step
+STILL = 1e-9  # [rad/s or m/s] a joint slower than this is still (its q' is 0 but for round-off)
 
 
 def recomputed(robot: Robot, timing: OptimalTiming, dt: float = SAMPLE_DT) -> dict[str, np.ndarray]:
-    """t, q, dq, ddq and tau (RNEA + F_v dq + F_c sign(dq)) sampled along ``timing``."""
+    """t, q, dq, ddq and tau (RNEA + F_v dq + F_c sign(dq)) sampled along ``timing`` (a joint
+    that the path does not move has no Coulomb term: its dq is round-off)."""
     n = max(2, int(np.ceil(timing.duration / dt)) + 1)
     t = np.linspace(0.0, timing.duration, n)
     q, dq, ddq = timing.joint_motion(t)
     tau = np.array([pin.rnea(robot.model, robot.data, a, b, c) for a, b, c in zip(q, dq, ddq)])
-    tau += robot.viscous_friction * dq + robot.coulomb_friction * np.sign(dq)
+    moving = np.where(np.abs(dq) > STILL, np.sign(dq), 0.0)  # a still joint: no Coulomb term
+    tau += robot.viscous_friction * dq + robot.coulomb_friction * moving
     return {"t": t, "q": q, "dq": dq, "ddq": ddq, "tau": tau}
 
 

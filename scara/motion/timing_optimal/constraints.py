@@ -38,8 +38,10 @@ class TorqueRows(NamedTuple):
 
     a: np.ndarray  # [N m s^2/m] of u = s''
     b: np.ndarray  # [N m s^2/m^2] of x = s'^2
-    c: np.ndarray  # [N m] gravity and Coulomb friction
+    c: np.ndarray  # [N m] gravity and Coulomb friction F_c sign(q')
     V: np.ndarray  # [N m s/m] viscous friction, of s' = sqrt(x)
+    c_hi: np.ndarray  # [N m] c with the largest F_c sign(q') of the point and its neighbours
+    c_lo: np.ndarray  # [N m] c with the smallest
 
 
 def torque_rows(robot: Robot, Q: np.ndarray, Qs: np.ndarray, Qss: np.ndarray) -> TorqueRows:
@@ -51,8 +53,13 @@ def torque_rows(robot: Robot, Q: np.ndarray, Qs: np.ndarray, Qss: np.ndarray) ->
         g = pin.rnea(model, data, q, zero, zero)
         a[k] = pin.rnea(model, data, q, zero, qs) - g
         b[k] = pin.rnea(model, data, q, qs, qss) - g
-        c[k] = g + robot.coulomb_friction * np.sign(qs)
-    return TorqueRows(a, b, c, robot.viscous_friction * Qs)
+        c[k] = g
+    sign = np.sign(Qs)
+    padded = np.vstack([sign[:1], sign, sign[-1:]])
+    near = np.stack([padded[:-2], padded[1:-1], padded[2:]])
+    fc = robot.coulomb_friction
+    return TorqueRows(a, b, c + fc * sign, robot.viscous_friction * Qs,
+                      c + fc * near.max(axis=0), c + fc * near.min(axis=0))  # fmt: skip
 
 
 def linear_rows(rows: TorqueRows, x0: np.ndarray, x_max: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -65,10 +72,16 @@ def linear_rows(rows: TorqueRows, x0: np.ndarray, x_max: np.ndarray) -> tuple[np
     chord_b = V / rmax
     pos = V >= 0.0
     b_up = rows.b + np.where(pos, tangent_b, chord_b)
-    c_up = rows.c + np.where(pos, tangent_c, 0.0)
+    c_up = rows.c_hi + np.where(pos, tangent_c, 0.0)
     b_lo = rows.b + np.where(pos, chord_b, tangent_b)
-    c_lo = rows.c + np.where(pos, 0.0, tangent_c)
+    c_lo = rows.c_lo + np.where(pos, 0.0, tangent_c)
     return (np.hstack([rows.a, rows.a]), np.hstack([b_up, b_lo]), np.hstack([c_up, c_lo]))
+
+
+def acceleration_rows(Qs: np.ndarray, Qss: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(a, b, c) of the joint accelerations ddq = q' s'' + q'' s'^2 as [upper; lower] rows."""
+    zero = np.zeros_like(Qs)
+    return (np.hstack([Qs, Qs]), np.hstack([Qss, Qss]), np.hstack([zero, zero]))
 
 
 def toppra_constraint(sides: list[tuple[np.ndarray, ...]], effort: np.ndarray) -> Any:

@@ -19,6 +19,7 @@ from scara.core.errors import InputError, TimingError
 from scara.model.robot import Robot
 from scara.motion.timing_optimal.constraints import (
     TorqueRows,
+    acceleration_rows,
     linear_rows,
     toppra_constraint,
     torque_rows,
@@ -134,11 +135,10 @@ def _solve_piece(robot: Robot, path: JointPath, s0: float, s1: float, step: floa
     x_max = np.minimum(x_max, 1e12)
     adapter = _ToppraPath(path, grid, sides[1])
     vlim = np.stack([-robot.velocity_limit, robot.velocity_limit], axis=1)
-    fixed = [toppra.constraint.JointVelocityConstraint(vlim)]
-    if acc is not None:
-        alim = np.stack([-acc, acc], axis=1)
-        fixed.append(toppra.constraint.JointAccelerationConstraint(
-            alim, discretization_scheme=toppra.constraint.DiscretizationType.Interpolation))  # fmt: skip
+    fixed = [toppra.constraint.JointVelocityConstraint(vlim)]  # q' is continuous in a piece
+    if acc is not None:  # q'' jumps where the curvature does: both sides, as the torque
+        fixed.append(toppra_constraint([acceleration_rows(side[1], side[2]) for side in sides],
+                                       np.where(np.isfinite(acc), acc, 1e300)))  # fmt: skip
 
     def run(sides: list[TorqueRows], x0: np.ndarray) -> np.ndarray | None:
         abc = [linear_rows(r, x0, x_max) for r in sides]
