@@ -19,7 +19,6 @@ FIGURES = {
     "path": "figures/cycle_path.png",
     "phase": "figures/cycle_phase_plane.png",
     "torques": "figures/cycle_torques.png",
-    "sizing": "figures/cycle_gear_sweep.png",
     "controllers": "figures/cycle_controllers.png",
 }
 
@@ -122,26 +121,26 @@ def torque_figure(result: Any) -> Figure:
 
 
 @styled
-def sizing_figure(result: Any) -> Figure:
-    """Per joint: the cycle time against its gear reduction (the motor held)."""
+def sizing_figure(result: Any, j: int) -> Figure:
+    """Joint ``j``'s cycle time against its gear reduction (its motor held)."""
     c = palette()
-    rows = result.sweeps
-    fig = Figure(figsize=(11.0, 6.4), layout="constrained")
-    axes = fig.subplots(2, 2, sharey=True).ravel()
-    for ax, r in zip(axes, rows):
-        f = np.array(r["factors"])
-        t = np.array([np.nan if v is None else v for v in r["cycle_time_s"]])
-        ax.semilogx(f, t, "o-", color=c[0], ms=4)
-        ax.axvline(1.0, color=c[1], ls="--", lw=1.0, label=f"URDF: k_r = {r['gear_ratio']:.4g}")
-        if r["best_factor"] is not None:
-            ax.plot([r["best_factor"]], [r["best_cycle_time_s"]], "*", color=c[2], ms=12,
-                    label=f"best: {r['best_factor']:.3g} x")  # fmt: skip
-        ax.set_title(literal(f"{r['joint']} (inertia ratio {r['inertia_ratio']:.3g})"))
-        ax.set_xlabel("gear reduction / URDF's")
-        ax.set_ylabel("cycle time [s]")
-        ax.legend(loc="upper center")
-        ax.set_xticks([0.5, 0.71, 1.0, 1.41, 2.0], ["0.5", "0.71", "1", "1.41", "2"])
-        ax.xaxis.set_minor_formatter(NullFormatter())
+    r = result.sweeps[j]
+    fig = Figure(figsize=(6.4, 4.2), layout="constrained")
+    ax = fig.add_subplot()
+    f = np.array(r["factors"])
+    t = np.array([np.nan if v is None else v for v in r["cycle_time_s"]])
+    ax.semilogx(f, t, "o-", color=c[0], ms=4)
+    ax.axvline(1.0, color=c[1], ls="--", lw=1.0, label=f"URDF: k_r = {r['gear_ratio']:.4g}")
+    if r["best_factor"] is not None:
+        ax.plot([r["best_factor"]], [r["best_cycle_time_s"]], "*", color=c[2], ms=12,
+                label=f"best: {r['best_factor']:.3g} x")  # fmt: skip
+    ax.set_title(literal(f"{r['joint']}: inertia ratio {r['inertia_ratio']:.3g}"))
+    ax.set_xlabel("gear reduction / URDF's (the motor held)")
+    ax.set_ylabel("cycle time [s]")
+    ax.legend(loc="best")
+    ticks = [v for v in (0.5, 0.71, 1.0, 1.41, 2.0) if f.min() <= v <= f.max()]
+    ax.set_xticks(ticks, [f"{v:g}" for v in ticks])
+    ax.xaxis.set_minor_formatter(NullFormatter())
     return fig
 
 
@@ -164,15 +163,21 @@ def controllers_figure(result: Any) -> Figure:
     return fig
 
 
+def sizing_file(j: int) -> str:
+    """The gear sweep's figure of joint ``j`` (numbered from 1: a joint's name is the URDF's)."""
+    return f"figures/cycle_gear_sweep_joint{j + 1}.png"
+
+
 def write_figures(result: Any, folder: Path) -> list[str]:
     """Draw every figure that applies into ``folder``; their relative paths."""
     makers = {"path": path_figure, "phase": phase_figure, "torques": torque_figure}
-    if result.sweeps:
-        makers["sizing"] = sizing_figure
     if result.summary.get("controllers"):
         makers["controllers"] = controllers_figure
     out = []
     for key, make in makers.items():
         save(make(result), Path(folder) / FIGURES[key])
         out.append(FIGURES[key])
+    for j in range(len(result.sweeps)):
+        save(sizing_figure(result, j), Path(folder) / sizing_file(j))
+        out.append(sizing_file(j))
     return out

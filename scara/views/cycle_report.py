@@ -11,7 +11,7 @@ from urllib.parse import quote
 from scara.core.io import write_text
 from scara.core.numbers import number
 from scara.views.campaign_report import _table
-from scara.views.cycle_figures import FIGURES, write_figures  # noqa: F401 (the report's)
+from scara.views.cycle_figures import FIGURES, sizing_file, write_figures  # noqa: F401
 from scara.views.identification.result_sections import _provenance_section
 from scara.views.text import _CSS, html_page, md_text
 
@@ -23,8 +23,6 @@ CAPTIONS = {
     "within its limit) and the time-optimal profile, which touches one or the other.",
     "torques": "Each joint's torque over the cycle (RNEA with friction along the timing) "
     "against its effort limit (dashed).",
-    "sizing": "Cycle time against each joint's gear reduction, its motor held (peak torque, "
-    "top speed, rotor inertia); the star marks the shortest.",
     "controllers": "Each controller's worst position error against the cycle's slowdown, "
     "dotted at 0.1 mm and 1 mm.",
 }
@@ -160,11 +158,15 @@ def build_markdown(result: Any, folder: Path) -> str:
     if listed:
         out += ["## Figures", ""]
         k = 0
-        for key, file in FIGURES.items():
+        named = [(file, CAPTIONS[key]) for key, file in FIGURES.items()]
+        for j, row in enumerate((s.get("gear_sweep") or {}).get("joints", [])):
+            named.append((sizing_file(j), f"Cycle time against {md_text(row['joint'])}'s gear "
+                          "reduction, its motor held (peak torque, top speed, rotor inertia); "
+                          "the star marks the shortest."))  # fmt: skip
+        for file, caption in named:
             if file in listed and (Path(folder) / file).is_file():
                 k += 1
-                out += [f"![Figure {k}]({quote(file)})", "",
-                        f"**Figure {k}.** {CAPTIONS[key]}", ""]  # fmt: skip
+                out += [f"![Figure {k}]({quote(file)})", "", f"**Figure {k}.** {caption}", ""]
     timing = s.get("timing") or {}
     words = {
         "solve_s": "loading and the timing",
