@@ -84,3 +84,8 @@ class ResourceError(ScaraError):
 class NativeBuildError(ScaraError):
     """The compiled Pinocchio shim could not be built or loaded (no C++ compiler, headers
     missing, a library of another Pinocchio); the message names the fix."""
+
+
+class TimingError(ScaraError):
+    """No timing along a path keeps the arm within its limits (the time-optimal timing is
+    infeasible, e.g. the arm cannot even hold a pose of the path at rest)."""
