@@ -26,8 +26,15 @@ GIT_TIMEOUT = 10.0  # [s] per git call; a hung git (a network file system) is a 
 LIBRARIES = ("pinocchio", "numpy", "scipy", "numba")  # imported by the study's runs
 
 
-def collect(urdf: str | Path, study: str | Path, trajectory: str | Path) -> dict[str, Any]:
-    """The provenance of a study on these files (each a path that exists).
+def collect(
+    urdf: str | Path,
+    study: str | Path,
+    trajectory: str | Path,
+    sha256s: dict[str, str] | None = None,
+) -> dict[str, Any]:
+    """The provenance of a study on these files (each a path that exists). ``sha256s``: the
+    digests of the files already read, by key (``"study_file"``, ``"trajectory_file"``,
+    ``"urdf"``), so that the record is of the bytes the study used and no file is read again.
 
     Returns:
         ``{"scara": "0.1.0", "urdf": {"path", "sha256"}, "study_file": {...},
@@ -35,11 +42,12 @@ def collect(urdf: str | Path, study: str | Path, trajectory: str | Path) -> dict
         "scipy": ..., "numba": ..., "git": {"commit", "dirty"} or None (with
         ``git_null_reason``), "date_utc": "2026-01-31T12:00:00+00:00"}``.
     """
+    known = sha256s or {}
     out: dict[str, Any] = {
         "scara": __version__,
-        "urdf": file_record(urdf),
-        "study_file": file_record(study),
-        "trajectory_file": file_record(trajectory),
+        "urdf": file_record(urdf, known.get("urdf")),
+        "study_file": file_record(study, known.get("study_file")),
+        "trajectory_file": file_record(trajectory, known.get("trajectory_file")),
         "python": platform.python_version(),
         **library_versions(),
     }
@@ -51,9 +59,10 @@ def collect(urdf: str | Path, study: str | Path, trajectory: str | Path) -> dict
     return out
 
 
-def file_record(path: str | Path) -> dict[str, str]:
-    """``{"path": absolute path (links kept as given), "sha256": hex digest of the bytes}``."""
-    return {"path": os.path.abspath(path), "sha256": sha256(path)}
+def file_record(path: str | Path, digest: str | None = None) -> dict[str, str]:
+    """``{"path": absolute path (links kept as given), "sha256": hex digest of the bytes}``
+    (``digest``: of the bytes already read, else the file is read for it)."""
+    return {"path": os.path.abspath(path), "sha256": digest or sha256(path)}
 
 
 def sha256(path: str | Path) -> str:

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from scara.apps import outdir, provenance, study_runs
-from scara.apps.study_config import StudyConfig, load_study
+from scara.apps.study_config import StudyConfig, load_study_and_model
 from scara.core import kernels as _kernels
 from scara.core.errors import NotScaraError, ScaraError
 from scara.core.io import write_json
@@ -27,7 +27,6 @@ from scara.model import dynamics
 from scara.model import kinematics as kin
 from scara.model.robot import load_robot
 from scara.motion.simulation import SimResult
-from scara.motion.trajectory import load as load_trajectory
 from scara.views import plots
 
 SAVE_THREADS = 2  # run files compressed at once (zlib releases the GIL)
@@ -81,9 +80,8 @@ def run_study(
     cores = study_runs.default_jobs()
     requested = None if jobs is None else as_int(jobs, "jobs", minimum=1)
     jobs = cores if requested is None else min(requested, cores)
-    cfg = load_study(
-        scenario, jobs=jobs, urdf=urdf
-    )  # every value checked before any work or output
+    # every value checked before any work or output, on the model the study then uses
+    cfg, model = load_study_and_model(scenario, jobs=jobs, urdf=urdf)
     target = outdir.resolve_target(out)
     for what, used in (("scenario", cfg.source), ("path", cfg.path_file), ("URDF", cfg.urdf)):
         if used is not None and target in Path(os.path.realpath(used)).parents:
@@ -98,15 +96,18 @@ def run_study(
                 file=sys.stderr,
             )
         with plots.run_order([r.name for r in cfg.runs]):  # a run's colour in every figure
-            summary = _run(cfg, work, figures, progress, jobs)
+            summary = _run(cfg, work, figures, progress, jobs, model)
     return summary
 
 
-def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> dict[str, Any]:
+def _run(
+    cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int, model=None
+) -> dict[str, Any]:
     """The study's stages in order, each writing its part of the summary (and, with
-    ``figures``, its figures); then the replays, the report and ``summary.json``."""
+    ``figures``, its figures); then the replays, the report and ``summary.json``. ``model``:
+    the controllers' model the study was checked on (default: loaded from ``cfg.urdf``)."""
     step = Progress(8 if figures else 5, show)
-    model = load_robot(cfg.urdf)
+    model = load_robot(cfg.urdf) if model is None else model
     plant = load_robot(cfg.urdf, payload=cfg.payload)
     fig_dir = out / "figures" if figures else None
     summary: dict[str, Any] = {
@@ -118,7 +119,9 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
             "payload_kg": cfg.payload,
         }
     }
-    summary["provenance"] = provenance.collect(model.urdf_path, cfg.source, cfg.path_file)
+    summary["provenance"] = provenance.collect(
+        model.urdf_path, cfg.source, cfg.path_file, cfg.sha256
+    )
     step("kinematics and manipulability ellipsoids")
     summary["kinematics"] = _kinematics(model, cfg)
     if fig_dir is not None:
@@ -140,7 +143,7 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
         step("report")
         from scara.views.report import write_report
 
-        write_report(summary, out, cfg, captions)
+        write_report(summary, out, cfg, captions, model)
     write_json(out / "summary.json", summary)
     return summary
 
@@ -148,7 +151,7 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
 def _trajectory_stage(cfg: StudyConfig, model, fig_dir: Path | None) -> dict[str, Any]:
     """The path's summary (duration, segments, speeds, distance to the singularities) and,
     with ``fig_dir``, its two figures."""
-    traj = load_trajectory(cfg.path_file)
+    traj = cfg.path_trajectory()  # as read with the study file
     feas = traj.check_feasible(model)
     s = traj.sample(np.arange(0.0, traj.duration + cfg.dt / 2, cfg.dt))
     if fig_dir is not None:

@@ -58,10 +58,21 @@ def memory_estimate(cfg: StudyConfig, jobs: int = 1, sweep: bool = True) -> floa
 
 def path_duration(path_file: Path, src: Path, bare: bool) -> float:
     """Read and build the path scenario; its duration [s]."""
-    from scara.motion.trajectory import load as load_trajectory
+    return float(read_path(path_file, src, bare)[0].duration)
+
+
+def read_path(path_file: Path, src: Path, bare: bool, read: Any = None) -> tuple[Any, str]:
+    """Read and build the path scenario, once: (its trajectory, the SHA-256 of its bytes);
+    a failure is a ScenarioError that names ``study.path`` (unless ``bare``). ``read``:
+    (table, digest) of the path file already read (a bare trajectory scenario is the study
+    file itself), built without reading it again."""
+    from scara.motion.trajectory.scenario import build_file, load_file
 
     try:
-        return float(load_trajectory(path_file).duration)
+        if read is not None:
+            return build_file(read[0], path_file), read[1]
+        traj, digest = load_file(path_file)
+        return traj, digest
     except ScaraError as exc:
         msg = one_line(str(exc))
         if bare:
@@ -174,10 +185,8 @@ def check_path_feasible(cfg: StudyConfig, model: Any, bare: bool = False) -> Non
     Raises:
         ScenarioError: names ``study.path``, the time and the segment.
     """
-    from scara.motion.trajectory import load as load_trajectory
-
     try:
-        load_trajectory(cfg.path_file).check_feasible(model)
+        cfg.path_trajectory().check_feasible(model)
     except ScaraError as exc:
         msg = one_line(str(exc), 400)
         if bare:
@@ -234,7 +243,6 @@ def check_gains(cfg: StudyConfig, model: Any) -> None:
     import numpy as np
 
     from scara.motion.clik import ClikResult
-    from scara.motion.trajectory import load as load_trajectory
 
     nv = int(model.model.nv)
     t = np.array([0.0, cfg.dt])
@@ -242,7 +250,7 @@ def check_gains(cfg: StudyConfig, model: Any) -> None:
     ref = ClikResult(scheme=cfg.reference_scheme, t=t, q=rest, dq=rest, ddq=rest, x=pose,
                      x_ref=pose, manipulability=np.zeros(2),
                      manipulability_reduced=np.zeros(2))  # fmt: skip
-    traj = load_trajectory(cfg.path_file)
+    traj = cfg.path_trajectory()
     index = {r.name: i for i, r in enumerate(cfg.runs)}
     for run in cfg.runs:
         for label, spec in (("", run), *run.sweep_runs().items()):
@@ -268,7 +276,7 @@ def check_gains(cfg: StudyConfig, model: Any) -> None:
             except ScaraError as exc:
                 raise ScenarioError(f"{where}.sensors: {one_line(str(exc), 400)}") from None
             try:
-                ctrl = cls(model, **spec.gains)
+                ctrl = cls(model.copy(), **spec.gains)  # the study goes on with model
                 ctrl.prepare(ref if cls.reference_kind == "joint" else traj, t)
             except ScaraError as exc:
                 raise ScenarioError(f"{where}: {one_line(str(exc), 400)}") from None

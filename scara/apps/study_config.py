@@ -73,6 +73,7 @@ from scara.apps.study_checks import (  # noqa: F401
     check_study,
     memory_estimate,
     path_duration,
+    read_path,
 )
 from scara.apps.study_entries import (  # noqa: F401
     MAX_RUNS,
@@ -117,6 +118,18 @@ def load_study(
         UrdfError, MotorDataError: the URDF cannot be loaded.
         ResourceError: the study's arrays would not fit in memory.
     """
+    return load_study_and_model(path, jobs, model, urdf)[0]
+
+
+def load_study_and_model(
+    path: str | Path | None = None,
+    jobs: int | None = None,
+    model: Any = None,
+    urdf: str | Path | None = None,
+) -> tuple[StudyConfig, Any]:
+    """:func:`load_study`, and the controllers' model it checked the study on (the study's
+    arm, loaded once here, when ``model`` is None): the study uses that model, not a second
+    load of its URDF."""
     read = read_study_file(path)
     src, merged = read.source, read.merged
     st = merged["study"]
@@ -125,7 +138,8 @@ def load_study(
     dt = float(st["dt"])
     runs = read_runs(read.raw_runs, read.runs_source, float(st["payload"]),
                      merged["control"]["reference"], defaults, dt)  # fmt: skip
-    duration = path_duration(read.path_file, src, read.bare)
+    trajectory, path_sha = read_path(read.path_file, src, read.bare, read.path_read)
+    duration = float(trajectory.duration)
     steps = check_samples(duration, dt, src)
     postures = merged["kinematics"]["ellipsoid_th2_deg"]
     check_regular_postures(postures, src)
@@ -149,6 +163,8 @@ def load_study(
         duration=duration,
         n_samples=int(round(min(steps, 2.0**62))) + 1,
         nv=int(model.model.nv),
+        trajectory=trajectory,
+        sha256={"study_file": read.sha256, "trajectory_file": path_sha},
     )
     check_study(cfg, model, jobs, read.bare)
-    return cfg
+    return cfg, model

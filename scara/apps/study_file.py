@@ -19,7 +19,7 @@ from typing import Any
 from scara import data as shipped_data
 from scara.core.errors import ScaraError, ScenarioError
 from scara.motion.clik import SCHEMES as CLIK_SCHEMES
-from scara.motion.trajectory.scenario import number, read_toml, show
+from scara.motion.trajectory.scenario import number, read_toml_file, show
 
 SEED_STUDY = shipped_data.path(shipped_data.SEED_STUDY)  # in the package: scara/data/scenarios
 SCHEMES = tuple(CLIK_SCHEMES)  # the registry's names, in the study's order
@@ -62,6 +62,9 @@ class StudyFile:
         urdf: its ``urdf`` value as read (None: none).
         path_file: the path scenario (``study.path``, or the file itself when bare).
         bare: the file is a bare trajectory scenario, run with the seed study's settings.
+        sha256: the SHA-256 of the bytes read (the provenance's ``study_file``).
+        path_read: (table, sha256) of the path scenario when it is this file (``bare``),
+            so that it is not read again; else None.
     """
 
     source: Path
@@ -72,6 +75,8 @@ class StudyFile:
     urdf: Any
     path_file: Path
     bare: bool
+    sha256: str = ""
+    path_read: tuple[dict[str, Any], str] | None = None
 
 
 def read_study_file(path: str | Path | None) -> StudyFile:
@@ -82,7 +87,8 @@ def read_study_file(path: str | Path | None) -> StudyFile:
     Raises:
         ScenarioError: a bad file, key, type or value; the message names the key.
     """
-    seed = read_toml(SEED_STUDY, "scenario")
+    seed_data, seed_sha = read_toml_file(SEED_STUDY, "scenario")
+    seed = copy.deepcopy(seed_data)  # the schema and defaults; seed_data stays as read
     seed.pop("urdf", None)  # the seed's own arm is the default one
     seed_runs = seed.pop("runs")
     if path is None:
@@ -94,7 +100,10 @@ def read_study_file(path: str | Path | None) -> StudyFile:
             src = check_path_argument(path, "the study scenario path")
         except ScaraError as exc:
             raise ScenarioError(str(exc)) from None
-    data = read_toml(src, "scenario")
+    if src == SEED_STUDY:  # the seed study itself: read once, above
+        data, sha = seed_data, seed_sha
+    else:
+        data, sha = read_toml_file(src, "scenario")
     bare = "waypoints" in data
     if bare:  # a bare trajectory scenario
         merged, raw_runs, file_urdf = copy.deepcopy(seed), seed_runs, None
@@ -129,6 +138,8 @@ def read_study_file(path: str | Path | None) -> StudyFile:
         urdf=file_urdf,
         path_file=path_file,
         bare=bare,
+        sha256=sha,
+        path_read=(data, sha) if bare else None,
     )
 
 

@@ -45,7 +45,7 @@ class ClikTask:
     """One CLIK run, as a worker receives it: the files and the scheme's gains."""
 
     urdf: str | None  # None: the reference SCARA
-    trajectory: str
+    trajectory: Any  # the study's Trajectory, as read once, or a path scenario's file
     dt: float
     scheme: str
     gains: dict[str, Any]
@@ -62,7 +62,7 @@ class ControlTask:
     reference's run file for a joint-space controller) and the run's entry."""
 
     urdf: str | None
-    trajectory: str
+    trajectory: Any  # the study's Trajectory, as read once, or a path scenario's file
     dt: float
     run: RunSpec
     reference_file: str | None = None  # a ClikResult .npz (joint-space controllers)
@@ -118,8 +118,13 @@ def _robot(urdf: str | None, payload: float):
     return load_robot(urdf, payload=payload)
 
 
+def _trajectory(trajectory: Any):
+    """The task's path: the Trajectory it carries, or its file's, built once per process."""
+    return _trajectory_file(trajectory) if isinstance(trajectory, str) else trajectory
+
+
 @functools.lru_cache(maxsize=4)
-def _trajectory(path: str):
+def _trajectory_file(path: str):
     return load_trajectory(path)
 
 
@@ -129,7 +134,7 @@ def _reference(path: str) -> clik.ClikResult:
 
 
 def _clear_caches() -> None:
-    for cached in (_robot, _trajectory, _reference):
+    for cached in (_robot, _trajectory_file, _reference):
         cached.cache_clear()
 
 
@@ -432,7 +437,7 @@ def clik_tasks(cfg) -> dict[str, ClikTask]:
     urdf = None if cfg.urdf is None else str(cfg.urdf)
     return {
         name: ClikTask(
-            urdf, str(cfg.path_file), cfg.dt, CLIK_VARIANTS.get(name, name), dict(gains)
+            urdf, cfg.path_trajectory(), cfg.dt, CLIK_VARIANTS.get(name, name), dict(gains)
         )  # fmt: skip
         for name, gains in cfg.clik.items()
     }
@@ -442,10 +447,11 @@ def control_tasks(cfg, sweep: bool, clik_dir: Path | None = None) -> dict[str, C
     """The study's controller runs (with ``sweep`` also its sweeps'), their joint references
     read from ``clik_dir/<scheme>.npz`` (the CLIK stage's run files)."""
     urdf = None if cfg.urdf is None else str(cfg.urdf)
+    traj = cfg.path_trajectory()  # read once, with the study file: handed on, not re-read
     tasks = {}
     for run in cfg.all_runs(sweep):
         ref = None
         if run.reference is not None and clik_dir is not None:
             ref = str(clik_dir / f"{run.reference}.npz")
-        tasks[run.name] = ControlTask(urdf, str(cfg.path_file), cfg.dt, run, ref)
+        tasks[run.name] = ControlTask(urdf, traj, cfg.dt, run, ref)
     return tasks

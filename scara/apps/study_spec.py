@@ -90,6 +90,15 @@ class RunSpec:
 
 @dataclass(frozen=True)
 class StudyConfig:
+    """A study file read and checked once (:func:`scara.apps.study_config.load_study`): what
+    the runs, the figures and the report receive, so that none reads a file again.
+
+    ``trajectory`` is the path scenario (``path_file``) as built when the file was read, and
+    ``sha256`` the digests of the bytes read (``"study_file"``, ``"trajectory_file"``) for the
+    provenance; :meth:`path_trajectory` builds the trajectory from ``path_file`` only for a
+    configuration made without them.
+    """
+
     name: str
     path_file: Path
     dt: float
@@ -103,6 +112,17 @@ class StudyConfig:
     duration: float = 0.0  # [s] of the path
     n_samples: int = 0  # time samples of every run: round(duration / dt) + 1
     nv: int = 4  # joints of the arm
+    trajectory: Any = field(default=None, compare=False, repr=False)  # the built path
+    sha256: dict[str, str] = field(default_factory=dict, compare=False, repr=False)
+
+    def path_trajectory(self) -> Any:
+        """The study's path (:class:`scara.trajectory.Trajectory`): the one built when the
+        file was read, else (a configuration made by hand) built from ``path_file``."""
+        if self.trajectory is not None:
+            return self.trajectory
+        from scara.motion.trajectory import load as load_trajectory
+
+        return load_trajectory(self.path_file)
 
     def control_runs(self, sweep: bool = True) -> dict[str, str]:
         """Controller runs of the study, name -> controller (with ``sweep`` the sweeps')."""

@@ -45,15 +45,18 @@ _CSS = (
 
 
 def build_markdown(
-    s: dict[str, Any], cfg, captions: dict[str, list[tuple[str, str]]] | None = None
+    s: dict[str, Any], cfg, captions: dict[str, list[tuple[str, str]]] | None = None, model=None
 ) -> str:
-    """The report's Markdown from the study's summary ``s`` and its configuration ``cfg``;
-    ``captions``: each controller's figures, [(file name, caption)]."""
-    from scara.model.robot import load_robot
-    from scara.motion.trajectory import load as load_path
+    """The report's Markdown from the study's summary ``s`` and its configuration ``cfg``
+    (:class:`scara.apps.study_spec.StudyConfig`: its path as read with the study file);
+    ``captions``: each controller's figures, [(file name, caption)]; ``model``: the study's
+    arm (default: loaded from ``cfg.urdf``)."""
     from scara.views import deviations
 
-    model = load_robot(cfg.urdf)
+    if model is None:
+        from scara.model.robot import load_robot
+
+        model = load_robot(cfg.urdf)
     units = joint_units(model)
     fig = Figures()  # numbers the figures in the order the sections place them
     out = [
@@ -68,7 +71,7 @@ def build_markdown(
         *control.controllers(s, cfg, captions or {}, fig),
         *control.side_by_side(s["control"], fig),
         *control.replays(s["control"]),
-        *deviations.section(model, load_path(cfg.path_file), s),
+        *deviations.section(model, cfg.path_trajectory(), s),
     ]
     title = [f"# Analysis and control of a SCARA robot: {md_text(s['study']['name'])} study", ""]
     return "\n".join(title + contents(title + out) + out) + "\n"
@@ -79,12 +82,14 @@ def write_report(
     out: Path,
     cfg,
     captions: dict[str, list[tuple[str, str]]] | None = None,
+    model=None,
 ) -> None:
     """Write ``report.md`` and its rendering ``report.html`` under ``out``; ``captions``:
-    each controller's figures, [(file name, caption)]."""
+    each controller's figures, [(file name, caption)]; ``model`` as in
+    :func:`build_markdown`."""
     import markdown
 
-    md = build_markdown(summary, cfg, captions)
+    md = build_markdown(summary, cfg, captions, model)
     write_text(out / "report.md", md)
     body = markdown.markdown(md, extensions=["tables", "toc", "md_in_html"])
     body = body.replace(" × ", "\u00a0×\u00a0")  # 2.09 × 10⁵ never breaks across lines

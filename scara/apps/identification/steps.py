@@ -139,11 +139,10 @@ def _reference(model: Robot, study_file: str, dt: float):
     from scara import data as shipped
     from scara.apps.study_config import load_study
     from scara.motion import clik
-    from scara.motion.trajectory import load as load_trajectory
 
     cfg = load_study(shipped.path(study_file))
     scheme = cfg.reference_scheme
-    ref = clik.solve(model, load_trajectory(cfg.path_file), scheme, dt=dt, **cfg.clik[scheme])
+    ref = clik.solve(model, cfg.path_trajectory(), scheme, dt=dt, **cfg.clik[scheme])
     return ref, cfg
 
 

@@ -112,12 +112,14 @@ class Reconstruction:
     message: str
 
 
-def fixed_parts(robot: Robot) -> np.ndarray:
+def fixed_parts(robot: Robot, doc=None) -> np.ndarray:
     """(nb, 10): per body, the nominal parameters of what is fixed to it besides its own
-    link (the motors of the next joints, the flange), from the URDF."""
-    from scara.model.urdf import parse_urdf
+    link (the motors of the next joints, the flange), from the URDF (``doc``: yourdfpy's
+    description of it, already read and checked; else it is read here)."""
+    if doc is None:
+        from scara.model.urdf import parse_urdf
 
-    _, doc = parse_urdf(Path(robot.urdf_path), strict=False)
+        _, doc = parse_urdf(Path(robot.urdf_path), strict=False)
     links = {ln.name: ln for ln in doc.links}
     child = {j.name: j.child for j in doc.joints}
     m = robot.model
@@ -201,14 +203,14 @@ def write_urdf(robot: Robot, pi: np.ndarray, out: str | Path,
     ``<dynamics friction>`` the Coulomb friction if given. Returns the path."""
     from lxml import etree
 
-    from scara.model.urdf import parse_urdf, parse_xml
+    from scara.model.urdf import read_checked_urdf
 
     src = Path(robot.urdf_path)
-    xml, doc = parse_urdf(src, strict=False)
-    root = parse_xml(xml.encode("utf-8"), src)
+    checked = read_checked_urdf(src, strict=False)  # one read, one check, one parse each
+    doc, root = checked.doc, checked.text_root()  # root: this call's own, edited below
     m = robot.model
     nb, nv = m.njoints - 1, m.nv
-    fixed = fixed_parts(robot)
+    fixed = fixed_parts(robot, doc)
     child = {j.name: j.child for j in doc.joints}
     links = {el.get("name"): el for el in root.findall("link")}
     joints = {el.get("name"): el for el in root.findall("joint")}

@@ -22,6 +22,7 @@ than half of each neighbouring segment, so that two blends never overlap.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import re
 import sys
@@ -73,6 +74,12 @@ def read_toml(path: str | Path, what: str = "scenario") -> dict:
     Refused: a missing path, a directory, an unreadable file, a file larger than
     :data:`MAX_FILE_BYTES`, an empty file, bytes that are not UTF-8, and invalid TOML.
     """
+    return read_toml_file(path, what)[0]
+
+
+def read_toml_file(path: str | Path, what: str = "scenario") -> tuple[dict, str]:
+    """:func:`read_toml`, and the SHA-256 (hex) of the bytes it parsed: the file is read
+    once, and its provenance is the digest of what was read, not of a second read."""
     path = Path(path)
     try:
         kind = file_kind(path)
@@ -105,7 +112,7 @@ def read_toml(path: str | Path, what: str = "scenario") -> dict:
         raise ScenarioError(f"{path}: not valid TOML: {one_line(str(exc))}") from None
     except RecursionError:
         raise ScenarioError(f"{path}: not valid TOML: nested too deeply") from None
-    return data
+    return data, hashlib.sha256(raw).hexdigest()
 
 
 def show(value: Any, limit: int = 60) -> str:
@@ -126,13 +133,24 @@ def load(path: str | Path) -> Trajectory:
     Raises:
         ScenarioError: a bad file, key or value (also a ``path`` that is not a path).
     """
+    return load_file(path)[0]
+
+
+def load_file(path: str | Path) -> tuple[Trajectory, str]:
+    """:func:`load`, and the SHA-256 (hex) of the bytes the trajectory was built from (one
+    read of the file serves the trajectory and its provenance)."""
     from scara.core.io import check_path_argument
 
     try:
         path = check_path_argument(path, "the scenario path")
     except ScaraError as exc:
         raise ScenarioError(str(exc)) from None
-    data = read_toml(path)
+    data, digest = read_toml_file(path)
+    return build_file(data, path), digest
+
+
+def build_file(data: dict, path: str | Path) -> Trajectory:
+    """:func:`build` of the table read from ``path``; a failure names the file."""
     try:
         return build(data, source=str(path))
     except ScenarioError as exc:
