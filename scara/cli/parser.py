@@ -32,7 +32,7 @@ class _Formatter(argparse.RawDescriptionHelpFormatter):
         text = action.help or ""
         d = action.default
         if (
-            "default" in text
+            "(default" in text  # said in words ("the default sensor noise" is not one)
             or d is None
             or d is False
             or d is argparse.SUPPRESS
