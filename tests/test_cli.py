@@ -125,8 +125,9 @@ def test_more_jobs_than_cores_are_capped_with_a_note(short_scenario: Path, capsy
     assert main(argv + ["--jobs", "10000"]) == 0
     n = default_jobs()
     err = capsys.readouterr().err
-    assert f"--jobs 10000: only {n} usable cores, using {n}" in err
-    assert f"({n} processes)" in err and "(10000 processes)" not in err
+    cores = f"{n} usable core" + ("s" if n != 1 else "")
+    assert f"--jobs 10000: only {cores}, using {n}" in err
+    assert f"({n} process" in err and "(10000 processes)" not in err
 
 
 def _raise(exc: BaseException):
@@ -227,8 +228,30 @@ def test_help_has_no_markup_and_every_command_has_examples_and_defaults(capsys) 
         assert "-v, --verbose" in out and "-q, --quiet" in out
     assert main(["identify", "--help"]) == 0
     out = capsys.readouterr().out
-    for shown in ("(default: 3.0)", "(default: 4096)", "(default: 5)", "(default: 0.1)"):
+    for shown in ("(default: 3.0)", "(default: 4096)", "(default: 5)", "(default: 0.1)",
+                  "(default: 1.0)"):  # fmt: skip
         assert shown in out, shown
+
+
+def test_help_shows_the_default_of_every_option_that_takes_a_value() -> None:
+    """Each option of each command that takes a value says its default, as a value or in
+    words ("(default: the reference SCARA)")."""
+    import argparse
+
+    from scara.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    seen = 0
+    for name, command in sub.choices.items():
+        formatter = command._get_formatter()
+        for action in command._actions:
+            if not action.option_strings or action.nargs == 0:
+                continue  # positional arguments and flags
+            text = formatter._expand_help(action) if action.help else ""
+            assert "(default" in text, f"scara {name} {action.option_strings[0]}: {text!r}"
+            seen += 1
+    assert seen >= 20
 
 
 def test_the_default_output_folder_can_be_run_again(short_scenario: Path, monkeypatch,
@@ -269,19 +292,23 @@ def test_quiet_and_verbose_set_the_logging_level(short_scenario: Path, tmp_path,
     assert captured.out.strip() == f"summary: {out}/summary.json"
 
 
-def test_the_run_stages_show_a_bar_across_runs(short_scenario: Path, tmp_path, capsys) -> None:
-    argv = [
-        "study",
-        "--scenario",
-        str(short_scenario),
-        "--no-figures",
-        "--out",
-        str(tmp_path / "o"),
-    ]
-    assert main(argv + ["--jobs", "1"]) == 0
+def test_the_run_stages_show_a_bar_across_runs_on_a_terminal(short_scenario: Path, tmp_path,
+                                                               capsys, monkeypatch) -> None:  # fmt: skip
+    """On a terminal (stderr taken for one here), a bar across the runs of each stage;
+    captured (not a terminal), the same study prints its stage lines and no bar frame."""
+    from scara.core import progress
+
+    argv = ["study", "--scenario", str(short_scenario), "--no-figures", "--jobs", "1"]
+    monkeypatch.setattr(progress, "on_terminal", lambda: True)
+    assert main([*argv, "--out", str(tmp_path / "o")]) == 0
     err = capsys.readouterr().err
     assert "CLIK:" in err and "control runs:" in err  # tqdm's bars, with the run's name
     assert "/5 [" in err  # the five CLIK runs counted
+    monkeypatch.undo()
+    assert main([*argv, "--out", str(tmp_path / "p")]) == 0
+    err = capsys.readouterr().err
+    assert "[1/6] kinematics" in err and "[6/6] report" in err
+    assert "\r" not in err and "\x1b" not in err and "/5 [" not in err
 
 
 @pytest.mark.parametrize(

@@ -61,11 +61,14 @@ def test_load_study_reads_each_file_once_and_hands_on_the_built_path(study_file,
     cfg = load_study(study_file)
     assert reads["study.toml"] == 1 and reads["short_path.toml"] == 1
     assert reads["seed_study.toml"] == 1  # the schema and the defaults, read once
-    # the one Trajectory is what every task carries: no task reads the path file again
+    # the scenario as read is what every task carries: no task reads the path file again
     tasks = [*study_runs.clik_tasks(cfg).values(), *study_runs.control_tasks(cfg, True).values()]
-    assert tasks and all(t.trajectory is cfg.trajectory for t in tasks)
-    assert cfg.path_trajectory() is cfg.trajectory
-    assert cfg.duration == cfg.trajectory.duration == 3.0
+    assert tasks and all(t.trajectory is cfg.path_scenario for t in tasks)
+    traj = cfg.path_trajectory()
+    assert (
+        traj is cfg.path_scenario.trajectory and study_runs._trajectory(tasks[0].trajectory) is traj
+    )
+    assert cfg.duration == traj.duration == 3.0
     # the digests are of the bytes that were read (computed here independently)
     for key, path in (("study_file", study_file), ("trajectory_file", cfg.path_file)):
         assert cfg.sha256[key] == hashlib.sha256(Path(path).read_bytes()).hexdigest()
@@ -92,7 +95,28 @@ def test_a_bare_trajectory_scenario_is_read_once_for_both_roles(tmp_path, monkey
     assert reads["bare.toml"] == 1
     truth = load_trajectory(path)  # built again here, from the file: the same path
     t = np.linspace(0.0, truth.duration, 31)
-    np.testing.assert_array_equal(cfg.trajectory.sample(t).x, truth.sample(t).x)
+    np.testing.assert_array_equal(cfg.path_trajectory().sample(t).x, truth.sample(t).x)
+
+
+def test_a_pickled_scenario_builds_its_path_from_its_table_not_the_file(study_file, monkeypatch):
+    """A task's path sent to a worker is the table (a few hundred bytes), built there without
+    reading the file (here: deleted first), to the same samples as the path read here."""
+    import pickle
+
+    from scara.apps.study_config import load_study
+    from scara.motion.trajectory import scenario
+
+    cfg = load_study(study_file)
+    blob = pickle.dumps(cfg.path_scenario)
+    assert len(blob) < 2000
+    (study_file.parent / "short_path.toml").unlink()
+    monkeypatch.setattr(scenario, "_BUILT", {})  # as in a fresh worker process
+    there = pickle.loads(blob)
+    assert there == cfg.path_scenario
+    t = np.linspace(0.0, 3.0, 41)
+    here = cfg.path_trajectory().sample(t)
+    for key in ("x", "xdot", "xddot"):
+        np.testing.assert_array_equal(getattr(there.trajectory.sample(t), key), getattr(here, key))
 
 
 @pytest.mark.slow

@@ -22,6 +22,7 @@ from scara.apps.study_config import StudyConfig, load_study_and_model
 from scara.core import kernels as _kernels
 from scara.core.errors import NotScaraError, ScaraError
 from scara.core.io import write_json
+from scara.core.numbers import plural
 from scara.core.validate import as_int, describe
 from scara.model import dynamics
 from scara.model import kinematics as kin
@@ -92,7 +93,7 @@ def run_study(
     with outdir.replacing(out, overwrite=overwrite, kind="study") as work:
         if progress and requested is not None and requested > cores:
             print(
-                f"      --jobs {requested}: only {cores} usable cores, using {cores}",
+                f"      --jobs {requested}: only {plural(cores, 'usable core')}, using {cores}",
                 file=sys.stderr,
             )
         with plots.run_order([r.name for r in cfg.runs]):  # a run's colour in every figure
@@ -106,7 +107,7 @@ def _run(
     """The study's stages in order, each writing its part of the summary (and, with
     ``figures``, its figures); then the replays, the report and ``summary.json``. ``model``:
     the controllers' model the study was checked on (default: loaded from ``cfg.urdf``)."""
-    step = Progress(8 if figures else 5, show)
+    step = Progress(8 if figures else 6, show)
     model = load_robot(cfg.urdf) if model is None else model
     plant = load_robot(cfg.urdf, payload=cfg.payload)
     fig_dir = out / "figures" if figures else None
@@ -129,7 +130,8 @@ def _run(
         plots.save_manipulability_figure(model, fig_dir)
     step("trajectory")
     summary["trajectory"] = _trajectory_stage(cfg, model, fig_dir)
-    step(f"CLIK: inverse, transpose, pseudoinverse, second order ({jobs} processes)")
+    names = ", ".join(n.replace("_", " ") for n in cfg.clik)
+    step(f"CLIK: {names} ({_processes(jobs, len(cfg.clik))})")
     runs = _clik_stage(cfg, out, fig_dir, show, jobs)
     summary["clik"] = {k: {**r.metrics(), "gains": r.gains} for k, r in runs.items()}
     step("dynamic model")
@@ -140,12 +142,19 @@ def _run(
         from scara.views.replay import write_replays
 
         write_replays({n: out / "control" / f"{n}.npz" for n in ctrl_runs}, out / "replay", model)
-        step("report")
-        from scara.views.report import write_report
+    step("report")  # also without figures: its tables and text
+    from scara.views.report import write_report
 
-        write_report(summary, out, cfg, captions, model)
+    write_report(summary, out, cfg, captions, model, figures)
     write_json(out / "summary.json", summary)
     return summary
+
+
+def _processes(jobs: int, tasks: int) -> str:
+    """The processes a stage of ``tasks`` runs uses (:func:`scara.apps.study_runs.run_all`:
+    this one alone for a single run), in words: ``1 process``, ``2 processes``."""
+    used = 1 if jobs <= 1 or tasks <= 1 else min(jobs, tasks)
+    return plural(used, "process", "processes")
 
 
 def _trajectory_stage(cfg: StudyConfig, model, fig_dir: Path | None) -> dict[str, Any]:
@@ -195,11 +204,11 @@ def _control_stage(cfg, out, fig_dir, summary, model, step, show, jobs):
     figures = fig_dir is not None
     names = ", ".join(r.name for r in cfg.runs)
     sweeps = [f"{r.name} for each {r.sweep[0]}" for r in cfg.runs if r.sweep and figures]
-    step(
-        f"control: {len(cfg.runs)} runs ({names}){'; sweeps: ' if sweeps else ''}"
-        f"{', '.join(sweeps)} ({jobs} processes)"
-    )
     tasks = study_runs.control_tasks(cfg, sweep=figures, clik_dir=out / "clik")
+    step(
+        f"control: {plural(len(cfg.runs), 'run')} ({names}){'; sweeps: ' if sweeps else ''}"
+        f"{', '.join(sweeps)} ({_processes(jobs, len(tasks))})"
+    )
     results = study_runs.run_all(tasks, jobs, progress=show, desc="control runs")
     ctrl_runs: dict[str, SimResult] = {r.name: results[r.name] for r in cfg.runs}
     summary["control"] = {}

@@ -58,21 +58,22 @@ def memory_estimate(cfg: StudyConfig, jobs: int = 1, sweep: bool = True) -> floa
 
 def path_duration(path_file: Path, src: Path, bare: bool) -> float:
     """Read and build the path scenario; its duration [s]."""
-    return float(read_path(path_file, src, bare)[0].duration)
+    return float(read_path(path_file, src, bare).trajectory.duration)
 
 
-def read_path(path_file: Path, src: Path, bare: bool, read: Any = None) -> tuple[Any, str]:
-    """Read and build the path scenario, once: (its trajectory, the SHA-256 of its bytes);
-    a failure is a ScenarioError that names ``study.path`` (unless ``bare``). ``read``:
-    (table, digest) of the path file already read (a bare trajectory scenario is the study
-    file itself), built without reading it again."""
-    from scara.motion.trajectory.scenario import build_file, load_file
+def read_path(path_file: Path, src: Path, bare: bool, read: Any = None) -> Any:
+    """Read and build the path scenario, once (a
+    :class:`~scara.motion.trajectory.scenario.ScenarioFile`: its trajectory, table and
+    digest); a failure is a ScenarioError that names ``study.path`` (unless ``bare``).
+    ``read``: (table, digest) of the path file already read (a bare trajectory scenario is
+    the study file itself), built without reading it again."""
+    from scara.motion.trajectory.scenario import ScenarioFile, build_file, load_file
 
     try:
         if read is not None:
-            return build_file(read[0], path_file), read[1]
-        traj, digest = load_file(path_file)
-        return traj, digest
+            table, digest = read
+            return ScenarioFile(str(path_file), table, digest, build_file(table, path_file))
+        return load_file(path_file)
     except ScaraError as exc:
         msg = one_line(str(exc))
         if bare:

@@ -18,7 +18,9 @@ SCARA), the tables ``[study]``, ``[kinematics]``, ``[clik.<scheme>]`` and ``[con
 
 Top-level ``[plant]`` and ``[sensors]`` tables give every run's defaults (a run's own
 ``plant``/``sensors`` keys override them). Any table or key left out takes the seed study's
-value; ``runs``, when given, replaces the seed's runs. A trajectory scenario (a file with
+value; ``runs``, when given, replaces the seed's runs, unless ``[study] base = "seed"``:
+then the file's runs are added after the seed's (a plug-in compared with the seed's
+controllers; ``[plant]`` and ``[sensors]`` of the file apply to all). A trajectory scenario (a file with
 ``waypoints``) is accepted too: it is run with the seed study's settings.
 
 Everything is checked before any work, each failure a one-line
@@ -79,6 +81,7 @@ from scara.apps.study_entries import (  # noqa: F401
     MAX_RUNS,
     RUN_KEYS,
     RUN_NAME,
+    add_runs,
     read_runs,
     run_defaults,
 )
@@ -138,8 +141,12 @@ def load_study_and_model(
     dt = float(st["dt"])
     runs = read_runs(read.raw_runs, read.runs_source, float(st["payload"]),
                      merged["control"]["reference"], defaults, dt)  # fmt: skip
-    trajectory, path_sha = read_path(read.path_file, src, read.bare, read.path_read)
-    duration = float(trajectory.duration)
+    if read.base_runs is not None:  # [study] base = "seed": the file's runs after the seed's
+        seed = read_runs(read.base_runs, SEED_STUDY, float(st["payload"]),
+                         merged["control"]["reference"], defaults, dt)  # fmt: skip
+        runs = add_runs(seed, runs, src)
+    scenario = read_path(read.path_file, src, read.bare, read.path_read)  # read once
+    duration = float(scenario.trajectory.duration)
     steps = check_samples(duration, dt, src)
     postures = merged["kinematics"]["ellipsoid_th2_deg"]
     check_regular_postures(postures, src)
@@ -163,8 +170,8 @@ def load_study_and_model(
         duration=duration,
         n_samples=int(round(min(steps, 2.0**62))) + 1,
         nv=int(model.model.nv),
-        trajectory=trajectory,
-        sha256={"study_file": read.sha256, "trajectory_file": path_sha},
+        path_scenario=scenario,
+        sha256={"study_file": read.sha256, "trajectory_file": scenario.sha256},
     )
     check_study(cfg, model, jobs, read.bare)
     return cfg, model

@@ -70,6 +70,24 @@ def read_runs(
     return tuple(out)
 
 
+def add_runs(base: tuple[RunSpec, ...], own: tuple[RunSpec, ...], src: Path):
+    """The seed study's runs ``base``, then the file's own (``[study] base = "seed"``); a
+    name of the file's that the seed has already is refused."""
+    names = {r.name for r in base}
+    for i, spec in enumerate(own):
+        if spec.name in names:
+            raise ScenarioError(
+                f"{src}: runs[{i}]: the name {spec.name!r} is a run of the seed study already "
+                "(study.base = \"seed\" adds the file's runs to the seed's); choose another name"
+            )
+    if len(base) + len(own) > MAX_RUNS:
+        raise ScenarioError(
+            f"{src}: {len(base)} runs of the seed study and {len(own)} of the file, at most "
+            f"{MAX_RUNS} allowed"
+        )
+    return base + own
+
+
 def _run(
     entry: dict, where: str, src: Path, payload: float, reference: str, defaults: dict, dt: float
 ) -> RunSpec:

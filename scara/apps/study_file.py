@@ -65,6 +65,8 @@ class StudyFile:
         sha256: the SHA-256 of the bytes read (the provenance's ``study_file``).
         path_read: (table, sha256) of the path scenario when it is this file (``bare``),
             so that it is not read again; else None.
+        base_runs: the seed study's ``[[runs]]`` entries, to which ``raw_runs`` are added
+            (``[study] base = "seed"``); None: ``raw_runs`` are the study's runs.
     """
 
     source: Path
@@ -77,6 +79,7 @@ class StudyFile:
     bare: bool
     sha256: str = ""
     path_read: tuple[dict[str, Any], str] | None = None
+    base_runs: Any = None
 
 
 def read_study_file(path: str | Path | None) -> StudyFile:
@@ -109,9 +112,9 @@ def read_study_file(path: str | Path | None) -> StudyFile:
         merged, raw_runs, file_urdf = copy.deepcopy(seed), seed_runs, None
         defaults: dict[str, Any] = {"plant": {}, "sensors": {}}
         path_file = src
-        runs_src = SEED_STUDY
+        runs_src, base_runs = SEED_STUDY, None
     else:
-        data = dict(data)
+        data, base = _without_base(dict(data), src)
         file_urdf = data.pop("urdf", None)
         raw_runs = data.pop("runs", None)
         defaults = {key: data.pop(key, {}) for key in ("plant", "sensors")}
@@ -121,6 +124,7 @@ def read_study_file(path: str | Path | None) -> StudyFile:
         _no_nul(merged["study"]["path"], "study.path", src)
         path_file = (base / merged["study"]["path"]).resolve()
         runs_src = src if raw_runs is not None else SEED_STUDY
+        base_runs = seed_runs if base == "seed" and raw_runs is not None else None
         raw_runs = seed_runs if raw_runs is None else raw_runs
     st = merged["study"]
     if float(st["payload"]) > MAX_PAYLOAD:
@@ -140,7 +144,27 @@ def read_study_file(path: str | Path | None) -> StudyFile:
         bare=bare,
         sha256=sha,
         path_read=(data, sha) if bare else None,
+        base_runs=base_runs,
     )
+
+
+#: ``[study] base``: the study whose runs a file's ``[[runs]]`` are added to (without it, a
+#: file's runs replace the seed's)
+BASES = ("seed",)
+
+
+def _without_base(data: dict[str, Any], src: Path) -> tuple[dict[str, Any], str | None]:
+    """The file's tables without ``study.base``, and its value (None: not given)."""
+    st = data.get("study")
+    if not isinstance(st, dict) or "base" not in st:
+        return data, None
+    base = st["base"]
+    if not isinstance(base, str) or base not in BASES:
+        raise ScenarioError(
+            f"{src}: study.base must be {' or '.join(map(repr, BASES))} (the file's [[runs]] "
+            f"are then added to the seed study's), got {show(base)}"
+        )
+    return {**data, "study": {k: v for k, v in st.items() if k != "base"}}, base
 
 
 def study_urdf(override: str | Path | None, in_file: Any, src: Path) -> Path | None:
@@ -171,7 +195,8 @@ def _checked(value: Any, default: Any, key: str, src: Path) -> Any:
         unknown = sorted(set(value) - set(default))
         if unknown:
             name = f"{key}.{unknown[0]}" if key else unknown[0]
-            allowed = ", ".join(sorted([*default, *([] if key else ["runs", "urdf"])]))
+            extra = {"": ["runs", "urdf"], "study": ["base"]}.get(key, [])  # read apart
+            allowed = ", ".join(sorted([*default, *extra]))
             hint = ""
             if key == "control" and isinstance(value[unknown[0]], dict):
                 hint = (

@@ -45,7 +45,7 @@ class ClikTask:
     """One CLIK run, as a worker receives it: the files and the scheme's gains."""
 
     urdf: str | None  # None: the reference SCARA
-    trajectory: Any  # the study's Trajectory, as read once, or a path scenario's file
+    trajectory: Any  # the study's path as read once (a ScenarioFile), or its file's name
     dt: float
     scheme: str
     gains: dict[str, Any]
@@ -62,7 +62,7 @@ class ControlTask:
     reference's run file for a joint-space controller) and the run's entry."""
 
     urdf: str | None
-    trajectory: Any  # the study's Trajectory, as read once, or a path scenario's file
+    trajectory: Any  # the study's path as read once (a ScenarioFile), or its file's name
     dt: float
     run: RunSpec
     reference_file: str | None = None  # a ClikResult .npz (joint-space controllers)
@@ -118,9 +118,10 @@ def _robot(urdf: str | None, payload: float):
     return load_robot(urdf, payload=payload)
 
 
-def _trajectory(trajectory: Any):
-    """The task's path: the Trajectory it carries, or its file's, built once per process."""
-    return _trajectory_file(trajectory) if isinstance(trajectory, str) else trajectory
+def _trajectory(path: Any):
+    """The task's Trajectory: of the scenario it carries (built from its table at most once
+    per process, the file not read again), or of the file it names (read once per process)."""
+    return _trajectory_file(path) if isinstance(path, str) else path.trajectory
 
 
 @functools.lru_cache(maxsize=4)
@@ -175,17 +176,18 @@ def run_all(
     :class:`ClikTask` and :class:`ControlTask`) on ``jobs`` processes (in this process for 1).
 
     ``progress``: a tqdm bar on stderr across the runs (``desc``), and, in this process, the
-    run's own bar within a controller run.
+    run's own bar within a controller run; neither when stderr is not a terminal
+    (:func:`scara.core.progress.bar`).
 
     An error in a run is raised here with the run's name in front of its message (same
     exception class); the other runs are cancelled and the workers stopped. Workers ignore
     SIGINT (the parent handles it and stops them) and die with their parent.
     """
-    bar = None
-    if progress:
-        from tqdm import tqdm
+    from scara.core.progress import bar as progress_bar
+    from scara.core.progress import on_terminal
 
-        bar = tqdm(total=len(tasks), desc=desc, unit="run", leave=False, mininterval=0.5)
+    # off a terminal, the study's line per stage says it all (no bar frames in a log)
+    bar = progress_bar(len(tasks), desc, "run", progress, leave=False, mininterval=0.5)
     try:
         isolated = {n: t for n, t in tasks.items() if is_plugin(t)}
         tasks = {n: t for n, t in tasks.items() if n not in isolated}
@@ -200,7 +202,7 @@ def run_all(
             for name, task in tasks.items():
                 if bar is not None:
                     bar.set_postfix_str(name)
-                    if isinstance(task, ControlTask):
+                    if isinstance(task, ControlTask) and on_terminal():
                         task = dataclasses.replace(task, progress=True)
                 try:
                     results[name] = task()
@@ -437,7 +439,7 @@ def clik_tasks(cfg) -> dict[str, ClikTask]:
     urdf = None if cfg.urdf is None else str(cfg.urdf)
     return {
         name: ClikTask(
-            urdf, cfg.path_trajectory(), cfg.dt, CLIK_VARIANTS.get(name, name), dict(gains)
+            urdf, cfg.path_task(), cfg.dt, CLIK_VARIANTS.get(name, name), dict(gains)
         )  # fmt: skip
         for name, gains in cfg.clik.items()
     }
@@ -447,7 +449,7 @@ def control_tasks(cfg, sweep: bool, clik_dir: Path | None = None) -> dict[str, C
     """The study's controller runs (with ``sweep`` also its sweeps'), their joint references
     read from ``clik_dir/<scheme>.npz`` (the CLIK stage's run files)."""
     urdf = None if cfg.urdf is None else str(cfg.urdf)
-    traj = cfg.path_trajectory()  # read once, with the study file: handed on, not re-read
+    traj = cfg.path_task()  # read once, with the study file: handed on, not read again
     tasks = {}
     for run in cfg.all_runs(sweep):
         ref = None

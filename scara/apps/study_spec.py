@@ -93,10 +93,11 @@ class StudyConfig:
     """A study file read and checked once (:func:`scara.apps.study_config.load_study`): what
     the runs, the figures and the report receive, so that none reads a file again.
 
-    ``trajectory`` is the path scenario (``path_file``) as built when the file was read, and
-    ``sha256`` the digests of the bytes read (``"study_file"``, ``"trajectory_file"``) for the
-    provenance; :meth:`path_trajectory` builds the trajectory from ``path_file`` only for a
-    configuration made without them.
+    ``path_scenario`` is the path scenario (``path_file``) as read once
+    (:class:`~scara.motion.trajectory.scenario.ScenarioFile`: its table, digest and
+    trajectory, which the study's tasks carry to the worker processes), and ``sha256`` the
+    digests of the bytes read (``"study_file"``, ``"trajectory_file"``) for the provenance;
+    :meth:`path_trajectory` reads ``path_file`` only for a configuration made without them.
     """
 
     name: str
@@ -112,17 +113,22 @@ class StudyConfig:
     duration: float = 0.0  # [s] of the path
     n_samples: int = 0  # time samples of every run: round(duration / dt) + 1
     nv: int = 4  # joints of the arm
-    trajectory: Any = field(default=None, compare=False, repr=False)  # the built path
+    path_scenario: Any = field(default=None, compare=False, repr=False)  # as read once
     sha256: dict[str, str] = field(default_factory=dict, compare=False, repr=False)
 
     def path_trajectory(self) -> Any:
         """The study's path (:class:`scara.trajectory.Trajectory`): the one built when the
         file was read, else (a configuration made by hand) built from ``path_file``."""
-        if self.trajectory is not None:
-            return self.trajectory
+        if self.path_scenario is not None:
+            return self.path_scenario.trajectory
         from scara.motion.trajectory import load as load_trajectory
 
         return load_trajectory(self.path_file)
+
+    def path_task(self) -> Any:
+        """What a task carries of the path: the scenario as read (its table, not the file),
+        else (a configuration made by hand) the file's name."""
+        return self.path_scenario if self.path_scenario is not None else str(self.path_file)
 
     def control_runs(self, sweep: bool = True) -> dict[str, str]:
         """Controller runs of the study, name -> controller (with ``sweep`` the sweeps')."""

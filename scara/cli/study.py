@@ -35,7 +35,11 @@ def add_parser(command: Callable[[str, str, str], argparse.ArgumentParser]) -> N
         help=f"output folder (default: {DEFAULT_OUT['study']}): new, empty, or a previous "
         "result (never the current folder, a parent of it, or the home folder)",
     )
-    p.add_argument("--no-figures", action="store_true", help="skip figures, replays and report")
+    p.add_argument(
+        "--no-figures",
+        action="store_true",
+        help="skip figures and replays (the report keeps its tables and text)",
+    )
     p.add_argument(
         "--overwrite",
         action="store_true",
@@ -64,5 +68,5 @@ def run(args: argparse.Namespace) -> int:
         urdf=args.urdf,
     )
     _said_replaced(args, "study", out)
-    print(f"report: {out}/report.html" if not args.no_figures else f"summary: {out}/summary.json")
+    print(f"report: {out}/report.html")  # with --no-figures too: its tables and text
     return 0

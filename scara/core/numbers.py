@@ -9,6 +9,12 @@ SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 ROUND_OFF = 1e-12  # below this a value is round-off, said so rather than printed
 
 
+def plural(k: int, word: str, many: str | None = None) -> str:
+    """``k`` and ``word`` in the number ``k`` asks for: ``1 run``, ``2 runs``, ``0 runs``
+    (``many``: an irregular plural, ``plural(2, "process", "processes")``)."""
+    return f"{k} {word if k == 1 else (many or word + 's')}"
+
+
 def number(v: float) -> str:
     """``v`` to 3 significant figures for people: ``0.00123``, ``45.0``, ``1230``, and
     ``2.09 × 10⁵`` or ``4.56 × 10⁻⁵`` outside [0.001, 10000); ``n/a`` if not finite."""

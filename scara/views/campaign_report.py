@@ -18,7 +18,7 @@ from urllib.parse import quote
 import numpy as np
 
 from scara.core.io import write_text
-from scara.core.numbers import SUPERSCRIPT, number  # noqa: F401 (number: as before)
+from scara.core.numbers import SUPERSCRIPT, number, plural  # noqa: F401 (number: as before)
 from scara.views.campaign_figures import (
     METRICS,
     NOT_RANKED,
@@ -56,7 +56,7 @@ def _table(header: list[str], rows: list[list[str]], numeric_from: int | None = 
 
 
 def _plural(k: int, word: str) -> str:
-    return f"{k} {word}{'s' * (k != 1)}"
+    return plural(k, word)
 
 
 def _failures(entry: dict[str, Any], mine: Sequence[Row]) -> dict[str, int]:

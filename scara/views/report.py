@@ -44,13 +44,24 @@ _CSS = (
 )
 
 
+NO_FIGURES = (
+    "*Written without figures or replays (`scara study --no-figures`): the tables and the "
+    "text are those of the full report.*"
+)
+
+
 def build_markdown(
-    s: dict[str, Any], cfg, captions: dict[str, list[tuple[str, str]]] | None = None, model=None
+    s: dict[str, Any],
+    cfg,
+    captions: dict[str, list[tuple[str, str]]] | None = None,
+    model=None,
+    figures: bool = True,
 ) -> str:
     """The report's Markdown from the study's summary ``s`` and its configuration ``cfg``
     (:class:`scara.apps.study_spec.StudyConfig`: its path as read with the study file);
     ``captions``: each controller's figures, [(file name, caption)]; ``model``: the study's
-    arm (default: loaded from ``cfg.urdf``)."""
+    arm (default: loaded from ``cfg.urdf``); ``figures=False``: a study run without figures
+    and replays (``--no-figures``), its report the same text and tables without them."""
     from scara.views import deviations
 
     if model is None:
@@ -58,7 +69,7 @@ def build_markdown(
 
         model = load_robot(cfg.urdf)
     units = joint_units(model)
-    fig = Figures()  # numbers the figures in the order the sections place them
+    fig = Figures(figures)  # numbers the figures in the order the sections place them
     out = [
         *provenance(s["provenance"]),
         *key_results(s, cfg),
@@ -70,10 +81,12 @@ def build_markdown(
         *control.dynamic_model(s, units),
         *control.controllers(s, cfg, captions or {}, fig),
         *control.side_by_side(s["control"], fig),
-        *control.replays(s["control"]),
+        *(control.replays(s["control"]) if figures else []),
         *deviations.section(model, cfg.path_trajectory(), s),
     ]
     title = [f"# Analysis and control of a SCARA robot: {md_text(s['study']['name'])} study", ""]
+    if not figures:
+        title += [NO_FIGURES, ""]
     return "\n".join(title + contents(title + out) + out) + "\n"
 
 
@@ -83,13 +96,14 @@ def write_report(
     cfg,
     captions: dict[str, list[tuple[str, str]]] | None = None,
     model=None,
+    figures: bool = True,
 ) -> None:
     """Write ``report.md`` and its rendering ``report.html`` under ``out``; ``captions``:
-    each controller's figures, [(file name, caption)]; ``model`` as in
+    each controller's figures, [(file name, caption)]; ``model`` and ``figures`` as in
     :func:`build_markdown`."""
     import markdown
 
-    md = build_markdown(summary, cfg, captions, model)
+    md = build_markdown(summary, cfg, captions, model, figures)
     write_text(out / "report.md", md)
     body = markdown.markdown(md, extensions=["tables", "toc", "md_in_html"])
     body = body.replace(" × ", "\u00a0×\u00a0")  # 2.09 × 10⁵ never breaks across lines

@@ -30,12 +30,16 @@ def quantity_list(values: list[float], units: list[str] | None = None) -> str:
 
 class Figures:
     """The report's figures, numbered in the order they are placed: the image (alt text
-    "Figure 3") and under it, once, its caption "Figure 3. ..."."""
+    "Figure 3") and under it, once, its caption "Figure 3. ...". ``enabled=False`` (a study
+    without figures, ``--no-figures``): no figure is placed, the text and tables stay."""
 
-    def __init__(self) -> None:
+    def __init__(self, enabled: bool = True) -> None:
         self.count = 0
+        self.enabled = enabled
 
     def __call__(self, name: str, caption: str) -> str:
+        if not self.enabled:
+            return ""
         self.count += 1
         n, text = self.count, html.escape(" ".join(caption.split()), quote=False)
         text += "" if text.endswith((".", "?", "!")) else "."

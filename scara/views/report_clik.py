@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from scara.core.numbers import quantity
+from scara.core.numbers import plural, quantity
 from scara.views.report_blocks import Figures, table
 from scara.views.text import md_text
 
@@ -95,11 +95,14 @@ def joint_range_warnings(ck: dict[str, Any], cfg, units: list[str]) -> list[str]
         total = round(m.get("n_samples", 0)) or None
         j = max(range(len(counts)), key=lambda i: counts[i])
         share = f" of {total}" if total else ""
-        users = f" {n} controller run(s) of this study track it." if n else ""
+        noun = "sample" if (total or counts[j]) == 1 else "samples"  # "3 of 60001 samples"
+        users = (
+            f" {plural(n, 'controller run')} of this study track{'s' * (n == 1)} it." if n else ""
+        )
         out += [
             f"> **Warning: the {md_text(name)} scheme leaves the joint range.** Joint {j + 1} "
             "is outside "
-            f"its URDF limits on {counts[j]}{share} samples, by up to "
+            f"its URDF limits on {counts[j]}{share} {noun}, by up to "
             f"{quantity(m['joint_limit_excursion'][j], units[j])}: the arm cannot follow this "
             f"joint reference, whatever its tracking error or manipulability says.{users}",
             "",
@@ -118,7 +121,7 @@ def joint_range_conclusion(ck: dict[str, Any]) -> list[str]:
     return [
         f"With the joint-range objective in its null space instead (Siciliano eq. 3.58, "
         f"k_range = {g.get('k_range', 0):g}, k0 = {g.get('k0', 0):g}), the same scheme tracks "
-        f"y, z, phi to {quantity(jr['max_position_error_m'], 'm')} with {out_jr} samples "
+        f"y, z, phi to {quantity(jr['max_position_error_m'], 'm')} with {plural(out_jr, 'sample')} "
         f"outside the joint limits (against {out_ps}) and a mean manipulability of its task of "
         f"{quantity(jr['mean_manipulability_reduced'], 'm')}"
         + (": a joint reference the arm can follow." if out_jr == 0 else "."),

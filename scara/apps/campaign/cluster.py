@@ -247,10 +247,12 @@ def _compute(missing, partial, key, client, progress) -> None:
     the client's memory does not grow with the campaign); each row goes to ``partial`` as it
     arrives, and the last ones when all are done."""
     from distributed import as_completed
-    from tqdm import tqdm
 
-    bar = tqdm(total=len(missing), desc="campaign", unit="run", disable=not progress,
-               leave=False, dynamic_ncols=True)  # fmt: skip
+    from scara.core.progress import bar as progress_bar
+
+    # a tqdm bar on a terminal; in a log, a line at each tenth of the runs
+    bar = progress_bar(len(missing), "campaign", "run", progress, lines=0.1, leave=False,
+                       dynamic_ncols=True)  # fmt: skip
     try:
         pending = iter(missing)
         window = max(64, 4 * sum(client.nthreads().values()))  # tasks in flight at most
@@ -265,11 +267,13 @@ def _compute(missing, partial, key, client, progress) -> None:
             partial.add(row)
             _test_hook(partial)
             failed += row["status"] != "ok"
-            bar.set_postfix(failures=failed, refresh=False)
-            bar.update()
+            if bar is not None:
+                bar.set_postfix(failures=failed, refresh=False)
+                bar.update()
         partial.flush()
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
 
 
 def _test_hook(partial) -> None:

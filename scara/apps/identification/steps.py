@@ -35,14 +35,13 @@ from scara.motion.identification import consistency, estimation, excitation, mea
 
 
 class _Stages:
-    """A progress bar over the stages (tqdm on stderr), or nothing."""
+    """A progress bar over the stages (tqdm on a terminal, a line per stage elsewhere:
+    :func:`scara.core.progress.bar`), or nothing."""
 
     def __init__(self, total: int, enabled: bool) -> None:
-        self.bar = None
-        if enabled:
-            from tqdm import tqdm
+        from scara.core.progress import bar
 
-            self.bar = tqdm(total=total, desc="identify", unit="stage", leave=False)
+        self.bar = bar(total, "identify", "stage", enabled, lines=0, leave=False)
 
     def __call__(self, label: str) -> None:
         if self.bar is not None:

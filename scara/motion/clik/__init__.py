@@ -141,7 +141,9 @@ def solve(
     q, dq = S  # the state, advanced in place by the scheme's compiled step
     law.bind(run)
     steps = range(len(t))
-    if progress:
+    from scara.core.progress import on_terminal
+
+    if progress and on_terminal():  # no bar frames in a log
         from tqdm import tqdm
 
         steps = tqdm(steps, desc=f"CLIK {scheme}", unit="step", mininterval=0.5)

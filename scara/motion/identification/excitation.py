@@ -392,11 +392,10 @@ def _optimise(problem: _Problem, z0: np.ndarray, cond0: float, max_iterations: i
               progress: bool) -> _Search:  # fmt: skip
     """SLSQP from ``z0`` (of condition number ``cond0``): its last iterate if it holds every
     limit and is no worse than the best candidate (:class:`_Candidates`), else that one."""
-    bar = None
-    if progress:
-        from tqdm import tqdm
+    from scara.core.progress import bar as progress_bar
 
-        bar = tqdm(total=max_iterations, desc="excitation", unit="it", leave=False)
+    # on a terminal only: in a log, the identification's line per stage says it
+    bar = progress_bar(max_iterations, "excitation", "it", progress, leave=False)
     candidates = _Candidates(problem, z0, cond0, bar)
     start = time.perf_counter()
     res = minimize(

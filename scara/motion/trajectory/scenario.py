@@ -133,12 +133,12 @@ def load(path: str | Path) -> Trajectory:
     Raises:
         ScenarioError: a bad file, key or value (also a ``path`` that is not a path).
     """
-    return load_file(path)[0]
+    return load_file(path).trajectory
 
 
-def load_file(path: str | Path) -> tuple[Trajectory, str]:
-    """:func:`load`, and the SHA-256 (hex) of the bytes the trajectory was built from (one
-    read of the file serves the trajectory and its provenance)."""
+def load_file(path: str | Path) -> ScenarioFile:
+    """:func:`load` as a :class:`ScenarioFile`: the trajectory, the table it was built from
+    and the SHA-256 of the bytes read (one read serves the trajectory and its provenance)."""
     from scara.core.io import check_path_argument
 
     try:
@@ -146,7 +146,54 @@ def load_file(path: str | Path) -> tuple[Trajectory, str]:
     except ScaraError as exc:
         raise ScenarioError(str(exc)) from None
     data, digest = read_toml_file(path)
-    return build_file(data, path), digest
+    return ScenarioFile(str(path), data, digest, build_file(data, path))
+
+
+class ScenarioFile:
+    """A path scenario read once: its file's name, the parsed table, the SHA-256 of the
+    bytes read, and its :attr:`trajectory`.
+
+    Pickled (a task sent to a worker process), it is the name, the table and the digest, a
+    few hundred bytes: the worker builds the trajectory from the table, once per process
+    (:data:`_BUILT`), and never reads the file. Two are equal when they hold the same file,
+    digest and table.
+    """
+
+    def __init__(self, path: str, table: dict, sha256: str, trajectory: Trajectory | None = None):
+        self.path, self.table, self.sha256 = str(path), table, sha256
+        self._trajectory = trajectory
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """The path: built when the file was read, or (in another process) from the table."""
+        if self._trajectory is None:
+            key = (self.path, self.sha256)
+            if key not in _BUILT:
+                if len(_BUILT) >= 4:
+                    _BUILT.clear()
+                _BUILT[key] = build_file(self.table, self.path)
+            self._trajectory = _BUILT[key]
+        return self._trajectory
+
+    def __getstate__(self) -> dict:
+        return {"path": self.path, "table": self.table, "sha256": self.sha256}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(state["path"], state["table"], state["sha256"])
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, ScenarioFile):
+            return NotImplemented
+        return (self.path, self.sha256, self.table) == (other.path, other.sha256, other.table)
+
+    __hash__ = None  # type: ignore[assignment]  (a table is not hashable)
+
+    def __repr__(self) -> str:
+        return f"ScenarioFile({self.path!r}, sha256={self.sha256[:12]}...)"
+
+
+#: trajectories built from a pickled :class:`ScenarioFile` in this process, by (file, digest)
+_BUILT: dict[tuple[str, str], Trajectory] = {}
 
 
 def build_file(data: dict, path: str | Path) -> Trajectory:
