@@ -32,6 +32,14 @@ def _blocks() -> tuple[str, str]:
     return python, toml
 
 
+def _on_short_path(toml: str, base: bool = True) -> str:
+    """The README's study file on the 3 s path (its [study] table gets ``path``); without
+    ``base``, the seed's runs left out (only the plug-in's run)."""
+    assert '[study]\nbase = "seed"' in toml
+    text = toml.replace("[study]\n", '[study]\npath = "short.toml"\n', 1)
+    return text if base else re.sub(r"(?m)^base = .*\n", "", text)
+
+
 def test_the_plugins_own_view_draws_its_figures_and_writes_its_paragraph(
     tmp_path: Path, capfd
 ) -> None:
@@ -43,7 +51,7 @@ def test_the_plugins_own_view_draws_its_figures_and_writes_its_paragraph(
     (tmp_path / "my_controllers.py").write_text(python + "\n\n" + view)
     (tmp_path / "short.toml").write_text(SHORT_PATH)
     study = tmp_path / "my_study.toml"
-    study.write_text('[study]\npath = "short.toml"\n\n' + toml)
+    study.write_text(_on_short_path(toml, base=False))  # the view's figures, of its run alone
     out = tmp_path / "out"
     argv = ["study", "--scenario", str(study), "--out", str(out), "--quiet", "--jobs", "1"]
     assert main(argv) == 0, capfd.readouterr().err
@@ -65,12 +73,17 @@ def test_the_readme_plugin_runs_in_a_study(tmp_path: Path, capfd) -> None:
     (tmp_path / "my_controllers.py").write_text(python)
     (tmp_path / "short.toml").write_text(SHORT_PATH)
     study = tmp_path / "my_study.toml"
-    study.write_text('[study]\npath = "short.toml"\n\n' + toml)
+    study.write_text(_on_short_path(toml))
     out = tmp_path / "out"
     argv = ["study", "--scenario", str(study), "--out", str(out), "--no-figures", "--quiet"]
     assert main([*argv, "--jobs", "1"]) == 0, capfd.readouterr().err
     summary = json.loads((out / "summary.json").read_text())
-    assert list(summary["control"]) == ["joint_pd"]
+    # the plug-in beside the seed's runs (base = "seed"), after them, in the comparison too
+    from scara.study_config import load_study
+
+    seed = [r.name for r in load_study().runs]
+    assert len(seed) == 8 and list(summary["control"]) == [*seed, "joint_pd"]
+    assert set(summary["comparison"]["runs"]) >= {"joint_pd", seed[0]}
     run = summary["control"]["joint_pd"]
     assert run["controller"] == "my_controllers:JointPD"
     assert run["gains"] == {"KP": 1500.0, "KD": 250.0}

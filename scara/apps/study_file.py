@@ -114,7 +114,7 @@ def read_study_file(path: str | Path | None) -> StudyFile:
         path_file = src
         runs_src, base_runs = SEED_STUDY, None
     else:
-        data, base = _without_base(dict(data), src)
+        data, runs_base = _without_base(dict(data), src)
         file_urdf = data.pop("urdf", None)
         raw_runs = data.pop("runs", None)
         defaults = {key: data.pop(key, {}) for key in ("plant", "sensors")}
@@ -124,7 +124,7 @@ def read_study_file(path: str | Path | None) -> StudyFile:
         _no_nul(merged["study"]["path"], "study.path", src)
         path_file = (base / merged["study"]["path"]).resolve()
         runs_src = src if raw_runs is not None else SEED_STUDY
-        base_runs = seed_runs if base == "seed" and raw_runs is not None else None
+        base_runs = seed_runs if runs_base == "seed" and raw_runs is not None else None
         raw_runs = seed_runs if raw_runs is None else raw_runs
     st = merged["study"]
     if float(st["payload"]) > MAX_PAYLOAD:
