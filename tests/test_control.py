@@ -264,3 +264,32 @@ def test_operational_space_run_carries_its_own_joint_reference(model, tmp_path) 
     np.testing.assert_array_equal(
         scara.simulation.SimResult.load(tmp_path / "osc.npz").q_ref, expected
     )
+
+
+def _pd_refusal(model, ref, kd) -> str | None:
+    """The PD-with-gravity refusal of ``kd`` (N m s/rad, N s/m) on ``ref``, or None."""
+    from scara.control import PDGravityController
+
+    ctrl = PDGravityController(model, kp=1000.0, kd=kd)
+    try:
+        ctrl.prepare(ref, ref.t[:3])
+    except GainError as exc:
+        return str(exc)
+    return None
+
+
+def test_pd_gravity_refusal_is_in_the_units_of_the_users_kd(model, seed_ref) -> None:
+    """The refusal names the joint and its kd in N m s/rad (N s/m on the quill), and the
+    largest stable kd it suggests is in those units: that kd passes, 1 % more is refused."""
+    import re
+
+    text = _pd_refusal(model, seed_ref, np.array([200.0, 200.0, 200.0, 1e5]))
+    assert text is not None and "\n" not in text
+    assert "on joint 4 (joint4)" in text and "kd = 100000 N m s/rad" in text, text
+    largest = float(re.search(r"largest stable kd is (\S+) N m s/rad$", text).group(1))
+    kd = np.array([200.0, 200.0, 200.0, largest * 0.999])  # the value printed, rounded
+    assert _pd_refusal(model, seed_ref, kd) is None
+    assert "on joint 4" in _pd_refusal(model, seed_ref, kd * [1, 1, 1, 1.01 / 0.999])
+    quill = _pd_refusal(model, seed_ref, np.array([200.0, 200.0, 1e6, 200.0]))
+    assert "on joint 3 (joint3)" in quill and "kd = 1e+06 N s/m" in quill
+    assert quill.endswith(" N s/m")

@@ -301,11 +301,14 @@ def check_acceleration_gains(kp: np.ndarray, kd: np.ndarray, dt: float, what: st
             )
         if not radius < 1.0:
             kd_max = _largest_stable_kd(float(p), dt)
-            raise GainError(
+            err = GainError(
                 f"{what}: on axis {i + 1} the gains KP = {p:g}, KD = {d:g} are beyond the sampled-"
                 f"data stability estimate at dt = {dt:g} s (KD dt = {d * dt:.3g}, unstable near 2); "
                 f"with a {STABILITY_MARGIN:g}x margin the largest stable KD is {kd_max:.4g}"
             )
+            # what a controller whose own gains are scaled into these says in its own units
+            err.axis, err.kd_max, err.dt = i, kd_max, dt
+            raise err
 
 
 def _largest_stable_kd(kp: float, dt: float) -> float:

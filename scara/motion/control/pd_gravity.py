@@ -22,9 +22,14 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
+from scara.core.errors import GainError
 from scara.model.dynamics import smallest_diagonal_inertia
 from scara.model.robot import Robot
-from scara.motion.control.base import JointPDController, check_acceleration_gains
+from scara.motion.control.base import (
+    STABILITY_MARGIN,
+    JointPDController,
+    check_acceleration_gains,
+)
 
 DEFAULT_GAINS = {"kp": 1000.0, "kd": 200.0}
 
@@ -57,6 +62,32 @@ class PDGravityController(JointPDController):
     ) -> None:
         super().__init__(model, kp, kd)
         self.b_min = smallest_diagonal_inertia(model)
+
+    def prepare(self, reference: object, t: np.ndarray) -> None:
+        """:meth:`JointPDController.prepare`; a refusal of the gains (checked as KP / B_ii,
+        KD / B_ii, in 1/s^2 and 1/s) is said in the units of the ``kp`` and ``kd`` the user
+        wrote (N m/rad and N m s/rad, N/m and N s/m for a prismatic joint)."""
+        try:
+            super().prepare(reference, t)
+        except GainError as exc:
+            if getattr(exc, "kd_max", None) is None:
+                raise
+            raise GainError(self._refusal(exc.axis, exc.kd_max, exc.dt)) from None
+
+    def _refusal(self, i: int, kd_max: float, dt: float) -> str:
+        """The gains of joint ``i`` beyond the sampled-data estimate, in the user's units:
+        the largest stable ``kd`` is ``kd_max`` (1/s, KD / B_ii) times B_ii."""
+        prismatic = self.model.joint_kind(i) == "P"
+        kp_unit, kd_unit, b_unit = ("N/m", "N s/m", "kg") if prismatic else (
+            "N m/rad", "N m s/rad", "kg m^2")  # fmt: skip
+        b, p, d = float(self.b_min[i]), float(self.kp[i]), float(self.kd[i])
+        return (
+            f"PD with gravity compensation: on joint {i + 1} ({self.model.joint_names[i]}) the "
+            f"gains kp = {p:g} {kp_unit}, kd = {d:g} {kd_unit} are beyond the sampled-data "
+            f"stability estimate at dt = {dt:g} s (kd dt / B_ii = {d * dt / b:.3g}, unstable "
+            f"near 2, at the joint's smallest inertia B_ii = {b:.4g} {b_unit}); with a "
+            f"{STABILITY_MARGIN:g}x margin the largest stable kd is {kd_max * b:.4g} {kd_unit}"
+        )
 
     def _after_prepare(self) -> None:
         check_acceleration_gains(
