@@ -263,8 +263,10 @@ def test_the_default_output_folder_can_be_run_again(short_scenario: Path, monkey
     argv = ["study", "--scenario", str(short_scenario), "--no-figures", "-q"]
     assert main(argv) == 0
     assert capsys.readouterr().out.strip().splitlines()[-1] == (
-        "summary: results/seed-study/summary.json"
+        "report: results/seed-study/report.html"  # --no-figures too: its tables and text
     )
+    report = (short_scenario.parent / "results/seed-study/report.md").read_text()
+    assert "## Provenance" in report and "<img" not in report and "replay/" not in report
     first = (short_scenario.parent / "results/seed-study/summary.json").stat().st_mtime_ns
     assert main(argv) == 0
     assert (short_scenario.parent / "results/seed-study/summary.json").stat().st_mtime_ns > first
@@ -289,7 +291,7 @@ def test_quiet_and_verbose_set_the_logging_level(short_scenario: Path, tmp_path,
     assert main(base + ["-q", "--overwrite"]) == 0
     captured = capsys.readouterr()
     assert captured.err == ""
-    assert captured.out.strip() == f"summary: {out}/summary.json"
+    assert captured.out.strip() == f"report: {out}/report.html"
 
 
 def test_the_run_stages_show_a_bar_across_runs_on_a_terminal(short_scenario: Path, tmp_path,

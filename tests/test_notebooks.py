@@ -52,3 +52,31 @@ def test_notebook_executes_and_shows_figures(path: Path, monkeypatch, tmp_path) 
     while (left := _descendants() - before) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not left, [psutil.Process(pid).cmdline() for pid in left if psutil.pid_exists(pid)]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("how", ["kernel in its folder", "path given to the kernel"])
+def test_the_quickstart_writes_beside_itself(how: str, monkeypatch, tmp_path) -> None:
+    """Without SCARA_NOTEBOOK_OUT, the quick start writes its replay into results/ beside the
+    notebook: run in its folder (as Jupyter starts a kernel), or from another folder with its
+    path given to the kernel (JPY_SESSION_NAME, as Jupyter Server sets it); nothing lands
+    in the folder the kernel runs in."""
+    import shutil
+
+    monkeypatch.setenv("SCARA_NOTEBOOK_DURATION", "1.0")
+    monkeypatch.delenv("SCARA_NOTEBOOK_OUT", raising=False)
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    folder, elsewhere = tmp_path / "notebooks", tmp_path / "elsewhere"
+    folder.mkdir()
+    elsewhere.mkdir()
+    copy = folder / "00_quickstart.ipynb"
+    shutil.copy(NOTEBOOKS[0], copy)
+    cwd = folder
+    if how == "path given to the kernel":
+        monkeypatch.setenv("JPY_SESSION_NAME", str(copy))
+        cwd = elsewhere
+    nb = nbformat.read(copy, as_version=4)
+    NotebookClient(nb, timeout=600, kernel_name="python3",
+                   resources={"metadata": {"path": str(cwd)}}).execute()  # fmt: skip
+    assert (folder / "results" / "quickstart" / "adaptive.html").is_file()
+    assert list(elsewhere.iterdir()) == [] and not (tmp_path / "results").exists()

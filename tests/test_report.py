@@ -251,3 +251,27 @@ def test_the_study_writes_the_same_report(short_study) -> None:
         assert (Path(out) / f["images"][0]["src"]).is_file(), f["images"][0]["src"]
     h2 = {f"#{ident}" for tag, ident, _ in page.headings if tag == "h2"}
     assert h2 <= set(page.toc_links)
+
+
+def test_a_report_without_figures_has_the_same_text_and_tables(short_study) -> None:
+    """``--no-figures``: the report of the same summary without its figures and the replays'
+    section, its note at the top, every other line as in the full report."""
+    import re
+
+    from scara.study_config import load_study
+
+    from scara.views.report import NO_FIGURES, build_markdown
+
+    _, summary, scenario = short_study
+    cfg = load_study(scenario)
+    full = build_markdown(summary, cfg)
+    bare = build_markdown(summary, cfg, figures=False)
+    assert "<img" in full and "<img" not in bare and "<figure" not in bare
+    assert "## Replays" in full and "## Replays" not in bare and "replay/" not in bare
+    assert bare.count(NO_FIGURES) == 1 and NO_FIGURES not in full
+    stripped = re.sub(r'\n<figure id="figure-\d+">.*?</figure>\n', "", full, flags=re.S)
+    stripped = re.sub(r"\n## Replays\n.*?(?=\n## |\Z)", "\n", stripped, flags=re.S)
+    drop = {"- [Replays](#replays)", NO_FIGURES}
+    lines = lambda text: [ln for ln in text.splitlines() if ln.strip() and ln not in drop]  # noqa: E731
+    assert lines(bare) == lines(stripped)
+    assert sum("|" in ln for ln in lines(bare)) > 20  # the tables are there
