@@ -418,3 +418,28 @@ def test_excitation_reference_of_an_arm_that_is_not_a_scara_has_finite_poses(arm
     x = _frame_poses(arm, q)
     assert np.isfinite(x).all()
     np.testing.assert_allclose(x[:, :3], poses(arm, q)[:, :3], atol=1e-12)
+
+
+def test_the_excitation_search_stops_where_its_condition_number_levels_off(monkeypatch) -> None:
+    """The plateau rule: the search stops at the first iteration whose best condition number
+    is less than PLATEAU_RTOL (relative) below the best PLATEAU_WINDOW iterations before,
+    found here by a plain loop over the same sequence, and says so."""
+    from types import SimpleNamespace
+
+    monkeypatch.setattr(excitation, "_feasible", lambda problem, z: z)
+    w, rtol = excitation.PLATEAU_WINDOW, excitation.PLATEAU_RTOL
+    conds = [100.0 * 0.9**k for k in range(30)] + [4.24 * (1 - 1e-5 * k) for k in range(200)]
+    best, stop = [1e3], None
+    for i, c in enumerate(conds, start=1):  # the rule, written out
+        best.append(min(best[-1], c))
+        if len(best) > w and best[-w - 1] - best[-1] <= rtol * best[-w - 1]:
+            stop = i
+            break
+    assert stop is not None and 30 < stop < 60
+    problem = SimpleNamespace(cond=1e3)
+    candidates = excitation._Candidates(problem, np.zeros(3), 1e3)
+    with pytest.raises(excitation._Plateau, match=r"less than 0.1 % over the last 20 iter"):
+        for c in conds:
+            problem.cond = c
+            candidates(np.zeros(3))
+    assert candidates.iterations == stop
