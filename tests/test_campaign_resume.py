@@ -65,19 +65,33 @@ def test_a_killed_campaign_resumes_with_each_pair_once(tmp_path, reference) -> N
     assert not partial.exists() and (out / "summary.json").is_file()
 
 
+#: when the Ctrl-C comes: (the campaign's samples, whether the moment has come given the
+#: process's descendants and the batch files written so far, of samples * 2 rows)
+MOMENTS = {
+    "while the workers start": (40, lambda kids, batches, rows: kids >= 2 and batches == 0),
+    "while the runs go": (40, lambda kids, batches, rows: batches >= 2),
+    "as the last rows come in": (6, lambda kids, batches, rows: batches >= rows - 1),
+}
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(not hasattr(signal, "pthread_sigmask"), reason="POSIX signal masks")
+@pytest.mark.parametrize("moment", list(MOMENTS))
 def test_ctrl_c_in_a_terminal_stops_a_campaign_with_one_line_and_no_process_left(
-    tmp_path,
+    tmp_path, moment
 ) -> None:
-    """SIGINT to the campaign's whole process group, as a terminal's Ctrl-C sends it, while
-    the two local workers run: exit status 130 and on stderr the one line "scara:
-    interrupted", no worker's KeyboardInterrupt traceback under it; every process the
-    campaign started gone within 10 s; the rows already written kept for a resume."""
+    """SIGINT to the campaign's whole process group, as a terminal's Ctrl-C sends it, at
+    three moments of the run (the workers starting, the runs under way, the last rows in,
+    when the worst runs are gathered and the cluster closes): exit status 130 and on stderr
+    the one line "scara: interrupted", no worker's traceback nor any record of Dask's
+    under it; every process the campaign started gone within 10 s; the rows already written
+    kept for a resume."""
+    samples, come = MOMENTS[moment]
     config = _files(tmp_path)
     out = tmp_path / "out"
     cmd = [sys.executable, "-c", "from scara.cli import entry; entry()", "campaign",
-           str(config), "--out", str(out), "--workers", "2", "--samples", "40", "--quiet"]  # fmt: skip
+           str(config), "--out", str(out), "--workers", "2", "--samples", str(samples),
+           "--quiet"]  # fmt: skip
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          start_new_session=True)  # fmt: skip
     batches = tmp_path / ".scara-partial.out" / "batches"
@@ -87,10 +101,12 @@ def test_ctrl_c_in_a_terminal_stops_a_campaign_with_one_line_and_no_process_left
         while time.monotonic() < deadline and p.poll() is None:
             with contextlib.suppress(psutil.Error):
                 seen |= {k.pid for k in psutil.Process(p.pid).children(recursive=True)}
-            if len(list(batches.glob("batch-*.parquet"))) >= 2:  # the workers are running
+            if come(len(seen), len(list(batches.glob("batch-*.parquet"))), 2 * samples):
                 break
             time.sleep(0.02)
-        assert p.poll() is None, "the campaign ended before the signal"
+        if p.poll() is not None and p.returncode == 0:
+            pytest.skip(f"the campaign ended before the signal {moment}")
+        assert p.poll() is None, p.communicate()[1]
         assert len(seen) >= 2, seen  # the two worker processes at least
         os.killpg(p.pid, signal.SIGINT)
         _, err = p.communicate(timeout=60)
@@ -104,9 +120,10 @@ def test_ctrl_c_in_a_terminal_stops_a_campaign_with_one_line_and_no_process_left
         p.wait()
     assert p.returncode == 130, err
     assert err.strip().splitlines() == ["scara: interrupted"], err
-    assert not out.exists()
-    kept = [r for b in batches.glob("batch-*.parquet") for r in read_table(b)]
-    assert 2 <= len(kept) < 80
+    if moment == "while the runs go":
+        assert not out.exists()
+        kept = [r for b in batches.glob("batch-*.parquet") for r in read_table(b)]
+        assert 2 <= len(kept) < 80
 
 
 def _running(pid: int) -> bool:

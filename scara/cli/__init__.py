@@ -15,6 +15,7 @@ share: messages, warnings and the error line (:mod:`scara.cli.common`), the outp
 
 from __future__ import annotations
 
+import logging
 import os
 import sys
 import warnings
@@ -36,8 +37,12 @@ from scara.cli.parser import EXAMPLES, build_parser  # noqa: F401
 from scara.cli.signals import STOPPED, Terminated, install_handlers, restore_handlers
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit status (0 ok, 2 bad input, 3 internal error)."""
+def main(argv: Sequence[str] | None = None, *, quiet_after_stop: bool = False) -> int:
+    """Entry point; returns the exit status (0 ok, 2 bad input, 3 internal error).
+
+    After a stopping signal the libraries' log records are off until main returns (see
+    :mod:`scara.cli.signals`), and stay off with ``quiet_after_stop`` (the console script,
+    which ends the process at once)."""
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as exc:  # --help, or a usage error already printed on one line
@@ -79,6 +84,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         warnings.showwarning = old_show
         restore_handlers(old_handlers)
+        if not (quiet_after_stop and logging.root.manager.disable):
+            logging.disable(logging.NOTSET)
 
 
 def entry() -> NoReturn:
@@ -90,7 +97,7 @@ def entry() -> NoReturn:
     threads can wait forever once a signal interrupted the pool (an exception raised by the
     signal handler may leave one of its locks held).
     """
-    status = main()
+    status = main(quiet_after_stop=True)
     if status in STOPPED:
         for stream in (sys.stdout, sys.stderr):
             try:

@@ -5,6 +5,7 @@ number (:data:`STOPPED`)."""
 
 from __future__ import annotations
 
+import logging
 import os
 import signal
 import threading
@@ -24,6 +25,10 @@ def _on_signal(signum: int, frame: object) -> None:
         os._exit(128 + signum)
     for s in _SIGNALS:  # the cleanup that follows runs undisturbed by a second signal
         signal.signal(s, signal.SIG_IGN)
+    # the libraries' own records while they are stopped (Dask's "Exception in callback" and
+    # "Couldn't gather keys" from the client's loop thread as its futures are cancelled) are
+    # not for the user: the command's one line says what happened (main restores logging)
+    logging.disable(logging.CRITICAL)
     if signum == signal.SIGINT:
         raise KeyboardInterrupt
     raise Terminated(signum)
