@@ -44,7 +44,11 @@ def add_parser(command: Callable[[str, str, str], argparse.ArgumentParser]) -> N
     p.add_argument("--out", default=None,
                    help=f"output folder (default: {DEFAULT_OUT['identify']})")  # fmt: skip
     p.add_argument("--overwrite", action="store_true", help="replace a previous result")
-    p.add_argument("--no-figures", action="store_true", help="skip figures and report")
+    p.add_argument(
+        "--no-figures",
+        action="store_true",
+        help="skip the figures (the report keeps its tables and text)",
+    )
     p.set_defaults(func=run)
 
 
@@ -71,6 +75,5 @@ def run(args: argparse.Namespace) -> int:
         line += f"; payload {p['estimate']:.4g} +- {p['std']:.2g} kg (true {p['true']:g})"
     log.info(line)
     log.info("identification written to %s in %.0f s", out, s["timing"]["total_s"])
-    print(f"report: {out}/report.html" if not args.no_figures
-          else f"summary: {out}/identification.json")  # fmt: skip
+    print(f"report: {out}/report.html")  # with --no-figures too: its tables and text
     return 0

@@ -107,11 +107,11 @@ def run_identify(options: IdentifyOptions | None = None, out: str | Path = "resu
             "identified_urdf": "identified.urdf" if result.identified_urdf else None,
             "runs": sorted(f"runs/{p.name}" for p in runs_dir.iterdir()),
         }
-        if figures:
-            from scara.views import identification_report as report
+        from scara.views import identification_report as report
 
-            result.summary["figures"] = report.write_figures(result, work)
-            report.write_report(result, work)
+        # without figures (--no-figures) the report keeps its tables and text
+        result.summary["figures"] = report.write_figures(result, work) if figures else []
+        report.write_report(result, work)
         text = json.dumps(result.summary, indent=2, allow_nan=False, default=_jsonable)
         (work / "identification.json").write_text(text + "\n")
     return result
