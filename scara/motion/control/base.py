@@ -307,7 +307,7 @@ def check_acceleration_gains(kp: np.ndarray, kd: np.ndarray, dt: float, what: st
                 f"with a {STABILITY_MARGIN:g}x margin the largest stable KD is {kd_max:.4g}"
             )
             # what a controller whose own gains are scaled into these says in its own units
-            err.axis, err.kd_max, err.dt = i, kd_max, dt
+            err.axis, err.kd_max, err.dt, err.margin = i, kd_max, dt, STABILITY_MARGIN
             raise err
 
 

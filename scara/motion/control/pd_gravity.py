@@ -22,14 +22,9 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from scara.core.errors import GainError
 from scara.model.dynamics import smallest_diagonal_inertia
 from scara.model.robot import Robot
-from scara.motion.control.base import (
-    STABILITY_MARGIN,
-    JointPDController,
-    check_acceleration_gains,
-)
+from scara.motion.control.base import JointPDController, check_acceleration_gains
 
 DEFAULT_GAINS = {"kp": 1000.0, "kd": 200.0}
 
@@ -67,14 +62,16 @@ class PDGravityController(JointPDController):
         """:meth:`JointPDController.prepare`; a refusal of the gains (checked as KP / B_ii,
         KD / B_ii, in 1/s^2 and 1/s) is said in the units of the ``kp`` and ``kd`` the user
         wrote (N m/rad and N m s/rad, N/m and N s/m for a prismatic joint)."""
+        from scara.core.errors import GainError
+
         try:
             super().prepare(reference, t)
         except GainError as exc:
             if getattr(exc, "kd_max", None) is None:
                 raise
-            raise GainError(self._refusal(exc.axis, exc.kd_max, exc.dt)) from None
+            raise GainError(self._refusal(exc.axis, exc.kd_max, exc.dt, exc.margin)) from None
 
-    def _refusal(self, i: int, kd_max: float, dt: float) -> str:
+    def _refusal(self, i: int, kd_max: float, dt: float, margin: float) -> str:
         """The gains of joint ``i`` beyond the sampled-data estimate, in the user's units:
         the largest stable ``kd`` is ``kd_max`` (1/s, KD / B_ii) times B_ii."""
         prismatic = self.model.joint_kind(i) == "P"
@@ -86,7 +83,7 @@ class PDGravityController(JointPDController):
             f"gains kp = {p:g} {kp_unit}, kd = {d:g} {kd_unit} are beyond the sampled-data "
             f"stability estimate at dt = {dt:g} s (kd dt / B_ii = {d * dt / b:.3g}, unstable "
             f"near 2, at the joint's smallest inertia B_ii = {b:.4g} {b_unit}); with a "
-            f"{STABILITY_MARGIN:g}x margin the largest stable kd is {kd_max * b:.4g} {kd_unit}"
+            f"{margin:g}x margin the largest stable kd is {kd_max * b:.4g} {kd_unit}"
         )
 
     def _after_prepare(self) -> None:
