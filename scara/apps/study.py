@@ -18,16 +18,16 @@ from typing import Any
 import numpy as np
 
 from scara.apps import outdir, provenance, study_runs
-from scara.apps.study_config import StudyConfig, load_study
+from scara.apps.study_config import StudyConfig, load_study_and_model
 from scara.core import kernels as _kernels
 from scara.core.errors import NotScaraError, ScaraError
 from scara.core.io import write_json
+from scara.core.numbers import plural
 from scara.core.validate import as_int, describe
 from scara.model import dynamics
 from scara.model import kinematics as kin
 from scara.model.robot import load_robot
 from scara.motion.simulation import SimResult
-from scara.motion.trajectory import load as load_trajectory
 from scara.views import plots
 
 SAVE_THREADS = 2  # run files compressed at once (zlib releases the GIL)
@@ -81,9 +81,8 @@ def run_study(
     cores = study_runs.default_jobs()
     requested = None if jobs is None else as_int(jobs, "jobs", minimum=1)
     jobs = cores if requested is None else min(requested, cores)
-    cfg = load_study(
-        scenario, jobs=jobs, urdf=urdf
-    )  # every value checked before any work or output
+    # every value checked before any work or output, on the model the study then uses
+    cfg, model = load_study_and_model(scenario, jobs=jobs, urdf=urdf)
     target = outdir.resolve_target(out)
     for what, used in (("scenario", cfg.source), ("path", cfg.path_file), ("URDF", cfg.urdf)):
         if used is not None and target in Path(os.path.realpath(used)).parents:
@@ -94,19 +93,22 @@ def run_study(
     with outdir.replacing(out, overwrite=overwrite, kind="study") as work:
         if progress and requested is not None and requested > cores:
             print(
-                f"      --jobs {requested}: only {cores} usable cores, using {cores}",
+                f"      --jobs {requested}: only {plural(cores, 'usable core')}, using {cores}",
                 file=sys.stderr,
             )
         with plots.run_order([r.name for r in cfg.runs]):  # a run's colour in every figure
-            summary = _run(cfg, work, figures, progress, jobs)
+            summary = _run(cfg, work, figures, progress, jobs, model)
     return summary
 
 
-def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> dict[str, Any]:
+def _run(
+    cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int, model=None
+) -> dict[str, Any]:
     """The study's stages in order, each writing its part of the summary (and, with
-    ``figures``, its figures); then the replays, the report and ``summary.json``."""
-    step = Progress(8 if figures else 5, show)
-    model = load_robot(cfg.urdf)
+    ``figures``, its figures); then the replays, the report and ``summary.json``. ``model``:
+    the controllers' model the study was checked on (default: loaded from ``cfg.urdf``)."""
+    step = Progress(8 if figures else 6, show)
+    model = load_robot(cfg.urdf) if model is None else model
     plant = load_robot(cfg.urdf, payload=cfg.payload)
     fig_dir = out / "figures" if figures else None
     summary: dict[str, Any] = {
@@ -118,7 +120,9 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
             "payload_kg": cfg.payload,
         }
     }
-    summary["provenance"] = provenance.collect(model.urdf_path, cfg.source, cfg.path_file)
+    summary["provenance"] = provenance.collect(
+        model.urdf_path, cfg.source, cfg.path_file, cfg.sha256
+    )
     step("kinematics and manipulability ellipsoids")
     summary["kinematics"] = _kinematics(model, cfg)
     if fig_dir is not None:
@@ -126,7 +130,8 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
         plots.save_manipulability_figure(model, fig_dir)
     step("trajectory")
     summary["trajectory"] = _trajectory_stage(cfg, model, fig_dir)
-    step(f"CLIK: inverse, transpose, pseudoinverse, second order ({jobs} processes)")
+    names = ", ".join(n.replace("_", " ") for n in cfg.clik)
+    step(f"CLIK: {names} ({_processes(jobs, len(cfg.clik))})")
     runs = _clik_stage(cfg, out, fig_dir, show, jobs)
     summary["clik"] = {k: {**r.metrics(), "gains": r.gains} for k, r in runs.items()}
     step("dynamic model")
@@ -137,18 +142,25 @@ def _run(cfg: StudyConfig, out: Path, figures: bool, show: bool, jobs: int) -> d
         from scara.views.replay import write_replays
 
         write_replays({n: out / "control" / f"{n}.npz" for n in ctrl_runs}, out / "replay", model)
-        step("report")
-        from scara.views.report import write_report
+    step("report")  # also without figures: its tables and text
+    from scara.views.report import write_report
 
-        write_report(summary, out, cfg, captions)
+    write_report(summary, out, cfg, captions, model, figures)
     write_json(out / "summary.json", summary)
     return summary
+
+
+def _processes(jobs: int, tasks: int) -> str:
+    """The processes a stage of ``tasks`` runs uses (:func:`scara.apps.study_runs.run_all`:
+    this one alone for a single run), in words: ``1 process``, ``2 processes``."""
+    used = 1 if jobs <= 1 or tasks <= 1 else min(jobs, tasks)
+    return plural(used, "process", "processes")
 
 
 def _trajectory_stage(cfg: StudyConfig, model, fig_dir: Path | None) -> dict[str, Any]:
     """The path's summary (duration, segments, speeds, distance to the singularities) and,
     with ``fig_dir``, its two figures."""
-    traj = load_trajectory(cfg.path_file)
+    traj = cfg.path_trajectory()  # as read with the study file
     feas = traj.check_feasible(model)
     s = traj.sample(np.arange(0.0, traj.duration + cfg.dt / 2, cfg.dt))
     if fig_dir is not None:
@@ -192,11 +204,11 @@ def _control_stage(cfg, out, fig_dir, summary, model, step, show, jobs):
     figures = fig_dir is not None
     names = ", ".join(r.name for r in cfg.runs)
     sweeps = [f"{r.name} for each {r.sweep[0]}" for r in cfg.runs if r.sweep and figures]
-    step(
-        f"control: {len(cfg.runs)} runs ({names}){'; sweeps: ' if sweeps else ''}"
-        f"{', '.join(sweeps)} ({jobs} processes)"
-    )
     tasks = study_runs.control_tasks(cfg, sweep=figures, clik_dir=out / "clik")
+    step(
+        f"control: {plural(len(cfg.runs), 'run')} ({names}){'; sweeps: ' if sweeps else ''}"
+        f"{', '.join(sweeps)} ({_processes(jobs, len(tasks))})"
+    )
     results = study_runs.run_all(tasks, jobs, progress=show, desc="control runs")
     ctrl_runs: dict[str, SimResult] = {r.name: results[r.name] for r in cfg.runs}
     summary["control"] = {}

@@ -35,14 +35,13 @@ from scara.motion.identification import consistency, estimation, excitation, mea
 
 
 class _Stages:
-    """A progress bar over the stages (tqdm on stderr), or nothing."""
+    """A progress bar over the stages (tqdm on a terminal, a line per stage elsewhere:
+    :func:`scara.core.progress.bar`), or nothing."""
 
     def __init__(self, total: int, enabled: bool) -> None:
-        self.bar = None
-        if enabled:
-            from tqdm import tqdm
+        from scara.core.progress import bar
 
-            self.bar = tqdm(total=total, desc="identify", unit="stage", leave=False)
+        self.bar = bar(total, "identify", "stage", enabled, lines=0, leave=False)
 
     def __call__(self, label: str) -> None:
         if self.bar is not None:
@@ -139,11 +138,10 @@ def _reference(model: Robot, study_file: str, dt: float):
     from scara import data as shipped
     from scara.apps.study_config import load_study
     from scara.motion import clik
-    from scara.motion.trajectory import load as load_trajectory
 
     cfg = load_study(shipped.path(study_file))
     scheme = cfg.reference_scheme
-    ref = clik.solve(model, load_trajectory(cfg.path_file), scheme, dt=dt, **cfg.clik[scheme])
+    ref = clik.solve(model, cfg.path_trajectory(), scheme, dt=dt, **cfg.clik[scheme])
     return ref, cfg
 
 
