@@ -31,7 +31,6 @@ Steps outside the joint limits or above the effort limits are counted in the res
 
 from __future__ import annotations
 
-import sys
 from typing import NamedTuple
 
 import numpy as np
@@ -39,6 +38,8 @@ import pinocchio as pin
 
 from scara.core.errors import ControllerError, ScaraError, SimulationError, SingularityError
 from scara.core.kernels import PLANT_ROWS
+from scara.core.progress import bar as progress_bar
+from scara.core.progress import on_terminal
 from scara.core.validate import as_numbers, check_memory
 from scara.model import kinematics as kin
 from scara.model.native import NativeModel
@@ -213,14 +214,10 @@ def _plant_rows(
 
 def _progress(n: int, progress: bool | None, label: str):
     """A tqdm bar over the run's n steps if ``progress`` (None: only when stderr is a
-    terminal), else None."""
+    terminal) and stderr is a terminal, else None (no frames in a log)."""
     if progress is None:
-        progress = sys.stderr.isatty()
-    if not progress:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=n, desc=label, unit="step", mininterval=0.5, leave=False)
+        progress = on_terminal()
+    return progress_bar(n, label, "step", bool(progress), leave=False, mininterval=0.5)
 
 
 class _Plant(NamedTuple):
@@ -295,8 +292,7 @@ def _compiled(controller, law, guard, native, logs, sensed, bar, t, k) -> None:
             _check_failed(guard, t, k[0], native, logs)
             k[0] += 1
         if bar is not None:
-            bar.n = k[0]
-            bar.refresh()
+            bar.update(k[0] - bar.n)
 
 
 def _stepped(controller, guard, native, logs, sensed, bar, t, k) -> None:
@@ -329,8 +325,7 @@ def _stepped(controller, guard, native, logs, sensed, bar, t, k) -> None:
         if not ok(nat, h, S, B, TAU, i, check_every, lower, upper, e_max):
             _check_failed(guard, t, i, native, logs)
         if bar is not None and i % tick == 0:
-            bar.n = i
-            bar.refresh()
+            bar.update(i - bar.n)
 
 
 def _check_failed(guard: DivergenceGuard, t: np.ndarray, k: int, native: _Plant,
