@@ -21,7 +21,12 @@ def add_parser(command: Callable[[str, str, str], argparse.ArgumentParser]) -> N
     p.add_argument("run", help="a run file (.npz) written by the study")
     p.add_argument("--html", default=None, help="write a standalone HTML file instead of serving")
     p.add_argument("--speed", type=_decimal, default=1.0, help="playback speed factor")
-    p.add_argument("--urdf", default=None, help="URDF of the arm (default: the reference SCARA)")
+    p.add_argument(
+        "--urdf",
+        default=None,
+        help="URDF of the arm to draw (default: the one the run file records, else the"
+        " reference SCARA)",
+    )
     p.add_argument("--no-ghost", action="store_true", help="do not draw the reference ghost")
     p.add_argument(
         "--host",

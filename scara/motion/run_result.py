@@ -91,11 +91,27 @@ class SimResult:
         out["saturated_steps"] = saturated.tolist()
         out["saturated_fraction"] = (saturated / len(self.t)).tolist()
         out["peak_commanded_torque"] = np.abs(cmd).max(axis=0).tolist()
-        dt = np.diff(self.t)
-        out["torque_squared_integral"] = float(np.sum(self.tau[:-1] ** 2 * dt[:, None]))
+        out.update(self.effort())
         if np.all(np.isfinite(self.q_ref)):
             out["max_joint_error"] = np.abs(self.q_ref - self.q).max(axis=0).tolist()
         return out
+
+    def effort(self) -> dict[str, object]:
+        """The torque effort, joint by joint and normalised (the torque is held over each step).
+
+        * ``torque_squared_integral_per_joint``: int tau_i^2 dt per joint [N^2 m^2 s for a
+          revolute joint, N^2 s for a prismatic one: the two are never added];
+        * ``normalized_effort_s``: sum_i int (tau_i / tau_max,i)^2 dt [s], each joint's torque
+          as a fraction of its effort limit (None when a limit is not a finite positive number).
+        """
+        dt = np.diff(self.t)[:, None]
+        per_joint = np.sum(self.tau[:-1] ** 2 * dt, axis=0)
+        limit = np.asarray(self.effort_limit, dtype=float)
+        ok = bool(np.all(np.isfinite(limit) & (limit > 0)))
+        return {
+            "torque_squared_integral_per_joint": per_joint.tolist(),
+            "normalized_effort_s": float(np.sum(per_joint / limit**2)) if ok else None,
+        }
 
     def save(self, path) -> None:
         import json
@@ -112,7 +128,7 @@ class SimResult:
         if self.plant_options:
             meta["plant_options"] = self.plant_options
         if self.plant:
-            meta["plant"] = self.plant
+            meta["plant"] = _with_digest(self.plant)
         if self.sensors:
             meta["sensors"] = self.sensors
         arrays["meta"] = np.array(json.dumps(meta))
@@ -163,3 +179,19 @@ class SimResult:
             sensors=meta.get("sensors", {}),
             title=meta.get("title", ""),
         )
+
+
+def _with_digest(plant: dict) -> dict:
+    """``plant`` with the SHA-256 of its URDF's bytes (``sha256``) when the file can be read,
+    so that a replay can tell whether the file it draws is the one the run had."""
+    import hashlib
+
+    urdf = plant.get("urdf")
+    if not isinstance(urdf, str) or "sha256" in plant:
+        return plant
+    try:
+        with open(urdf, "rb") as f:
+            digest = hashlib.sha256(f.read()).hexdigest()
+    except OSError:
+        return plant
+    return {**plant, "sha256": digest}

@@ -20,10 +20,10 @@ import numpy as np
 from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from scipy.stats import spearmanr
 
 from scara.core.errors import InputError
 from scara.core.numbers import SUPERSCRIPT
+from scara.core.stats import MIN_CORRELATION_SAMPLES, rank_correlation, supported
 from scara.views.plots import literal, run_colours, save, styled
 
 Row = dict[str, Any]
@@ -38,12 +38,20 @@ class Metric(NamedTuple):
 
 METRICS: dict[str, Metric] = {
     "rms_position_error_m": Metric("RMS position error", "m"),
-    "max_position_error_m": Metric("max position error", "m"),
-    "max_orientation_error_rad": Metric("max orientation error", "rad"),
+    "settled_max_position_error_m": Metric(
+        "max position error after the first 10 % of the run", "m"
+    ),
+    "settled_max_orientation_error_rad": Metric(
+        "max orientation error after the first 10 % of the run", "rad"
+    ),
     "peak_torque_fraction": Metric("peak torque, worst joint", "fraction of the effort limit"),
     "saturated_fraction": Metric("time at the effort limit, worst joint", "fraction of the run"),
-    "torque_squared_integral": Metric("control effort ∫ Σ τ² dt", "N² m² s"),
+    "normalized_effort_s": Metric("control effort Σᵢ ∫ (τᵢ / τmax,ᵢ)² dt", "s"),
 }
+#: metrics of the table that the report and figures leave out: over the whole run, the
+#: sampled initial offset at t = 0 alone can decide them (the ``settled_`` ones replace them)
+WHOLE_RUN = ("max_position_error_m", "max_orientation_error_rad")
+BOX_SAMPLES = 20  # fewer values per run: the samples and their median, no box or whiskers
 NOT_RANKED = ("noise_seed",)  # sampled, but not a physical parameter
 _PARAMETER = re.compile(r"mass_scale(_.+)?|payload_kg|viscous_scale|coulomb_scale|q0_offset_\d+")
 _JOINT_UNITS = ("rad", "rad", "m", "rad")  # the SCARA's R R P R joints
@@ -51,10 +59,20 @@ _PREFIXES = ((0.1, 1.0, ""), (1e-4, 1e3, "m"), (0.0, 1e6, "µ"))  # (from, facto
 
 
 class Influence(NamedTuple):
-    """The sampled parameter a metric depends on most, and Spearman's rank correlation."""
+    """The sampled parameter a metric depends on most, Spearman's rank correlation, the
+    number of samples and its 95 % confidence interval (:func:`scara.core.stats.rank_correlation`)."""
 
     parameter: str
     rho: float
+    n: int = 0
+    low: float = math.nan
+    high: float = math.nan
+
+    def text(self) -> str:
+        """``Spearman ρ = 0.62 (n = 200, 95 % CI 0.53 to 0.70)``."""
+        return (
+            f"Spearman ρ = {self.rho:.2f} (n = {self.n}, 95 % CI {self.low:.2f} to {self.high:.2f})"
+        )
 
 
 class CampaignFigure(NamedTuple):
@@ -127,8 +145,9 @@ def most_influential(
     rows: Sequence[Row], run: str, metric: str = "rms_position_error_m"
 ) -> Influence | None:
     """The sampled parameter with the largest |Spearman ρ| with ``metric`` over the rows of
-    ``run`` that have both, or None: fewer than 3 such rows, no parameter that varies, or a
-    constant metric. ``noise_seed`` is never ranked."""
+    ``run`` that have both, with its sample size and 95 % interval, or None: fewer than
+    :data:`scara.core.stats.MIN_CORRELATION_SAMPLES` such rows, no parameter that varies,
+    or a constant metric. ``noise_seed`` is never ranked."""
     mine = [r for r in rows if r.get("run") == run]
     y = np.array([value(r, metric) for r in mine], dtype=float)
     best: Influence | None = None
@@ -136,12 +155,9 @@ def most_influential(
         if name in NOT_RANKED:
             continue
         x = np.array([value(r, name) for r in mine], dtype=float)
-        ok = np.isfinite(x) & np.isfinite(y)
-        if ok.sum() < 3 or np.ptp(x[ok]) == 0.0 or np.ptp(y[ok]) == 0.0:
-            continue
-        rho = float(spearmanr(x[ok], y[ok])[0])
-        if math.isfinite(rho) and (best is None or abs(rho) > abs(best.rho)):
-            best = Influence(name, rho)
+        c = rank_correlation(x, y)
+        if c is not None and (best is None or abs(c.rho) > abs(best.rho)):
+            best = Influence(name, *c)
     return best
 
 
@@ -237,7 +253,10 @@ def metric_figure(rows: Sequence[Row], runs: Sequence[tuple[str, str]], key: str
         if not v.size:
             _note(ax, "no result", 0.5, pos, ax.get_yaxis_transform())
             continue
-        _boxplot(ax, v * factor, pos, color)
+        if v.size >= BOX_SAMPLES:
+            _boxplot(ax, v * factor, pos, color)
+        else:  # too few for quartiles: the median as a bar across the samples
+            ax.plot([np.median(v) * factor] * 2, [pos - 0.3, pos + 0.3], color=color, lw=2.2)
         y = pos + rng.uniform(-0.22, 0.22, v.size)
         dot: dict[str, Any] = {
             "color": color,
@@ -263,10 +282,16 @@ def metric_figure(rows: Sequence[Row], runs: Sequence[tuple[str, str]], key: str
     saturated = any(sat.any() for _, sat, _ in data)
     if saturated:
         _marks_legend(fig)
+    boxes = all(v.size >= BOX_SAMPLES for v, _, _ in data if v.size)
+    how = (
+        "one box per run: the box spans the 25th to the 75th percentile, the thick line is "
+        "the median, the whiskers reach the furthest sample within 1.5 box lengths"
+        if boxes
+        else f"one row per run: the thick line is the median (a run with fewer than "
+        f"{BOX_SAMPLES} samples has no box: too few for quartiles)"
+    )
     caption = (
-        f"{_capital(spec.title)}, one box per run: the box spans the 25th to the 75th "
-        "percentile, the thick line is the median, the whiskers reach the furthest sample "
-        "within 1.5 box lengths; one dot per sample"
+        f"{_capital(spec.title)}, {how}; one dot per sample"
         + ("; × a sample that saturated out. " if saturated else ". ")
         + _left_out(rows, runs, key)
     )
@@ -294,7 +319,8 @@ def cdf_figure(
         ax.step(
             np.r_[x[0], x], np.r_[0.0, y], where="post", color=color, ls=ls, lw=1.7, label=label
         )
-    for level in (0.5, 0.99):
+    p99 = all(supported(99, v.size) for v in data if v.size)  # else no 99th percentile line
+    for level in (0.5, 0.99) if p99 else (0.5,):
         ax.axhline(level, color="0.55", lw=0.8, ls=":", zorder=0)
     log = _log_scale(every)
     ax.set_xscale("log" if log else "linear")
@@ -307,7 +333,9 @@ def cdf_figure(
     fig.legend(loc="outside right upper", fontsize=9, title="run", title_fontsize=9)
     caption = (
         f"Empirical cumulative distribution of the {spec.title} of each run over its samples "
-        "with a result (dotted: the median and the 99th percentile). " + _left_out(rows, runs, key)
+        "with a result (dotted: the median"
+        + (" and the 99th percentile). " if p99 else "; the 99th percentile needs 100 samples). ")
+        + _left_out(rows, runs, key)
     )
     return fig, caption
 
@@ -322,8 +350,9 @@ def _influence_panel(
     n_with = int(np.isfinite(y).sum())
     if best is None:
         why = (
-            f"{n_with} of {len(mine)} samples with a result:\ntoo few to rank"
-            if n_with < 3
+            f"{n_with} of {len(mine)} samples with a result:\ntoo few for a rank correlation"
+            f"\n(it needs {MIN_CORRELATION_SAMPLES})"
+            if n_with < MIN_CORRELATION_SAMPLES
             else "no sampled parameter varies\n(or the error is constant)"
         )
         _note(ax, why, 0.5, 0.5, ax.transAxes)
@@ -340,8 +369,8 @@ def _influence_panel(
     ax.tick_params(labelsize=8.5)
     ax.set_yscale("log" if _log_scale(y[ok]) else "linear")
     ax.grid(True, alpha=0.3)
-    text = f"Spearman ρ = {best.rho:.2f}" + (
-        f"\n{ok.sum()} of {len(mine)} samples" if ok.sum() < len(mine) else ""
+    text = f"Spearman ρ = {best.rho:.2f}\n95 % CI {best.low:.2f} to {best.high:.2f}\n" + (
+        f"{ok.sum()} of {len(mine)} samples" if ok.sum() < len(mine) else f"n = {best.n}"
     )
     left = best.rho >= 0  # the corner the points leave free
     ax.text(
@@ -383,7 +412,9 @@ def influence_figure(
         f"The {spec.title} of each run against the sampled parameter with the largest "
         "absolute Spearman rank correlation ρ with it, over the run's samples with a result "
         "(the sensor-noise seed and fixed parameters are not ranked; a rank correlation "
-        "sees monotonic dependences only); one dot per sample."
+        "sees monotonic dependences only), with its 95 % confidence interval (Fisher's z); "
+        f"a run with fewer than {MIN_CORRELATION_SAMPLES} samples is not ranked; one dot "
+        "per sample."
     )
     return fig, caption
 

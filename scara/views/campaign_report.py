@@ -19,6 +19,7 @@ import numpy as np
 
 from scara.core.io import write_text
 from scara.core.numbers import SUPERSCRIPT, number  # noqa: F401 (number: as before)
+from scara.core.stats import MIN_CORRELATION_SAMPLES, describe, min_samples
 from scara.views.campaign_figures import (
     METRICS,
     NOT_RANKED,
@@ -40,7 +41,19 @@ from scara.views.text import (  # noqa: F401 (the page helpers, as before)
 Row = dict[str, Any]
 FAILURES = ("diverged", "saturated-out", "error")
 WEAK = 0.3  # |Spearman ρ| below which a dependence is reported as weak
-STATS = (("p5", "p5"), ("p50", "median"), ("p95", "p95"), ("p99", "p99"), ("worst", "worst"))
+STATS = (
+    ("min", "min"),
+    ("p5", "p5"),
+    ("p50", "median"),
+    ("p95", "p95"),
+    ("p99", "p99"),
+    ("max", "max"),
+)
+RULE = (
+    "A percentile is given only where the sample supports it: p5 and p95 from "
+    f"{min_samples(5)} samples with a result, p99 from {min_samples(99)} (– below that); "
+    "the minimum, median and maximum always."
+)
 
 
 def _quantity(v: float, factor: float, unit: str) -> str:
@@ -66,15 +79,16 @@ def _failures(entry: dict[str, Any], mine: Sequence[Row]) -> dict[str, int]:
 
 
 def _stats(entry: dict[str, Any], mine: Sequence[Row], key: str) -> dict[str, float] | None:
-    """p5..p99 and worst of ``key``: the summary's, else computed from the rows."""
-    if isinstance(entry.get(key), dict):
-        return {s: float(entry[key][s]) for s, _ in STATS}
+    """The count, min, supported percentiles and max of ``key`` over the rows with a value
+    (:func:`scara.core.stats.describe`), computed from the rows (the summary's when there
+    are none)."""
     v = np.array([value(r, key) for r in mine], dtype=float)
-    v = v[np.isfinite(v)]
-    if not v.size:
-        return None
-    pct = np.percentile(v, [5, 50, 95, 99])
-    return {**{f"p{p}": float(x) for p, x in zip((5, 50, 95, 99), pct)}, "worst": float(v.max())}
+    if np.isfinite(v).any():
+        return describe(v)
+    given = entry.get(key)
+    if isinstance(given, dict):
+        return {k: float(x) for k, x in given.items() if isinstance(x, int | float)}
+    return None
 
 
 def _parameters_text(rows: Sequence[Row]) -> str:
@@ -129,20 +143,30 @@ def run_findings(
             words, unit = parameter_label(best.parameter)
             about = f", {md_text(words)} = {_quantity(value(worst, best.parameter), 1.0, unit)}"
         share = f" ({len(with_value)} with a result)" if len(with_value) < n else ""
+        tail = (
+            f" and the 99th percentile {_quantity(stats['p99'], *scale)}"
+            if "p99" in stats
+            else f" (between {_quantity(stats['min'], *scale)} and "
+            f"{_quantity(stats['max'], *scale)}; too few samples for a 99th percentile)"
+            if "min" in stats and len(with_value) > 1
+            else ""
+        )
         first = (
             f"On {_plural(n, 'sample')}{share} the median RMS position error was "
-            f"{_quantity(stats['p50'], *scale)} and the 99th percentile "
-            f"{_quantity(stats['p99'], *scale)}; the worst sample (sample "
+            f"{_quantity(stats['p50'], *scale)}{tail}; the worst sample (sample "
             f"{md_text(worst.get('sample'))}"
             f"{about}) reached {_quantity(value(worst, key), *scale)}."
         )
     if best is None:
         second = (
-            "No sampled parameter could be ranked (too few samples with a result, or none varies)"
+            f"No sampled parameter is ranked: {len(with_value)} samples with a result are too "
+            f"few for a rank correlation (it needs {MIN_CORRELATION_SAMPLES})"
+            if len(with_value) < MIN_CORRELATION_SAMPLES
+            else "No sampled parameter could be ranked (none varies, or the error is constant)"
         )
     else:
         words, _ = parameter_label(best.parameter)
-        which = f"the {md_text(words)} ({md_code(best.parameter)}, Spearman ρ = {best.rho:.2f})"
+        which = f"the {md_text(words)} ({md_code(best.parameter)}, {best.text()})"
         second = (
             f"The error depends most on {which}"
             if abs(best.rho) >= WEAK
@@ -189,8 +213,11 @@ def _intro(summary, rows, runs, fails, info) -> list[str]:
         "",
         f"Each of the {_plural(len(runs), 'run')} below was simulated on the same "
         f"{n_samples} sampled plants (seed {md_text(camp.get('seed', 'not recorded'))}). Sampled "
-        f"parameters: {_parameters_text(rows)}. {failed} Percentiles are over the samples "
-        "with a result (those that ran to the end or saturated out); worst is the largest.",
+        f"parameters: {_parameters_text(rows)}. {failed} Statistics are over the samples "
+        f"with a result (those that ran to the end or saturated out). {RULE} The largest "
+        "errors are taken after the first 10 % of each run: before, the sampled initial "
+        "offset alone can decide them (the table's `max_position_error_m` and "
+        "`max_orientation_error_rad` hold the whole-run values).",
         "",
     ]
     skip = ("samples", "seed", "runs", "name", "saturated_out")
@@ -205,16 +232,16 @@ def _intro(summary, rows, runs, fails, info) -> list[str]:
 def _percentile_tables(summary, rows, runs, scales) -> list[str]:
     """One table per metric: a row per run, its percentiles in the metric's display unit."""
     per_run = summary.get("runs", {})
-    out = ["## Percentiles", ""]
+    out = ["## Statistics per metric", "", RULE, ""]
     for key, spec in METRICS.items():
         factor, unit = scales[key]
         short = f" [{unit}]" if len(unit) <= 10 else ""
-        header = ["run", "with a result", *(f"{title}{short}" for _, title in STATS)]
+        header = ["run", "n (with a result)", *(f"{title}{short}" for _, title in STATS)]
         table = []
         for name, label in runs:
             mine = [r for r in rows if r.get("run") == name]
             stats = _stats(per_run.get(name, {}), mine, key)
-            cells = [number(stats[s] * factor) if stats else "–" for s, _ in STATS]
+            cells = [number(stats[s] * factor) if stats and s in stats else "–" for s, _ in STATS]
             table.append(
                 [md_text(label), f"{run_values(rows, name, key).size} of {len(mine)}", *cells]
             )

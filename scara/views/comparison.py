@@ -5,8 +5,10 @@ The table's columns, from each run's metrics in ``summary.json`` (:func:`rows`):
 * RMS, largest and final position error [m], largest orientation error [rad];
 * peak torque as a fraction of the effort limit, the largest over the joints [-]; the
   fraction of the run with some joint saturated (commanded above what the plant applied);
-* the integral of the squared torque, ``sum_i int tau_i^2 dt`` [N^2 m^2 s] (a proxy for the
-  energy the motors spend); the torque variation per second, ``sum_i sum_k |tau_i,k+1 -
+* the torque effort normalised by the effort limits, ``sum_i int (tau_i / tau_max,i)^2 dt``
+  [s] (a proxy for the energy the motors spend, with the quill's force and the revolute
+  joints' torques each a fraction of its own limit, so that they add up); the torque
+  variation per second, ``sum_i sum_k |tau_i,k+1 -
   tau_i,k| / T`` [N m/s] (chattering);
 * for the robust runs, the fraction of the run outside the boundary layer.
 
@@ -33,7 +35,7 @@ COLUMNS: tuple[tuple[str, str, str, Any, str | None], ...] = (
      lambda m: max(m["peak_torque_fraction_of_limit"]), "min"),
     ("saturated_fraction", "time saturated", "-",
      lambda m: max(m.get("saturated_fraction", [0.0])), "min"),
-    ("torque_squared_integral", "integral of tau^2", "N^2 m^2 s", None, "min"),
+    ("normalized_effort_s", "effort, sum of int (tau/tau_max)^2", "s", None, "min"),
     ("torque_variation_per_s", "torque variation", "N m/s",
      lambda m: sum(m["torque_variation_per_s"]), "min"),
     ("outside_boundary_layer_fraction", "outside boundary layer", "-", None, None),
@@ -95,9 +97,9 @@ def colours(names: list[str]) -> dict[str, str]:
 @plots.styled
 def error_figure(runs: dict, title: str = "Position error of every controller") -> Figure:
     """Small multiples: one panel per run, its position error against time in its colour over
-    the other runs' in grey, one log axis for all (its lower limit from the data,
-    :func:`scara.plots.log_lower_limit`); each panel titled with the run in words
-    (:func:`scara.plots.legend_labels`)."""
+    the other runs' in grey, one axis for all (log over the data's whole decades, linear
+    when they span less than one: :func:`scara.views.plots.error_axis`); each panel titled
+    with the run in words (:func:`scara.plots.legend_labels`)."""
     col = colours(list(runs))
     labels = {n: plots.literal(label) for n, label in plots.legend_labels(runs).items()}
     curves = {n: (r.t, np.linalg.norm(r.error()[:, :3], axis=1)) for n, r in runs.items()}
@@ -108,16 +110,15 @@ def error_figure(runs: dict, title: str = "Position error of every controller") 
     for ax, name in zip(axes.ravel(), curves):
         for other, (t, e) in curves.items():
             mine = other == name
-            ax.semilogy(t, np.where(e > 0, e, np.nan), color=col[other] if mine else "0.82",
-                        lw=1.6 if mine else 0.8, zorder=3 if mine else 2)  # fmt: skip
+            ax.plot(t, np.where(e > 0, e, np.nan), color=col[other] if mine else "0.82",
+                    lw=1.6 if mine else 0.8, zorder=3 if mine else 2)  # fmt: skip
         ax.set_title(labels[name], loc="left", color=col[name])
         ax.grid(True, which="major")
     for ax in axes.ravel()[len(runs) :]:
         ax.set_visible(False)
     low = plots.log_lower_limit(curves.values())
     high = max(float(np.max(e)) for _, e in curves.values())
-    if low is not None and high > low:
-        axes[0, 0].set_ylim(low, 2.0 * high)
+    plots.error_axis(axes[0, 0], low, high)  # the axes share y: one scale for all
     for ax in axes[:, 0]:
         ax.set_ylabel("|position error| [m]")
     for ax in axes[-1]:
@@ -126,35 +127,66 @@ def error_figure(runs: dict, title: str = "Position error of every controller") 
     return fig
 
 
+#: how each family of columns is drawn: errors on a log axis over whole decades (they differ
+#: by orders of magnitude between controllers), fractions of a whole on 0..1, the rest linear
+#: from zero; every bar carries its value
+FAMILIES = {"m": "log", "rad": "log", "-": "fraction"}
+
+
 @plots.styled
 def bar_figure(control: dict[str, dict]) -> Figure:
     """The table's key columns as bars, one panel per column, runs in the study's colours
     and named once, in words, in a legend (:func:`scara.plots.legend_labels` of each run's
-    controller and gains in ``control``)."""
+    controller and gains in ``control``). One axis kind per family of panels
+    (:data:`FAMILIES`), each bar labelled with its value; smaller is better in every panel."""
     table = rows(control)
     keys = [c for c in COLUMNS[:8] if any(r[c[0]] is not None for r in table.values())]
     names = list(table)
     col = colours(names)
     labels = plots.legend_labels(control)
-    fig = Figure(figsize=(13, 6.8), layout="constrained")
+    fig = Figure(figsize=(13, 7.2), layout="constrained")
     axes = fig.subplots(2, (len(keys) + 1) // 2, squeeze=False).ravel()
     for ax, (key, header, unit, _, _) in zip(axes, keys):
-        values = [table[n][key] or 0.0 for n in names]
-        bars = ax.bar(range(len(names)), values, color=[col[n] for n in names])
-        for bar, n in zip(bars, names):
+        values = np.array([np.nan if table[n][key] is None else table[n][key] for n in names])
+        _bar_panel(ax, values, FAMILIES.get(unit, "linear"), [col[n] for n in names])
+        for bar, n in zip(ax.patches, names):
             bar.set_label(plots.literal(labels[n]))
-        ax.set_title(f"{header} [{unit}]".replace("^2", "²"))
+        ax.set_title(f"{header} [{unit}]".replace("^2", "²").replace("tau", "τ"), fontsize=10)
         ax.set_xticks([])
-        ax.grid(True, axis="y")
-        if max(values) == 0.0:
-            ax.set_yticks([])
-            ax.text(0.5, 0.5, "0 for every run", ha="center", va="center", color="0.35",
-                    transform=ax.transAxes)  # fmt: skip
-        elif min(values) > 0 and max(values) / min(values) > 50:
-            ax.set_yscale("log")
     for ax in axes[len(keys) :]:
         ax.set_visible(False)
     handles, texts = axes[0].get_legend_handles_labels()
     fig.legend(handles, texts, loc="outside lower center", ncol=4)
-    fig.suptitle("The controllers side by side (smaller is better)")
+    fig.suptitle("The controllers side by side: smaller is better in every panel")
     return fig
+
+
+def _bar_panel(ax, values: np.ndarray, kind: str, colors: list[str]) -> None:
+    """One panel's bars: ``kind`` "log" (whole decades around the positive values, at least
+    one), "fraction" (0 to 1, or to the largest value above 1) or "linear" (from 0); each bar
+    labelled with its value (a missing one with "n/a")."""
+    from scara.core.numbers import number
+
+    finite = values[np.isfinite(values)]
+    positive = finite[finite > 0]
+    if kind == "log" and positive.size:
+        lo = 10.0 ** np.floor(np.log10(positive.min()))
+        hi = 10.0 ** np.ceil(np.log10(4.0 * positive.max()))  # room for the labels
+        if hi / lo < 10.0:
+            hi = lo * 10.0
+        ax.set_yscale("log")
+        ax.set_ylim(lo, hi)
+        base = lo
+    else:
+        top = max(float(finite.max()) if finite.size else 0.0, 1.0 if kind == "fraction" else 0.0)
+        ax.set_ylim(0.0, 1.25 * top if top > 0 else 1.0)
+        base = 0.0
+    heights = np.where(np.isfinite(values), values, base) - base
+    bars = ax.bar(range(len(values)), heights, bottom=base, color=colors)
+    ax.grid(True, axis="y", which="major")
+    for bar, v in zip(bars, values):
+        text = "n/a" if not np.isfinite(v) else number(float(v))
+        top = bar.get_y() + bar.get_height()
+        ax.annotate(text, (bar.get_x() + bar.get_width() / 2, top), xytext=(0, 2),
+                    textcoords="offset points", ha="center", va="bottom", rotation=90,
+                    fontsize=7, color="0.25")  # fmt: skip

@@ -56,7 +56,13 @@ from scara.views.replay_camera import (
     set_camera,
 )
 from scara.views.replay_live import LiveViewer, _live_visualizer, _sigterm_as_exit
-from scara.views.replay_run import _controller_title, _ghost_configurations, as_arrays, run_name
+from scara.views.replay_run import (
+    _controller_title,
+    _ghost_configurations,
+    as_arrays,
+    recorded_arm,
+    run_name,
+)
 from scara.views.replay_scene import (
     COLORS,
     FPS,
@@ -89,6 +95,7 @@ __all__ = [
     "build_scene",
     "frame_count",
     "frame_points",
+    "recorded_arm",
     "replay_camera",
     "replay_file",
     "run_name",
@@ -180,7 +187,8 @@ def replay_file(
 ) -> None:
     """``scara replay``: a run file as a standalone HTML (no server), or live in the browser.
 
-    The live viewer's web server listens on ``host`` (127.0.0.1 unless the user widens it,
+    The arm is the one the run file records (:func:`recorded_arm`), or ``urdf``. The live
+    viewer's web server listens on ``host`` (127.0.0.1 unless the user widens it,
     with a warning); its ZeroMQ port is always on 127.0.0.1. The server stops when this
     function returns, on Ctrl-C and on SIGTERM, and by itself if this process is killed.
     """
@@ -188,10 +196,10 @@ def replay_file(
     data = load_npz(run, ("t", "q"))
     n = frame_count(data["t"], speed, source=str(run))
     loopback = _meshcat_server.is_loopback(host)
-    robot = load_robot(urdf)
+    robot = recorded_arm(data, run, urdf)
     nq = np.shape(data["q"])[1] if np.ndim(data["q"]) == 2 else None
     if nq != robot.nq:  # before any server or warning: an error is the only line
-        arm = "the default arm" if urdf is None else str(urdf)
+        arm = str(urdf if urdf is not None else robot.urdf_path)
         raise ScaraError(
             f"{run}: the run has q of shape {np.shape(data['q'])}, for {nq} joints; {arm} has "
             f"{robot.nq} (give the run's arm with --urdf)"

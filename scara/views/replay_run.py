@@ -78,3 +78,43 @@ def _controller_title(run: Mapping[str, np.ndarray]) -> str | None:
     if isinstance(controller, str) and controller in CONTROLLERS:
         return CONTROLLERS[controller].title
     return None
+
+
+def recorded_arm(run: Mapping[str, np.ndarray], source: str | Path, urdf=None) -> Robot:
+    """The arm a replay draws: ``urdf`` when given (``--urdf``), else the URDF the run file
+    records as its plant's (``meta["plant"]["urdf"]``), else the reference arm.
+
+    The recorded file is checked against the SHA-256 the run recorded with it: a changed file
+    is drawn with a one-line warning that names it.
+
+    Raises:
+        RunFileError: the run records a URDF that no longer exists (give ``--urdf``).
+    """
+    import hashlib
+    import warnings
+
+    from scara.core.errors import RunFileError
+    from scara.model.robot import load_robot
+
+    if urdf is not None:
+        return load_robot(urdf)
+    plant = _meta(run).get("plant")
+    path = plant.get("urdf") if isinstance(plant, dict) else None
+    if not isinstance(path, str) or not path:
+        return load_robot()  # a run file that records no plant: the reference arm
+    try:
+        with open(path, "rb") as f:
+            digest = hashlib.sha256(f.read()).hexdigest()
+    except OSError as exc:
+        reason = "it does not exist" if isinstance(exc, FileNotFoundError) else exc.strerror
+        raise RunFileError(
+            f"{source}: the run's arm {path} cannot be read ({reason}); give the arm with --urdf"
+        ) from None
+    recorded = plant.get("sha256")
+    if isinstance(recorded, str) and recorded != digest:
+        warnings.warn(
+            f"{path} changed since {source} was recorded (sha256 {digest[:12]}..., the run"
+            f" recorded {recorded[:12]}...): the replay draws the file as it is now",
+            stacklevel=2,
+        )
+    return load_robot(path)

@@ -13,8 +13,7 @@ import numpy as np
 
 from scara.apps.campaign.config import CampaignConfig
 from scara.apps.campaign.tasks import METRICS
-
-PERCENTILES = (5, 50, 95, 99)
+from scara.core.stats import PERCENTILES, describe  # noqa: F401 (PERCENTILES: as before)
 
 
 def _final_rows(cfg: CampaignConfig, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -37,9 +36,11 @@ FAILURES = ("diverged", "saturated-out", "error")
 
 
 def summarise(cfg: CampaignConfig, rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """Per run: samples, failures by class (:data:`FAILURES`), and the 5/50/95/99 percentiles
-    and the worst case (largest) of each metric over the rows that have it: the ``ok`` and
-    the ``saturated-out`` ones (a diverged or failed run has no metrics)."""
+    """Per run: samples, failures by class (:data:`FAILURES`), and of each metric over the
+    rows that have it (the ``ok`` and the ``saturated-out`` ones; a diverged or failed run
+    has no metrics) its count ``n``, ``min``, the 5/50/95/99 percentiles that the count
+    supports (:func:`scara.core.stats.describe`: p5 and p95 from 20 values, p99 from 100)
+    and ``max`` (also as ``worst``)."""
     out: dict[str, Any] = {}
     for run in cfg.runs:
         mine = [r for r in rows if r["run"] == run.name]
@@ -49,12 +50,10 @@ def summarise(cfg: CampaignConfig, rows: list[dict[str, Any]]) -> dict[str, Any]
             "failures": {s: sum(r["status"] == s for r in mine) for s in FAILURES},
         }
         for key in METRICS:
-            values = np.array([r[key] for r in mine if r.get(key) is not None])
-            values = values[np.isfinite(values)]
-            if values.size:
-                pct = np.percentile(values, PERCENTILES)
-                entry[key] = {f"p{p}": float(v) for p, v in zip(PERCENTILES, pct)}
-                entry[key]["worst"] = float(values.max())
+            values = np.array([r[key] for r in mine if r.get(key) is not None], dtype=float)
+            stats = describe(values)
+            if stats is not None:
+                entry[key] = stats
         out[run.name] = entry
     return out
 

@@ -25,10 +25,15 @@ METRICS = (
     "rms_position_error_m",
     "max_position_error_m",
     "max_orientation_error_rad",
+    "settled_max_position_error_m",
+    "settled_max_orientation_error_rad",
     "peak_torque_fraction",
     "saturated_fraction",
-    "torque_squared_integral",
+    "normalized_effort_s",
 )
+#: the ``settled_`` maxima leave out this fraction of the run: the initial transient, where the
+#: sampled initial offset (``q0_offset``) alone decides the error
+TRANSIENT_FRACTION = 0.1
 
 
 @dataclass(frozen=True)
@@ -91,12 +96,16 @@ def _short(exc: Exception) -> str:
 
 
 def metrics_row(result, cls) -> dict[str, float]:
-    """A run's metrics as table columns: the six of :data:`METRICS` (the largest over the
-    joints for ``peak_torque_fraction`` and ``saturated_fraction``), then every finite
-    scalar the run's controller adds (``cls.metrics``), under its own name."""
+    """A run's metrics as table columns: those of :data:`METRICS` (the largest over the
+    joints for ``peak_torque_fraction`` and ``saturated_fraction``; the ``settled_`` maxima
+    after the first :data:`TRANSIENT_FRACTION` of the run), then every finite scalar the
+    run's controller adds (``cls.metrics``), under its own name."""
     m = result.metrics()
     out = {k: float(m[k]) for k in ("rms_position_error_m", "max_position_error_m",
-                                     "max_orientation_error_rad", "torque_squared_integral")}  # fmt: skip
+                                     "max_orientation_error_rad")}  # fmt: skip
+    out.update(settled_maxima(result))
+    effort = m.get("normalized_effort_s")
+    out["normalized_effort_s"] = math.nan if effort is None else float(effort)
     out["peak_torque_fraction"] = float(max(m["peak_torque_fraction_of_limit"]))
     out["saturated_fraction"] = float(max(m["saturated_fraction"]))
     for key, value in cls.metrics(result).items():
@@ -104,6 +113,20 @@ def metrics_row(result, cls) -> dict[str, float]:
             if math.isfinite(value):
                 out[str(key)] = float(value)
     return out
+
+
+def settled_maxima(result, fraction: float = TRANSIENT_FRACTION) -> dict[str, float]:
+    """The largest position [m] and orientation [rad] errors of ``result`` after the first
+    ``fraction`` of its span (the initial transient left out)."""
+    import numpy as np
+
+    t = np.asarray(result.t, dtype=float)
+    late = t >= t[0] + fraction * (t[-1] - t[0])
+    e = result.error()[late]
+    return {
+        "settled_max_position_error_m": float(np.linalg.norm(e[:, :3], axis=1).max()),
+        "settled_max_orientation_error_rad": float(np.abs(e[:, 3]).max()),
+    }
 
 
 def tasks(cfg: CampaignConfig, clik_dir: Path) -> list[SampleTask]:

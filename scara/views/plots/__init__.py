@@ -24,7 +24,7 @@ from scara.views.plots.control import (
     joint_acceleration_figure,
     torque_figure,
 )
-from scara.views.plots.errors import log_lower_limit
+from scara.views.plots.errors import error_axis, log_lower_limit
 from scara.views.plots.estimates import parameter_estimate_figure
 from scara.views.plots.kinematics import (
     EllipseScale,
@@ -58,6 +58,7 @@ __all__ = [
     "control_error_figure",
     "ellipse_scale",
     "ellipsoid_figure",
+    "error_axis",
     "joint_acceleration_figure",
     "legend_labels",
     "literal",

@@ -1,4 +1,5 @@
-"""Tracking errors on a log scale, its lower limit taken from the data.
+"""Tracking errors on a log scale over whole decades taken from the data (linear when the
+data span less than a decade).
 
 The one figure of position and orientation errors that the CLIK and the controller runs
 share (:func:`scara.views.plots.clik.clik_error_figure`,
@@ -33,6 +34,21 @@ def log_lower_limit(
     return max(0.5 * float(min(lows)), floor) if lows else None
 
 
+def error_axis(ax, low: float | None, high: float) -> str:
+    """Scale ``ax`` for errors from ``low`` (:func:`log_lower_limit`) to ``high``: a log axis
+    from the decade below ``low`` to the decade above ``high`` when the data span at least a
+    decade (so every decade is labelled), else a linear axis from 0 (a log axis over less
+    than a decade has one or two tick labels). Returns the scale, "log" or "linear"."""
+    if low is not None and high > 0 and high / low >= 10.0:
+        ax.set_yscale("log")
+        ax.set_ylim(10.0 ** np.floor(np.log10(low)), 10.0 ** np.ceil(np.log10(high)))
+        ax.grid(True, which="minor", alpha=0.2)
+        return "log"
+    ax.set_yscale("linear")
+    ax.set_ylim(0.0, 1.08 * high if high > 0 else 1.0)
+    return "linear"
+
+
 def _width_over(y: np.ndarray, drawn: list[tuple[np.ndarray, float]], lw: float = 1.6) -> float:
     """The line width of curve ``y``: ``lw``, or, when it coincides (within 2 % over 90 % of
     its points) with a curve drawn before, a third of that one's, so that it shows on top."""
@@ -48,8 +64,9 @@ def _width_over(y: np.ndarray, drawn: list[tuple[np.ndarray, float]], lw: float 
 
 @styled
 def _error_figure(curves: dict, title: str, labels: dict, colours: dict) -> Figure:
-    """Position error norm and |phi error| of several runs (log scale, the lower limit from
-    the data); curves: name -> (t, position error (N,), phi error (N,))."""
+    """Position error norm and |phi error| of several runs (a log scale from the data's
+    decades, or linear when they span less than a decade: :func:`error_axis`); curves:
+    name -> (t, position error (N,), phi error (N,))."""
     fig = Figure(figsize=(10.5, 6), layout="constrained")
     ax_p, ax_o = fig.subplots(2, 1, sharex=True)
     drawn: dict = {ax_p: [], ax_o: []}  # (curve, width) per axis, to spot coinciding curves
@@ -58,16 +75,14 @@ def _error_figure(curves: dict, title: str, labels: dict, colours: dict) -> Figu
             y = np.abs(np.asarray(e, dtype=float))
             lw = _width_over(y, drawn[ax])
             drawn[ax].append((y, lw))
-            ax.semilogy(t, np.where(y > 0, y, np.nan), color=colours[name], lw=lw,
-                        label=literal(labels[name]))  # fmt: skip
+            ax.plot(t, np.where(y > 0, y, np.nan), color=colours[name], lw=lw,
+                    label=literal(labels[name]))  # fmt: skip
     for ax, k, what in ((ax_p, 1, "|position error| [m]"), (ax_o, 2, "|phi error| [rad]")):
         low = log_lower_limit((c[0], c[k]) for c in curves.values())
         high = max(float(np.nanmax(np.abs(c[k]), initial=0.0)) for c in curves.values())
-        if low is not None and high > low:
-            ax.set_ylim(low, 2.0 * high)
+        error_axis(ax, low, high)
         ax.set_ylabel(what)
         ax.grid(True, which="major")
-        ax.grid(True, which="minor", alpha=0.2)
     ax_o.set_xlabel("t [s]")
     if len(curves) > 1:
         fig.legend(*ax_p.get_legend_handles_labels(), loc="outside lower center",
