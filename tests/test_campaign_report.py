@@ -33,7 +33,9 @@ def _metrics(rms: float) -> dict[str, float]:
         "max_orientation_error_rad": 2.0 * rms,
         "peak_torque_fraction": min(1.0, 200.0 * rms),
         "saturated_fraction": 0.0,
-        "torque_squared_integral": 2.0e5 * (1.0 + 1e3 * rms),
+        "settled_max_position_error_m": 2.0 * rms,
+        "settled_max_orientation_error_rad": 1.5 * rms,
+        "normalized_effort_s": 2.0e5 * (1.0 + 1e3 * rms),
         "boundary_layer_fraction": 0.5,  # a controller's own column: ignored
     }
 
@@ -145,8 +147,11 @@ def test_noise_seed_is_never_ranked_even_when_it_correlates_perfectly():
     assert best is not None and best.parameter == "payload_kg"
 
 
-def test_most_influential_is_none_without_three_results_or_a_varying_parameter():
+def test_most_influential_is_none_without_ten_results_or_a_varying_parameter():
     rows = make_rows()
+    nine = [r for r in rows if r["sample"] < 9]
+    assert most_influential(nine, "pd_gravity") is None  # 9 pairs: too few
+    assert most_influential([r for r in rows if r["sample"] < 10], "pd_gravity") is not None
     assert most_influential(rows, "broken") is None  # only failed rows
     assert most_influential(rows, "short") is None  # two rows
     assert most_influential(rows, "no such run") is None
@@ -186,23 +191,29 @@ def test_report_tables_hold_the_percentiles_of_the_rows(campaign):
     assert "### RMS position error [mm]" in md and "median [mm]" in md
     for run, _ in RUNS[:2]:
         _, rms = _rms(rows, run)
-        for p in np.percentile(rms, [5, 50, 95, 99]):
-            assert f" {number(p * 1e3)} |" in md, f"{run}: percentile {p} not in the table"
-        assert f" {number(rms.max() * 1e3)} |" in md
+        table = md.split("### RMS position error [mm]")[1].split("###")[0]
+        row = next(line for line in table.splitlines() if line.startswith(f"| {dict(RUNS)[run]} |"))
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        # n, min, p5, median, p95, p99, max: N = 60 supports p5 and p95 (20), not p99 (100)
+        expected = [rms.min(), *np.percentile(rms, [5, 50, 95])]
+        assert cells[2:6] == [number(v * 1e3) for v in expected], run
+        assert cells[6] == "–" and cells[7] == number(rms.max() * 1e3), run
+        assert cells[1] == f"{rms.size} of {len([r for r in rows if r['run'] == run])}"
     effort = [
-        r["torque_squared_integral"]
+        r["normalized_effort_s"]
         for r in rows
-        if r["run"] == "pd_gravity" and "torque_squared_integral" in r
+        if r["run"] == "pd_gravity" and "normalized_effort_s" in r
     ]
     assert f" {number(float(np.percentile(effort, 50)))} |" in md
-    assert "× 10⁵" in md  # the effort, about 2 × 10^5 N^2 m^2 s
+    assert "× 10⁵" in md  # the effort, about 2 × 10^5 s
+    assert "p99 from 100" in md  # the rule is stated
 
 
 def test_report_tables_fall_back_on_the_rows_without_a_summary(campaign, tmp_path):
     _, rows, figures, md, _ = campaign
     write_report(tmp_path, {"campaign": {"samples": N, "seed": 7}}, rows, RUNS, figures)
-    assert (tmp_path / "report.md").read_text(encoding="utf-8").split("## Percentiles")[1] == (
-        md.split("## Percentiles")[1]
+    assert (tmp_path / "report.md").read_text(encoding="utf-8").split("## Statistics per metric")[1] == (
+        md.split("## Statistics per metric")[1]
     )
 
 
@@ -210,12 +221,19 @@ def test_report_sentences_come_from_the_rows(campaign):
     _, rows, _, md, _ = campaign
     mine, rms = _rms(rows, "robust_eps_0.005")
     rho = spearmanr([r["payload_kg"] for r in mine], rms).statistic
-    assert f"depends most on the payload (`payload_kg`, Spearman ρ = {rho:.2f})" in md
+    n = len(rms)
+    half = 1.959964 * math.sqrt(1.06 / (n - 3))  # Fisher's z, Fieller-Hartley-Pearson
+    low, high = math.tanh(math.atanh(rho) - half), math.tanh(math.atanh(rho) + half)
+    assert (
+        f"depends most on the payload (`payload_kg`, Spearman ρ = {rho:.2f} (n = {n}, "
+        f"95 % CI {low:.2f} to {high:.2f}))"
+    ) in md
     worst = mine[int(np.argmax(rms))]
     assert (
         f"On {N} samples ({N - len(DIVERGED)} with a result) the median RMS position error was "
-        f"{number(np.percentile(rms, 50) * 1e3)} mm and the 99th percentile "
-        f"{number(np.percentile(rms, 99) * 1e3)} mm; the worst sample (sample {worst['sample']}, "
+        f"{number(np.percentile(rms, 50) * 1e3)} mm (between {number(rms.min() * 1e3)} mm and "
+        f"{number(rms.max() * 1e3)} mm; too few samples for a 99th percentile); the worst "
+        f"sample (sample {worst['sample']}, "
         f"payload = {number(worst['payload_kg'])} kg) reached {number(rms.max() * 1e3)} mm."
     ) in md
     assert f"; {len(DIVERGED)} samples diverged." in md
@@ -255,6 +273,33 @@ def test_a_campaign_where_everything_failed_still_gets_figures_and_a_report(tmp_
     assert all((tmp_path / f).stat().st_size > 5000 for f, _ in figures)
     md = (tmp_path / "report.md").read_text(encoding="utf-8")
     assert "None of the 3 samples gave a result" in md and "6 of the 6 simulations failed" in md
+
+
+def test_a_three_sample_campaign_claims_no_tail_percentile_no_correlation_and_no_box(tmp_path):
+    """At 3 samples: min, median and max with the count, no p5/p95/p99, no rank correlation
+    (with the reason and the rule), medians instead of boxes, no 99th-percentile line."""
+    rows = [r for r in make_rows() if r["sample"] < 3 and r["run"] in ("pd_gravity",)]
+    runs = [RUNS[1]]
+    figures = campaign_figures(rows, runs, tmp_path)
+    write_report(tmp_path, {"campaign": {"samples": 3, "seed": 7}}, rows, runs, figures)
+    md = (tmp_path / "report.md").read_text(encoding="utf-8")
+    _, rms = _rms(rows, "pd_gravity")
+    table = md.split("### RMS position error [mm]")[1].split("###")[0]
+    row = next(line for line in table.splitlines() if line.startswith("| PD with gravity"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[1:] == ["3 of 3", number(rms.min() * 1e3), "–",
+                         number(float(np.median(rms)) * 1e3), "–", "–",
+                         number(rms.max() * 1e3)]  # fmt: skip
+    assert "99th percentile" not in md.split("## Statistics per metric")[0].replace(
+        "too few samples for a 99th percentile", ""
+    )
+    assert "Spearman" not in md.split("## Figures")[0]
+    assert "3 samples with a result are too few for a rank correlation (it needs 10)" in md
+    captions = dict(figures)
+    assert "no box: too few for quartiles" in captions["figures/rms_position_error_m.png"]
+    assert "whiskers" not in " ".join(captions.values())
+    assert "the 99th percentile needs 100 samples" in captions["figures/rms_position_error_m_cdf.png"]
+    assert "max_orientation_error_rad" in md  # named for what it is: the whole-run value
 
 
 def test_numbers_are_formatted_for_people():
