@@ -212,9 +212,9 @@ def test_report_tables_hold_the_percentiles_of_the_rows(campaign):
 def test_report_tables_fall_back_on_the_rows_without_a_summary(campaign, tmp_path):
     _, rows, figures, md, _ = campaign
     write_report(tmp_path, {"campaign": {"samples": N, "seed": 7}}, rows, RUNS, figures)
-    assert (tmp_path / "report.md").read_text(encoding="utf-8").split("## Statistics per metric")[1] == (
-        md.split("## Statistics per metric")[1]
-    )
+    assert (tmp_path / "report.md").read_text(encoding="utf-8").split("## Statistics per metric")[
+        1
+    ] == (md.split("## Statistics per metric")[1])
 
 
 def test_report_sentences_come_from_the_rows(campaign):
@@ -298,7 +298,9 @@ def test_a_three_sample_campaign_claims_no_tail_percentile_no_correlation_and_no
     captions = dict(figures)
     assert "no box: too few for quartiles" in captions["figures/rms_position_error_m.png"]
     assert "whiskers" not in " ".join(captions.values())
-    assert "the 99th percentile needs 100 samples" in captions["figures/rms_position_error_m_cdf.png"]
+    assert (
+        "the 99th percentile needs 100 samples" in captions["figures/rms_position_error_m_cdf.png"]
+    )
     assert "max_orientation_error_rad" in md  # named for what it is: the whole-run value
 
 

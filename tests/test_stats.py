@@ -7,8 +7,9 @@ import math
 
 import numpy as np
 import pytest
-from scara.core.stats import describe, min_samples, rank_correlation, supported
 from scipy.stats import spearmanr
+
+from scara.core.stats import describe, min_samples, rank_correlation, supported
 
 
 def test_the_rule_is_100_over_the_tail():
