@@ -308,19 +308,64 @@ def rows(model: Robot, trajectory, summary: dict) -> list[Deviation]:
     return [Deviation(k, t[0], SEED[k], *(s.format(**v) for s in t[1:])) for k, t in TEXT.items()]
 
 
+#: the rows about the seed's path: they apply only where the study's path is the seed's
+PATH_ROWS = ("arc", "segments", "via_times", "time_split")
+
+
+def is_seed_path(trajectory) -> bool:
+    """True when ``trajectory`` has the seed path's waypoints (``scenarios/seed_path.toml``,
+    to 1e-9 m and rad): the premise of the rows in :data:`PATH_ROWS`."""
+    from scara.data import SEED_PATH
+    from scara.data import path as data_path
+    from scara.motion.trajectory import load
+
+    seed = load(data_path(SEED_PATH)).waypoints
+    wp = np.asarray(trajectory.waypoints, dtype=float)
+    return wp.shape == seed.shape and bool(np.allclose(wp, seed, rtol=0.0, atol=1e-9))
+
+
+def applicable(model: Robot, trajectory, summary: dict) -> tuple[list[Deviation], list[str]]:
+    """(the rows whose premise holds, the keys left out): the path's rows only on the seed
+    path (:func:`is_seed_path`), and no row whose numbers need a run or a section this
+    summary does not have (a controller or CLIK scheme the study did not run)."""
+    seed_path = is_seed_path(trajectory)
+    kept, left = [], []
+    for r in rows(model, trajectory, summary):
+        ok = (seed_path or r.key not in PATH_ROWS) and MISSING not in r.toolkit + r.number
+        (kept if ok else left).append(r if ok else r.key)
+    return kept, left
+
+
 def section(model: Robot, trajectory, summary: dict) -> list[str]:
-    """Markdown lines of the report section "## Deviations from the seed": the table of
-    :func:`rows` (key, topic, what the seed says, what the toolkit does, why, the number)."""
+    """Markdown lines of the report section "## Deviations from the seed": the table of the
+    rows that apply (:func:`applicable`: key, topic, what the seed says, what the toolkit
+    does, why, the number), and which rows were left out and why."""
+    kept, left = applicable(model, trajectory, summary)
     out = [
         "## Deviations from the seed",
         "",
         "Where the toolkit departs from the seed report, why, and the number that shows it "
         "(computed from the model, the path and this study's summary).",
         "",
+    ]
+    if left:
+        path = [k for k in left if k in PATH_ROWS]
+        other = [k for k in left if k not in PATH_ROWS]
+        why = []
+        if path:
+            why.append(f"{', '.join(f'`{k}`' for k in path)} (this study's path is not the seed's)")
+        if other:
+            why.append(
+                f"{', '.join(f'`{k}`' for k in other)} (this study has no run they describe)"
+            )
+        out += [f"Left out, their premise does not hold here: {'; '.join(why)}.", ""]
+    if not kept:
+        return out
+    out += [
         "| key | topic | the seed says | the toolkit | why | number |",
         "|---|---|---|---|---|---|",
     ]
-    for r in rows(model, trajectory, summary):
+    for r in kept:
         cells = [f"`{r.key}`", *r[1:]]
         out.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
     return out + [""]

@@ -7,8 +7,9 @@ once, under the image), every table column holding a quantity states its unit, a
 are written for people (:func:`quantity`: ``2.09 × 10⁵``, ``below 10⁻¹² m``).
 
 The sections are written by one module per subject: :mod:`scara.views.report_overview`
-(provenance, key results), :mod:`scara.views.report_kinematics` (introduction, kinematics,
-ellipsoids, trajectory), :mod:`scara.views.report_clik` (inverse kinematics),
+(provenance, key results), :mod:`scara.views.report_plant` (the introduction: what the runs
+had), :mod:`scara.views.report_kinematics` (kinematics, ellipsoids, trajectory),
+:mod:`scara.views.report_clik` (inverse kinematics),
 :mod:`scara.views.report_control` (dynamic model, the controllers, side by side, replays) and
 :mod:`scara.views.deviations`, with the pieces of :mod:`scara.views.report_blocks`.
 """
@@ -22,6 +23,7 @@ from scara.core.io import write_text
 from scara.core.numbers import ROUND_OFF, SUPERSCRIPT, number, quantity  # noqa: F401
 from scara.views import report_control as control
 from scara.views import report_kinematics as arm
+from scara.views import report_plant
 from scara.views.report_blocks import Figures, contents, joint_units
 from scara.views.report_clik import clik
 from scara.views.report_control import GAIN_UNITS  # noqa: F401 (scara.report.GAIN_UNITS)
@@ -59,12 +61,12 @@ def build_markdown(
     out = [
         *provenance(s["provenance"]),
         *key_results(s, cfg),
-        *arm.introduction(s),
+        *report_plant.introduction(s, cfg, model),
         *arm.kinematics(s["kinematics"]),
         *arm.ellipsoids(s["kinematics"], fig),
         *arm.trajectory(s["trajectory"], fig),
         *clik(s["clik"], cfg, units.position, fig),
-        *control.dynamic_model(s, units),
+        *control.dynamic_model(s, units, model),
         *control.controllers(s, cfg, captions or {}, fig),
         *control.side_by_side(s["control"], fig),
         *control.replays(s["control"]),

@@ -17,18 +17,22 @@ from scara.views.text import md_text
 GAIN_UNITS = {"robust": {"kp": "s^-2", "kd": "s^-1", "rho": "rad/s^2 or m/s^2", "p": "-"}}
 
 
-def dynamic_model(s: dict[str, Any], units: JointUnits) -> list[str]:
-    """Section 6 and 6.1: the dynamic model of the controllers, then the runs' tables
-    (:func:`control_tables`)."""
+def dynamic_model(s: dict[str, Any], units: JointUnits, model=None) -> list[str]:
+    """Section 6 and 6.1: the dynamic model of the controllers and the plant's friction
+    (``model``'s: viscous, Coulomb, static, :func:`scara.views.report_plant.friction_text`),
+    then the runs' tables (:func:`control_tables`)."""
+    from scara.views.report_plant import friction_text
+
     dyn, arm = s["dynamics"], units.inertia
     armature, friction = (quantity_list(dyn[key], u) for key, u in
                           (("armature", arm), ("viscous_friction", units.viscous)))  # fmt: skip
+    friction = f"viscous friction F_v = {friction}" if model is None else friction_text(model)
     return [
         "## 6. Motion control",
         "### 6.1 Dynamic model",
         f"B(q) from CRBA with the reflected rotor inertias k_r^2 I_m = "
         f"{armature} (joints 1 to {len(arm)}) on its diagonal, C(q, dq) from "
-        f"Christoffel symbols, viscous friction F_v = {friction}, "
+        f"Christoffel symbols; the plant's {friction}; "
         f"g(q) acting on the quill only: {quantity(dyn['g_at_start_model'][2], 'N')} for the "
         f"model, {quantity(dyn['g_at_start_plant'][2], 'N')} for the plant with its payload. Of "
         f"the {dyn['n_parameters']} parameters, {dyn['n_base_parameters']} are identifiable.",

@@ -1,5 +1,6 @@
-"""The study report's sections on the arm and its path: introduction, kinematics,
-manipulability ellipsoids, trajectory planning (sections 1 to 4)."""
+"""The study report's sections on the arm and its path: kinematics, manipulability
+ellipsoids, trajectory planning (sections 2 to 4; the introduction is
+:mod:`scara.views.report_plant`'s)."""
 
 from __future__ import annotations
 
@@ -8,18 +9,6 @@ from typing import Any
 from scara.core.numbers import quantity
 from scara.views.report_blocks import Figures, quantity_list, table
 from scara.views.text import md_text
-
-
-def introduction(s: dict[str, Any]) -> list[str]:
-    """Section 1: the arm's lengths, the control period and the payload the model ignores."""
-    k = s["kinematics"]
-    return [
-        "## 1. Introduction",
-        f"A 4-DOF SCARA (joints R R P R) read from its URDF: a1 = {k['a1']:g} m, a2 = {k['a2']:g} m, "
-        f"d0 = {k['d0']:g} m. Control period {s['study']['dt'] * 1e3:g} ms; the plant carries a "
-        f"{s['study']['payload_kg']:g} kg payload that the controllers' model does not know.",
-        "",
-    ]
 
 
 def kinematics(k: dict[str, Any]) -> list[str]:
