@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
+import scara
 from scara.cli import main
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -634,3 +635,93 @@ def test_replay_of_a_file_that_is_not_a_run_file_says_what_it_expected(
         f"scara: error: {path}: not a .npz run file ({what}); expected a run file (.npz)"
         " written by the study, e.g. results/seed-study/control/adaptive.npz\n"
     )
+
+
+# --- the recorded arm: a run replays on the URDF its plant had ------------------------------
+
+
+@pytest.fixture(scope="module")
+def long_arm_run(tmp_path_factory):
+    """A study on the reference arm with link 1 lengthened to 0.6 m (one computed-torque run
+    on the 3 s path): (its run file, the edited URDF)."""
+    from scara.study import run_study
+
+    from tests.conftest import SHORT_PATH
+
+    root = tmp_path_factory.mktemp("long_arm")
+    text = scara.data_path("robots/scara/scara.urdf").read_text()
+    old = '<origin xyz="0.5 0 0" rpy="0 0 0"/>'
+    assert text.count(old) >= 2
+    urdf = root / "long_arm.urdf"  # motor2_mount and joint2: link 1 is 0.6 m long
+    urdf.write_text(text.replace(old, '<origin xyz="0.6 0 0" rpy="0 0 0"/>', 2))
+    (root / "short_path.toml").write_text(SHORT_PATH)
+    (root / "study.toml").write_text(
+        'urdf = "long_arm.urdf"\n[study]\npath = "short_path.toml"\npayload = 0.0\n'
+        '[[runs]]\nname = "ct"\ncontroller = "computed_torque"\ngains = { kp = 50.0, kd = 150.0 }\n'
+    )
+    run_study(scenario=root / "study.toml", out=root / "out", figures=False, progress=False)
+    return root / "out" / "control" / "ct.npz", urdf
+
+
+def _drawn_arm(monkeypatch, run, tmp_path, **kwargs):
+    """The robot ``scara replay RUN --html`` draws (the one it hands to the page builder)."""
+    from scara.views import replay
+
+    drawn = {}
+    real = replay.standalone_html
+
+    def spy(robot, *args, **kw):
+        drawn["robot"] = robot
+        return real(robot, *args, **kw)
+
+    monkeypatch.setattr(replay, "standalone_html", spy)
+    replay.replay_file(run, html=tmp_path / "r.html", **kwargs)
+    return drawn["robot"]
+
+
+def test_replay_draws_the_arm_the_run_recorded_with_the_flange_on_its_path(
+    long_arm_run, tmp_path, monkeypatch, capsys
+) -> None:
+    """Forward kinematics of the drawn arm at the run's q gives the run's logged x to 1e-9 m;
+    the reference arm (what the replay drew before) is 0.1 m off, and --urdf still wins."""
+    from scara.kinematics import pose
+
+    from scara.motion.runfile import load_npz
+
+    npz, urdf = long_arm_run
+    data = load_npz(npz, ("t", "q", "x"))
+    meta = json.loads(str(data["meta"]))
+    assert meta["plant"]["urdf"] == str(urdf) and len(meta["plant"]["sha256"]) == 64
+    robot = _drawn_arm(monkeypatch, npz, tmp_path)
+    assert robot.urdf_path == urdf
+    idx = np.linspace(0, len(data["t"]) - 1, 50).astype(int)
+    flange = np.array([pose(robot, data["q"][k])[:3] for k in idx])
+    assert np.abs(flange - data["x"][idx, :3]).max() < 1e-9
+    reference = scara.load_robot()
+    off = np.array([pose(reference, data["q"][k])[:3] for k in idx]) - data["x"][idx, :3]
+    assert np.linalg.norm(off, axis=1).max() > 0.05  # the wrong arm would be seen
+    assert "warning" not in capsys.readouterr().err
+    other = _drawn_arm(monkeypatch, npz, tmp_path, urdf=scara.data_path("robots/scara/scara.urdf"))
+    assert other.urdf_path.name == "scara.urdf"
+
+
+def test_replay_warns_when_the_recorded_urdf_changed_and_refuses_a_missing_one(
+    long_arm_run, tmp_path, monkeypatch
+) -> None:
+    from scara.errors import RunFileError
+
+    npz, urdf = long_arm_run
+    copy = tmp_path / "ct.npz"
+    copy.write_bytes(npz.read_bytes())
+    original = urdf.read_text()
+    try:
+        urdf.write_text(original.replace("<!--", "<!-- edited -->\n<!--", 1))
+        with pytest.warns(UserWarning, match=r"long_arm\.urdf changed since .*ct\.npz"):
+            _drawn_arm(monkeypatch, copy, tmp_path)
+        urdf.rename(urdf.with_suffix(".moved"))
+        with pytest.raises(RunFileError, match=r"long_arm\.urdf cannot be read .*--urdf"):
+            _drawn_arm(monkeypatch, copy, tmp_path)
+    finally:
+        if urdf.with_suffix(".moved").exists():
+            urdf.with_suffix(".moved").rename(urdf)
+        urdf.write_text(original)
