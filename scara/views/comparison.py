@@ -148,11 +148,19 @@ def bar_figure(control: dict[str, dict]) -> Figure:
     axes = fig.subplots(2, (len(keys) + 1) // 2, squeeze=False).ravel()
     for ax, (key, header, unit, _, _) in zip(axes, keys):
         values = np.array([np.nan if table[n][key] is None else table[n][key] for n in names])
+        ax.set_title(f"{header} [{unit}]".replace("^2", "²").replace("tau", "τ"), fontsize=10)
+        ax.set_xticks([])
+        per_joint = _joint_efforts(control, names) if key == "normalized_effort_s" else None
+        if per_joint is not None:  # the sum is the quill's gravity: show each joint apart
+            _joint_panel(ax, per_joint, [col[n] for n in names])
+            ax.set_title("effort per joint, ∫ (τᵢ/τmax,ᵢ)² dt [s]", fontsize=10)
+            continue
         _bar_panel(ax, values, FAMILIES.get(unit, "linear"), [col[n] for n in names])
         for bar, n in zip(ax.patches, names):
             bar.set_label(plots.literal(labels[n]))
-        ax.set_title(f"{header} [{unit}]".replace("^2", "²").replace("tau", "τ"), fontsize=10)
-        ax.set_xticks([])
+        if np.all(values[np.isfinite(values)] == 0.0):
+            ax.text(0.5, 0.5, "0 for every run", ha="center", va="center", color="0.35",
+                    transform=ax.transAxes)  # fmt: skip
     for ax in axes[len(keys) :]:
         ax.set_visible(False)
     handles, texts = axes[0].get_legend_handles_labels()
@@ -190,3 +198,38 @@ def _bar_panel(ax, values: np.ndarray, kind: str, colors: list[str]) -> None:
         ax.annotate(text, (bar.get_x() + bar.get_width() / 2, top), xytext=(0, 2),
                     textcoords="offset points", ha="center", va="bottom", rotation=90,
                     fontsize=7, color="0.25")  # fmt: skip
+
+
+def _joint_efforts(control: dict[str, dict], names: list[str]) -> np.ndarray | None:
+    """(runs, joints) int (tau_i / tau_max,i)^2 dt [s] from each run's per-joint integral and
+    effort limits, or None when a run lacks them."""
+    out = []
+    for n in names:
+        m = control[n]
+        try:
+            sq = np.asarray(m["torque_squared_integral_per_joint"], dtype=float)
+            limit = np.asarray(m["effort_limit"], dtype=float)
+        except (KeyError, TypeError, ValueError):
+            return None
+        if sq.shape != limit.shape or not np.all(np.isfinite(limit) & (limit > 0)):
+            return None
+        out.append(sq / limit**2)
+    return np.array(out) if out else None
+
+
+def _joint_panel(ax, effort: np.ndarray, colors: list[str]) -> None:
+    """Grouped bars: a group per joint, a bar per run in its colour, on a log axis over whole
+    decades (the quill's, which holds the load against gravity, is orders above the rest)."""
+    n_runs, n_joints = effort.shape
+    width = 0.8 / n_runs
+    positive = effort[np.isfinite(effort) & (effort > 0)]
+    lo = 10.0 ** np.floor(np.log10(positive.min())) if positive.size else 1e-3
+    hi = 10.0 ** np.ceil(np.log10(positive.max())) if positive.size else 1.0
+    for i, color in enumerate(colors):
+        x = np.arange(n_joints) + (i - (n_runs - 1) / 2) * width
+        ax.bar(x, np.where(effort[i] > 0, effort[i], np.nan) - lo, bottom=lo, width=width,
+               color=color)  # fmt: skip
+    ax.set_yscale("log")
+    ax.set_ylim(lo, max(hi, 10.0 * lo))
+    ax.set_xticks(range(n_joints), [f"joint {k + 1}" for k in range(n_joints)])
+    ax.grid(True, axis="y", which="major")
