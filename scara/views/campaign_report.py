@@ -33,6 +33,7 @@ from scara.views.campaign_figures import (
 from scara.views.text import (  # noqa: F401 (the page helpers, as before)
     _CSS,
     REPORT_CSP,
+    figure_image,
     html_page,
     md_code,
     md_text,
@@ -287,8 +288,10 @@ def build_markdown(
     runs: Sequence[tuple[str, str]],
     figures: Sequence[tuple[str, str]],
     info: dict[str, Any] | None = None,
+    folder: Path | None = None,
 ) -> str:
-    """The report's Markdown (see :func:`write_report`)."""
+    """The report's Markdown (see :func:`write_report`); ``folder``: the campaign's folder,
+    where the figures are (each image sized by its file)."""
     per_run = summary.get("runs", {})
     fails = {
         name: _failures(per_run.get(name, {}), [r for r in rows if r.get("run") == name])
@@ -309,7 +312,8 @@ def build_markdown(
     out += _failures_section(summary, rows, runs, fails)
     out += ["## Figures", ""]
     for k, (file, caption) in enumerate(figures, 1):
-        out += [f"![Figure {k}]({quote(file)})", "", f"**Figure {k}.** {md_text(caption)}", ""]
+        image = figure_image(quote(file), f"Figure {k}", None if folder is None else folder / file)
+        out += [image, "", f"**Figure {k}.** {md_text(caption)}", ""]
     return "\n".join(out)
 
 
@@ -339,7 +343,7 @@ def write_report(
     import markdown
 
     folder = Path(folder)
-    md = build_markdown(summary, rows, runs, figures, info)
+    md = build_markdown(summary, rows, runs, figures, info, folder)
     body = markdown.markdown(md, extensions=["tables"])
     name = _campaign_name({**summary.get("campaign", {}), **(info or {})})
     page = html_page("SCARA campaign" + (f": {name}" if name else ""), body, _CSS)

@@ -36,7 +36,9 @@ _CSS = (
     "margin-top:2em}table{border-collapse:collapse;font-size:.88em;margin:1em 0}"
     "td,th{border:1px solid #ccc;padding:3px 7px;vertical-align:top}th{background:#f0f2f5}"
     "tr:nth-child(even) td{background:#fafafa}figure{margin:1.8em auto;text-align:center}"
-    "figure img{max-width:min(100%,960px);height:auto}figcaption{max-width:900px;"
+    "figure{position:relative;left:50%;transform:translateX(-50%);width:max-content;"
+    "max-width:calc(100vw - 2em)}figure img{max-width:100%;height:auto}"
+    "figcaption{max-width:900px;"
     "margin:.5em auto 0;font-size:.92em;color:#333}nav.toc{background:#f6f8fa;"
     "border:1px solid #ddd;border-radius:4px;padding:.4em 1.2em;margin:1em 0;columns:2}"
     "nav.toc ul{margin:.2em 0;padding-left:1.2em}nav.toc li{break-inside:avoid}"
@@ -47,17 +49,21 @@ _CSS = (
 
 
 def build_markdown(
-    s: dict[str, Any], cfg, captions: dict[str, list[tuple[str, str]]] | None = None
+    s: dict[str, Any],
+    cfg,
+    captions: dict[str, list[tuple[str, str]]] | None = None,
+    figures: Path | None = None,
 ) -> str:
     """The report's Markdown from the study's summary ``s`` and its configuration ``cfg``;
-    ``captions``: each controller's figures, [(file name, caption)]."""
+    ``captions``: each controller's figures, [(file name, caption)]; ``figures``: the folder
+    of the PNGs (each image is sized by its file: :func:`scara.views.text.figure_image`)."""
     from scara.model.robot import load_robot
     from scara.motion.trajectory import load as load_path
     from scara.views import deviations
 
     model = load_robot(cfg.urdf)
     units = joint_units(model)
-    fig = Figures()  # numbers the figures in the order the sections place them
+    fig = Figures(figures)  # numbers the figures in the order the sections place them
     out = [
         *provenance(s["provenance"]),
         *key_results(s, cfg),
@@ -86,7 +92,7 @@ def write_report(
     each controller's figures, [(file name, caption)]."""
     import markdown
 
-    md = build_markdown(summary, cfg, captions)
+    md = build_markdown(summary, cfg, captions, out / "figures")
     write_text(out / "report.md", md)
     body = markdown.markdown(md, extensions=["tables", "toc", "md_in_html"])
     body = body.replace(" × ", "\u00a0×\u00a0")  # 2.09 × 10⁵ never breaks across lines

@@ -9,6 +9,7 @@ headings (:func:`contents`) and each joint's units from its kind (:func:`joint_u
 from __future__ import annotations
 
 import html
+from pathlib import Path
 from typing import NamedTuple
 from urllib.parse import quote
 
@@ -32,17 +33,21 @@ class Figures:
     """The report's figures, numbered in the order they are placed: the image (alt text
     "Figure 3") and under it, once, its caption "Figure 3. ..."."""
 
-    def __init__(self) -> None:
+    def __init__(self, folder=None) -> None:
         self.count = 0
+        self.folder = None if folder is None else Path(folder)  # the PNGs, to size them
 
     def __call__(self, name: str, caption: str) -> str:
+        from scara.views.text import figure_image
+
         self.count += 1
         n, text = self.count, html.escape(" ".join(caption.split()), quote=False)
         text += "" if text.endswith((".", "?", "!")) else "."
+        path = None if self.folder is None else self.folder / name
+        image = figure_image(f"figures/{quote(name)}", f"Figure {n}", path)
         return (
-            f'\n<figure id="figure-{n}">\n<img src="figures/{html.escape(quote(name))}" '
-            f'alt="Figure {n}">\n<figcaption><b>Figure {n}.</b> {text}</figcaption>\n'
-            "</figure>\n"
+            f'\n<figure id="figure-{n}">\n{image}\n<figcaption><b>Figure {n}.</b> {text}'
+            "</figcaption>\n</figure>\n"
         )
 
 

@@ -10,8 +10,12 @@ import unicodedata
 _CSS = (
     "body{font-family:sans-serif;max-width:1100px;margin:2em auto;line-height:1.45}"
     "table{border-collapse:collapse;font-size:0.9em}td,th{border:1px solid #ccc;padding:3px 7px}"
-    "img{max-width:100%}"
+    "img{max-width:100%;height:auto}"
 )
+#: A figure is shown at its print size, the size Matplotlib drew it for (``savefig.dpi`` 120
+#: pixels per inch of the PNG, 96 CSS pixels per inch): the text of every figure then reads
+#: at the same size, and a figure that holds more is shown larger (never wider than the page).
+CSS_PX_PER_PNG_PX = 96.0 / 120.0
 #: The Content-Security-Policy of every report page: no script at all (a report has none, so
 #: markup that slipped into it runs nothing), its images (``file:`` too: a browser may give a
 #: local page an origin of its own, which ``'self'`` would not match), its own styles.
@@ -77,4 +81,32 @@ def html_page(title: str, body: str, css: str) -> str:
         "<!doctype html><html><head><meta charset='utf-8'>"
         f'<meta http-equiv="Content-Security-Policy" content="{REPORT_CSP}">'
         f"<title>{html.escape(title)}</title><style>{css}</style></head><body>{body}</body></html>"
+    )
+
+
+def png_size(path) -> tuple[int, int] | None:
+    """(width, height) in pixels of the PNG at ``path`` (from its IHDR header), or None when
+    the file is missing or not a PNG."""
+    import struct
+
+    try:
+        with open(path, "rb") as f:
+            head = f.read(24)
+    except OSError:
+        return None
+    if len(head) < 24 or head[:8] != b"\x89PNG\r\n\x1a\n" or head[12:16] != b"IHDR":
+        return None
+    return struct.unpack(">II", head[16:24])
+
+
+def figure_image(src: str, alt: str, path=None) -> str:
+    """An ``<img>`` of the figure ``src`` (a URL relative to the page, already quoted) inside
+    a link to the full-size file, sized by what it holds: its print size
+    (:data:`CSS_PX_PER_PNG_PX` times the PNG's width at ``path``), else the page's width."""
+    size = None if path is None else png_size(path)
+    width = "" if size is None else f' width="{round(size[0] * CSS_PX_PER_PNG_PX)}"'
+    src, alt = html.escape(src), html.escape(alt)
+    return (
+        f'<a href="{src}" title="open the full-size figure"><img src="{src}" alt="{alt}"'
+        f"{width}></a>"
     )

@@ -39,7 +39,7 @@ from scara.views.identification.words import (
     path_label,
     payload_text,
 )
-from scara.views.text import _CSS, html_page, md_text
+from scara.views.text import _CSS, figure_image, html_page, md_text
 
 
 class _Figures:
@@ -54,8 +54,8 @@ class _Figures:
         if not (self.folder / file).is_file():
             return []
         self.k += 1
-        return [f"![Figure {self.k}]({quote(file)})", "", f"**Figure {self.k}.** {md_text(caption)}",
-                ""]  # fmt: skip
+        image = figure_image(quote(file), f"Figure {self.k}", self.folder / file)
+        return [image, "", f"**Figure {self.k}.** {md_text(caption)}", ""]
 
 
 def _worst_validation(val: dict[str, Any]) -> tuple[float, str, int] | None:
