@@ -56,13 +56,51 @@ def arm_xy(robot: Robot, q: np.ndarray) -> np.ndarray:
     return np.stack([geo.base_xy, elbow, kin.pose(robot, q)[:2]])
 
 
+#: an ellipse whose longest semi-axis the common scale would draw shorter than this [m] is
+#: drawn on its own scale instead (:func:`visible_scale`), which the figure's title states
+VISIBLE = 0.1
+
+
+def visible_scale(robot: Robot, q: np.ndarray, common: EllipseScale) -> EllipseScale:
+    """``common``, except for a kind whose ellipse at ``q`` it would draw with its longest
+    semi-axis under :data:`VISIBLE` m: that kind gets this configuration's own scale
+    (:func:`ellipse_scale` of ``q`` alone), so that every ellipse is seen."""
+    own = ellipse_scale(robot, [q])
+    out = []
+    for ell, c, o in zip(_ellipses(robot, np.asarray(q, dtype=float)), common, own):
+        small = ell is not None and float(ell.semi_axes.max()) * c < VISIBLE
+        out.append(o if small else c)
+    return EllipseScale(*out)
+
+
+def _scale_note(scale: EllipseScale, common: EllipseScale | None, longest=(0.0, 0.0)) -> str:
+    """The title's line on the scales: the common one, and on a line of its own each kind
+    drawn on its own scale (``longest``: its longest semi-axis, to say how long the common
+    scale would have drawn it)."""
+    units = ("1 m/s per rad/s", "1 N per N m")
+    common = common or scale
+    same = [bool(np.isclose(s, c, rtol=1e-12)) for s, c in zip(scale, common)]
+    lines = ["drawn to scale: " + ", ".join(
+        f"{u} as {s:.3g} m" for u, s, ok in zip(units, scale, same) if ok)]  # fmt: skip
+    for kind, u, s, c, ok, big in zip(("velocity", "force"), units, scale, common, same, longest):
+        if not ok:
+            lines.append(f"the {kind} ellipse on its own scale, {u} as {s:.3g} m (the common "
+                         f"{c:.3g} m would draw it {big * c:.2g} m long)")  # fmt: skip
+    return "\n".join(lines).replace("drawn to scale: \n", "")
+
+
 @styled
 def ellipsoid_figure(
-    robot: Robot, q: np.ndarray, title: str = "", scale: EllipseScale | None = None
+    robot: Robot,
+    q: np.ndarray,
+    title: str = "",
+    scale: EllipseScale | None = None,
+    common: EllipseScale | None = None,
 ) -> Figure:
     """The arm seen from above with its velocity (left) and force (right) ellipses, drawn to
     ``scale`` (default: this configuration's alone, :func:`ellipse_scale`); both panels'
-    axes fit the arm and the two ellipses."""
+    axes fit the arm and the two ellipses. ``common``: the scale of the figures drawn beside
+    this one, where ``scale`` departs from it the title says so."""
     q = np.asarray(q, dtype=float)
     scale = scale or ellipse_scale(robot, [q])
     arm, ells = arm_xy(robot, q), _ellipses(robot, q)
@@ -97,9 +135,8 @@ def ellipsoid_figure(
     handles = {str(h.get_label()): h for ax in fig.axes for h in ax.get_lines()}
     shown = [h for k, h in handles.items() if not k.startswith("_")]
     fig.legend(handles=shown, loc="outside lower center", ncol=len(shown))
-    note = (
-        f"drawn to scale: 1 m/s per rad/s as {scale.velocity:.3g} m, "
-        f"1 N per N m as {scale.force:.3g} m"
+    note = _scale_note(
+        scale, common, [0.0 if e is None else float(e.semi_axes.max()) for e in ells]
     )
     head = literal(title) or f"Manipulability ellipses, q = {np.round(q, 3).tolist()}"
     fig.suptitle(f"{head}\n{note}")
@@ -108,7 +145,8 @@ def ellipsoid_figure(
 
 def save_ellipsoid_figures(robot: Robot, th2_deg: Sequence[float], out: Path) -> list[Path]:
     """One figure per th2 value (th1 = 0, mid stroke, th4 = 0), all drawn to one scale
-    (:func:`ellipse_scale` over the configurations), which each title states."""
+    (:func:`ellipse_scale` over the configurations), except an ellipse that scale would draw
+    too small to see (:func:`visible_scale`); each title states its scales."""
     mid = 0.5 * (robot.q_lower[2] + robot.q_upper[2])
     qs = [np.array([0.0, np.radians(th2), mid, 0.0]) for th2 in th2_deg]
     scale = ellipse_scale(robot, qs)
@@ -117,7 +155,7 @@ def save_ellipsoid_figures(robot: Robot, th2_deg: Sequence[float], out: Path) ->
     for th2, q in zip(th2_deg, qs):
         w = kin.manipulability(robot, q)
         title = f"th2 = {th2:g} deg: w = {w:.4f} m²; one scale for th2 = {every} deg"
-        fig = ellipsoid_figure(robot, q, title, scale=scale)
+        fig = ellipsoid_figure(robot, q, title, scale=visible_scale(robot, q, scale), common=scale)
         paths.append(save(fig, Path(out) / f"ellipsoids_th2_{th2:g}deg.png"))
     return paths
 
