@@ -725,3 +725,36 @@ def test_replay_warns_when_the_recorded_urdf_changed_and_refuses_a_missing_one(
         if urdf.with_suffix(".moved").exists():
             urdf.with_suffix(".moved").rename(urdf)
         urdf.write_text(original)
+
+
+def _lab(rgb) -> np.ndarray:
+    """CIE L*a*b* (D65) of an sRGB colour in [0, 1]."""
+    rgb = np.asarray(rgb, dtype=float)
+    lin = np.where(rgb <= 0.04045, rgb / 12.92, ((rgb + 0.055) / 1.055) ** 2.4)
+    m = np.array([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]])
+    xyz = m @ lin / np.array([0.95047, 1.0, 1.08883])
+    f = np.where(xyz > 0.008856, np.cbrt(xyz), 7.787 * xyz + 16 / 116)
+    return np.array([116 * f[1] - 16, 500 * (f[0] - f[1]), 200 * (f[1] - f[2])])
+
+
+def test_desired_path_ghost_and_actual_path_have_distinct_colours_apart_from_the_arm() -> None:
+    """CIE76 colour difference: 40 or more between desired path, actual path and ghost (the
+    ghost also as it is seen, at its opacity over the white page), 25 or more from every
+    material of the reference arm's URDF."""
+    import yourdfpy
+
+    from scara.views.replay_scene import COLORS
+
+    rgb = {k: np.array([(v >> 16) & 255, (v >> 8) & 255, v & 255]) / 255 for k, v in COLORS.items()}
+    rgb["ghost seen"] = 0.25 * rgb["ghost"] + 0.75
+    doc = yourdfpy.URDF.load(str(scara.data_path("robots/scara/scara.urdf")),
+                             build_scene_graph=False, load_meshes=False).robot  # fmt: skip
+    arm = {m.name: np.array(m.color.rgba[:3]) for m in doc.materials if m.color is not None}
+    assert len(arm) >= 3
+    names = ["desired", "actual", "ghost", "ghost seen"]
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            if {a, b} != {"ghost", "ghost seen"}:
+                assert np.linalg.norm(_lab(rgb[a]) - _lab(rgb[b])) >= 40, (a, b)
+        for m, c in arm.items():
+            assert np.linalg.norm(_lab(rgb[a]) - _lab(c)) >= 25, (a, m)

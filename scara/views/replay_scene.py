@@ -21,7 +21,10 @@ if TYPE_CHECKING:
 FPS = 25  # animation frames per second of playback
 MAX_FRAMES = 30_000  # 20 min of playback; a frame (arm and ghost) is ~2 kB of HTML, ~1 ms to build
 GHOST_SCALE = 1.03  # the ghost's shapes are drawn this much larger than the arm's
-COLORS = {"desired": 0x2266FF, "actual": 0xFF3322, "ghost": 0x55AAFF}  # paths and ghost
+#: the paths and the ghost: green, crimson and violet, apart from each other and from the
+#: arm's own materials (grey, orange, blue, dark in the reference URDF) by a CIE76 colour
+#: difference of 40 or more among the three and 25 or more from the arm (tests/test_replay.py)
+COLORS = {"desired": 0x00A651, "actual": 0xE0115F, "ghost": 0xA05AFF}
 
 
 @dataclass(frozen=True)

@@ -22,12 +22,16 @@ class AdaptiveView(ControllerView):
         out = super().figures(runs, model, prefix)
         names = parameter_names(model)
         for name, run in runs.items():
-            file = f"{prefix}_parameters.png" if len(runs) == 1 else f"{name}_parameters.png"
+            stem = f"{prefix}_parameters" if len(runs) == 1 else f"{name}_parameters"
             caption = (
                 f"{self.cls.title}: parameter estimates (solid) against the plant's true values "
                 "(dashed)" + ("" if len(runs) == 1 else f", {name}")
             )
-            out.append((file, caption, plots.parameter_estimate_figure(run, names, model=model)))
+            figs = plots.parameter_estimate_figures(run, names, model=model)
+            for k, fig in enumerate(figs):  # every panel shown: more figures, not fewer panels
+                file = f"{stem}.png" if k == 0 else f"{stem}_{k + 1}.png"
+                part = "" if len(figs) == 1 else f" ({k + 1} of {len(figs)})"
+                out.append((file, caption + part, fig))
         return out
 
     def report(self, runs: dict[str, dict], summary: dict) -> list[str]:

@@ -25,7 +25,7 @@ from scara.views.plots.control import (
     torque_figure,
 )
 from scara.views.plots.errors import error_axis, log_lower_limit
-from scara.views.plots.estimates import parameter_estimate_figure
+from scara.views.plots.estimates import parameter_estimate_figure, parameter_estimate_figures
 from scara.views.plots.kinematics import (
     EllipseScale,
     arm_xy,
@@ -66,6 +66,7 @@ __all__ = [
     "manipulability_figure",
     "palette",
     "parameter_estimate_figure",
+    "parameter_estimate_figures",
     "run_colours",
     "run_order",
     "save",

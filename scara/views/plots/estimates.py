@@ -12,37 +12,58 @@ from matplotlib.figure import Figure
 from scara.model.robot import Robot
 from scara.views.plots.style import literal, palette, styled
 
+MAX_PANELS = 8  # panels per figure; more go on into further figures
 
-@styled
+
 def parameter_estimate_figure(run, names: list[str], model: Robot | None = None) -> Figure:
+    """The first of :func:`parameter_estimate_figures` (all of them when there is one)."""
+    return parameter_estimate_figures(run, names, model)[0]
+
+
+def parameter_estimate_figures(run, names: list[str], model: Robot | None = None) -> list[Figure]:
     """The adaptive estimates pi^(t) (solid) against the plant's true values (dashed, same
     colour), one panel per group of parameters and unit, then the base parameters
     (identifiable combinations) the same way; only those off their true value or their start
     by more than :data:`scara.estimates.SHOWN_FRACTION` of their group's scale (the
     title says how many of how many). The true values come from the plant the run records
     (:func:`scara.estimates.estimate_study`); without it, the estimates alone. Time on a
-    log axis: the adaptation (about a second) and the whole run both show."""
+    log axis: the adaptation (about a second) and the whole run both show. Every panel is
+    shown: :data:`MAX_PANELS` per figure, and as many figures as that takes (each title
+    says which panels it holds)."""
     from scara.model import estimates as adaptive
 
-    max_panels = 8
     study = adaptive.estimate_study(run, model)
     panels = _estimate_panels(run, names, study, model)
     if not panels:
         panels = [("no estimate moved or is off its true value", [])]
-    cut = len(panels) > max_panels
-    note = f" (the first {max_panels} panels of {len(panels)})" if cut else ""
-    panels = panels[:max_panels]
+    title = _estimate_title(study, len(names))
+    parts = [panels[i : i + MAX_PANELS] for i in range(0, len(panels), MAX_PANELS)]
+    out = []
+    for k, part in enumerate(parts):
+        first = k * MAX_PANELS + 1
+        note = (
+            f" (panels {first} to {first + len(part) - 1} of {len(panels)}, figure {k + 1} "
+            f"of {len(parts)})"
+            if len(parts) > 1
+            else ""
+        )
+        out.append(_estimate_figure(run, part, title + note))
+    return out
+
+
+@styled
+def _estimate_figure(run, panels: list, title: str) -> Figure:
     fig = Figure(figsize=(11.5, 2.35 * len(panels) + 1.1), layout="constrained")
     axes = np.atleast_1d(fig.subplots(len(panels), 1, sharex=True, squeeze=False)[:, 0])
     t = np.asarray(run.t, dtype=float) - float(run.t[0])
-    for ax, (title, curves) in zip(axes, panels):
+    for ax, (name, curves) in zip(axes, panels):
         _estimate_panel(ax, t, curves)
-        ax.set_title(literal(title), loc="left", fontsize=9.5)
+        ax.set_title(literal(name), loc="left", fontsize=9.5)
     axes[-1].set_xscale("log")
     if len(t) > 1:
         axes[-1].set_xlim(t[1], t[-1])
     axes[-1].set_xlabel("t [s] (log scale)")
-    fig.suptitle(_estimate_title(study, len(names)) + note, fontsize=10.5)
+    fig.suptitle(title, fontsize=10.5)
     return fig
 
 
