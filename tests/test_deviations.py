@@ -125,14 +125,35 @@ def test_section_rows_and_numbers(robot, seed_path, table):
 
 
 def test_missing_summary_keys_give_text(robot, tmp_path):
-    """A missing or malformed summary never crashes; a short path without an arc neither."""
+    """A missing or malformed summary never crashes; a short path without an arc neither.
+    The rows still say what is missing; the section leaves out each row whose premise does
+    not hold (the path's rows off the seed path, a row on a run the study did not have) and
+    names them."""
     (tmp_path / "short.toml").write_text(SHORT_PATH)
     short = scara.trajectory.load(tmp_path / "short.toml")
+    assert not deviations.is_seed_path(short)
     for summary in ({}, {"control": None, "clik": [1], "dynamics": {"n_base_parameters": 15}}):
+        table = deviations.rows(robot, short, summary)
+        assert len(table) == len(deviations.TEXT)
+        assert any(deviations.MISSING in r.number for r in table)
+        assert "no arc" in next(r.toolkit for r in table if r.key == "arc")
         lines = deviations.section(robot, short, summary)
         text = "\n".join(lines)
-        assert deviations.MISSING in text and "no arc" in text
-        assert len([ln for ln in lines if ln.startswith("| `")]) == len(deviations.TEXT)
+        body = [ln for ln in lines if ln.startswith("| `")]
+        assert deviations.MISSING not in text and "no arc" not in text
+        assert not any(f"| `{k}` |" in ln for ln in body for k in deviations.PATH_ROWS)
+        left = text.split("Left out, their premise does not hold here:")[1].split("\n")[0]
+        for key in deviations.PATH_ROWS:
+            assert f"`{key}`" in left
+        assert "this study's path is not the seed's" in left
+        kept = {ln.split("`")[1] for ln in body}
+        assert kept | {k for k in deviations.TEXT if f"`{k}`" in left} == set(deviations.TEXT)
+
+
+def test_the_seed_path_is_recognised_and_keeps_every_path_row(robot, seed_path):
+    assert deviations.is_seed_path(seed_path)
+    kept, left = deviations.applicable(robot, seed_path, SUMMARY)
+    assert left == [] and len(kept) == len(deviations.TEXT)
 
 
 def _readme_section(path: Path, title: str) -> str:

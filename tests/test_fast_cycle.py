@@ -58,11 +58,17 @@ def test_every_registered_controller_runs_on_one_realistic_plant(cfg) -> None:
         assert run.sensors == cfg.runs[0].sensors and run.payload == cfg.payload  # the same
 
 
-def test_the_fast_cycle_study_writes_measured_and_applied_torques(tmp_path) -> None:
-    out = tmp_path / "fast"
+@pytest.fixture(scope="module")
+def fast_study(tmp_path_factory):
+    """The demanding cycle's study without figures: (its folder, its summary)."""
+    out = tmp_path_factory.mktemp("fast") / "fast"
     argv = ["study", "--scenario", str(FAST), "--out", str(out), "--no-figures", "--quiet"]
     assert main(argv) == 0
-    summary = json.loads((out / "summary.json").read_text())
+    return out, json.loads((out / "summary.json").read_text())
+
+
+def test_the_fast_cycle_study_writes_measured_and_applied_torques(fast_study) -> None:
+    out, summary = fast_study
     assert list(summary["control"]) == [r.name for r in load_study(FAST).runs]
     saturated = [max(m["saturated_fraction"]) for m in summary["control"].values()]
     assert max(saturated) > 0  # the plant said no at least once
@@ -101,3 +107,44 @@ def test_the_comparison_table_marks_the_best_of_each_column_ties_included() -> N
     assert "**0.002**" in row_b and "| 0.4 |" in row_b
     row_a = next(line for line in lines if line.startswith("| a |"))
     assert row_a.count("**0**") == 1  # a tie on time saturated is marked for both a and c
+
+
+def test_the_fast_cycle_report_says_what_its_plant_had_and_no_seed_path_row(
+    fast_study, cfg
+) -> None:
+    """The introduction and the model section name the Coulomb friction, the encoder counts,
+    the noise, the delay, the stops and the saturation with their values, read here from the
+    URDF and the study file; the seed path's rows (an arc it does not have) are left out."""
+    from scara.views.report import build_markdown
+    from scara.views.report_blocks import quantity_list
+
+    _, summary = fast_study
+    md = build_markdown(summary, cfg, {})
+    intro = md.split("## 1. Introduction")[1].split("\n## ")[0]
+    model_section = md.split("### 6.1 Dynamic model")[1].split("###")[0]
+    plant = scara.load_robot(cfg.urdf)
+    coulomb = quantity_list(list(plant.coulomb_friction), ["N m", "N m", "N", "N m"])
+    run = cfg.runs[0]
+    sensors, opts = run.sensor_options(), run.plant_options()
+    for text in (intro, model_section):
+        assert f"Coulomb friction F_c = {coulomb}" in text
+        assert "the controllers do not compensate it" in text
+    assert f"encoders of {sensors.counts} counts per motor revolution" in intro
+    res = [2 * np.pi / (sensors.counts * abs(k)) for k in plant.gear_ratio]
+    assert quantity_list(res, ["rad", "rad", "m", "rad"]) in intro
+    assert (
+        f"a delay of {sensors.delay} control period ({sensors.delay * cfg.dt * 1e3:g} ms)" in intro
+    )
+    assert f"first-order filter at {sensors.velocity_cutoff:g} Hz" in intro
+    assert "white noise of standard deviation" in intro and f"(seed {sensors.seed})" in intro
+    assert (
+        f"hard stops at the joint limits (spring-damper, {opts.stop_frequency:g} rad/s, "
+        f"damping ratio {opts.stop_damping_ratio:g})"
+    ) in intro
+    assert "torques saturated at the URDF effort limits" in intro
+    assert f"a {cfg.payload:g} kg payload" in intro and cfg.path_file.name in intro
+    assert "0 circular arcs" in intro  # the cycle has none, and says so
+    deviations = md.split("## Deviations from the seed")[1]
+    assert "| `arc` |" not in deviations and "waypoint 7" not in md and "no arc" not in md
+    assert "blends at waypoints []" not in md and "by none s" not in md
+    assert "this study's path is not the seed's" in deviations

@@ -102,7 +102,7 @@ def trajectory(tr: dict[str, Any], fig: Figures) -> list[str]:
                 [
                     str(tr["waypoints"]),
                     str(tr["segments"]),
-                    str(tr["blended_waypoints"]),
+                    ", ".join(map(str, tr["blended_waypoints"])) or "none",
                     f"{tr['duration_s']:g}",
                     speed,
                     rate,
@@ -112,8 +112,13 @@ def trajectory(tr: dict[str, Any], fig: Figures) -> list[str]:
             numeric_from=3,
         ),
         "",
-        f"{tr['waypoints']} waypoints, {tr['segments']} segments, via-point blends at waypoints "
-        f"{tr['blended_waypoints']}, {tr['duration_s']:g} s in all. Peak speed {speed} m/s, peak "
+        f"{tr['waypoints']} waypoints, {tr['segments']} segments, "
+        + (
+            f"via-point blends at waypoints {', '.join(map(str, tr['blended_waypoints']))}"
+            if tr.get("blended_waypoints")
+            else "no via-point blend"
+        )
+        + f", {tr['duration_s']:g} s in all. Peak speed {speed} m/s, peak "
         f"phi rate {rate} rad/s. **Conclusion.** Every sample is reachable within the joint "
         f"limits; the path stays at |sin th2| >= {sin2} from the singularity.",
         "",
