@@ -182,3 +182,28 @@ def test_bad_initial_state_is_refused(robot) -> None:
         simulation.simulate(
             robot, ConstantTorque(robot), None, duration=0.01, dq0=np.array([0, np.nan, 0, 0])
         )
+
+
+def test_torque_effort_is_per_joint_and_normalised_by_the_effort_limits() -> None:
+    """tau_i(t) = c_i sin(w t) over whole periods: int tau_i^2 dt = c_i^2 T / 2 (to the
+    step's rectangle rule, exact for whole periods of a sampled sine), per joint, and the
+    normalised sum sum_i c_i^2 T / (2 tau_max,i^2) [s]; no sum over joints of mixed units."""
+    from scara.motion.run_result import SimResult
+
+    T, n = 2.0, 4000
+    t = np.linspace(0.0, T, n + 1)
+    c = np.array([30.0, 12.0, 150.0, 2.0])
+    limit = np.array([200.0, 100.0, 300.0, 10.0])
+    tau = np.sin(2 * np.pi * 3.0 * t)[:, None] * c
+    z = np.zeros((n + 1, 4))
+    run = SimResult(t=t, q=z, dq=z, ddq=z, tau=tau, x=z, x_ref=z, q_ref=z,
+                    effort_limit=limit, joint_limit_steps=np.zeros(4, int),
+                    torque_limit_steps=np.zeros(4, int))  # fmt: skip
+    m = run.metrics()
+    assert "torque_squared_integral" not in m
+    np.testing.assert_allclose(m["torque_squared_integral_per_joint"], c**2 * T / 2, rtol=1e-9)
+    assert m["normalized_effort_s"] == pytest.approx(
+        float(np.sum(c**2 / limit**2)) * T / 2, rel=1e-9
+    )
+    run.effort_limit = np.array([200.0, np.inf, 300.0, 10.0])
+    assert run.metrics()["normalized_effort_s"] is None  # no limit: no normalised effort

@@ -108,10 +108,13 @@ class SimResult:
         per_joint = np.sum(self.tau[:-1] ** 2 * dt, axis=0)
         limit = np.asarray(self.effort_limit, dtype=float)
         ok = bool(np.all(np.isfinite(limit) & (limit > 0)))
-        return {
+        out: dict[str, object] = {
             "torque_squared_integral_per_joint": per_joint.tolist(),
             "normalized_effort_s": float(np.sum(per_joint / limit**2)) if ok else None,
         }
+        if not ok:
+            out["normalized_effort_s_null_reason"] = "an effort limit is not a finite number > 0"
+        return out
 
     def save(self, path) -> None:
         import json
