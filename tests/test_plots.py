@@ -147,9 +147,23 @@ def test_ellipse_figures_share_one_scale_and_fit_the_arm_and_the_ellipses(
                 assert np.ptp(data[:, k]) >= 0.6 * (hi - lo)  # no empty half
         assert f"1 m/s per rad/s as {scale.velocity:.3g} m" in fig.get_suptitle()
         assert "one scale for th2 = 90, 45, 20, 5 deg" in fig.get_suptitle()
-    for kind, r in ratios.items():  # drawn length per unit: the same in the four figures
-        np.testing.assert_allclose(r, r[0], rtol=1e-3, err_msg=kind)
-        assert max(radii[kind]) == pytest.approx(0.4, rel=1e-3)  # the longest: 0.4 m
+        for kind, common in (("velocity", scale.velocity), ("force", scale.force)):
+            longest = ells[kind].semi_axes.max()
+            if longest * common >= plots.kinematics.VISIBLE:  # the common scale shows it
+                assert ratios[kind][-1] == pytest.approx(common, rel=1e-3), kind
+            else:  # its own scale, stated: its longest semi-axis drawn 0.4 m long
+                assert radii[kind][-1] == pytest.approx(0.4, rel=1e-3), kind
+                own = 0.4 / longest
+                assert (
+                    f"the {kind} ellipse on its own scale, 1 N per N m as {own:.3g} m"
+                    if kind == "force"
+                    else f"the {kind} ellipse on its own scale"
+                ) in fig.get_suptitle()
+    for kind in ratios:  # every ellipse seen: none drawn under 0.1 m, the longest 0.4 m
+        assert min(radii[kind]) >= plots.kinematics.VISIBLE - 1e-9, kind
+        assert max(radii[kind]) == pytest.approx(0.4, rel=1e-3)
+    force = ratios["force"]  # the force ellipses at 90 and 45 deg were a smudge before
+    assert force[0] != pytest.approx(scale.force, rel=1e-3)
 
 
 # ------------------------------------------------------------------------------------------
