@@ -40,11 +40,11 @@ def _metrics(rms: float) -> dict[str, float]:
     }
 
 
-def make_rows(seed: int = 7) -> list[dict]:
+def make_rows(seed: int = 7, n: int = N) -> list[dict]:
     """rms = scale * (1 + payload_kg) + small noise; mass_scale varies without effect."""
     rng = np.random.default_rng(seed)
     rows = []
-    for i in range(N):
+    for i in range(n):
         params = {
             "mass_scale": float(rng.uniform(0.9, 1.1)),
             "payload_kg": float(rng.uniform(0.0, 4.0)),
@@ -212,9 +212,9 @@ def test_report_tables_hold_the_percentiles_of_the_rows(campaign):
 def test_report_tables_fall_back_on_the_rows_without_a_summary(campaign, tmp_path):
     _, rows, figures, md, _ = campaign
     write_report(tmp_path, {"campaign": {"samples": N, "seed": 7}}, rows, RUNS, figures)
-    assert (tmp_path / "report.md").read_text(encoding="utf-8").split("## Statistics per metric")[
-        1
-    ] == (md.split("## Statistics per metric")[1])
+    mine = (tmp_path / "report.md").read_text(encoding="utf-8")
+    section = lambda text: text.split("## Statistics per metric")[1].split("## Figures")[0]  # noqa: E731
+    assert section(mine) == section(md)  # (the figures are sized from files in their folder)
 
 
 def test_report_sentences_come_from_the_rows(campaign):
@@ -301,7 +301,30 @@ def test_a_three_sample_campaign_claims_no_tail_percentile_no_correlation_and_no
     assert (
         "the 99th percentile needs 100 samples" in captions["figures/rms_position_error_m_cdf.png"]
     )
+    assert "figures/rms_position_error_m_vs_parameter.png" not in captions  # nothing to rank
     assert "max_orientation_error_rad" in md  # named for what it is: the whole-run value
+
+
+def test_a_200_sample_campaign_gives_every_percentile_boxes_and_intervals(tmp_path):
+    """At 200 samples: p5, p95 and p99 as NumPy computes them, boxes with whiskers, the
+    99th-percentile line, and the rank correlation with n and its interval."""
+    rows = [r for r in make_rows(n=200) if r["run"] == "pd_gravity"]
+    runs = [RUNS[1]]
+    figures = campaign_figures(rows, runs, tmp_path)
+    write_report(tmp_path, {"campaign": {"samples": 200, "seed": 7}}, rows, runs, figures)
+    md = (tmp_path / "report.md").read_text(encoding="utf-8")
+    _, rms = _rms(rows, "pd_gravity")
+    table = md.split("### RMS position error [mm]")[1].split("###")[0]
+    row = next(line for line in table.splitlines() if line.startswith("| PD with gravity"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    expected = [rms.min(), *np.percentile(rms, [5, 50, 95, 99]), rms.max()]
+    assert cells[1:] == ["200 of 200", *(number(v * 1e3) for v in expected)]
+    assert f"and the 99th percentile {number(np.percentile(rms, 99) * 1e3)} mm" in md
+    assert "Spearman ρ = " in md and "(n = 200, 95 % CI " in md
+    captions = dict(figures)
+    assert "whiskers reach the furthest sample" in captions["figures/rms_position_error_m.png"]
+    assert "and the 99th percentile)" in captions["figures/rms_position_error_m_cdf.png"]
+    assert "figures/rms_position_error_m_vs_parameter.png" in captions
 
 
 def test_numbers_are_formatted_for_people():

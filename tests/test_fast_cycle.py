@@ -85,7 +85,7 @@ def _metrics(err: float, sat: float, chatter: float) -> dict:
         "rms_position_error_m": err, "max_position_error_m": 2 * err,
         "final_position_error_m": err / 2, "max_orientation_error_rad": 0.01,
         "peak_torque_fraction_of_limit": [0.2, 0.9, 0.1, 0.3], "saturated_fraction": [0, sat, 0, 0],
-        "torque_squared_integral": 100.0, "torque_variation_per_s": [chatter, 1.0, 1.0, 1.0],
+        "normalized_effort_s": 1.0, "torque_variation_per_s": [chatter, 1.0, 1.0, 1.0],
     }  # fmt: skip
 
 

@@ -262,7 +262,7 @@ def _campaign_rows(parameter: str) -> list[dict]:
                 rms = 1e-3 * p + 1e-6 * i
                 row.update(rms_position_error_m=rms, max_position_error_m=3 * rms,
                            max_orientation_error_rad=rms, peak_torque_fraction=0.4,
-                           saturated_fraction=0.0, torque_squared_integral=2e5)  # fmt: skip
+                           saturated_fraction=0.0, normalized_effort_s=5.0)  # fmt: skip
             rows.append(row)
     return rows
 

@@ -425,12 +425,15 @@ def campaign_figures(
     """Write the campaign's figures under ``folder / "figures"``; ``runs``: (name, label)
     in display order. Returns [(file relative to ``folder``, caption)] in report order: one
     box plot per metric of :data:`METRICS`, the CDF of the RMS position error, the RMS
-    position error against each run's most influential parameter."""
+    position error against each run's most influential parameter (only when a run has the
+    :data:`scara.core.stats.MIN_CORRELATION_SAMPLES` samples a rank correlation needs)."""
     if not runs:
         raise InputError("campaign_figures: runs is empty; give one (name, label) per run")
     made = [(f"{key}.png", *metric_figure(rows, runs, key)) for key in METRICS]
     made.append(("rms_position_error_m_cdf.png", *cdf_figure(rows, runs)))
-    made.append(("rms_position_error_m_vs_parameter.png", *influence_figure(rows, runs)))
+    key = "rms_position_error_m"
+    if any(run_values(rows, name, key).size >= MIN_CORRELATION_SAMPLES for name, _ in runs):
+        made.append((f"{key}_vs_parameter.png", *influence_figure(rows, runs)))
     out = []
     for name, fig, caption in made:
         save(fig, Path(folder) / "figures" / name)
