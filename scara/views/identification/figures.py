@@ -247,14 +247,18 @@ def tracking_figure(result) -> Figure:
         t, e = curves[key]
         color, ls, lw = styles[key]
         rms = float(np.sqrt(np.mean(e**2)))
-        ax.semilogy(t, np.maximum(e, 1e-15), color=color, ls=ls, lw=lw,
-                    label=f"{label}: RMS {_mm(rms)}")  # fmt: skip
+        ax.plot(t, np.maximum(e, 1e-15), color=color, ls=ls, lw=lw,
+                label=f"{label}: RMS {_mm(rms)}")  # fmt: skip
         after = e[t > t[0] + 0.1]
         late.append(after[after > 0])
     data = np.concatenate(late) if late else np.zeros(0)
-    if data.size:
-        ax.set_ylim(0.5 * float(np.percentile(data, 1)), 2.0 * float(data.max()))
-    ax.set_ylabel("position error |x_ref − x| [m]\n(log scale)")
+    scale = "log"
+    if data.size:  # whole decades, or linear when the errors span less than one
+        from scara.views.plots.errors import error_axis
+
+        high = max(float(np.max(c[1])) for c in curves.values())
+        scale = error_axis(ax, 0.5 * float(np.percentile(data, 1)), high)
+    ax.set_ylabel("position error |x_ref − x| [m]" + ("\n(log scale)" if scale == "log" else ""))
     if both:
         (t, ei), (_, et) = curves["identified"], curves["true"]
         n = min(len(ei), len(et))
