@@ -62,7 +62,7 @@ def sensors_text(opts, model, period: float) -> str:
     if d["counts"] is not None:
         res = [2.0 * math.pi / (int(d["counts"]) * abs(float(k))) for k in model.gear_ratio]
         parts.append(
-            f"encoders of {int(d['counts'])} counts per motor revolution (a joint resolution "
+            f"through encoders of {int(d['counts'])} counts per motor revolution (a joint resolution "
             f"of {quantity_list(res, units.position)})"
         )
     else:
