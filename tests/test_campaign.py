@@ -69,10 +69,12 @@ def test_the_summary_percentiles_are_those_of_the_table(tables) -> None:
     summary = summarise(cfg, out[1])
     for run in ("ct", "pd"):
         values = [r["rms_position_error_m"] for r in out[1] if r["run"] == run]
-        expected = np.percentile(values, PERCENTILES)
         got = summary[run]["rms_position_error_m"]
-        assert [got[f"p{p}"] for p in PERCENTILES] == pytest.approx(expected, rel=1e-12)
-        assert got["worst"] == max(values) and summary[run]["samples"] == 4
+        # 4 samples support the median only (p5 and p95 need 20, p99 100: scara.core.stats)
+        assert got["p50"] == pytest.approx(float(np.median(values)), rel=1e-12)
+        assert not {f"p{p}" for p in PERCENTILES if p != 50} & set(got)
+        assert got["min"] == min(values) and got["max"] == got["worst"] == max(values)
+        assert got["n"] == 4 and summary[run]["samples"] == 4
 
 
 def test_a_run_that_diverges_is_a_row_not_a_crash(tmp_path) -> None:
