@@ -60,7 +60,11 @@ def test_report_holds_the_key_numbers(written):
     for row in s["base_parameters"]:
         assert f"`{row['name']}`" in md
     for k, rel in enumerate(figures, 1):
-        assert f"![Figure {k}]({rel})" in md and f"**Figure {k}.**" in md
+        assert (
+            f'<a href="{rel}" title="open the full-size figure"><img src="{rel}" alt="Figure {k}"'
+            in md
+        )
+        assert f"**Figure {k}.**" in md
     assert "[identified.urdf](identified.urdf)" in md
     html = (out / "report.html").read_text(encoding="utf-8")
     assert html.startswith("<!doctype html>") and "<table>" in html

@@ -251,3 +251,25 @@ def test_the_study_writes_the_same_report(short_study) -> None:
         assert (Path(out) / f["images"][0]["src"]).is_file(), f["images"][0]["src"]
     h2 = {f"#{ident}" for tag, ident, _ in page.headings if tag == "h2"}
     assert h2 <= set(page.toc_links)
+
+
+def test_every_figure_links_its_full_size_file_and_is_shown_at_its_print_size(short_study):
+    """Each image is inside a link to its own PNG, its width the PNG's pixels at 96 CSS px
+    per 120 px of the figure (its print size, read here from the PNG's header): a figure
+    that holds more is shown wider, and no cap below the page's width."""
+    import re
+    import struct
+
+    out, _, _ = short_study
+    html = (out / "report.html").read_text()
+    images = re.findall(r'<a href="([^"]+)"[^>]*><img src="([^"]+)"[^>]*width="(\d+)"', html)
+    assert len(images) == html.count("<img") > 5
+    widths = set()
+    for href, src, width in images:
+        assert href == src
+        head = (out / src).read_bytes()[:24]
+        px = struct.unpack(">II", head[16:24])[0]
+        assert int(width) == round(px * 96 / 120), src
+        widths.add(int(width))
+    assert len(widths) > 1  # sized by what they hold, not one size for all
+    assert "960px" not in html
