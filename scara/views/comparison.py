@@ -192,6 +192,8 @@ def _bar_panel(ax, values: np.ndarray, kind: str, colors: list[str]) -> None:
     heights = np.where(np.isfinite(values), values, base) - base
     bars = ax.bar(range(len(values)), heights, bottom=base, color=colors)
     ax.grid(True, axis="y", which="major")
+    if finite.size and np.all(finite == 0.0):
+        return  # "0 for every run" says it once
     for bar, v in zip(bars, values):
         text = "n/a" if not np.isfinite(v) else number(float(v))
         top = bar.get_y() + bar.get_height()
