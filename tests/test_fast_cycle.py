@@ -86,6 +86,7 @@ def _metrics(err: float, sat: float, chatter: float) -> dict:
         "final_position_error_m": err / 2, "max_orientation_error_rad": 0.01,
         "peak_torque_fraction_of_limit": [0.2, 0.9, 0.1, 0.3], "saturated_fraction": [0, sat, 0, 0],
         "normalized_effort_s": 1.0, "torque_variation_per_s": [chatter, 1.0, 1.0, 1.0],
+        "effort_limit": [2.0, 1.0, 1.0, 1.0],
     }  # fmt: skip
 
 
@@ -97,7 +98,7 @@ def test_the_comparison_table_marks_the_best_of_each_column_ties_included() -> N
     }
     table = comparison.rows(control)
     assert table["a"]["peak_torque_fraction"] == 0.9  # the largest over the joints
-    assert table["b"]["torque_variation_per_s"] == 53.0  # summed over the joints
+    assert table["b"]["torque_variation_per_s"] == 28.0  # sum of each joint's per its limit
     assert table["a"]["outside_boundary_layer_fraction"] is None
     top = comparison.best(table)
     assert top["rms_position_error_m"] == ["b"] and top["saturated_fraction"] == ["a", "c"]

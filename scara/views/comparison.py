@@ -8,8 +8,8 @@ The table's columns, from each run's metrics in ``summary.json`` (:func:`rows`):
 * the torque effort normalised by the effort limits, ``sum_i int (tau_i / tau_max,i)^2 dt``
   [s] (a proxy for the energy the motors spend, with the quill's force and the revolute
   joints' torques each a fraction of its own limit, so that they add up); the torque
-  variation per second, ``sum_i sum_k |tau_i,k+1 -
-  tau_i,k| / T`` [N m/s] (chattering);
+  variation per second as a fraction of the limits, ``sum_i sum_k |tau_i,k+1 - tau_i,k| /
+  (tau_max,i T)`` [1/s] (chattering);
 * for the robust runs, the fraction of the run outside the boundary layer.
 
 The best value of each column is marked (the smallest; for the boundary-layer fraction none:
@@ -36,10 +36,19 @@ COLUMNS: tuple[tuple[str, str, str, Any, str | None], ...] = (
     ("saturated_fraction", "time saturated", "-",
      lambda m: max(m.get("saturated_fraction", [0.0])), "min"),
     ("normalized_effort_s", "effort, sum of int (tau/tau_max)^2", "s", None, "min"),
-    ("torque_variation_per_s", "torque variation", "N m/s",
-     lambda m: sum(m["torque_variation_per_s"]), "min"),
+    ("torque_variation_per_s", "torque variation / limit", "1/s",
+     lambda m: _per_limit(m["torque_variation_per_s"], m["effort_limit"]), "min"),
     ("outside_boundary_layer_fraction", "outside boundary layer", "-", None, None),
 )  # fmt: skip
+
+
+def _per_limit(values, limits) -> float | None:
+    """sum_i values_i / limits_i: each joint's quantity as a fraction of its effort limit
+    (N m and N never added); None when a limit is not a finite positive number."""
+    v, lim = np.asarray(values, dtype=float), np.asarray(limits, dtype=float)
+    if v.shape != lim.shape or not np.all(np.isfinite(lim) & (lim > 0)):
+        return None
+    return float(np.sum(v / lim))
 
 
 def rows(control: dict[str, dict]) -> dict[str, dict[str, float | None]]:
