@@ -392,3 +392,21 @@ def test_the_figure_shows_estimates_against_true_values(run, model, study) -> No
     assert len(solid) == 2
     labels = [t.get_text() for t in axes[0].get_legend().get_texts()]
     assert labels == ["joint3.m, true 5", "joint4.m, true 4"]
+
+
+def test_every_panel_is_shown_over_as_many_figures_as_it_takes(run, model, monkeypatch) -> None:
+    """With one panel per figure, the figures together hold every panel of the single
+    figure, each once and in order, and each title says which panels it holds."""
+    from scara.views.plots import estimates
+
+    names = dyn.parameter_names(model)
+    whole = estimates.parameter_estimate_figures(run, names, model=model)
+    assert len(whole) == 1
+    titles = [ax.get_title(loc="left") for ax in whole[0].axes]
+    monkeypatch.setattr(estimates, "MAX_PANELS", 1)
+    parts = estimates.parameter_estimate_figures(run, names, model=model)
+    assert [ax.get_title(loc="left") for fig in parts for ax in fig.axes] == titles
+    for k, fig in enumerate(parts, 1):
+        assert f"(panels {k} to {k} of {len(titles)}, figure {k} of {len(parts)})" in (
+            fig._suptitle.get_text()
+        )
