@@ -275,3 +275,25 @@ def test_a_report_without_figures_has_the_same_text_and_tables(short_study) -> N
     lines = lambda text: [ln for ln in text.splitlines() if ln.strip() and ln not in drop]  # noqa: E731
     assert lines(bare) == lines(stripped)
     assert sum("|" in ln for ln in lines(bare)) > 20  # the tables are there
+
+
+def test_every_figure_links_its_full_size_file_and_is_shown_at_its_print_size(short_study):
+    """Each image is inside a link to its own PNG, its width the PNG's pixels at 96 CSS px
+    per 120 px of the figure (its print size, read here from the PNG's header): a figure
+    that holds more is shown wider, and no cap below the page's width."""
+    import re
+    import struct
+
+    out, _, _ = short_study
+    html = (out / "report.html").read_text()
+    images = re.findall(r'<a href="([^"]+)"[^>]*><img src="([^"]+)"[^>]*width="(\d+)"', html)
+    assert len(images) == html.count("<img") > 5
+    widths = set()
+    for href, src, width in images:
+        assert href == src
+        head = (out / src).read_bytes()[:24]
+        px = struct.unpack(">II", head[16:24])[0]
+        assert int(width) == round(px * 96 / 120), src
+        widths.add(int(width))
+    assert len(widths) > 1  # sized by what they hold, not one size for all
+    assert "960px" not in html

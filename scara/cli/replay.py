@@ -25,7 +25,12 @@ def add_parser(command: Callable[[str, str, str], argparse.ArgumentParser]) -> N
         help="write a standalone HTML file instead of serving (default: serve the live viewer)",
     )
     p.add_argument("--speed", type=_decimal, default=1.0, help="playback speed factor")
-    p.add_argument("--urdf", default=None, help="URDF of the arm (default: the reference SCARA)")
+    p.add_argument(
+        "--urdf",
+        default=None,
+        help="URDF of the arm to draw (default: the one the run file records, else the"
+        " reference SCARA)",
+    )
     p.add_argument("--no-ghost", action="store_true", help="do not draw the reference ghost")
     p.add_argument(
         "--host",

@@ -9,6 +9,7 @@ headings (:func:`contents`) and each joint's units from its kind (:func:`joint_u
 from __future__ import annotations
 
 import html
+from pathlib import Path
 from typing import NamedTuple
 from urllib.parse import quote
 
@@ -33,20 +34,24 @@ class Figures:
     "Figure 3") and under it, once, its caption "Figure 3. ...". ``enabled=False`` (a study
     without figures, ``--no-figures``): no figure is placed, the text and tables stay."""
 
-    def __init__(self, enabled: bool = True) -> None:
+    def __init__(self, enabled: bool = True, folder=None) -> None:
         self.count = 0
         self.enabled = enabled
+        self.folder = None if folder is None else Path(folder)  # the PNGs, to size them
 
     def __call__(self, name: str, caption: str) -> str:
+        from scara.views.text import figure_image
+
         if not self.enabled:
             return ""
         self.count += 1
         n, text = self.count, html.escape(" ".join(caption.split()), quote=False)
         text += "" if text.endswith((".", "?", "!")) else "."
+        path = None if self.folder is None else self.folder / name
+        image = figure_image(f"figures/{quote(name)}", f"Figure {n}", path)
         return (
-            f'\n<figure id="figure-{n}">\n<img src="figures/{html.escape(quote(name))}" '
-            f'alt="Figure {n}">\n<figcaption><b>Figure {n}.</b> {text}</figcaption>\n'
-            "</figure>\n"
+            f'\n<figure id="figure-{n}">\n{image}\n<figcaption><b>Figure {n}.</b> {text}'
+            "</figcaption>\n</figure>\n"
         )
 
 

@@ -24,8 +24,8 @@ from scara.views.plots.control import (
     joint_acceleration_figure,
     torque_figure,
 )
-from scara.views.plots.errors import log_lower_limit
-from scara.views.plots.estimates import parameter_estimate_figure
+from scara.views.plots.errors import error_axis, log_lower_limit
+from scara.views.plots.estimates import parameter_estimate_figure, parameter_estimate_figures
 from scara.views.plots.kinematics import (
     EllipseScale,
     arm_xy,
@@ -58,6 +58,7 @@ __all__ = [
     "control_error_figure",
     "ellipse_scale",
     "ellipsoid_figure",
+    "error_axis",
     "joint_acceleration_figure",
     "legend_labels",
     "literal",
@@ -65,6 +66,7 @@ __all__ = [
     "manipulability_figure",
     "palette",
     "parameter_estimate_figure",
+    "parameter_estimate_figures",
     "run_colours",
     "run_order",
     "save",
