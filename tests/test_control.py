@@ -23,6 +23,7 @@ from scara import dynamics as dyn
 from scara import kinematics as kin
 
 SEED = Path(__file__).resolve().parent.parent / "scenarios" / "seed_path.toml"
+SEED_ADAPTIVE = {"lam": 1.0, "kd": 1250.0}  # the seed study's (the defaults fit the arm)
 
 
 @pytest.fixture(scope="module")
@@ -120,10 +121,16 @@ def test_adaptation_gain_beyond_its_sampled_data_estimate_is_refused(model, seed
     # the estimate on the seed path: dt (Y K_pi^-1 Y^T)_ii < KD, about gamma = 6444 on the quill
     # (2 g^2 gamma plus its acceleration), so 5196 with the 1.25x margin
     with pytest.raises(GainError, match=r"gamma\) = 1e\+300 .*joint 'joint3'.*passes is 51\d\d"):
-        simulate(model, AdaptiveController(model, gamma=1e300), seed_ref, duration=5.0)
+        simulate(
+            model, AdaptiveController(model, **SEED_ADAPTIVE, gamma=1e300), seed_ref, duration=5.0
+        )
     with pytest.raises(GainError, match=r"gamma\) = 5300 .*joint 'joint3'"):
-        simulate(model, AdaptiveController(model, gamma=5300.0), seed_ref, duration=5.0)
-    simulate(model, AdaptiveController(model, gamma=5100.0), seed_ref, duration=0.01)
+        simulate(
+            model, AdaptiveController(model, **SEED_ADAPTIVE, gamma=5300.0), seed_ref, duration=5.0
+        )
+    simulate(
+        model, AdaptiveController(model, **SEED_ADAPTIVE, gamma=5100.0), seed_ref, duration=0.01
+    )
 
 
 def test_adaptation_gain_estimate_predicts_where_the_loop_oscillates(
@@ -138,7 +145,7 @@ def test_adaptation_gain_estimate_predicts_where_the_loop_oscillates(
     monkeypatch.setattr(adaptive, "check_adaptation_gain", lambda *args: None)
     errors = []
     for factor in (0.9, 1.1):
-        run = simulate(model, AdaptiveController(model, gamma=factor * bound), seed_ref,
+        run = simulate(model, AdaptiveController(model, **SEED_ADAPTIVE, gamma=factor * bound), seed_ref,
                        duration=3.0)  # fmt: skip
         errors.append(np.abs(run.q_ref - run.q)[:, 2].max())
     assert errors[0] < 1e-7 and errors[1] > 1e-3, errors

@@ -269,6 +269,7 @@ def check_gains(cfg: StudyConfig, model: Any) -> None:
                 raise ScenarioError(f"{where}.sensors: {one_line(str(exc), 400)}") from None
             try:
                 ctrl = cls(model, **spec.gains)
+                ctrl.expect_sensors(spec.sensor_options())
                 ctrl.prepare(ref if cls.reference_kind == "joint" else traj, t)
             except ScaraError as exc:
                 raise ScenarioError(f"{where}: {one_line(str(exc), 400)}") from None

@@ -82,6 +82,7 @@ class ControlTask:
         # each run builds its controller on a copy of the model: a controller that changes
         # its model (a plug-in's payload, a mass) cannot reach the next run of the process
         ctrl = cls(_robot(self.urdf, 0.0).copy(), **run.gains)
+        ctrl.expect_sensors(run.sensor_options())  # its gains' checks see the delay
         if cls.reference_kind == "joint":
             if self.reference_file is None:
                 raise ScaraError(f"run {run.name!r}: a joint-space controller needs a reference")

@@ -91,3 +91,104 @@ def check_second_order_bound(KP: np.ndarray, KD: np.ndarray, dt: float) -> None:
                 f"dt = {dt:g} s (spectral radius {rho:.4g} >= 1; KD dt = {kd * dt:g} must stay "
                 "well below 2)"
             )
+
+
+def sampled_loop_matrix(
+    kp: float,
+    kd: float,
+    dt: float,
+    delay: int = 0,
+    filter_a: float | None = None,
+    adaptation: float = 0.0,
+    lam: float = 0.0,
+    inv_b: float = 0.0,
+) -> np.ndarray:
+    """One control step of an axis's error loop as a matrix: the plant, the sensors, the law.
+
+    The plant is the double integrator ``e'' = u`` with u held over dt (integrated exactly);
+    the sensors read the position and the velocity, the velocity through the first-order
+    filter of the finite difference ``v_k = a v_k-1 + (1 - a) (e_k - e_k-1) / dt`` when
+    ``filter_a`` is given (a = exp(-2 pi f_c dt), :class:`scara.sensors.SensorOptions`), and
+    the law reads the measurement of ``delay`` steps ago, as :func:`scara.sensors.sense`
+    hands it on. The law is ``u = -kp e_m - kd v_m - inv_b z`` with, when ``adaptation``
+    (a = (Y K_pi^-1 Y^T)_ii [torque^2 s / rad^2 ...]) is not 0, the adaptive law's torque
+    error z = Y pi~ advanced by explicit Euler, ``z+ = z + dt a (v_m + lam e_m)``
+    (:func:`scara.control.adaptive.check_adaptation_gain`).
+
+    The state is ``[e, e', (e_k-1, v_k-1) with the filter, (e_m, v_m) of the last delay
+    steps, (z)]``; the loop is stable iff the matrix's spectral radius is < 1. With no delay,
+    no filter and no adaptation it is :func:`second_order_spectral_radius`'s matrix.
+    """
+    d = int(delay)
+    filt = filter_a is not None
+    adapt = adaptation != 0.0
+    n = 2 + (2 if filt else 0) + 2 * d + (1 if adapt else 0)
+    i_line = 4 if filt else 2
+    i_z = n - 1
+    A = np.zeros((n, n))
+    for col in range(n):
+        x = np.zeros(n)
+        x[col] = 1.0
+        e, de = x[0], x[1]
+        vm = de
+        if filt:
+            a = float(filter_a)  # type: ignore[arg-type]
+            vm = a * x[3] + (1.0 - a) * (e - x[2]) / dt
+        line = [(e, vm)] + [(x[i_line + 2 * j], x[i_line + 2 * j + 1]) for j in range(d)]
+        pm_used, vm_used = line[d]
+        z = x[i_z] if adapt else 0.0
+        u = -kp * pm_used - kd * vm_used - inv_b * z
+        y = np.zeros(n)
+        y[0], y[1] = e + dt * de + 0.5 * dt * dt * u, de + dt * u
+        if filt:
+            y[2], y[3] = e, vm
+        for j in range(d):
+            y[i_line + 2 * j], y[i_line + 2 * j + 1] = line[j]
+        if adapt:
+            y[i_z] = z + dt * adaptation * (vm_used + lam * pm_used)
+        A[:, col] = y
+    return A
+
+
+def sampled_loop_radius(
+    kp: float,
+    kd: float,
+    dt: float,
+    delay: int = 0,
+    filter_a: float | None = None,
+    adaptation: float = 0.0,
+    lam: float = 0.0,
+    inv_b: float = 0.0,
+) -> float:
+    """Spectral radius of :func:`sampled_loop_matrix` (inf when it overflows)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        A = sampled_loop_matrix(kp, kd, dt, delay, filter_a, adaptation, lam, inv_b)
+    if not np.isfinite(A).all():
+        return math.inf
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+def stability_edge(radius_of_scale, hi: float = 1.0, iterations: int = 60) -> float:
+    """The largest scale s with ``radius_of_scale(s) < 1`` (the stable side of the edge), by
+    bisection: from ``hi`` doubled while stable (up to 2^40 hi), or halved while unstable
+    (0.0 when no s down to 2^-60 hi is stable)."""
+    lo = 0.0
+    if radius_of_scale(hi) < 1.0:
+        for _ in range(40):
+            lo, hi = hi, 2.0 * hi
+            if not radius_of_scale(hi) < 1.0:
+                break
+        else:
+            return hi
+    else:
+        for _ in range(60):
+            if radius_of_scale(0.5 * hi) < 1.0:
+                lo = 0.5 * hi
+                break
+            hi *= 0.5
+        else:
+            return 0.0
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if radius_of_scale(mid) < 1.0 else (lo, mid)
+    return lo

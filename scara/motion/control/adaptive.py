@@ -73,15 +73,30 @@ from scara.model.robot import Robot
 from scara.motion.control.base import (
     STABILITY_MARGIN,
     JointSpaceController,
+    SampledLoop,
     check_acceleration_gains,
     diagonal_gain,
 )
+from scara.motion.control.tuning import (
+    DEFAULT_BANDWIDTH_HZ,
+    DEFAULT_DAMPING,
+    Bandwidth,
+    bandwidth,
+    either,
+    path_inertia,
+)
+from scara.motion.gains import sampled_loop_radius, stability_edge
 
 DEFAULT_GAMMA = 10.0
 
 #: Rows of the Slotine-Li workspace W (nv columns): the references, sigma, and the arguments
 #: of the two regressors (:func:`scara.dynamics.polarisation_arguments`).
-SLOTINE_LI_ROWS = ("dq_r", "ddq_r", "sigma", "v_plus", "v_minus", "half_ddq_r")
+#: Row ``limit``: the actuators' effort limits the adaptation freezes at (0: never).
+SLOTINE_LI_ROWS = ("dq_r", "ddq_r", "sigma", "v_plus", "v_minus", "half_ddq_r", "limit")
+
+#: The seed's gains, the defaults of each when the other is given (lam or kd): with neither,
+#: both come from a bandwidth (:mod:`scara.control.tuning`).
+SEED_GAINS = {"lam": 1.0, "kd": 1250.0}
 
 
 @njit(cache=True)
@@ -100,13 +115,20 @@ def slotine_li_references(k, R, q, dq, lam, W):
 
 
 @njit(cache=True)
-def slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y):
-    """``u = Y pi^ + KD sigma`` (returned) and ``pi^ += dt K_pi^-1 Y^T sigma``.
+def slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y, TT):
+    """``u = Y pi^ + KD sigma`` (returned) and ``pi^ += dt K_pi^-1 Y^T sigma``, unless the
+    actuators saturate.
 
     Y = Y(q, dq, dq_r, ddq_r) is polarised from the two Pinocchio regressors Yp, Ym into the
     workspace Y (:func:`scara.dynamics.polarised_regressor`); W holds dq_r, ddq_r, sigma
     (:func:`slotine_li_references`); kd: (n,) KD; P = [pi^; dt K_pi^-1] (2, n_par), pi^
     updated in place by explicit Euler and logged (before the update) in pi_log[k].
+
+    The adaptation freezes (pi^ held) at a step whose torque u exceeds an effort limit (W's
+    row ``limit``, where > 0) on some joint, or after a step the plant applied otherwise
+    than commanded (TT: (2, N, n) the plant's applied and commanded torque, row k - 1;
+    ignored beyond its rows): a saturated actuator does not apply Y pi^, so sigma there
+    says nothing of pi~, and integrating it winds the estimates up.
     """
     dq_r, ddq_r, sigma = W[0], W[1], W[2]
     polarised_regressor(Yp, Ym, dq_r, ddq_r, Y)
@@ -119,6 +141,12 @@ def slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y):
         for j in range(npar):
             s += Y[i, j] * pi_hat[j]
         u[i] = s + kd[i] * sigma[i]
+    limit = W[6]
+    for i in range(nv):
+        if limit[i] > 0.0 and abs(u[i]) > limit[i]:
+            return u
+        if 0 < k <= TT.shape[1] and TT[0, k - 1, i] != TT[1, k - 1, i]:
+            return u
     for j in range(npar):
         g = 0.0  # (Y^T sigma)_j
         for i in range(nv):
@@ -137,15 +165,39 @@ class AdaptiveController(JointSpaceController):
     def __init__(
         self,
         model: Robot,
-        lam: float | np.ndarray = 1.0,
-        kd: float | np.ndarray = 1250.0,
+        lam: float | np.ndarray | None = None,
+        kd: float | np.ndarray | None = None,
         gamma: float | np.ndarray = DEFAULT_GAMMA,
         pi0: np.ndarray | None = None,
+        antiwindup: bool = True,
+        bandwidth_hz: float | None = None,
+        damping: float | None = None,
     ) -> None:
+        """Gains ``lam`` (Lambda [1/s]) and ``kd`` (KD, torque-level), a missing one taking
+        :data:`SEED_GAINS`; with neither, from ``bandwidth_hz`` and ``damping`` (default
+        :data:`scara.control.tuning.DEFAULT_BANDWIDTH_HZ`, damping 1): Lambda the slow pole,
+        KD_i = B_i times the fast one, B_i the mean B_ii along the reference, set in
+        :meth:`prepare`. ``antiwindup``: freeze the adaptation while the actuators saturate
+        (:func:`slotine_li_update`)."""
         super().__init__(model)
         n = model.model.nv
+        who = "adaptive controller"
+        request = bandwidth(bandwidth_hz, damping, who)
+        either({"lam": lam, "kd": kd}, request, who)
+        if lam is None and kd is None and request is None:
+            request = Bandwidth(DEFAULT_BANDWIDTH_HZ, DEFAULT_DAMPING)
+        if request is not None:
+            request.real_poles(who)  # damping >= 1, said now
+        self.request = request
+        self._tuned = request is None
+        lam = SEED_GAINS["lam"] if lam is None else lam
+        kd = SEED_GAINS["kd"] if kd is None else kd
         self.lam = diagonal_gain(lam, n, "Lambda", arg="lam")
         self.kd = diagonal_gain(kd, n, "KD", arg="kd")
+        if not isinstance(antiwindup, bool | np.bool_):
+            raise GainError(f"antiwindup must be true or false, got {antiwindup!r}")
+        self.antiwindup = bool(antiwindup)
+        self._plant_log = np.zeros((2, 0, n))  # until the simulator binds its own
         n_par = len(parameters(model))
         try:
             self.pi0 = (
@@ -158,7 +210,20 @@ class AdaptiveController(JointSpaceController):
         self.gamma = diagonal_gain(gamma, len(self.pi0), "K_pi^-1", arg="gamma")
         self.b_min = smallest_diagonal_inertia(model)
 
-    def _after_prepare(self) -> None:
+    def tune_gains(self) -> None:
+        """With a bandwidth: Lambda = the slow pole, KD_i = B_i times the fast one
+        (:meth:`scara.control.tuning.Bandwidth.real_poles`, B_i along the reference)."""
+        if self.request is not None:
+            slow, fast = self.request.real_poles("adaptive controller")
+            n = self.model.model.nv
+            self.lam = np.full(n, slow)
+            self.kd = fast * path_inertia(self.model, self.q_d)
+            self._tuned = True
+
+    def check_gains(self) -> None:
+        """KD alone (KD dt / B_ii), the effective gains with Lambda
+        (:func:`check_slotine_li_gains`) and the adaptation gain
+        (:func:`check_adaptation_gain`), the last two with the sensors' delay and filter."""
         limit = 2.0 / STABILITY_MARGIN
         ratio = self.kd * self.dt / self.b_min
         bad = np.flatnonzero(ratio >= limit)
@@ -170,9 +235,12 @@ class AdaptiveController(JointSpaceController):
                 f"B_ii >= {self.b_min[i]:.4g}); with the {STABILITY_MARGIN:g}x margin the largest "
                 f"stable KD is {limit * self.b_min[i] / self.dt:.4g}"
             )
-        check_slotine_li_gains(self.lam, self.kd, self.b_min, self.dt)
+        loop = self.sampled_loop()
+        check_slotine_li_gains(self.lam, self.kd, self.b_min, self.dt, loop)
         check_adaptation_gain(self.model, self.gamma, self.kd, self.dt, self.q_d, self.dq_d,
-                              self.ddq_d)  # fmt: skip
+                              self.ddq_d, self.lam, self.b_min, loop)  # fmt: skip
+
+    def _after_prepare(self) -> None:
         n, n_par = self.model.model.nv, len(self.pi0)
         # the compiled law's arguments: the reference stack R = [q_d, dq_d, ddq_d], the
         # workspace W (rows SLOTINE_LI_ROWS), P = [pi^; dt K_pi^-1] and the regressor Y
@@ -194,7 +262,14 @@ class AdaptiveController(JointSpaceController):
         m, d, R, lam, kd, W, v_plus, v_minus, half_ddq_r, zero, P, pi_log, Y = self._hot
         slotine_li_references(k, R, q, dq, lam, W)
         Yp, Ym = regressor_terms(m, d, q, v_plus, v_minus, half_ddq_r, zero)
-        return slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y)
+        return slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y, self._plant_log)
+
+    def bind_plant_log(self, torques: np.ndarray) -> None:
+        """The plant's log of applied and commanded torque (2, N, nv), and the effort limits:
+        with ``antiwindup`` the adaptation freezes while they saturate."""
+        if self.antiwindup:
+            self._plant_log = torques
+            self._W[6] = self.model.effort_limit
 
     def logs(self) -> dict[str, np.ndarray]:
         return {"pi_hat": self.pi_log}
@@ -203,11 +278,12 @@ class AdaptiveController(JointSpaceController):
         return super().columns_per_step() + len(self.pi0)  # pi_log
 
     def gains(self) -> dict[str, object]:
-        return {
-            "Lambda": self.lam.tolist(),
-            "KD": self.kd.tolist(),
-            "K_pi_inv": float(self.gamma[0]),
-        }
+        out: dict[str, object] = {"K_pi_inv": float(self.gamma[0]), "antiwindup": self.antiwindup}
+        if self._tuned:
+            out = {"Lambda": self.lam.tolist(), "KD": self.kd.tolist(), **out}
+        if self.request is not None:
+            out.update(bandwidth_hz=self.request.bandwidth_hz, damping=self.request.damping)
+        return out
 
     @classmethod
     def log_columns(cls, nv: int) -> int:
@@ -228,7 +304,9 @@ class AdaptiveController(JointSpaceController):
 ADAPTATION_SAMPLES = 256
 
 
-def check_adaptation_gain(model: Robot, gamma, kd, dt: float, q_d, dq_d, ddq_d) -> None:
+def check_adaptation_gain(
+    model: Robot, gamma, kd, dt: float, q_d, dq_d, ddq_d, lam=None, b_min=None, loop=None
+) -> None:
     """The adaptation's sampled-data stability estimate along the reference.
 
     Linearised with Y frozen and z = Y pi~, one control step of the closed loop
@@ -244,6 +322,15 @@ def check_adaptation_gain(model: Robot, gamma, kd, dt: float, q_d, dq_d, ddq_d) 
     ``dt a`` must stay below KD with the gains' margin. On the seed path the estimate is
     gamma = 6444 (quill), and simulation oscillates from between 6600 and 7000 on.
 
+    With the sensors' delay or velocity filter (``loop``, a
+    :class:`~scara.control.base.SampledLoop`; then ``lam`` and ``b_min`` are needed) the
+    pair above is not the loop any more: the torque and the update read sigma as measured.
+    The check is then the whole discrete loop per joint, :func:`scara.gains.sampled_loop_matrix`
+    with e'' = -(KD / b + Lambda) e'_m - (KD Lambda / b) e_m - z / b and
+    z+ = z + dt a (e'_m + Lambda e_m), b = B_ii at its smallest, its spectral radius < 1
+    with a times the margin; the largest gamma is found by bisection. With one period of
+    delay and the 100 Hz filter the seed path's bound drops from 6444 to about 4000.
+
     Raises:
         GainError: names the joint, the estimate and the largest gamma that passes.
     """
@@ -256,8 +343,12 @@ def check_adaptation_gain(model: Robot, gamma, kd, dt: float, q_d, dq_d, ddq_d) 
         Y = regressor(model, q_d[k], dq_d[k], dq_d[k], ddq_d[k])
         with np.errstate(over="ignore", invalid="ignore"):
             a = np.maximum(a, (Y * Y) @ gamma)
+    loop = loop or SampledLoop()
     with np.errstate(over="ignore", invalid="ignore"):
-        ratio = STABILITY_MARGIN * dt * a / kd  # < 1 to pass
+        if loop == SampledLoop():
+            ratio = STABILITY_MARGIN * dt * a / kd  # < 1 to pass
+        else:
+            ratio = STABILITY_MARGIN / adaptation_edges(a, kd, lam, b_min, dt, loop)
     bad = np.flatnonzero(~(ratio < 1.0))
     if bad.size:
         i = int(bad[np.argmax(ratio[bad])]) if np.isfinite(ratio[bad]).all() else int(bad[0])
@@ -269,17 +360,36 @@ def check_adaptation_gain(model: Robot, gamma, kd, dt: float, q_d, dq_d, ddq_d) 
         )
         raise GainError(
             f"adaptive controller: K_pi^-1 (gamma) = {_gains_text(gamma)} is beyond the "
-            f"adaptation's sampled-data estimate on joint {model.joint_names[i]!r}: "
-            f"dt (Y K_pi^-1 Y^T)_ii = {dt * a[i]:.4g} along the reference against KD = "
-            f"{kd[i]:g} (unstable when equal); with the {STABILITY_MARGIN:g}x margin {largest}"
+            f"adaptation's sampled-data estimate{loop.describe()} on joint "
+            f"{model.joint_names[i]!r}: dt (Y K_pi^-1 Y^T)_ii = {dt * a[i]:.4g} along the "
+            f"reference against KD = {kd[i]:g} (unstable from {1.0 / ratio[i] * STABILITY_MARGIN:.3g} "
+            f"times this gamma); with the {STABILITY_MARGIN:g}x margin {largest}"
         )
+
+
+def adaptation_edges(a, kd, lam, b_min, dt: float, loop: SampledLoop) -> np.ndarray:
+    """Per joint, the factor on ``a`` = (Y K_pi^-1 Y^T)_ii at which the discrete loop with
+    the sensors (:func:`scara.gains.sampled_loop_matrix`, b = ``b_min``) turns unstable
+    (inf where dt a < 1e-9 KD: no adaptation to speak of on that joint)."""
+    out = np.full(len(kd), np.inf)
+    for i in range(len(kd)):
+        b, d, lm = float(b_min[i]), float(kd[i]), float(lam[i])
+        if not dt * a[i] > 1e-9 * d:  # no adaptation to speak of: its root rounds to 1
+            continue
+
+        def radius(s: float, i=i, b=b, d=d, lm=lm) -> float:
+            return sampled_loop_radius(d * lm / b, d / b + lm, dt, loop.delay, loop.filter_a,
+                                       s * float(a[i]), lm, 1.0 / b)  # fmt: skip
+
+        out[i] = stability_edge(radius)
+    return out
 
 
 def _gains_text(g: np.ndarray) -> str:
     return f"{g[0]:g}" if np.all(g == g[0]) else f"{g.min():g} to {g.max():g}"
 
 
-def check_slotine_li_gains(lam, kd, b_min, dt: float) -> None:
+def check_slotine_li_gains(lam, kd, b_min, dt: float, loop: SampledLoop | None = None) -> None:
     """The Slotine-Li loop's sampled-data stability estimate at ``dt``, with Lambda.
 
     With the model matched, ``B (ddq_r - ddq) + KD sigma = 0`` (Coriolis terms left out), and
@@ -302,4 +412,5 @@ def check_slotine_li_gains(lam, kd, b_min, dt: float) -> None:
         kd_eff,
         dt,
         "adaptive controller (effective gains KD Lambda / B_ii, KD / B_ii + Lambda)",
+        loop,
     )

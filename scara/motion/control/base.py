@@ -19,7 +19,9 @@ operational-space one a :class:`~scara.trajectory.Trajectory`.
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
+from typing import NamedTuple
 
 import numpy as np
 
@@ -27,10 +29,26 @@ from scara.core.errors import GainError, InputError, NotScaraError
 from scara.core.validate import as_numbers
 from scara.model import kinematics as kin
 from scara.model.robot import Robot
-from scara.motion.gains import gain_values, second_order_spectral_radius
+from scara.motion.gains import gain_values, sampled_loop_radius, stability_edge
 
 #: Gains are refused unless the sampled loop stays stable with every gain 25 % larger.
 STABILITY_MARGIN = 1.25
+
+
+class SampledLoop(NamedTuple):
+    """What the sensors add to a sampled loop (:func:`scara.gains.sampled_loop_matrix`)."""
+
+    delay: int = 0  # [control periods] between measurement and torque
+    filter_a: float | None = None  # velocity filter coefficient (None: the true velocity)
+
+    def describe(self) -> str:
+        """``with 1 period of delay and the filtered velocity (a = 0.533)``, or ""."""
+        parts = []
+        if self.delay:
+            parts.append(f"{self.delay} period{'s' if self.delay > 1 else ''} of delay")
+        if self.filter_a is not None:
+            parts.append(f"the filtered velocity (a = {self.filter_a:.3g})")
+        return f" with {' and '.join(parts)}" if parts else ""
 
 
 class Controller(ABC):
@@ -79,6 +97,7 @@ class Controller(ABC):
         self.data = model.model.createData()
         self.t = np.zeros(0)
         self.dt = 0.0
+        self.sensors: object | None = None  # SensorOptions of the runs (expect_sensors)
 
     def friction_model(self) -> np.ndarray:
         """The friction the controller compensates, ``[F_v; F_c]`` (2, nv): the model's
@@ -126,6 +145,24 @@ class Controller(ABC):
     def gains(self) -> dict[str, object]:
         """The gains, for reports."""
         return {}
+
+    def expect_sensors(self, sensors: object | None) -> None:
+        """Say what the controller will measure (a :class:`scara.sensors.SensorOptions`, or
+        None for the true state), before :meth:`prepare`: the sampled-data checks of the
+        gains then account for the sensors' delay and velocity filter
+        (:meth:`sampled_loop`)."""
+        self.sensors = sensors
+
+    def sampled_loop(self) -> SampledLoop:
+        """The measurement's part of the sampled loop at the control period ``self.dt``: the
+        delay [steps] and the velocity filter's coefficient a = exp(-2 pi f_c dt) (None:
+        the true velocity), from :meth:`expect_sensors`' options (none: (0, None))."""
+        sensors = getattr(self, "sensors", None)
+        if sensors is None:
+            return SampledLoop()
+        cutoff = getattr(sensors, "velocity_cutoff", None)
+        a = None if cutoff is None else math.exp(-2.0 * math.pi * float(cutoff) * self.dt)
+        return SampledLoop(int(getattr(sensors, "delay", 0)), a)
 
     def columns_per_step(self) -> int:
         """Float64 values per control step that :meth:`prepare` and the run allocate
@@ -189,10 +226,20 @@ class JointSpaceController(Controller):
             on_grid(reference.ddq),
         )
         self.x_d = on_grid(reference.x_ref)
+        self.tune_gains()
+        self.check_gains()
         self._after_prepare()
 
+    def tune_gains(self) -> None:
+        """Hook for subclasses: gains that depend on the reference (a bandwidth on the arm's
+        inertia along the path, :mod:`scara.control.tuning`), set once it is known."""
+
+    def check_gains(self) -> None:
+        """Hook for subclasses: refuse gains the sampled loop at ``self.dt`` (with the
+        sensors of :meth:`expect_sensors`) cannot keep stable; the reference is known."""
+
     def _after_prepare(self) -> None:
-        """Hook for subclasses (allocate logs, check gains against dt)."""
+        """Hook for subclasses (allocate logs, workspaces)."""
 
     def _check_reference(self, ref: object) -> None:
         """The ClikResult's arrays: finite, one row per time, times increasing."""
@@ -223,6 +270,9 @@ class JointPDController(JointSpaceController):
     """A joint-space controller with diagonal gains KP and KD on the joint error (the
     constructor's ``kp``, ``kd``: a scalar or one value per joint, > 0)."""
 
+    #: The closed loop the gains were derived from (:mod:`scara.control.tuning`), or None.
+    request = None
+
     def __init__(self, model: Robot, kp: float | np.ndarray, kd: float | np.ndarray) -> None:
         super().__init__(model)
         n = model.model.nv
@@ -230,7 +280,10 @@ class JointPDController(JointSpaceController):
         self.kd = diagonal_gain(kd, n, "KD", arg="kd")
 
     def gains(self) -> dict[str, object]:
-        return {"KP": self.kp.tolist(), "KD": self.kd.tolist()}
+        out: dict[str, object] = {"KP": self.kp.tolist(), "KD": self.kd.tolist()}
+        if self.request is not None:
+            out.update(bandwidth_hz=self.request.bandwidth_hz, damping=self.request.damping)
+        return out
 
 
 class ConstantTorque(Controller):
@@ -282,15 +335,20 @@ def _arm(robot: Robot) -> str:
     return f"{robot.urdf_path.name} ({robot.nq} joints {' '.join(_kinds(robot))})"
 
 
-def check_acceleration_gains(kp: np.ndarray, kd: np.ndarray, dt: float, what: str) -> None:
+def check_acceleration_gains(
+    kp: np.ndarray, kd: np.ndarray, dt: float, what: str, loop: SampledLoop | None = None
+) -> None:
     """Refuse acceleration-level gains whose sampled loop (ZOH, dt) lacks the margin.
 
-    Per joint or axis, the loop e'' = -kd e' - kp e with the acceleration held over dt is
-    stable iff its spectral radius is < 1 (near kd dt = 2); it must stay so with the gains
-    multiplied by :data:`STABILITY_MARGIN`.
+    Per joint or axis, the loop e'' = -kd e' - kp e with the acceleration held over dt, the
+    measurement ``loop.delay`` periods old and the velocity through the sensors' filter
+    (:func:`scara.gains.sampled_loop_matrix`; no delay and the true velocity by default),
+    is stable iff its spectral radius is < 1 (near kd dt = 2 without delay, kd dt = 1 with
+    one period); it must stay so with the gains multiplied by :data:`STABILITY_MARGIN`.
     """
+    loop = loop or SampledLoop()
     for i, (p, d) in enumerate(zip(np.atleast_1d(kp), np.atleast_1d(kd))):
-        radius = second_order_spectral_radius(STABILITY_MARGIN * p, STABILITY_MARGIN * d, dt)
+        radius = _radius(STABILITY_MARGIN * p, STABILITY_MARGIN * d, dt, loop)
         if not radius < 1.0 and p * dt**2 < 1e-3 and d * dt < 1e-3:
             # far below both edges (KD dt near 2, KP dt^2 near 4): too small, not too large
             raise GainError(
@@ -300,19 +358,43 @@ def check_acceleration_gains(kp: np.ndarray, kd: np.ndarray, dt: float, what: st
                 "precision); raise KP and KD"
             )
         if not radius < 1.0:
-            kd_max = _largest_stable_kd(float(p), dt)
+            kd_max = _largest_stable_kd(float(p), dt, loop)
+            edge = stability_edge(lambda s, p=p, d=d: _radius(s * p, s * d, dt, loop))
+            largest = (
+                f"the largest stable KD is {kd_max:.4g}"
+                if kd_max > 0
+                else f"no KD is stable with this KP; scale KP and KD by at most "
+                f"{edge / STABILITY_MARGIN:.3g}"
+            )
             raise GainError(
                 f"{what}: on axis {i + 1} the gains KP = {p:g}, KD = {d:g} are beyond the sampled-"
-                f"data stability estimate at dt = {dt:g} s (KD dt = {d * dt:.3g}, unstable near 2); "
-                f"with a {STABILITY_MARGIN:g}x margin the largest stable KD is {kd_max:.4g}"
+                f"data stability estimate at dt = {dt:g} s{loop.describe()} (KD dt = "
+                f"{d * dt:.3g}; the loop is unstable from {edge:.3g} times these gains); with a "
+                f"{STABILITY_MARGIN:g}x margin {largest}"
             )
 
 
-def _largest_stable_kd(kp: float, dt: float) -> float:
+def acceleration_gains_edge(kp, kd, dt: float, loop: SampledLoop | None = None) -> np.ndarray:
+    """Per axis, the factor s at which the sampled loop of (s kp, s kd) turns unstable
+    (:func:`check_acceleration_gains` refuses s < :data:`STABILITY_MARGIN`)."""
+    loop = loop or SampledLoop()
+    return np.array(
+        [
+            stability_edge(lambda s, p=p, d=d: _radius(s * p, s * d, dt, loop))
+            for p, d in zip(np.atleast_1d(kp), np.atleast_1d(kd))
+        ]
+    )
+
+
+def _radius(kp: float, kd: float, dt: float, loop: SampledLoop) -> float:
+    return sampled_loop_radius(float(kp), float(kd), dt, loop.delay, loop.filter_a)
+
+
+def _largest_stable_kd(kp: float, dt: float, loop: SampledLoop) -> float:
     lo, hi = 0.0, 4.0 / dt
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        ok = second_order_spectral_radius(STABILITY_MARGIN * kp, STABILITY_MARGIN * mid, dt) < 1.0
+        ok = _radius(STABILITY_MARGIN * kp, STABILITY_MARGIN * mid, dt, loop) < 1.0
         lo, hi = (mid, hi) if ok else (lo, mid)
     return lo
 

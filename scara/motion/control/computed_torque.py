@@ -23,6 +23,7 @@ from numba import njit
 from scara.core.kernels import add_friction
 from scara.model.robot import Robot
 from scara.motion.control.base import JointPDController, check_acceleration_gains
+from scara.motion.control.tuning import bandwidth, either
 
 DEFAULT_GAINS = {"kp": 50.0, "kd": 150.0}
 
@@ -50,13 +51,29 @@ class ComputedTorqueController(JointPDController):
     def __init__(
         self,
         model: Robot,
-        kp: float | np.ndarray = DEFAULT_GAINS["kp"],
-        kd: float | np.ndarray = DEFAULT_GAINS["kd"],
+        kp: float | np.ndarray | None = None,
+        kd: float | np.ndarray | None = None,
+        bandwidth_hz: float | None = None,
+        damping: float | None = None,
     ) -> None:
-        super().__init__(model, kp, kd)
+        """Gains ``kp``, ``kd`` (default :data:`DEFAULT_GAINS`), or from ``bandwidth_hz`` and
+        ``damping`` (:meth:`scara.control.tuning.Bandwidth.acceleration_gains`)."""
+        who = "computed-torque controller"
+        request = bandwidth(bandwidth_hz, damping, who)
+        either({"kp": kp, "kd": kd}, request, who)
+        if request is not None:
+            kp, kd = request.acceleration_gains()
+        super().__init__(model, DEFAULT_GAINS["kp"] if kp is None else kp,
+                         DEFAULT_GAINS["kd"] if kd is None else kd)  # fmt: skip
+        self.request = request
+
+    def check_gains(self) -> None:
+        """The sampled loop e'' = -KD de - KP e, with the sensors' delay and filter
+        (:func:`scara.control.base.check_acceleration_gains`)."""
+        check_acceleration_gains(self.kp, self.kd, self.dt, "computed-torque controller",
+                                 self.sampled_loop())  # fmt: skip
 
     def _after_prepare(self) -> None:
-        check_acceleration_gains(self.kp, self.kd, self.dt, "computed-torque controller")
         self._R = np.hstack([self.q_d, self.dq_d, self.ddq_d])
         self._y = np.zeros(self.model.model.nv)
         self._F = self.friction_model()

@@ -38,6 +38,7 @@ from scara.motion import clik
 from scara.motion.clik.base import analytic_jacobian_rows, pose_and_error, sin_theta2
 from scara.motion.clik.second_order import second_order_acceleration
 from scara.motion.control.base import Controller, check_acceleration_gains, diagonal_gain
+from scara.motion.control.tuning import bandwidth, either
 
 OMEGA = 10.0  # [rad/s]
 DEFAULT_GAINS = {"kp": 3 * OMEGA**2, "kd": 3 * OMEGA, "ki": OMEGA**3}
@@ -147,12 +148,25 @@ class OperationalSpaceController(Controller):
     def __init__(
         self,
         model: Robot,
-        kp: float | np.ndarray = DEFAULT_GAINS["kp"],
-        kd: float | np.ndarray = DEFAULT_GAINS["kd"],
-        ki: float | np.ndarray = DEFAULT_GAINS["ki"],
+        kp: float | np.ndarray | None = None,
+        kd: float | np.ndarray | None = None,
+        ki: float | np.ndarray | None = None,
         antiwindup: bool = True,
+        bandwidth_hz: float | None = None,
+        damping: float | None = None,
     ) -> None:
+        """Gains ``kp``, ``kd``, ``ki`` (default :data:`DEFAULT_GAINS`), or KP and KD from
+        ``bandwidth_hz`` and ``damping`` with KI = omega^3 unless ``ki`` is given (0: the
+        plain law; :meth:`scara.control.tuning.Bandwidth.integral_gains`)."""
         super().__init__(model)
+        self.request = bandwidth(bandwidth_hz, damping, "operational-space controller")
+        either({"kp": kp, "kd": kd}, self.request, "operational-space controller")
+        if self.request is not None:
+            kp, kd, ki_bw = self.request.integral_gains()
+            ki = ki_bw if ki is None else ki
+        kp = DEFAULT_GAINS["kp"] if kp is None else kp
+        kd = DEFAULT_GAINS["kd"] if kd is None else kd
+        ki = DEFAULT_GAINS["ki"] if ki is None else ki
         if not isinstance(antiwindup, bool | np.bool_):
             from scara.core.errors import GainError
 
@@ -179,7 +193,8 @@ class OperationalSpaceController(Controller):
                 f"(scara.trajectory.load), got {type(reference).__name__}"
             )
         self._set_grid(t)
-        check_acceleration_gains(self.kp, self.kd, self.dt, "operational-space controller")
+        check_acceleration_gains(self.kp, self.kd, self.dt, "operational-space controller",
+                                 self.sampled_loop())  # fmt: skip
         self.traj = reference
         self.x_d, self.xdot_d, self.xddot_d = reference.sample(self.t)
         self.integral_log = np.zeros((len(self.t), 4))
@@ -260,8 +275,11 @@ class OperationalSpaceController(Controller):
         return 12 + 12 + 4 + 2
 
     def gains(self) -> dict[str, object]:
-        return {"KP": self.kp.tolist(), "KD": self.kd.tolist(), "KI": self.ki.tolist(),
-                "antiwindup": self.antiwindup}  # fmt: skip
+        out = {"KP": self.kp.tolist(), "KD": self.kd.tolist(), "KI": self.ki.tolist(),
+               "antiwindup": self.antiwindup}  # fmt: skip
+        if self.request is not None:
+            out.update(bandwidth_hz=self.request.bandwidth_hz, damping=self.request.damping)
+        return out
 
     @classmethod
     def log_columns(cls, nv: int) -> int:

@@ -22,11 +22,23 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
+from scara.core.errors import GainError
 from scara.model.dynamics import smallest_diagonal_inertia
 from scara.model.robot import Robot
 from scara.motion.control.base import JointPDController, check_acceleration_gains
+from scara.motion.control.tuning import (
+    DEFAULT_BANDWIDTH_HZ,
+    DEFAULT_DAMPING,
+    Bandwidth,
+    bandwidth,
+    either,
+    path_inertia,
+)
 
-DEFAULT_GAINS = {"kp": 1000.0, "kd": 200.0}
+#: Without gains the controller takes them from :data:`scara.control.tuning.DEFAULT_BANDWIDTH_HZ`
+#: and its damping on the arm's own inertia along the path; these were the defaults before
+#: (the seed study's gains are explicit, per joint).
+SEED_GAINS = {"kp": 1000.0, "kd": 200.0}
 
 
 @njit(cache=True)
@@ -52,19 +64,54 @@ class PDGravityController(JointPDController):
     def __init__(
         self,
         model: Robot,
-        kp: float | np.ndarray = DEFAULT_GAINS["kp"],
-        kd: float | np.ndarray = DEFAULT_GAINS["kd"],
+        kp: float | np.ndarray | None = None,
+        kd: float | np.ndarray | None = None,
+        bandwidth_hz: float | None = None,
+        damping: float | None = None,
     ) -> None:
-        super().__init__(model, kp, kd)
+        """Gains ``kp`` and ``kd`` [torque per rad or m, per rad/s or m/s], both or neither;
+        otherwise (neither, or ``bandwidth_hz`` and ``damping``) KP_i = B_i omega^2,
+        KD_i = 2 zeta omega B_i on the mean inertia along the reference, set in
+        :meth:`prepare` (:mod:`scara.control.tuning`; default
+        :data:`~scara.control.tuning.DEFAULT_BANDWIDTH_HZ`, damping 1)."""
+        who = "PD with gravity compensation"
+        request = bandwidth(bandwidth_hz, damping, who)
+        either({"kp": kp, "kd": kd}, request, who)
+        if (kp is None) != (kd is None):
+            raise GainError(f"{who}: give both kp and kd, or neither (a bandwidth then)")
+        if kp is None and request is None:
+            request = Bandwidth(DEFAULT_BANDWIDTH_HZ, DEFAULT_DAMPING)
+        super().__init__(model, 1.0 if kp is None else kp, 1.0 if kd is None else kd)
+        self.request = request
+        self._tuned = request is None
         self.b_min = smallest_diagonal_inertia(model)
 
-    def _after_prepare(self) -> None:
+    def tune_gains(self) -> None:
+        """With a bandwidth: KP_i = B_i omega^2, KD_i = 2 zeta omega B_i, B_i the mean B_ii
+        along the reference (:func:`scara.control.tuning.path_inertia`)."""
+        if self.request is not None:
+            b = path_inertia(self.model, self.q_d)
+            kp, kd = self.request.acceleration_gains()
+            self.kp, self.kd = kp * b, kd * b
+            self._tuned = True
+
+    def gains(self) -> dict[str, object]:
+        if self._tuned:
+            return super().gains()
+        return {"bandwidth_hz": self.request.bandwidth_hz, "damping": self.request.damping}
+
+    def check_gains(self) -> None:
+        """The acceleration-level gains KP / B_ii, KD / B_ii at the smallest B_ii, with the
+        sensors' delay and filter (:func:`scara.control.base.check_acceleration_gains`)."""
         check_acceleration_gains(
             self.kp / self.b_min,
             self.kd / self.b_min,
             self.dt,
             "PD with gravity compensation (gains KP / B_ii, KD / B_ii at the smallest B_ii)",
+            self.sampled_loop(),
         )
+
+    def _after_prepare(self) -> None:
         self._R = np.hstack([self.q_d, self.dq_d])
         self._tau = np.zeros(self.model.model.nv)
         self._hot = (self.model.model, self.data, self._R, self.kp, self.kd, self._tau)

@@ -27,9 +27,11 @@ from scara.core.kernels import add_friction
 from scara.model.robot import Robot
 from scara.motion.control.base import JointSpaceController, check_acceleration_gains, diagonal_gain
 from scara.motion.control.computed_torque import computed_torque_acceleration
+from scara.motion.control.tuning import bandwidth, either
 from scara.motion.gains import gain_scalar
 
 DEFAULT_P = 20.0
+DEFAULT_GAINS = {"kp": 50.0, "kd": 150.0}
 
 
 @njit(cache=True)
@@ -75,14 +77,26 @@ class RobustController(JointSpaceController):
     def __init__(
         self,
         model: Robot,
-        kp: float | np.ndarray = 50.0,
-        kd: float | np.ndarray = 150.0,
+        kp: float | np.ndarray | None = None,
+        kd: float | np.ndarray | None = None,
         rho: float = 10.0,
         eps: float = 0.005,
         p: float | np.ndarray = DEFAULT_P,
+        bandwidth_hz: float | None = None,
+        damping: float | None = None,
     ) -> None:
+        """Gains ``kp``, ``kd`` (default 50 and 150, the seed's), or from ``bandwidth_hz`` and
+        ``damping`` (:meth:`scara.control.tuning.Bandwidth.acceleration_gains`)."""
         super().__init__(model)
         n = model.model.nv
+        self.request = bandwidth(bandwidth_hz, damping, "robust controller")
+        either({"kp": kp, "kd": kd}, self.request, "robust controller")
+        if self.request is not None:
+            kp, kd = self.request.acceleration_gains()
+        kp, kd = (
+            (DEFAULT_GAINS["kp"] if kp is None else kp),
+            (DEFAULT_GAINS["kd"] if kd is None else kd),
+        )
         self.kp = diagonal_gain(kp, n, "KP", arg="kp")
         self.kd = diagonal_gain(kd, n, "KD", arg="kd")
         self.rho = gain_scalar(rho, "rho", unit="[rad/s^2 or m/s^2]")
@@ -111,9 +125,15 @@ class RobustController(JointSpaceController):
         g = self.rho / self.eps
         return self.kp + g * np.diag(self.Q21), self.kd + g * np.diag(self.Q22)
 
-    def _after_prepare(self) -> None:
+    def check_gains(self) -> None:
+        """The effective gains inside the boundary layer (:meth:`effective_gains`) in the
+        sampled loop, with the sensors' delay and filter
+        (:func:`scara.control.base.check_acceleration_gains`)."""
         kp_eff, kd_eff = self.effective_gains()
-        check_acceleration_gains(kp_eff, kd_eff, self.dt, f"robust controller (eps = {self.eps:g})")
+        check_acceleration_gains(kp_eff, kd_eff, self.dt, f"robust controller (eps = {self.eps:g})",
+                                 self.sampled_loop())  # fmt: skip
+
+    def _after_prepare(self) -> None:
         self.w_norm = np.zeros(len(self.t))
         # the compiled law's arguments: the reference stack R = [q_d, dq_d, ddq_d] and y
         self._R = np.hstack([self.q_d, self.dq_d, self.ddq_d])
@@ -146,6 +166,11 @@ class RobustController(JointSpaceController):
             "rho": self.rho,
             "eps": self.eps,
             "P": float(self.P[0, 0]),
+            **(
+                {}
+                if self.request is None
+                else {"bandwidth_hz": self.request.bandwidth_hz, "damping": self.request.damping}
+            ),
         }
 
     @classmethod
