@@ -19,16 +19,20 @@ from scara.control import (
     ComputedTorqueController,
     PDGravityController,
     RobustController,
+    adaptive,
+    base,
+    computed_torque,
+    pd_gravity,
+    robust,
 )
-from scara.control import adaptive, base, computed_torque, pd_gravity, robust
 from scara.errors import GainError, SimulationError
 from scara.gains import sampled_loop_matrix, second_order_spectral_radius
-from scara.model.dynamics import regressor, smallest_diagonal_inertia
 from scara.plant import PlantOptions
 from scara.sensors import SensorOptions
 from scara.simulation import simulate
 
 import scara
+from scara.model.dynamics import regressor, smallest_diagonal_inertia
 
 DT = 1e-3  # [s]
 SENSORS = SensorOptions(velocity_cutoff=100.0, delay=1)
