@@ -8,6 +8,8 @@ The table's columns, from each run's metrics in ``summary.json`` (:func:`rows`):
 * the integral of the squared torque, ``sum_i int tau_i^2 dt`` [N^2 m^2 s] (a proxy for the
   energy the motors spend); the torque variation per second, ``sum_i sum_k |tau_i,k+1 -
   tau_i,k| / T`` [N m/s] (chattering);
+* the torque's sign changes per second and the fraction of the run at the torque limit, the
+  largest over the joints (:mod:`scara.views.chatter`);
 * for the robust runs, the fraction of the run outside the boundary layer.
 
 The best value of each column is marked (the smallest; for the boundary-layer fraction none:
@@ -36,6 +38,10 @@ COLUMNS: tuple[tuple[str, str, str, Any, str | None], ...] = (
     ("torque_squared_integral", "integral of tau^2", "N^2 m^2 s", None, "min"),
     ("torque_variation_per_s", "torque variation", "N m/s",
      lambda m: sum(m["torque_variation_per_s"]), "min"),
+    ("torque_sign_changes_per_s", "torque sign changes", "1/s",
+     lambda m: max(m["torque_sign_changes_per_s"]), "min"),
+    ("time_at_limit_fraction", "time at torque limit", "-",
+     lambda m: max(m["time_at_limit_fraction"]), "min"),
     ("outside_boundary_layer_fraction", "outside boundary layer", "-", None, None),
 )  # fmt: skip
 

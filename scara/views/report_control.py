@@ -8,6 +8,7 @@ from typing import Any
 from urllib.parse import quote
 
 from scara.core.numbers import quantity
+from scara.views import chatter
 from scara.views.controllers import view_of
 from scara.views.report_blocks import Figures, JointUnits, quantity_list, table
 from scara.views.text import md_text
@@ -94,6 +95,8 @@ def controllers(
         cls = specs[names[0]].controller_class()
         out += [f"### 6.{i + 2} {md_text(cls.title)}", ""]
         out += view_of(cls).report({n: ct[n] for n in names}, s)
+        said = [t for t in (chatter.sentence(n, ct[n]) for n in names) if t]
+        out += [f"**Chatter and saturation.** {' '.join(said)}", ""] if said else []
         for n in names:
             spec = specs[n]
             sweep = s.get(spec.sweep_id) if spec.sweep else None

@@ -40,7 +40,7 @@ def provenance(p: dict[str, Any]) -> list[str]:
 def key_results(s: dict[str, Any], cfg) -> list[str]:
     """The section "Key results": a line per section with its headline numbers, formatted as
     the section formats them (:func:`quantity`), every one from the summary ``s``."""
-    from scara.views import comparison
+    from scara.views import chatter, comparison
 
     k, tr, ck, dyn, ct = s["kinematics"], s["trajectory"], s["clik"], s["dynamics"], s["control"]
     ell, q = k["ellipsoids"], quantity
@@ -83,7 +83,8 @@ def key_results(s: dict[str, Any], cfg) -> list[str]:
                     f"({word.get(best, md_text(best))}) to "
                     f"{q(runs[worst]['max_position_error_m'], 'm')} "
                     f"({word.get(worst, md_text(worst))})")  # fmt: skip
-        lines.append(f"**{md_text(title)}**: {text}.")
+        said = [chatter.sentence(word.get(n, md_text(n)), runs[n]) for n in names]
+        lines.append(f"**{md_text(title)}**: {text}." + "".join(f" {t}" for t in said if t))
     table = s.get("comparison", {}).get("runs") or comparison.rows(ct)
     top = s.get("comparison", {}).get("best") or comparison.best(table)
     best_of = [
@@ -93,4 +94,15 @@ def key_results(s: dict[str, Any], cfg) -> list[str]:
         if top.get(key)
     ]
     lines.append("**Side by side**: smallest " + "; smallest ".join(best_of) + ".")
+    order = chatter.ranking(ct)
+    flagged = [n for n in order if chatter.flags(ct[n])]
+    lines.append(
+        "**Ranking** (by RMS position error; a run that chatters or rides its torque limit "
+        "ranks after every run that does neither): "
+        + ", ".join(
+            f"{i + 1}. {word.get(n, md_text(n))}" + (" (flagged)" if n in flagged else "")
+            for i, n in enumerate(order)
+        )  # fmt: skip
+        + "."
+    )
     return ["## Key results", "", *(f"- {line}" for line in lines), ""]
