@@ -26,6 +26,7 @@ from scara.core.validate import as_int, describe
 from scara.model import dynamics
 from scara.model import kinematics as kin
 from scara.model.robot import load_robot
+from scara.motion.reversals import torque_reversals
 from scara.motion.simulation import SimResult
 from scara.motion.trajectory import load as load_trajectory
 from scara.views import plots
@@ -251,7 +252,7 @@ def control_metrics(run: SimResult, cls: type | None = None) -> dict[str, Any]:
     m = run.metrics()
     d2 = np.abs(run.tau[2:] - 2 * run.tau[1:-1] + run.tau[:-2])
     m["chatter_index"] = d2.mean(axis=0).tolist()  # mean |second difference| per step
-    m.update(torque_reversals(run))
+    m.update(torque_reversals(run))  # scara.motion.reversals
     n = max(1, len(run.t) // 10)
     m["z_error_last_10pct_max_m"] = float(np.abs(run.error()[-n:, 2]).max())
     e = np.linalg.norm(run.error()[:, :3], axis=1)
@@ -261,28 +262,6 @@ def control_metrics(run: SimResult, cls: type | None = None) -> dict[str, Any]:
     if cls is not None:
         m.update(_checked_metrics(cls, run))
     return m
-
-
-#: [-] of the effort limit: torque within it has no sign (scara.views.chatter.DEAD_BAND)
-REVERSAL_DEAD_BAND = 0.01
-
-
-def torque_reversals(run: SimResult) -> dict[str, list[float]]:
-    """Chatter and saturation per joint: ``torque_sign_changes_per_s``, the applied torque's
-    sign changes per second counted between samples beyond :data:`REVERSAL_DEAD_BAND` of the
-    effort limit, and ``time_at_limit_fraction``, the fraction of samples with the applied
-    torque at its limit (within 0.1 %)."""
-    tau, limit = np.asarray(run.tau), np.asarray(run.effort_limit, dtype=float)
-    span = float(run.t[-1] - run.t[0]) or 1.0
-    changes = []
-    for i in range(tau.shape[1]):
-        s = np.sign(tau[:, i])[np.abs(tau[:, i]) > REVERSAL_DEAD_BAND * limit[i]]
-        changes.append(float(np.count_nonzero(s[1:] != s[:-1])) / span)
-    at_limit = np.mean(np.abs(tau) >= (1.0 - 1e-3) * limit, axis=0)
-    return {
-        "torque_sign_changes_per_s": changes,
-        "time_at_limit_fraction": [float(v) for v in at_limit],
-    }
 
 
 def _checked_metrics(cls: type, run: SimResult) -> dict[str, Any]:

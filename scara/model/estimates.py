@@ -269,12 +269,18 @@ class EstimateStudy:
           ``pi_free:<name>:<unit>:<field>``, fields ``initial_error``, ``final_error``,
           ``predicted_final_error`` (:meth:`free_change_predicted`); ``pi_free_moved``
           their count, and the largest change among the others,
-          ``pi_free_rest:<name>:<unit>:change``.
+          ``pi_free_rest:<name>:<unit>:change``;
+        * physical consistency per body and motor, ``pi_body:...``, ``pi_motor:...`` and
+          ``pi_inconsistent_bodies`` (:func:`scara.model.physical.consistency_metrics`).
         """
         out = self._count_metrics()
         out.update(self._base_metrics())
         out.update(self._entry_metrics())
         out.update(self._free_metrics())
+        from scara.model.physical import consistency_metrics
+
+        joints = [n.split(".")[0] for n in self.names if n.endswith(".Fv")]
+        out.update(consistency_metrics(self.pi_hat, joints))
         return out
 
     def _count_metrics(self) -> dict[str, float]:

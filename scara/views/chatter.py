@@ -4,14 +4,18 @@ From a run's metrics (:func:`scara.study.control_metrics`):
 
 * ``torque_sign_changes_per_s``: per joint, how often the applied torque changes sign per
   second, counted between samples beyond a dead band of :data:`DEAD_BAND` of the effort
-  limit (a torque that hovers about zero at rest does not count);
+  limit: a reversal is a swing of at least a fifth of the limit (the jitter that sensor
+  noise drives through a stiff loop about a small torque does not count);
 * ``time_at_limit_fraction``: per joint, the fraction of the samples at which the applied
   torque is at its effort limit (within 0.1 %).
 
 A run **chatters** when some joint's torque changes sign more than
-:data:`CHATTER_PER_S` times a second (a smooth tracking torque reverses with the motion, a few
-times a second at most on the demanding cycle), and **rides its limit** when some joint is
-at its limit more than :data:`AT_LIMIT_FRACTION` of the time. The report says so next to the
+:data:`CHATTER_PER_S` times a second, and **rides its limit** when some joint is at its limit
+more than :data:`AT_LIMIT_FRACTION` of the time. Measured on the demanding cycle (3.6 s,
+noisy encoders, one period of delay): the path's own torque reverses about 2 times a second
+per joint, the noise through the 8 Hz loops up to about 25 times at this band, while a
+boundary layer too thin for the delay (robust, eps = 0.001) or the seed's adaptive KD on the
+wrist swing between the limits 90 to 230 times a second. The report says so next to the
 run's errors, and the ranking puts such runs after every run that does neither
 (:func:`ranking`).
 """
@@ -21,10 +25,11 @@ from __future__ import annotations
 from typing import Any
 
 from scara.core.numbers import quantity
+from scara.motion.reversals import REVERSAL_DEAD_BAND
 from scara.views.text import md_text
 
-DEAD_BAND = 0.01  # [-] of the effort limit
-CHATTER_PER_S = 20.0  # [1/s] sign changes of one joint's torque
+DEAD_BAND = REVERSAL_DEAD_BAND  # [-] of the effort limit
+CHATTER_PER_S = 50.0  # [1/s] sign changes of one joint's torque
 AT_LIMIT_FRACTION = 0.05  # [-] of the run on one joint
 
 

@@ -12,6 +12,10 @@ import numpy as np
 from scara.core.numbers import number
 from scara.views.text import md_text
 
+#: [-] a base parameter that started right and ends further off than this, relative to its
+#: true value, is flagged in the table ("moved off")
+MOVED_OFF = 0.1
+
 
 def metric_entries(m: dict, prefix: str) -> dict[tuple[str, str], dict[str, float]]:
     """The per-name entries of :meth:`EstimateStudy.metrics` with ``prefix`` (``pi_base``,
@@ -88,7 +92,49 @@ def estimate_paragraph(m: dict, payload: float, who: str) -> tuple[list[str], st
     if right:
         text += _started_right_text(m, right, any_wrong=bool(wrong))
     out += [text, "", _free_coordinates_text(m, full, free, rest, who), ""]
+    out += physical_lines(m, who)
     return out, _conclusion_clause(loaded, payload)
+
+
+def physical_lines(m: dict, who: str) -> list[str]:
+    """Whether the estimates stayed physically consistent (:mod:`scara.model.physical`): a
+    table of the bodies whose pseudo-inertia lost its positive definiteness, flagged, or one
+    sentence that none did."""
+    bodies = _as_text(metric_entries(m, "pi_body"))
+    motors = _as_text(metric_entries(m, "pi_motor"))
+    if not bodies:
+        return []
+    left = [(k, v) for k, v in bodies.items() if v["inconsistent_fraction"] > 0]
+    neg = [name for (name, _), v in motors.items() if v["negative"]]
+    projected = (
+        " (projected after every update: the run's option `project`)"
+        if m.get("pi_projected")
+        else ""
+    )
+    if not left and not neg:
+        return [
+            f"**Physical consistency{who}.** The estimates stay physically consistent "
+            f"throughout{projected}: every body's pseudo-inertia positive semidefinite, "
+            "armatures and viscous friction >= 0.",
+            "",
+        ]
+    out = [
+        f"**Physical consistency{who}: NOT physical.** The estimates leave the set of "
+        "physically consistent parameters (a body's pseudo-inertia "
+        "[[tr(I)/2 1 - I, h], [h^T, m]] must be positive semidefinite: positive mass, a "
+        "positive definite inertia about the centre of mass):",
+        "",
+        "| body (its joint) | smallest eigenvalue at the end [kg m^2] | time not physical [-] "
+        "| flag |",
+        "|---|--:|--:|---|",
+    ]
+    for (name, _), v in left:
+        flag = "**not physical at the end**" if v["min_eigenvalue"] < 0 else "recovered"
+        out.append(f"| {name} | {_n(v['min_eigenvalue'])} | {_n(v['inconsistent_fraction'])} "
+                   f"| {flag} |")  # fmt: skip
+    if neg:
+        out += ["", f"A negative armature or viscous friction at the end: {_join(neg)}."]
+    return out + [""]
 
 
 def _path_lines(m: dict, payload: float, who: str) -> list[str]:
@@ -147,6 +193,9 @@ def _status(v: dict) -> str:
     it carries the payload."""
     if "converged" not in v:
         status = "started right"
+        off = v.get("final_relative_error")
+        if off is not None and abs(off) > MOVED_OFF:
+            status += f", **moved off by {_pct(off)}**"
     else:
         status = "converged" if v["converged"] else "not converged"
     if v["payload"]:

@@ -91,8 +91,14 @@ DEFAULT_GAMMA = 10.0
 
 #: Rows of the Slotine-Li workspace W (nv columns): the references, sigma, and the arguments
 #: of the two regressors (:func:`scara.dynamics.polarisation_arguments`).
-#: Row ``limit``: the actuators' effort limits the adaptation freezes at (0: never).
-SLOTINE_LI_ROWS = ("dq_r", "ddq_r", "sigma", "v_plus", "v_minus", "half_ddq_r", "limit")
+#: Row ``limit``: the actuators' effort limits the adaptation freezes at (0: never); row
+#: ``project``, column 0: the smallest pseudo-inertia eigenvalue the estimates are projected
+#: onto after each update (0: no projection, :func:`project_physical`).
+SLOTINE_LI_ROWS = ("dq_r", "ddq_r", "sigma", "v_plus", "v_minus", "half_ddq_r", "limit",
+                   "project")  # fmt: skip
+
+#: [kg m^2, kg m, kg] the smallest eigenvalue of a pseudo-inertia the projection keeps
+PROJECTION_FLOOR = 1e-6
 
 #: The seed's gains, the defaults of each when the other is given (lam or kd): with neither,
 #: both come from a bandwidth (:mod:`scara.control.tuning`).
@@ -128,7 +134,9 @@ def slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y, TT):
     row ``limit``, where > 0) on some joint, or after a step the plant applied otherwise
     than commanded (TT: (2, N, n) the plant's applied and commanded torque, row k - 1;
     ignored beyond its rows): a saturated actuator does not apply Y pi^, so sigma there
-    says nothing of pi~, and integrating it winds the estimates up.
+    says nothing of pi~, and integrating it winds the estimates up. With W[7, 0] > 0 the
+    updated estimate is projected onto physically consistent parameters
+    (:func:`project_physical`, W[7, 0] the floor of the pseudo-inertias' eigenvalues).
     """
     dq_r, ddq_r, sigma = W[0], W[1], W[2]
     polarised_regressor(Yp, Ym, dq_r, ddq_r, Y)
@@ -152,7 +160,45 @@ def slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y, TT):
         for i in range(nv):
             g += Y[i, j] * sigma[i]
         pi_hat[j] = pi_hat[j] + dt_gamma[j] * g
+    if W[7, 0] > 0.0:
+        project_physical(pi_hat, nv, W[7, 0])
     return u
+
+
+@njit(cache=True)
+def project_physical(pi, nv, floor):
+    """Project pi (in place) onto physically consistent parameters: each body's
+    pseudo-inertia ``J = [[tr(I)/2 1 - I, h], [h^T, m]]`` (:func:`scara.identification.
+    consistency.pseudo_inertia`; ``[m, h, Ixx, Ixy, Iyy, Ixz, Iyz, Izz]``) onto the positive
+    definite matrices with eigenvalues >= ``floor`` (the nearest in the Frobenius norm of J:
+    its eigenvalues clipped), and the armatures and viscous frictions (the last 2 nv) onto
+    >= 0. Back from J: m = J_33, h = J[:3, 3], I = tr(S) 1 - S with S = J[:3, :3]."""
+    nb = (pi.size - 2 * nv) // 10
+    J = np.empty((4, 4))
+    for b in range(nb):
+        p = pi[10 * b : 10 * b + 10]
+        tr = 0.5 * (p[4] + p[6] + p[9])
+        J[0, 0], J[1, 1], J[2, 2] = tr - p[4], tr - p[6], tr - p[9]
+        J[0, 1] = J[1, 0] = -p[5]
+        J[0, 2] = J[2, 0] = -p[7]
+        J[1, 2] = J[2, 1] = -p[8]
+        for i in range(3):
+            J[i, 3] = J[3, i] = p[1 + i]
+        J[3, 3] = p[0]
+        lam, V = np.linalg.eigh(J)
+        if lam[0] >= floor:
+            continue
+        for i in range(4):
+            lam[i] = max(lam[i], floor)
+        Jp = (V * lam) @ V.T
+        s = Jp[0, 0] + Jp[1, 1] + Jp[2, 2]
+        p[0] = Jp[3, 3]
+        for i in range(3):
+            p[1 + i] = Jp[i, 3]
+        p[4], p[6], p[9] = s - Jp[0, 0], s - Jp[1, 1], s - Jp[2, 2]
+        p[5], p[7], p[8] = -Jp[0, 1], -Jp[0, 2], -Jp[1, 2]
+    for j in range(pi.size - 2 * nv, pi.size):
+        pi[j] = max(pi[j], 0.0)
 
 
 class AdaptiveController(JointSpaceController):
@@ -172,13 +218,16 @@ class AdaptiveController(JointSpaceController):
         antiwindup: bool = True,
         bandwidth_hz: float | None = None,
         damping: float | None = None,
+        project: bool = False,
     ) -> None:
         """Gains ``lam`` (Lambda [1/s]) and ``kd`` (KD, torque-level), a missing one taking
         :data:`SEED_GAINS`; with neither, from ``bandwidth_hz`` and ``damping`` (default
         :data:`scara.control.tuning.DEFAULT_BANDWIDTH_HZ`, damping 1): Lambda the slow pole,
         KD_i = B_i times the fast one, B_i the mean B_ii along the reference, set in
         :meth:`prepare`. ``antiwindup``: freeze the adaptation while the actuators saturate
-        (:func:`slotine_li_update`)."""
+        (:func:`slotine_li_update`). ``project``: keep the estimates physically consistent
+        (positive masses, positive definite inertias, armature and friction >= 0) by
+        projecting them after every update (:func:`project_physical`)."""
         super().__init__(model)
         n = model.model.nv
         who = "adaptive controller"
@@ -197,6 +246,9 @@ class AdaptiveController(JointSpaceController):
         if not isinstance(antiwindup, bool | np.bool_):
             raise GainError(f"antiwindup must be true or false, got {antiwindup!r}")
         self.antiwindup = bool(antiwindup)
+        if not isinstance(project, bool | np.bool_):
+            raise GainError(f"project must be true or false, got {project!r}")
+        self.project = bool(project)
         self._plant_log = np.zeros((2, 0, n))  # until the simulator binds its own
         n_par = len(parameters(model))
         try:
@@ -209,6 +261,10 @@ class AdaptiveController(JointSpaceController):
             raise GainError(str(exc)) from None
         self.gamma = diagonal_gain(gamma, len(self.pi0), "K_pi^-1", arg="gamma")
         self.b_min = smallest_diagonal_inertia(model)
+
+    def prepare(self, reference: object, t: np.ndarray) -> None:
+        super().prepare(reference, t)
+        self._W[7, 0] = PROJECTION_FLOOR if self.project else 0.0
 
     def tune_gains(self) -> None:
         """With a bandwidth: Lambda = the slow pole, KD_i = B_i times the fast one
@@ -279,6 +335,8 @@ class AdaptiveController(JointSpaceController):
 
     def gains(self) -> dict[str, object]:
         out: dict[str, object] = {"K_pi_inv": float(self.gamma[0]), "antiwindup": self.antiwindup}
+        if self.project:
+            out["project"] = True
         if self._tuned:
             out = {"Lambda": self.lam.tolist(), "KD": self.kd.tolist(), **out}
         if self.request is not None:
@@ -297,7 +355,9 @@ class AdaptiveController(JointSpaceController):
         from scara.model.estimates import estimate_study
 
         study = estimate_study(run)
-        return {} if study is None else study.metrics()
+        if study is None:
+            return {}
+        return {**study.metrics(), "pi_projected": int(bool(run.gains.get("project", False)))}
 
 
 #: Reference samples at which :func:`check_adaptation_gain` evaluates the regressor.
