@@ -145,8 +145,9 @@ def test_adaptation_gain_estimate_predicts_where_the_loop_oscillates(
     monkeypatch.setattr(adaptive, "check_adaptation_gain", lambda *args: None)
     errors = []
     for factor in (0.9, 1.1):
-        run = simulate(model, AdaptiveController(model, **SEED_ADAPTIVE, gamma=factor * bound), seed_ref,
-                       duration=3.0)  # fmt: skip
+        # antiwindup off: the adaptation would freeze once the oscillation saturates
+        ctrl = AdaptiveController(model, **SEED_ADAPTIVE, gamma=factor * bound, antiwindup=False)
+        run = simulate(model, ctrl, seed_ref, duration=3.0)
         errors.append(np.abs(run.q_ref - run.q)[:, 2].max())
     assert errors[0] < 1e-7 and errors[1] > 1e-3, errors
 
@@ -271,3 +272,41 @@ def test_operational_space_run_carries_its_own_joint_reference(model, tmp_path) 
     np.testing.assert_array_equal(
         scara.simulation.SimResult.load(tmp_path / "osc.npz").q_ref, expected
     )
+
+
+def test_adaptation_freezes_in_a_run_while_the_plant_saturates(model, seed_ref) -> None:
+    """Started 0.5 rad off on the wrist, KD sigma is far beyond its 20 N m: at every step
+    whose command exceeds a limit, or after a step the plant did not apply as commanded,
+    pi^ holds exactly; without antiwindup it moves at those steps."""
+    offset = np.array([0.0, 0.0, 0.0, 0.5])
+    held = {}
+    for antiwindup in (True, False):
+        ctrl = AdaptiveController(model, **SEED_ADAPTIVE, antiwindup=antiwindup)
+        run = simulate(model, ctrl, seed_ref, duration=0.5, q0_offset=offset)
+        pi, cmd, tau = run.logs["pi_hat"], run.tau_cmd, run.tau
+        over = np.any(np.abs(cmd) > model.effort_limit, axis=1)
+        not_applied = np.zeros_like(over)
+        not_applied[1:] = np.any(tau[:-1] != cmd[:-1], axis=1)
+        frozen = np.flatnonzero((over | not_applied)[:-1])
+        moved = np.abs(pi[frozen + 1] - pi[frozen]).max(axis=1)
+        held[antiwindup] = (len(frozen), float(moved.max()))
+    assert held[True][0] > 20 and held[True][1] == 0.0, held
+    assert held[False][0] > 20 and held[False][1] > 0.0, held
+
+
+def test_projected_estimates_stay_physical_where_the_free_ones_do_not(model, seed_ref) -> None:
+    """gamma = 3000 against the 3 kg payload: the wrist's pseudo-inertia goes indefinite in
+    3 s; with project = true every body's stays >= the projection's floor."""
+    from scara.control.adaptive import PROJECTION_FLOOR
+
+    from scara.model.physical import smallest_eigenvalues
+
+    plant = scara.load_robot(payload=3.0)
+    low = {}
+    for project in (False, True):
+        ctrl = AdaptiveController(model, **SEED_ADAPTIVE, gamma=3000.0, project=project)
+        run = simulate(plant, ctrl, seed_ref, duration=3.0)
+        low[project] = smallest_eigenvalues(run.logs["pi_hat"], 4).min()
+        if project:
+            assert AdaptiveController.metrics(run)["pi_inconsistent_bodies"] == 0
+    assert low[False] < 0 and low[True] >= PROJECTION_FLOOR * (1 - 1e-9), low

@@ -25,6 +25,8 @@ from scara.control.pd_gravity import pd_gravity_torque
 from scara.control.robust import robust_acceleration
 from scara.dynamics import POLAR_C
 
+import scara
+
 ROWS = [0, 1, 2, 5]
 HEADING = np.array([0.2, 1.0, 1.0, -1.0])
 A1A2 = 0.25
@@ -90,11 +92,80 @@ def test_slotine_li_law_is_the_adaptive_law(seed) -> None:
     pi = rng.normal(size=n_par)
     P = np.vstack([pi, rng.uniform(1e-3, 1e-2, size=n_par)])
     pi_log, Y_work = np.zeros((5, n_par)), np.zeros((n, n_par))
-    u = slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y_work)
+    TT = np.zeros((2, 5, n))  # the plant applied what was commanded
+    u = slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y_work, TT)
     Y = np.hstack([2 * Yp - Ym, np.diag(ddq_r), np.diag(dq_r)])
     assert rel_err(u, Y @ pi + kd * sigma) < 1e-12
     assert rel_err(P[0], pi + P[1] * (Y.T @ sigma)) < 1e-12
     np.testing.assert_array_equal(pi_log[k], pi)
+
+
+@pytest.mark.parametrize("case", ["over the limit", "not applied", "free"])
+def test_slotine_li_adaptation_freezes_while_the_actuators_saturate(case) -> None:
+    """pi^ held when |u_i| > limit_i (W's row limit) or the plant applied at k - 1 another
+    torque than commanded (TT[0, k-1] != TT[1, k-1]); u is the law's either way."""
+    rng = np.random.default_rng(7)
+    n, n_in, k = 4, 40, 2
+    R = rng.normal(size=(5, 3 * n))
+    q, dq = rng.normal(size=n), rng.normal(size=n)
+    W = np.zeros((len(SLOTINE_LI_ROWS), n))
+    slotine_li_references(k, R, q, dq, np.ones(n), W)
+    Yp, Ym = rng.normal(size=(n, n_in)), rng.normal(size=(n, n_in))
+    n_par = n_in + 2 * n
+    pi = rng.normal(size=n_par)
+    P = np.vstack([pi, np.full(n_par, 1e-3)])
+    kd = np.full(n, 100.0)
+    Y = np.hstack([2 * Yp - Ym, np.diag(W[1]), np.diag(W[0])])
+    u_law = Y @ pi + kd * W[2]
+    TT = np.zeros((2, 5, n))
+    W[6] = np.abs(u_law) + 1.0  # every torque within its limit
+    if case == "over the limit":
+        W[6, 1] = 0.5 * abs(u_law[1])
+    if case == "not applied":
+        TT[1, k - 1, 3] = 1.0  # commanded 1, applied 0
+    u = slotine_li_update(k, Yp, Ym, W, kd, P, np.zeros((5, n_par)), np.zeros((n, n_par)), TT)
+    assert rel_err(u, u_law) < 1e-12
+    if case == "free":
+        assert rel_err(P[0], pi + P[1] * (Y.T @ W[2])) < 1e-12
+    else:
+        np.testing.assert_array_equal(P[0], pi)
+
+
+def _projected(p: np.ndarray, floor: float) -> np.ndarray:
+    """One body's parameters with its pseudo-inertia's eigenvalues clipped at floor, in
+    NumPy: J = V diag(max(lambda, floor)) V^T, then m = J_33, h = J[:3, 3],
+    I = tr(S) 1 - S with S = J[:3, :3]."""
+    from scara.motion.identification.consistency import pseudo_inertia
+
+    lam, V = np.linalg.eigh(pseudo_inertia(p))
+    J = V @ np.diag(np.maximum(lam, floor)) @ V.T
+    S = J[:3, :3]
+    I = np.trace(S) * np.eye(3) - S
+    return np.array([J[3, 3], *J[:3, 3], I[0, 0], I[0, 1], I[1, 1], I[0, 2], I[1, 2], I[2, 2]])
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_projection_clips_each_pseudo_inertia_and_the_motor_terms(seed) -> None:
+    from scara.control.adaptive import project_physical
+
+    from scara.model.physical import smallest_eigenvalues
+
+    rng = np.random.default_rng(seed)
+    pi = scara.dynamics.parameters(scara.load_robot()).copy()
+    original = pi.copy()
+    project_physical(pi, 4, 1e-6)
+    np.testing.assert_array_equal(pi, original)  # the URDF's parameters are physical
+    bad = original + rng.normal(scale=0.5, size=original.size) * np.abs(original)
+    bad[0], bad[-1] = -1.0, -0.2  # a negative mass, a negative friction
+    got = bad.copy()
+    project_physical(got, 4, 1e-6)
+    for b in range(4):
+        expected = _projected(bad[10 * b : 10 * b + 10], 1e-6)
+        if smallest_eigenvalues(bad, 4)[b] >= 1e-6:
+            expected = bad[10 * b : 10 * b + 10]
+        assert np.abs(got[10 * b : 10 * b + 10] - expected).max() < 1e-12
+    assert smallest_eigenvalues(got, 4).min() >= 1e-6 * (1 - 1e-6)
+    np.testing.assert_array_equal(got[40:], np.maximum(bad[40:], 0.0))
 
 
 def _wrap(a):
