@@ -78,7 +78,7 @@ def _run(
     ctrl = entry["controller"]
     cls = _controller(ctrl, where, src)
     accepted = _keywords(cls)
-    gains = _gains(entry.get("gains", {}), where, accepted, ctrl)
+    gains = _gains(entry.get("gains", {}), where, accepted, ctrl, _switches(cls))
     ref = _reference(entry.get("reference"), where, cls, reference, ctrl)
     load = _payload(entry, where, payload)
     dist = _disturbance(entry, where)
@@ -135,8 +135,11 @@ def _controller(ctrl: str, where: str, src: Path) -> Any:
         raise ScenarioError(f"{where}.controller: {one_line(str(exc), 400)}") from None
 
 
-def _gains(value: Any, where: str, accepted: list[str] | None, ctrl: str) -> dict[str, Any]:
-    """A run's ``gains``: keyword arguments of its controller class, each a gain."""
+def _gains(
+    value: Any, where: str, accepted: list[str] | None, ctrl: str, switches: frozenset = frozenset()
+) -> dict[str, Any]:
+    """A run's ``gains``: keyword arguments of its controller class, each a gain, or true or
+    false for a keyword whose default is (``switches``: the adaptive ``project``)."""
     if not isinstance(value, dict):
         raise ScenarioError(f"{where}.gains must be a table, got {kind_of(value)}")
     gains = dict(value)
@@ -146,8 +149,21 @@ def _gains(value: Any, where: str, accepted: list[str] | None, ctrl: str) -> dic
                 f"{where}.gains: {key!r} is not a gain of {ctrl!r}; its gains: "
                 f"{', '.join(accepted) or 'none'}"
             )
+        if key in switches:
+            if not isinstance(v, bool):
+                raise ScenarioError(f"{where}.gains.{key} must be true or false, got {kind_of(v)}")
+            continue
         gains[key] = _gain(v, f"{where}.gains.{key}")
     return gains
+
+
+def _switches(cls: type) -> frozenset:
+    """The keyword arguments of ``cls`` whose defaults are booleans (on/off options)."""
+    try:
+        params = inspect.signature(cls.__init__).parameters.values()
+    except (TypeError, ValueError):  # pragma: no cover - a C-implemented __init__
+        return frozenset()
+    return frozenset(p.name for p in params if isinstance(p.default, bool))
 
 
 def _reference(ref: Any, where: str, cls: Any, default: str, ctrl: str) -> str | None:

@@ -38,9 +38,9 @@ COLUMNS: tuple[tuple[str, str, str, Any, str | None], ...] = (
     ("torque_squared_integral", "integral of tau^2", "N^2 m^2 s", None, "min"),
     ("torque_variation_per_s", "torque variation", "N m/s",
      lambda m: sum(m["torque_variation_per_s"]), "min"),
-    ("torque_sign_changes_per_s", "torque sign changes", "1/s",
+    ("torque_sign_changes_per_s", "sign changes", "1/s",
      lambda m: max(m["torque_sign_changes_per_s"]), "min"),
-    ("time_at_limit_fraction", "time at torque limit", "-",
+    ("time_at_limit_fraction", "time at limit", "-",
      lambda m: max(m["time_at_limit_fraction"]), "min"),
     ("outside_boundary_layer_fraction", "outside boundary layer", "-", None, None),
 )  # fmt: skip
@@ -134,16 +134,19 @@ def error_figure(runs: dict, title: str = "Position error of every controller") 
 
 @plots.styled
 def bar_figure(control: dict[str, dict]) -> Figure:
-    """The table's key columns as bars, one panel per column, runs in the study's colours
+    """The table's ranked columns as bars, one panel per column, runs in the study's colours
     and named once, in words, in a legend (:func:`scara.plots.legend_labels` of each run's
     controller and gains in ``control``)."""
     table = rows(control)
-    keys = [c for c in COLUMNS[:8] if any(r[c[0]] is not None for r in table.values())]
+    keys = [
+        c for c in COLUMNS if c[4] == "min" and any(r[c[0]] is not None for r in table.values())
+    ]
     names = list(table)
     col = colours(names)
     labels = plots.legend_labels(control)
-    fig = Figure(figsize=(13, 6.8), layout="constrained")
-    axes = fig.subplots(2, (len(keys) + 1) // 2, squeeze=False).ravel()
+    ncols = max(1, (len(keys) + 1) // 2)
+    fig = Figure(figsize=(max(13.0, 3.25 * ncols), 6.8), layout="constrained")
+    axes = fig.subplots(2, ncols, squeeze=False).ravel()
     for ax, (key, header, unit, _, _) in zip(axes, keys):
         values = [table[n][key] or 0.0 for n in names]
         bars = ax.bar(range(len(names)), values, color=[col[n] for n in names])

@@ -36,8 +36,30 @@ def dynamic_model(s: dict[str, Any], units: JointUnits) -> list[str]:
         "",
         "### Control results",
         "",
+        *([tuning_sentence(s["control"]), ""] if tuning_sentence(s["control"]) else []),
         *control_tables(s["control"], units.position, units.effort),
     ]
+
+
+def tuning_sentence(ct: dict[str, dict]) -> str:
+    """What closed loop the runs' gains come from (``bandwidth_hz`` and ``damping`` in their
+    recorded gains, :mod:`scara.control.tuning`), or "" when none says."""
+    tuned = {
+        n: (m["gains"]["bandwidth_hz"], m["gains"]["damping"])
+        for n, m in ct.items()
+        if isinstance(m.get("gains"), dict) and "bandwidth_hz" in m["gains"]
+    }
+    if not tuned:
+        return ""
+    loops = sorted(set(tuned.values()))
+    what = ("e'' + 2 zeta omega e' + omega^2 e = 0 on every joint or axis, omega = 2 pi "
+            "bandwidth, on the arm's own inertia (`scara.control.tuning`)")  # fmt: skip
+    if len(tuned) == len(ct) and len(loops) == 1:
+        f, z = loops[0]
+        return (f"Every run is tuned to the same closed loop, bandwidth {f:g} Hz and damping "
+                f"{z:g}: {what}. The comparison compares the laws, not their tunings.")  # fmt: skip
+    parts = "; ".join(f"{md_text(n)}: {f:g} Hz, damping {z:g}" for n, (f, z) in tuned.items())
+    return f"Gains from a closed loop ({what}): {parts}; the other runs' gains are explicit."
 
 
 def control_tables(ct: dict[str, dict], pos: list[str], eff: list[str]) -> list[str]:

@@ -94,9 +94,22 @@ def key_results(s: dict[str, Any], cfg) -> list[str]:
         if top.get(key)
     ]
     lines.append("**Side by side**: smallest " + "; smallest ".join(best_of) + ".")
+    lines += _ranking_lines(ct, word)
+    return ["## Key results", "", *(f"- {line}" for line in lines), ""]
+
+
+def _ranking_lines(ct: dict[str, dict], word: dict[str, str]) -> list[str]:
+    """The key results' tuning (when the runs' gains come from a closed loop) and ranking
+    (:func:`scara.views.chatter.ranking`) lines."""
+    from scara.views import chatter
+    from scara.views.report_control import tuning_sentence
+
+    out: list[str] = []
+    if tuning_sentence(ct):
+        out.append(f"**Tuning**: {tuning_sentence(ct)}")
     order = chatter.ranking(ct)
     flagged = [n for n in order if chatter.flags(ct[n])]
-    lines.append(
+    out.append(
         "**Ranking** (by RMS position error; a run that chatters or rides its torque limit "
         "ranks after every run that does neither): "
         + ", ".join(
@@ -105,4 +118,4 @@ def key_results(s: dict[str, Any], cfg) -> list[str]:
         )  # fmt: skip
         + "."
     )
-    return ["## Key results", "", *(f"- {line}" for line in lines), ""]
+    return out
