@@ -194,7 +194,9 @@ def main() -> None:
         (f"robust eps={e:g}", lambda e=e: RobustController(model, eps=e), ref, "RP")
         for e in (0.005, 0.001, 0.01)
     ]
-    controllers.append(("adaptive", lambda: AdaptiveController(model), ref, "YP"))
+    controllers.append(
+        ("adaptive", lambda: AdaptiveController(model, lam=1.0, kd=1250.0), ref, "YP")
+    )
     for ki in (1000.0, 0.0):
         make = lambda ki=ki: OperationalSpaceController(model, ki=ki)  # noqa: E731
         controllers.append((f"operational space ki={ki:g}", make, traj, "DRP"))

@@ -28,7 +28,7 @@ NOT_QUANTITIES = {
     "waypoints", "segments", "blended waypoints",  # trajectory
     "scheme", "gains", "samples outside the joint limits",  # CLIK
     "run",  # control, comparison
-    "base parameter", "status",  # adaptive estimates
+    "base parameter", "status", "body", "flag",  # adaptive estimates
     "key", "topic", "the seed says", "the toolkit", "why", "number",  # deviations
 }  # fmt: skip
 #: A number in exponent notation: 1.1e-16, 2.09e+05, 3E4.
@@ -215,7 +215,9 @@ def test_key_results_follow_provenance_and_repeat_the_summary(built, study) -> N
     assert h2[:2] == ["Provenance", "Key results"]
     key = _section(md, "Key results")
     lines = [ln for ln in key.splitlines() if ln.startswith("- **")]
-    assert len(lines) == 4 + len(groups(cfg)) + 1  # sections, a line per controller, comparison
+    # sections, a line per controller, the comparison, the ranking (and the tuning, if any)
+    tuned = any("bandwidth_hz" in m.get("gains", {}) for m in summary["control"].values())
+    assert len(lines) == 4 + len(groups(cfg)) + 2 + tuned
     k, ck, ct = summary["kinematics"], summary["clik"], summary["control"]
     ell = k["ellipsoids"]
     assert f"falls from {quantity(ell[0]['manipulability'], 'm^2')} at" in key
@@ -238,6 +240,17 @@ def test_key_results_follow_provenance_and_repeat_the_summary(built, study) -> N
     for run in ct:
         if words[run] != run:
             assert f"({run}" not in key, run
+    # the ranking: by RMS error, a run over the chatter or limit thresholds after the others
+    from scara.views.chatter import AT_LIMIT_FRACTION, CHATTER_PER_S
+
+    def flagged(m: dict) -> bool:
+        return (max(m["torque_sign_changes_per_s"]) > CHATTER_PER_S
+                or max(m["time_at_limit_fraction"]) > AT_LIMIT_FRACTION)  # fmt: skip
+
+    ranking = next(ln for ln in lines if ln.startswith("- **Ranking**"))
+    first = min(ct, key=lambda n: (flagged(ct[n]), ct[n]["rms_position_error_m"]))
+    assert f"): 1. {words[first]}" in ranking
+    assert all(words[n] in ranking for n in ct)
 
 
 def test_the_study_writes_the_same_report(short_study) -> None:

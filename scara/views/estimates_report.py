@@ -124,8 +124,7 @@ def physical_lines(m: dict, who: str) -> list[str]:
         "[[tr(I)/2 1 - I, h], [h^T, m]] must be positive semidefinite: positive mass, a "
         "positive definite inertia about the centre of mass):",
         "",
-        "| body (its joint) | smallest eigenvalue at the end [kg m^2] | time not physical [-] "
-        "| flag |",
+        "| body | smallest eigenvalue at the end [kg m^2] | time not physical [-] | flag |",
         "|---|--:|--:|---|",
     ]
     for (name, _), v in left:
