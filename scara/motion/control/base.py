@@ -369,7 +369,8 @@ def check_acceleration_gains(
             raise GainError(
                 f"{what}: on axis {i + 1} the gains KP = {p:g}, KD = {d:g} are beyond the sampled-"
                 f"data stability estimate at dt = {dt:g} s{loop.describe()} (KD dt = "
-                f"{d * dt:.3g}; the loop is unstable from {edge:.3g} times these gains); with a "
+                f"{d * dt:.3g}{', unstable near 2' if loop == SampledLoop() else ''}; the loop "
+                f"is unstable from {edge:.3g} times these gains); with a "
                 f"{STABILITY_MARGIN:g}x margin {largest}"
             )
 
