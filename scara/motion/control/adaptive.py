@@ -66,9 +66,10 @@ from scara.model.dynamics import (
     parameters,
     polarisation_arguments,
     polarised_regressor,
-    regressor_terms,
     smallest_diagonal_inertia,
 )
+from scara.model.native import NativeModel
+from scara.model.native.calls import regressor as joint_torque_regressor
 from scara.model.robot import Robot
 from scara.motion.control.adaptive_checks import (  # noqa: F401 (adaptation_edges: public here)
     adaptation_edges,
@@ -77,6 +78,7 @@ from scara.motion.control.adaptive_checks import (  # noqa: F401 (adaptation_edg
 )
 from scara.motion.control.base import (
     STABILITY_MARGIN,
+    CompiledLaw,
     JointSpaceController,
     diagonal_gain,
 )
@@ -120,6 +122,22 @@ def slotine_li_references(k, R, q, dq, lam, W):
         ddq_r[i] = ddq_d[i] + lam[i] * (dq_d[i] - dq[i])
         sigma[i] = dq_r[i] - dq[i]
     polarisation_arguments(dq, dq_r, ddq_r, W[3], W[4], W[5])
+
+
+@njit(cache=True)
+def adaptive_law(k, q, dq, tau, ctx):
+    """u = Y pi^ + KD sigma, pi^ updated: :func:`slotine_li_references`, the two Pinocchio
+    regressors (:func:`scara.dynamics.regressor_terms`, through the shim), then
+    :func:`slotine_li_update` (the compiled law, :class:`scara.control.base.CompiledLaw`;
+    TT, the plant's applied and commanded torque, for the freeze under saturation)."""
+    nat, h, R, lam, kd, W, zero, P, pi_log, Y, Yp, Ym, TT = ctx
+    slotine_li_references(k, R, q, dq, lam, W)
+    joint_torque_regressor(nat, h, q, W[3], W[5], Yp)
+    joint_torque_regressor(nat, h, q, W[4], zero, Ym)
+    u = slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y, TT)
+    for i in range(tau.size):
+        tau[i] = u[i]
+    return 0
 
 
 @njit(cache=True)
@@ -203,11 +221,12 @@ def project_physical(pi, nv, floor):
         pi[j] = max(pi[j], 0.0)
 
 
-class AdaptiveController(JointSpaceController):
+class AdaptiveController(CompiledLaw, JointSpaceController):
     """Slotine-Li adaptive controller; records the parameter estimates pi^(t)."""
 
     name = "adaptive"
     title = "Adaptive control (Slotine-Li)"
+    law = staticmethod(adaptive_law)
     log_keys = ("pi_hat",)
 
     def __init__(
@@ -308,19 +327,11 @@ class AdaptiveController(JointSpaceController):
         self.pi_hat = self._P[0]  # the current estimate (a view, updated in place)
         self.pi_log = np.zeros((len(self.t), n_par))
         self._Y = np.zeros((n, n_par))
-        W = self._W
-        # what a step touches, in one tuple: one attribute lookup per step (v_plus, v_minus
-        # and ddq_r / 2 are rows of W, the regressors' arguments)
-        self._hot = (self.model.model, self.data, self._R, self.lam, self.kd, W, W[3], W[4],
-                     W[5], np.zeros(n), self._P, self.pi_log, self._Y)  # fmt: skip
-
-    def torque(self, k: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """u = Y pi^ + KD sigma, pi^ updated: :func:`slotine_li_references`, the two
-        Pinocchio regressors, then :func:`slotine_li_update`."""
-        m, d, R, lam, kd, W, v_plus, v_minus, half_ddq_r, zero, P, pi_log, Y = self._hot
-        slotine_li_references(k, R, q, dq, lam, W)
-        Yp, Ym = regressor_terms(m, d, q, v_plus, v_minus, half_ddq_r, zero)
-        return slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y, self._plant_log)
+        self._native = NativeModel(self.model)
+        nat, h, n_in = self._native.nat, self._native.h, 10 * self.model.model.njoints - 10
+        self._ctx = (nat, h, self._R, self.lam, self.kd, self._W, np.zeros(n), self._P,
+                     self.pi_log, self._Y, np.zeros((n, n_in)), np.zeros((n, n_in)),
+                     self._plant_log)  # fmt: skip
 
     def bind_plant_log(self, torques: np.ndarray) -> None:
         """The plant's log of applied and commanded torque (2, N, nv), and the effort limits:
@@ -328,6 +339,7 @@ class AdaptiveController(JointSpaceController):
         if self.antiwindup:
             self._plant_log = torques
             self._W[6] = self.model.effort_limit
+            self._ctx = (*self._ctx[:-1], torques)
 
     def logs(self) -> dict[str, np.ndarray]:
         return {"pi_hat": self.pi_log}
