@@ -53,6 +53,7 @@ def track(robot: Robot, timing: OptimalTiming, slowdowns: tuple[float, ...], dt:
         for run in cfg.runs:
             cls = run.controller_class()
             ctrl = cls(model.copy(), **run.gains)
+            ctrl.expect_sensors(run.sensor_options())  # the gains' checks see the delay
             reference = ref if cls.reference_kind == "joint" else traj
             sim = simulate(robot, ctrl, reference, dt=dt, name=f"{run.name} x{f:g}",
                            plant_options=run.plant_options(),
