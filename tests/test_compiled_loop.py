@@ -14,6 +14,7 @@ import tracemalloc
 import numpy as np
 import pytest
 from numba import njit
+from scara.control import CONTROLLERS
 from scara.control.base import CompiledLaw, JointSpaceController, compiled_law
 from scara.errors import ControllerError, SimulationError
 from scara.plant import PlantOptions
@@ -21,7 +22,6 @@ from scara.sensors import SensorOptions
 
 import scara
 from scara import clik, simulation
-from scara.control import CONTROLLERS
 
 KW = {"dt": 1e-3, "duration": 1.5, "substeps": 2}
 SENSORS = SensorOptions(counts=4096, noise_std=1e-5, seed=3, velocity_cutoff=200.0, delay=1)

@@ -27,6 +27,7 @@ from scara.core.validate import as_int, describe
 from scara.model import dynamics
 from scara.model import kinematics as kin
 from scara.model.robot import load_robot
+from scara.motion.reversals import torque_reversals
 from scara.motion.simulation import SimResult
 from scara.views import plots
 
@@ -263,6 +264,7 @@ def control_metrics(run: SimResult, cls: type | None = None) -> dict[str, Any]:
     m = run.metrics()
     d2 = np.abs(run.tau[2:] - 2 * run.tau[1:-1] + run.tau[:-2])
     m["chatter_index"] = d2.mean(axis=0).tolist()  # mean |second difference| per step
+    m.update(torque_reversals(run))  # scara.motion.reversals
     n = max(1, len(run.t) // 10)
     m["z_error_last_10pct_max_m"] = float(np.abs(run.error()[-n:, 2]).max())
     e = np.linalg.norm(run.error()[:, :3], axis=1)

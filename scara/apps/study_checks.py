@@ -278,6 +278,7 @@ def check_gains(cfg: StudyConfig, model: Any) -> None:
                 raise ScenarioError(f"{where}.sensors: {one_line(str(exc), 400)}") from None
             try:
                 ctrl = cls(model.copy(), **spec.gains)  # the study goes on with model
+                ctrl.expect_sensors(spec.sensor_options())
                 ctrl.prepare(ref if cls.reference_kind == "joint" else traj, t)
             except ScaraError as exc:
                 raise ScenarioError(f"{where}: {one_line(str(exc), 400)}") from None

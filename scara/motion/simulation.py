@@ -121,6 +121,8 @@ def simulate(
     )
     label, dt, substeps, n = args.label, args.dt, args.substeps, args.n
     t = np.arange(n) * dt
+    if hasattr(controller, "expect_sensors"):  # the gain checks see the run's sensors
+        controller.expect_sensors(sensors if isinstance(sensors, SensorOptions) else None)
     controller.prepare(reference, t)
     q, dq = initial_state(plant, controller, args.q0, args.dq0, q0_offset, label)
     model, data = plant.model, plant.model.createData()

@@ -10,6 +10,8 @@ The table's columns, from each run's metrics in ``summary.json`` (:func:`rows`):
   joints' torques each a fraction of its own limit, so that they add up); the torque
   variation per second as a fraction of the limits, ``sum_i sum_k |tau_i,k+1 - tau_i,k| /
   (tau_max,i T)`` [1/s] (chattering);
+* the torque's sign changes per second and the fraction of the run at the torque limit, the
+  largest over the joints (:mod:`scara.views.chatter`);
 * for the robust runs, the fraction of the run outside the boundary layer.
 
 The best value of each column is marked (the smallest; for the boundary-layer fraction none:
@@ -38,6 +40,10 @@ COLUMNS: tuple[tuple[str, str, str, Any, str | None], ...] = (
     ("normalized_effort_s", "effort, sum of int (tau/tau_max)^2", "s", None, "min"),
     ("torque_variation_per_s", "torque variation / limit", "1/s",
      lambda m: _per_limit(m["torque_variation_per_s"], m["effort_limit"]), "min"),
+    ("torque_sign_changes_per_s", "sign changes", "1/s",
+     lambda m: max(m["torque_sign_changes_per_s"]), "min"),
+    ("time_at_limit_fraction", "time at limit", "-",
+     lambda m: max(m["time_at_limit_fraction"]), "min"),
     ("outside_boundary_layer_fraction", "outside boundary layer", "-", None, None),
 )  # fmt: skip
 
@@ -144,17 +150,20 @@ FAMILIES = {"m": "log", "rad": "log", "-": "fraction"}
 
 @plots.styled
 def bar_figure(control: dict[str, dict]) -> Figure:
-    """The table's key columns as bars, one panel per column, runs in the study's colours
+    """The table's ranked columns as bars, one panel per column, runs in the study's colours
     and named once, in words, in a legend (:func:`scara.plots.legend_labels` of each run's
     controller and gains in ``control``). One axis kind per family of panels
     (:data:`FAMILIES`), each bar labelled with its value; smaller is better in every panel."""
     table = rows(control)
-    keys = [c for c in COLUMNS[:8] if any(r[c[0]] is not None for r in table.values())]
+    keys = [
+        c for c in COLUMNS if c[4] == "min" and any(r[c[0]] is not None for r in table.values())
+    ]
     names = list(table)
     col = colours(names)
     labels = plots.legend_labels(control)
-    fig = Figure(figsize=(13, 7.2), layout="constrained")
-    axes = fig.subplots(2, (len(keys) + 1) // 2, squeeze=False).ravel()
+    ncols = max(1, (len(keys) + 1) // 2)
+    fig = Figure(figsize=(max(13.0, 3.25 * ncols), 6.8), layout="constrained")
+    axes = fig.subplots(2, ncols, squeeze=False).ravel()
     for ax, (key, header, unit, _, _) in zip(axes, keys):
         values = np.array([np.nan if table[n][key] is None else table[n][key] for n in names])
         ax.set_title(f"{header} [{unit}]".replace("^2", "²").replace("tau", "τ"), fontsize=10)

@@ -71,19 +71,42 @@ from scara.model.dynamics import (
 from scara.model.native import NativeModel
 from scara.model.native.calls import regressor as joint_torque_regressor
 from scara.model.robot import Robot
+from scara.motion.control.adaptive_checks import (  # noqa: F401 (adaptation_edges: public here)
+    adaptation_edges,
+    check_adaptation_gain,
+    check_slotine_li_gains,
+)
 from scara.motion.control.base import (
     STABILITY_MARGIN,
     CompiledLaw,
     JointSpaceController,
-    check_acceleration_gains,
     diagonal_gain,
+)
+from scara.motion.control.tuning import (
+    DEFAULT_BANDWIDTH_HZ,
+    DEFAULT_DAMPING,
+    Bandwidth,
+    bandwidth,
+    either,
+    path_inertia,
 )
 
 DEFAULT_GAMMA = 10.0
 
 #: Rows of the Slotine-Li workspace W (nv columns): the references, sigma, and the arguments
 #: of the two regressors (:func:`scara.dynamics.polarisation_arguments`).
-SLOTINE_LI_ROWS = ("dq_r", "ddq_r", "sigma", "v_plus", "v_minus", "half_ddq_r")
+#: Row ``limit``: the actuators' effort limits the adaptation freezes at (0: never); row
+#: ``project``, column 0: the smallest pseudo-inertia eigenvalue the estimates are projected
+#: onto after each update (0: no projection, :func:`project_physical`).
+SLOTINE_LI_ROWS = ("dq_r", "ddq_r", "sigma", "v_plus", "v_minus", "half_ddq_r", "limit",
+                   "project")  # fmt: skip
+
+#: [kg m^2, kg m, kg] the smallest eigenvalue of a pseudo-inertia the projection keeps
+PROJECTION_FLOOR = 1e-6
+
+#: The seed's gains, the defaults of each when the other is given (lam or kd): with neither,
+#: both come from a bandwidth (:mod:`scara.control.tuning`).
+SEED_GAINS = {"lam": 1.0, "kd": 1250.0}
 
 
 @njit(cache=True)
@@ -105,25 +128,35 @@ def slotine_li_references(k, R, q, dq, lam, W):
 def adaptive_law(k, q, dq, tau, ctx):
     """u = Y pi^ + KD sigma, pi^ updated: :func:`slotine_li_references`, the two Pinocchio
     regressors (:func:`scara.dynamics.regressor_terms`, through the shim), then
-    :func:`slotine_li_update` (the compiled law, :class:`scara.control.base.CompiledLaw`)."""
-    nat, h, R, lam, kd, W, zero, P, pi_log, Y, Yp, Ym = ctx
+    :func:`slotine_li_update` (the compiled law, :class:`scara.control.base.CompiledLaw`;
+    TT, the plant's applied and commanded torque, for the freeze under saturation)."""
+    nat, h, R, lam, kd, W, zero, P, pi_log, Y, Yp, Ym, TT = ctx
     slotine_li_references(k, R, q, dq, lam, W)
     joint_torque_regressor(nat, h, q, W[3], W[5], Yp)
     joint_torque_regressor(nat, h, q, W[4], zero, Ym)
-    u = slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y)
+    u = slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y, TT)
     for i in range(tau.size):
         tau[i] = u[i]
     return 0
 
 
 @njit(cache=True)
-def slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y):
-    """``u = Y pi^ + KD sigma`` (returned) and ``pi^ += dt K_pi^-1 Y^T sigma``.
+def slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y, TT):
+    """``u = Y pi^ + KD sigma`` (returned) and ``pi^ += dt K_pi^-1 Y^T sigma``, unless the
+    actuators saturate.
 
     Y = Y(q, dq, dq_r, ddq_r) is polarised from the two Pinocchio regressors Yp, Ym into the
     workspace Y (:func:`scara.dynamics.polarised_regressor`); W holds dq_r, ddq_r, sigma
     (:func:`slotine_li_references`); kd: (n,) KD; P = [pi^; dt K_pi^-1] (2, n_par), pi^
     updated in place by explicit Euler and logged (before the update) in pi_log[k].
+
+    The adaptation freezes (pi^ held) at a step whose torque u exceeds an effort limit (W's
+    row ``limit``, where > 0) on some joint, or after a step the plant applied otherwise
+    than commanded (TT: (2, N, n) the plant's applied and commanded torque, row k - 1;
+    ignored beyond its rows): a saturated actuator does not apply Y pi^, so sigma there
+    says nothing of pi~, and integrating it winds the estimates up. With W[7, 0] > 0 the
+    updated estimate is projected onto physically consistent parameters
+    (:func:`project_physical`, W[7, 0] the floor of the pseudo-inertias' eigenvalues).
     """
     dq_r, ddq_r, sigma = W[0], W[1], W[2]
     polarised_regressor(Yp, Ym, dq_r, ddq_r, Y)
@@ -136,12 +169,56 @@ def slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y):
         for j in range(npar):
             s += Y[i, j] * pi_hat[j]
         u[i] = s + kd[i] * sigma[i]
+    limit = W[6]
+    for i in range(nv):
+        if limit[i] > 0.0 and abs(u[i]) > limit[i]:
+            return u
+        if 0 < k <= TT.shape[1] and TT[0, k - 1, i] != TT[1, k - 1, i]:
+            return u
     for j in range(npar):
         g = 0.0  # (Y^T sigma)_j
         for i in range(nv):
             g += Y[i, j] * sigma[i]
         pi_hat[j] = pi_hat[j] + dt_gamma[j] * g
+    if W[7, 0] > 0.0:
+        project_physical(pi_hat, nv, W[7, 0])
     return u
+
+
+@njit(cache=True)
+def project_physical(pi, nv, floor):
+    """Project pi (in place) onto physically consistent parameters: each body's
+    pseudo-inertia ``J = [[tr(I)/2 1 - I, h], [h^T, m]]`` (:func:`scara.identification.
+    consistency.pseudo_inertia`; ``[m, h, Ixx, Ixy, Iyy, Ixz, Iyz, Izz]``) onto the positive
+    definite matrices with eigenvalues >= ``floor`` (the nearest in the Frobenius norm of J:
+    its eigenvalues clipped), and the armatures and viscous frictions (the last 2 nv) onto
+    >= 0. Back from J: m = J_33, h = J[:3, 3], I = tr(S) 1 - S with S = J[:3, :3]."""
+    nb = (pi.size - 2 * nv) // 10
+    J = np.empty((4, 4))
+    for b in range(nb):
+        p = pi[10 * b : 10 * b + 10]
+        tr = 0.5 * (p[4] + p[6] + p[9])
+        J[0, 0], J[1, 1], J[2, 2] = tr - p[4], tr - p[6], tr - p[9]
+        J[0, 1] = J[1, 0] = -p[5]
+        J[0, 2] = J[2, 0] = -p[7]
+        J[1, 2] = J[2, 1] = -p[8]
+        for i in range(3):
+            J[i, 3] = J[3, i] = p[1 + i]
+        J[3, 3] = p[0]
+        lam, V = np.linalg.eigh(J)
+        if lam[0] >= floor:
+            continue
+        for i in range(4):
+            lam[i] = max(lam[i], floor)
+        Jp = (V * lam) @ V.T
+        s = Jp[0, 0] + Jp[1, 1] + Jp[2, 2]
+        p[0] = Jp[3, 3]
+        for i in range(3):
+            p[1 + i] = Jp[i, 3]
+        p[4], p[6], p[9] = s - Jp[0, 0], s - Jp[1, 1], s - Jp[2, 2]
+        p[5], p[7], p[8] = -Jp[0, 1], -Jp[0, 2], -Jp[1, 2]
+    for j in range(pi.size - 2 * nv, pi.size):
+        pi[j] = max(pi[j], 0.0)
 
 
 class AdaptiveController(CompiledLaw, JointSpaceController):
@@ -155,15 +232,45 @@ class AdaptiveController(CompiledLaw, JointSpaceController):
     def __init__(
         self,
         model: Robot,
-        lam: float | np.ndarray = 1.0,
-        kd: float | np.ndarray = 1250.0,
+        lam: float | np.ndarray | None = None,
+        kd: float | np.ndarray | None = None,
         gamma: float | np.ndarray = DEFAULT_GAMMA,
         pi0: np.ndarray | None = None,
+        antiwindup: bool = True,
+        bandwidth_hz: float | None = None,
+        damping: float | None = None,
+        project: bool = False,
     ) -> None:
+        """Gains ``lam`` (Lambda [1/s]) and ``kd`` (KD, torque-level), a missing one taking
+        :data:`SEED_GAINS`; with neither, from ``bandwidth_hz`` and ``damping`` (default
+        :data:`scara.control.tuning.DEFAULT_BANDWIDTH_HZ`, damping 1): Lambda the slow pole,
+        KD_i = B_i times the fast one, B_i the mean B_ii along the reference, set in
+        :meth:`prepare`. ``antiwindup``: freeze the adaptation while the actuators saturate
+        (:func:`slotine_li_update`). ``project``: keep the estimates physically consistent
+        (positive masses, positive definite inertias, armature and friction >= 0) by
+        projecting them after every update (:func:`project_physical`)."""
         super().__init__(model)
         n = model.model.nv
+        who = "adaptive controller"
+        request = bandwidth(bandwidth_hz, damping, who)
+        either({"lam": lam, "kd": kd}, request, who)
+        if lam is None and kd is None and request is None:
+            request = Bandwidth(DEFAULT_BANDWIDTH_HZ, DEFAULT_DAMPING)
+        if request is not None:
+            request.real_poles(who)  # damping >= 1, said now
+        self.request = request
+        self._tuned = request is None
+        lam = SEED_GAINS["lam"] if lam is None else lam
+        kd = SEED_GAINS["kd"] if kd is None else kd
         self.lam = diagonal_gain(lam, n, "Lambda", arg="lam")
         self.kd = diagonal_gain(kd, n, "KD", arg="kd")
+        if not isinstance(antiwindup, bool | np.bool_):
+            raise GainError(f"antiwindup must be true or false, got {antiwindup!r}")
+        self.antiwindup = bool(antiwindup)
+        if not isinstance(project, bool | np.bool_):
+            raise GainError(f"project must be true or false, got {project!r}")
+        self.project = bool(project)
+        self._plant_log = np.zeros((2, 0, n))  # until the simulator binds its own
         n_par = len(parameters(model))
         try:
             self.pi0 = (
@@ -176,7 +283,24 @@ class AdaptiveController(CompiledLaw, JointSpaceController):
         self.gamma = diagonal_gain(gamma, len(self.pi0), "K_pi^-1", arg="gamma")
         self.b_min = smallest_diagonal_inertia(model)
 
-    def _after_prepare(self) -> None:
+    def prepare(self, reference: object, t: np.ndarray) -> None:
+        super().prepare(reference, t)
+        self._W[7, 0] = PROJECTION_FLOOR if self.project else 0.0
+
+    def tune_gains(self) -> None:
+        """With a bandwidth: Lambda = the slow pole, KD_i = B_i times the fast one
+        (:meth:`scara.control.tuning.Bandwidth.real_poles`, B_i along the reference)."""
+        if self.request is not None:
+            slow, fast = self.request.real_poles("adaptive controller")
+            n = self.model.model.nv
+            self.lam = np.full(n, slow)
+            self.kd = fast * path_inertia(self.model, self.q_d)
+            self._tuned = True
+
+    def check_gains(self) -> None:
+        """KD alone (KD dt / B_ii), the effective gains with Lambda
+        (:func:`check_slotine_li_gains`) and the adaptation gain
+        (:func:`check_adaptation_gain`), the last two with the sensors' delay and filter."""
         limit = 2.0 / STABILITY_MARGIN
         ratio = self.kd * self.dt / self.b_min
         bad = np.flatnonzero(ratio >= limit)
@@ -188,9 +312,12 @@ class AdaptiveController(CompiledLaw, JointSpaceController):
                 f"B_ii >= {self.b_min[i]:.4g}); with the {STABILITY_MARGIN:g}x margin the largest "
                 f"stable KD is {limit * self.b_min[i] / self.dt:.4g}"
             )
-        check_slotine_li_gains(self.lam, self.kd, self.b_min, self.dt)
+        loop = self.sampled_loop()
+        check_slotine_li_gains(self.lam, self.kd, self.b_min, self.dt, loop)
         check_adaptation_gain(self.model, self.gamma, self.kd, self.dt, self.q_d, self.dq_d,
-                              self.ddq_d)  # fmt: skip
+                              self.ddq_d, self.lam, self.b_min, loop)  # fmt: skip
+
+    def _after_prepare(self) -> None:
         n, n_par = self.model.model.nv, len(self.pi0)
         # the compiled law's arguments: the reference stack R = [q_d, dq_d, ddq_d], the
         # workspace W (rows SLOTINE_LI_ROWS), P = [pi^; dt K_pi^-1] and the regressor Y
@@ -203,7 +330,16 @@ class AdaptiveController(CompiledLaw, JointSpaceController):
         self._native = NativeModel(self.model)
         nat, h, n_in = self._native.nat, self._native.h, 10 * self.model.model.njoints - 10
         self._ctx = (nat, h, self._R, self.lam, self.kd, self._W, np.zeros(n), self._P,
-                     self.pi_log, self._Y, np.zeros((n, n_in)), np.zeros((n, n_in)))  # fmt: skip
+                     self.pi_log, self._Y, np.zeros((n, n_in)), np.zeros((n, n_in)),
+                     self._plant_log)  # fmt: skip
+
+    def bind_plant_log(self, torques: np.ndarray) -> None:
+        """The plant's log of applied and commanded torque (2, N, nv), and the effort limits:
+        with ``antiwindup`` the adaptation freezes while they saturate."""
+        if self.antiwindup:
+            self._plant_log = torques
+            self._W[6] = self.model.effort_limit
+            self._ctx = (*self._ctx[:-1], torques)
 
     def logs(self) -> dict[str, np.ndarray]:
         return {"pi_hat": self.pi_log}
@@ -212,11 +348,14 @@ class AdaptiveController(CompiledLaw, JointSpaceController):
         return super().columns_per_step() + len(self.pi0)  # pi_log
 
     def gains(self) -> dict[str, object]:
-        return {
-            "Lambda": self.lam.tolist(),
-            "KD": self.kd.tolist(),
-            "K_pi_inv": float(self.gamma[0]),
-        }
+        out: dict[str, object] = {"K_pi_inv": float(self.gamma[0]), "antiwindup": self.antiwindup}
+        if self.project:
+            out["project"] = True
+        if self._tuned:
+            out = {"Lambda": self.lam.tolist(), "KD": self.kd.tolist(), **out}
+        if self.request is not None:
+            out.update(bandwidth_hz=self.request.bandwidth_hz, damping=self.request.damping)
+        return out
 
     @classmethod
     def log_columns(cls, nv: int) -> int:
@@ -230,85 +369,6 @@ class AdaptiveController(CompiledLaw, JointSpaceController):
         from scara.model.estimates import estimate_study
 
         study = estimate_study(run)
-        return {} if study is None else study.metrics()
-
-
-#: Reference samples at which :func:`check_adaptation_gain` evaluates the regressor.
-ADAPTATION_SAMPLES = 256
-
-
-def check_adaptation_gain(model: Robot, gamma, kd, dt: float, q_d, dq_d, ddq_d) -> None:
-    """The adaptation's sampled-data stability estimate along the reference.
-
-    Linearised with Y frozen and z = Y pi~, one control step of the closed loop
-    (``B sigma' = -KD sigma - z`` with the torque held, ``z' = Y K_pi^-1 Y^T sigma`` by
-    explicit Euler) is, per joint with a = (Y K_pi^-1 Y^T)_ii and b = B_ii,
-
-        sigma+ = (1 - dt KD / b) sigma - (dt / b) z,     z+ = z + dt a sigma,
-
-    whose eigenvalues' product is 1 - dt KD / b + dt^2 a / b: the pair leaves the unit
-    circle when dt a = KD, whatever b (the other Jury condition is the check of KD alone).
-    a is largest where the regressor is (gravity on the quill: 2 g^2 gamma, the two masses
-    on it); it is taken at :data:`ADAPTATION_SAMPLES` samples of the reference, and
-    ``dt a`` must stay below KD with the gains' margin. On the seed path the estimate is
-    gamma = 6444 (quill), and simulation oscillates from between 6600 and 7000 on.
-
-    Raises:
-        GainError: names the joint, the estimate and the largest gamma that passes.
-    """
-    from scara.model.dynamics import regressor
-
-    gamma, kd = np.asarray(gamma, dtype=float), np.asarray(kd, dtype=float)
-    n = len(q_d)
-    a = np.zeros(len(kd))
-    for k in np.unique(np.linspace(0, n - 1, min(n, ADAPTATION_SAMPLES)).astype(int)):
-        Y = regressor(model, q_d[k], dq_d[k], dq_d[k], ddq_d[k])
-        with np.errstate(over="ignore", invalid="ignore"):
-            a = np.maximum(a, (Y * Y) @ gamma)
-    with np.errstate(over="ignore", invalid="ignore"):
-        ratio = STABILITY_MARGIN * dt * a / kd  # < 1 to pass
-    bad = np.flatnonzero(~(ratio < 1.0))
-    if bad.size:
-        i = int(bad[np.argmax(ratio[bad])]) if np.isfinite(ratio[bad]).all() else int(bad[0])
-        scale = 1.0 / ratio[i] if np.isfinite(ratio[i]) and ratio[i] > 0 else 0.0
-        largest = (
-            f"the largest gamma that passes is {float(gamma[0]) * scale:.4g}"
-            if np.all(gamma == gamma[0])
-            else f"scale K_pi^-1 by at most {scale:.3g}"
-        )
-        raise GainError(
-            f"adaptive controller: K_pi^-1 (gamma) = {_gains_text(gamma)} is beyond the "
-            f"adaptation's sampled-data estimate on joint {model.joint_names[i]!r}: "
-            f"dt (Y K_pi^-1 Y^T)_ii = {dt * a[i]:.4g} along the reference against KD = "
-            f"{kd[i]:g} (unstable when equal); with the {STABILITY_MARGIN:g}x margin {largest}"
-        )
-
-
-def _gains_text(g: np.ndarray) -> str:
-    return f"{g[0]:g}" if np.all(g == g[0]) else f"{g.min():g} to {g.max():g}"
-
-
-def check_slotine_li_gains(lam, kd, b_min, dt: float) -> None:
-    """The Slotine-Li loop's sampled-data stability estimate at ``dt``, with Lambda.
-
-    With the model matched, ``B (ddq_r - ddq) + KD sigma = 0`` (Coriolis terms left out), and
-    ``sigma = e' + Lambda e``, ``ddq_r = ddq_d + Lambda e'``: per joint ``e'' + (KD / B_ii +
-    Lambda) e' + (KD Lambda / B_ii) e = 0``. Its effective acceleration-level gains, at the
-    smallest diagonal inertia B_ii (the largest gains), go through the robust controller's
-    check (:func:`scara.control.base.check_acceleration_gains`: the torque held over ``dt``,
-    the same margin). The check of KD alone comes first in :meth:`AdaptiveController.prepare`;
-    this one adds Lambda, which otherwise shows only as a diverging run.
-
-    Raises:
-        GainError: names the joint's effective gains and the largest stable value.
-    """
-    lam, kd, b = (np.asarray(v, dtype=float) for v in (lam, kd, b_min))
-    with np.errstate(over="ignore", invalid="ignore"):
-        kp_eff = kd * lam / b
-        kd_eff = kd / b + lam
-    check_acceleration_gains(
-        kp_eff,
-        kd_eff,
-        dt,
-        "adaptive controller (effective gains KD Lambda / B_ii, KD / B_ii + Lambda)",
-    )
+        if study is None:
+            return {}
+        return {**study.metrics(), "pi_projected": int(bool(run.gains.get("project", False)))}
