@@ -150,6 +150,9 @@ def _build(target: Path, cxx: str) -> None:
         pin.__version__,
         target.parent,
     )
+    import time
+
+    t0 = time.perf_counter()
     try:
         done = subprocess.run(command(cxx, Path(tmp)), capture_output=True, text=True)
         if done.returncode != 0:
@@ -161,6 +164,9 @@ def _build(target: Path, cxx: str) -> None:
                 f"the compiler's output is in {log}"
             )
         os.replace(tmp, target)
+        logging.getLogger("scara").warning(
+            "built the Pinocchio shim in %.0f s: %s", time.perf_counter() - t0, target
+        )
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
