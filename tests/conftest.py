@@ -8,6 +8,15 @@ import pytest
 import scara
 
 
+def pytest_sessionstart(session) -> None:
+    """Build (or load) the compiled loop's Pinocchio shim before the first test, so that a
+    fresh machine's one-time build (its two lines on stderr, a minute or two) falls in no
+    test that reads a command's output or times it."""
+    from scara.model.native.build import library
+
+    library()
+
+
 @pytest.fixture(scope="session")
 def robot() -> scara.Robot:
     return scara.load_robot()
