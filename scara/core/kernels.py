@@ -29,6 +29,7 @@ COMPILED_MODULES = (
     "core/kernels",
     "model/forward",
     "model/dynamics",
+    "model/native/calls",
     "motion/clik/base",
     "motion/clik/inverse",
     "motion/clik/transpose",
@@ -40,6 +41,7 @@ COMPILED_MODULES = (
     "motion/control/computed_torque",
     "motion/control/pd_gravity",
     "motion/sensors",
+    "motion/loop",
 )
 
 
