@@ -40,6 +40,7 @@ COMPILED_MODULES = (
     "motion/control/computed_torque",
     "motion/control/pd_gravity",
     "motion/sensors",
+    "motion/stiction",
 )
 
 
@@ -198,7 +199,10 @@ def damped_solve(J, lam2, v, out):
 
 #: Rows of the plant workspace S (nv columns): state, held torque, friction, stage states,
 #: then the plant's limits (scara.plant.PlantOptions.arrays): effort limit, rate bound per
-#: control step, joint limits, hard-stop stiffness and damping, the previous applied torque.
+#: control step, joint limits, hard-stop stiffness and damping, the previous applied torque;
+#: the stiction rows (static friction F_s, 0 for a joint without Coulomb friction; the
+#: Coulomb direction over the step; stuck, 1 or 0: scara.motion.stiction) and the energy
+#: ledger per joint (work in of the held torque, work of friction and stops: see ledger).
 PLANT_ROWS = (
     "q",
     "dq",
@@ -223,6 +227,11 @@ PLANT_ROWS = (
     "ks",
     "ds",
     "prev",
+    "fs",
+    "dir",
+    "stk",
+    "w_in",
+    "w_loss",
 )
 _Q, _DQ, _TE, _FV, _FC, _DEXT, _TN, _Q2, _A1 = (
     PLANT_ROWS.index(r) for r in ("q", "dq", "te", "fv", "fc", "d_ext", "tau_net", "q2", "a1")
@@ -230,6 +239,7 @@ _Q, _DQ, _TE, _FV, _FC, _DEXT, _TN, _Q2, _A1 = (
 _LIM, _RATE, _LO, _HI, _KS, _DS, _PREV = (
     PLANT_ROWS.index(r) for r in ("lim", "rate", "lo", "hi", "ks", "ds", "prev")
 )
+_FS, _DIR, _WIN, _WLOSS = (PLANT_ROWS.index(r) for r in ("fs", "dir", "w_in", "w_loss"))
 
 
 @njit(cache=True)
@@ -270,11 +280,28 @@ def hard_stop(x, v, lo, hi, ks, ds):
 @njit(cache=True)
 def net_torque(S, v_row):
     """tau_net = te - friction(v) + tau_stop(x, v) for the velocity v in row v_row of S and
-    the position x in the row before it (every stage keeps its q and v adjacent)."""
+    the position x in the row before it (every stage keeps its q and v adjacent).
+
+    A joint with static friction (row fs > 0) takes its Coulomb term's direction from row
+    dir, fixed over the step (0 while it sticks: scara.motion.stiction), not from sign(v);
+    any other joint's friction is F_v v + F_c sign(v), as :func:`friction`."""
     for i in range(S.shape[1]):
         v = S[v_row, i]
         stop = hard_stop(S[v_row - 1, i], v, S[_LO, i], S[_HI, i], S[_KS, i], S[_DS, i])
-        S[_TN, i] = (S[_TE, i] - friction(S[_FV, i], S[_FC, i], v)) + stop
+        c = S[_DIR, i] if S[_FS, i] > 0.0 else sign(v)
+        S[_TN, i] = (S[_TE, i] - (S[_FV, i] * v + S[_FC, i] * c)) + stop
+
+
+@njit(cache=True)
+def ledger(S, v_row, w):
+    """Add one RK4 stage's work, weight w (h/6 or h/3), to the energy ledger: w te v into
+    row w_in, w (te - tau_net) v (friction's and the stops' work taken out) into w_loss.
+    Over a run, kinetic + potential energy + w_loss = initial energy + w_in to the RK4's
+    accuracy (a stuck joint does not move, so its holding torque does no work)."""
+    for i in range(S.shape[1]):
+        v = S[v_row, i]
+        S[_WIN, i] += w * (S[_TE, i] * v)
+        S[_WLOSS, i] += w * ((S[_TE, i] - S[_TN, i]) * v)
 
 
 @njit(cache=True)

@@ -66,6 +66,9 @@ class Robot:
         motor_friction: f_m [N m s/rad], motor side.
         viscous_friction: F_v = k_r^2 f_m, joint side [N m s/rad or N s/m].
         coulomb_friction: from the URDF ``<dynamics friction>`` [N m or N], zero if absent.
+        static_friction: F_s >= F_c, the level a joint at rest must exceed to move [N m or
+            N]: the URDF's ``<dynamics static_friction>`` (an extension attribute), default
+            F_s = F_c (the plant's stiction: scara.motion.stiction).
         payload: point mass at the end-effector frame [kg].
     """
 
@@ -85,6 +88,7 @@ class Robot:
     viscous_friction: np.ndarray
     coulomb_friction: np.ndarray
     payload: float = 0.0
+    static_friction: np.ndarray | None = None
     link_masses: dict[str, float] = field(default_factory=dict)
 
     @property
@@ -129,6 +133,7 @@ class _Motors(NamedTuple):
     motor_friction: np.ndarray  # f_m [N m s/rad], motor side
     viscous_friction: np.ndarray  # F_v = k_r^2 f_m [N m s/rad or N s/m], joint side
     coulomb_friction: np.ndarray  # [N m or N]
+    static_friction: np.ndarray  # F_s >= F_c [N m or N]
 
 
 def load_robot(
@@ -197,6 +202,7 @@ def _assemble(
         motor_friction=motors.motor_friction,
         viscous_friction=motors.viscous_friction,
         coulomb_friction=motors.coulomb_friction,
+        static_friction=motors.static_friction,
         payload=float(payload),
         link_masses={ln.name: float(ln.inertial.mass) for ln in source.doc.links if ln.inertial},
     )
@@ -221,7 +227,8 @@ def _motor_data(model: pin.Model, source: CheckedUrdf, strict: bool) -> _Motors:
     k_r, I_m, f_m = (np.array([motors[n][k] for n in names]) for k in range(3))
     F_v = _viscous_friction(k_r, f_m, names, joints, source.path, strict)
     coulomb = _coulomb_friction(names, joints, source.path)
-    return _Motors(names, k_r, I_m, f_m, F_v, coulomb)
+    static = _static_friction(source.text_root(), names, coulomb, source.path)
+    return _Motors(names, k_r, I_m, f_m, F_v, coulomb, static)
 
 
 def _viscous_friction(
@@ -255,6 +262,30 @@ def _coulomb_friction(names: list[str], joints: dict, path: Path) -> np.ndarray:
                 path,
             )
     return coulomb
+
+
+def _static_friction(
+    root: etree._Element, names: list[str], coulomb: np.ndarray, path: Path
+) -> np.ndarray:
+    """The ``<dynamics static_friction>`` per joint [N m or N], F_c if absent, >= F_c."""
+    static = coulomb.copy()
+    for i, n in enumerate(names):
+        el = root.find(f"joint[@name='{n}']/dynamics") if "'" not in n else None
+        text = None if el is None else el.get("static_friction")
+        if text is None:
+            continue
+        try:
+            static[i] = float(text)
+        except ValueError:
+            static[i] = math.nan
+        if not (math.isfinite(static[i]) and coulomb[i] <= static[i] <= MAX_MAGNITUDE):
+            raise MotorDataError(
+                f"joint {n!r} <dynamics static_friction={text!r}>: static friction must be "
+                f"finite, at least the Coulomb friction {coulomb[i]:g} and at most "
+                f"{MAX_MAGNITUDE:g} N m or N",
+                path,
+            )
+    return static
 
 
 def payload_inertia(model: pin.Model, frame_id: int, mass: float) -> tuple[int, pin.Inertia]:

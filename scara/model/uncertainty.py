@@ -416,6 +416,8 @@ def perturbed_plant(robot: Robot, sample: Mapping[str, float]) -> Robot:
     other.viscous_friction = robot.viscous_friction * fv
     other.motor_friction = robot.motor_friction * fv
     other.coulomb_friction = robot.coulomb_friction * fc
+    if robot.static_friction is not None:
+        other.static_friction = robot.static_friction * fc
     model.damping = np.asarray(robot.model.damping, dtype=float) * fv
     model.friction = np.asarray(robot.model.friction, dtype=float) * fc
     return other

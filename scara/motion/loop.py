@@ -22,6 +22,7 @@ from numba import njit, types
 
 from scara.core.kernels import (
     PLANT_ROWS,
+    ledger,
     net_torque,
     plant_hold,
     plant_stage,
@@ -30,6 +31,7 @@ from scara.core.kernels import (
 )
 from scara.model.native.calls import aba, crba, frame_placement
 from scara.motion.sensors import sense
+from scara.motion.stiction import catch, hold, stick_start
 
 _Q, _DQ, _TN, _Q2, _V2, _Q3, _V3, _Q4, _V4 = (
     PLANT_ROWS.index(r) for r in ("q", "dq", "tau_net", "q2", "v2", "q3", "v3", "q4", "v4")
@@ -41,30 +43,50 @@ DONE, CHECK_FAILED, LAW_FAILED = 0, 1, 2
 
 
 @njit(cache=True)
-def plant_step(nat, h, S, A, tau, TT, k, Q, DQ, DDQ, H, substeps, hh, hs, h6, last):
+def plant_step(nat, h, S, A, tau, TT, k, Q, DQ, DDQ, H, substeps, hh, hs, h6, last, W, B, sticky):
     """One control step k of the plant in the workspace S (rows PLANT_ROWS) from the
     commanded torque tau: held (TT[1, k] commanded, TT[0, k] applied), the placement at Q[k]
     into H[k], the acceleration at Q[k] into DDQ[k], and (unless ``last``) RK4 to Q[k + 1],
-    DQ[k + 1]. A: (nv,) scratch for ABA's result. hh, hs, h6: h / 2, h, h / 6 with
-    h = dt / substeps."""
+    DQ[k + 1], its work in the energy ledger (:func:`scara.core.kernels.ledger`). A: (nv,)
+    scratch for ABA's result. hh, hs, h6: h / 2, h, h / 6 with h = dt / substeps. ``sticky``:
+    some joint has static friction (:mod:`scara.motion.stiction`, scratch W and B)."""
     plant_hold(S, tau, TT, k)
-    aba(nat, h, S[_Q], S[_DQ], S[_TN], A)
+    if sticky:
+        stick_start(nat, h, S, A, W)
+    else:
+        aba(nat, h, S[_Q], S[_DQ], S[_TN], A)
     frame_placement(nat, h, H[k])
     if last:
         for i in range(A.size):
             DDQ[k, i] = A[i]
         return
+    h3 = h6 + h6
     for sub in range(substeps):
         if sub:
-            net_torque(S, 1)
-            aba(nat, h, S[_Q], S[_DQ], S[_TN], A)
+            if sticky:
+                stick_start(nat, h, S, A, W)
+            else:
+                net_torque(S, 1)
+                aba(nat, h, S[_Q], S[_DQ], S[_TN], A)
+        ledger(S, _DQ, h6)
         plant_stage(S, A, hh, 2, DDQ, -1 if sub else k)
         aba(nat, h, S[_Q2], S[_V2], S[_TN], A)
+        if sticky:
+            hold(nat, h, S, A, _Q2, _V2, W)
+        ledger(S, _V2, h3)
         plant_stage(S, A, hh, 3, DDQ, -1)
         aba(nat, h, S[_Q3], S[_V3], S[_TN], A)
+        if sticky:
+            hold(nat, h, S, A, _Q3, _V3, W)
+        ledger(S, _V3, h3)
         plant_stage(S, A, hs, 4, DDQ, -1)
         aba(nat, h, S[_Q4], S[_V4], S[_TN], A)
+        if sticky:
+            hold(nat, h, S, A, _Q4, _V4, W)
+        ledger(S, _V4, h6)
         plant_update(S, A, h6, Q, DQ, k + 1)
+        if sticky:
+            catch(nat, h, S, B, DQ, k + 1)
 
 
 @njit(cache=True)
@@ -83,11 +105,11 @@ def run_law(law, ctx, k0, k1, plant, logs, sensors, checks):
     (k, CHECK_FAILED, 0) when the check after step k failed, (k, LAW_FAILED, code) when the
     law returned ``code`` at step k.
 
-    plant: (nat, h, S, A, tau, substeps, hh, hs, h6); logs: (Q, DQ, DDQ, TT, H);
+    plant: (nat, h, S, A, tau, substeps, hh, hs, h6, W, B, sticky); logs: (Q, DQ, DDQ, TT, H);
     sensors: (sensing, C, NOISE, QM, DQM, dt, delay); checks: (check_every, lower, upper,
     B, e_max).
     """
-    nat, h, S, A, tau, substeps, hh, hs, h6 = plant
+    nat, h, S, A, tau, substeps, hh, hs, h6, W, B, sticky = plant
     Q, DQ, DDQ, TT, H = logs
     sensing, C, NOISE, QM, DQM, dt, delay = sensors
     check_every, lower, upper, B, e_max = checks
@@ -102,7 +124,9 @@ def run_law(law, ctx, k0, k1, plant, logs, sensors, checks):
         if code != 0:
             return k, LAW_FAILED, code
         last = k == n - 1
-        plant_step(nat, h, S, A, tau, TT, k, Q, DQ, DDQ, H, substeps, hh, hs, h6, last)
+        plant_step(
+            nat, h, S, A, tau, TT, k, Q, DQ, DDQ, H, substeps, hh, hs, h6, last, W, B, sticky
+        )
         if last:
             return n, DONE, 0
         if not plant_ok(nat, h, S, B, TAU, k, check_every, lower, upper, e_max):

@@ -36,6 +36,11 @@ class SimResult:
             ``scara.load_robot(urdf, payload=payload)``); empty in an older run file.
         q_meas, dq_meas: (N, nv) what the controller measured, with sensors
             (:class:`scara.sensors.SensorOptions`, described in ``sensors``); else None.
+        energy: the plant's energy ledger over the run, per joint [J]: ``work_in`` (of the
+            applied torque and the disturbance) and ``losses`` (friction's work, the stops'
+            work and the kinetic energy of stiction's catches); kinetic + potential energy
+            + losses = initial energy + work in (:func:`scara.core.kernels.ledger`). Not
+            kept in run files.
     """
 
     t: np.ndarray
@@ -59,6 +64,7 @@ class SimResult:
     q_meas: np.ndarray | None = None
     dq_meas: np.ndarray | None = None
     sensors: dict = field(default_factory=dict)
+    energy: dict = field(default_factory=dict)
     title: str = ""  # the controller in words, recorded as text (a replay imports nothing)
 
     def error(self) -> np.ndarray:

@@ -67,7 +67,10 @@ from scara.motion.sim_arguments import (  # noqa: F401 (MAX_SUBSTEPS, SIM_COLUMN
     checked_torque,
     initial_state,
 )
+from scara.motion.stiction import scratch as stiction_scratch
+from scara.motion.stiction import static_levels
 
+_W_IN, _W_LOSS = PLANT_ROWS.index("w_in"), PLANT_ROWS.index("w_loss")
 ENERGY_FACTOR = 100.0
 CHECK_EVERY = 10  # control steps between divergence checks (10 ms at 1 kHz)
 
@@ -134,7 +137,9 @@ def simulate(
     native = _native_plant(plant, guard, rows, dt, substeps)
     _loop(controller, guard, native, logs, sensed, _progress(n, progress, label), t)
     check_state(guard, t, n - 1, rows.q, rows.dq, logs.TT[0], logs.Q)
-    return _result(plant, controller, name, label, t, logs, opts, sens, sensed)
+    run = _result(plant, controller, name, label, t, logs, opts, sens, sensed)
+    run.energy = {"work_in": rows.S[_W_IN].tolist(), "losses": rows.S[_W_LOSS].tolist()}
+    return run
 
 
 class _Logs(NamedTuple):
@@ -207,6 +212,7 @@ def _plant_rows(
     rows = dict(zip(PLANT_ROWS, S))
     rows["q"][:], rows["dq"][:], rows["d_ext"][:] = q, dq, d_ext
     rows["fv"][:], rows["fc"][:] = plant.viscous_friction, plant.coulomb_friction
+    rows["fs"][:] = static_levels(plant)
     for key, value in limits.items():
         rows[key][:] = value
     return _PlantRows(S, *(rows[r] for r in _PlantRows._fields[1:]))
@@ -226,7 +232,7 @@ class _Plant(NamedTuple):
     bounds and CRBA's scratch."""
 
     native: NativeModel
-    args: tuple  # (nat, h, S, A, tau, substeps, hh, hs, h6): run_law's `plant`
+    args: tuple  # (nat, h, S, A, tau, substeps, hh, hs, h6, W, B, sticky): run_law's `plant`
     checks: tuple  # (check_every, lower, upper, B, e_max): run_law's `checks`
 
 
@@ -235,8 +241,9 @@ def _native_plant(plant: Robot, guard: DivergenceGuard, rows: _PlantRows, dt: fl
     native = NativeModel(plant)
     nv = plant.model.nv
     h = dt / substeps
+    sticky = bool(np.any(rows.S[PLANT_ROWS.index("fs")] > 0.0))
     args = (native.nat, native.h, rows.S, np.zeros(nv), np.zeros(nv), substeps, 0.5 * h, h,
-            h / 6.0)  # fmt: skip
+            h / 6.0, stiction_scratch(nv), np.zeros((nv, nv)), sticky)  # fmt: skip
     checks = (CHECK_EVERY, guard.lower, guard.upper, np.zeros((nv, nv)), float(guard.e_max))
     return _Plant(native, args, checks)
 
@@ -298,7 +305,7 @@ def _compiled(controller, law, guard, native, logs, sensed, bar, t, k) -> None:
 def _stepped(controller, guard, native, logs, sensed, bar, t, k) -> None:
     """A controller's Python ``torque`` each step, then the compiled plant step: one crossing
     into compiled code per control step."""
-    nat, h, S, A, _, substeps, hh, hs, h6 = native.args
+    nat, h, S, A, _, substeps, hh, hs, h6, W, Bs, sticky = native.args
     check_every, lower, upper, B, e_max = native.checks
     Q, DQ, DDQ, TT, H = logs
     TAU, n, nv, who = TT[0], len(Q), Q.shape[1], guard.who
@@ -319,7 +326,8 @@ def _stepped(controller, guard, native, logs, sensed, bar, t, k) -> None:
             tau = np.ascontiguousarray(checked_torque(tau, nv, who))
         elif not tau.flags.c_contiguous:
             tau = np.ascontiguousarray(tau)
-        step(nat, h, S, A, tau, TT, i, Q, DQ, DDQ, H, substeps, hh, hs, h6, i == n - 1)
+        last = i == n - 1
+        step(nat, h, S, A, tau, TT, i, Q, DQ, DDQ, H, substeps, hh, hs, h6, last, W, Bs, sticky)
         if i == n - 1:
             break
         if not ok(nat, h, S, B, TAU, i, check_every, lower, upper, e_max):
