@@ -31,7 +31,7 @@ from scara.core.kernels import (
 )
 from scara.model.native.calls import aba, crba, frame_placement
 from scara.motion.sensors import sense
-from scara.motion.stiction import catch, hold, stick_start
+from scara.motion.stiction import W_SAVE, catch, hold, stick_start
 
 _Q, _DQ, _TN, _Q2, _V2, _Q3, _V3, _Q4, _V4 = (
     PLANT_ROWS.index(r) for r in ("q", "dq", "tau_net", "q2", "v2", "q3", "v3", "q4", "v4")
@@ -42,14 +42,26 @@ CHUNK = 2000
 DONE, CHECK_FAILED, LAW_FAILED = 0, 1, 2
 
 
+#: RK4 steps that replace a plant step in which a joint enters or leaves a hard stop
+EVENT_SPLIT = 16
+_SAVED = (_Q, _DQ, PLANT_ROWS.index("w_in"), PLANT_ROWS.index("w_loss"))
+_LO, _HI, _KS = (PLANT_ROWS.index(r) for r in ("lo", "hi", "ks"))
+
+
 @njit(cache=True)
 def plant_step(nat, h, S, A, tau, TT, k, Q, DQ, DDQ, H, substeps, hh, hs, h6, last, W, B, sticky):
     """One control step k of the plant in the workspace S (rows PLANT_ROWS) from the
     commanded torque tau: held (TT[1, k] commanded, TT[0, k] applied), the placement at Q[k]
-    into H[k], the acceleration at Q[k] into DDQ[k], and (unless ``last``) RK4 to Q[k + 1],
-    DQ[k + 1], its work in the energy ledger (:func:`scara.core.kernels.ledger`). A: (nv,)
-    scratch for ABA's result. hh, hs, h6: h / 2, h, h / 6 with h = dt / substeps. ``sticky``:
-    some joint has static friction (:mod:`scara.motion.stiction`, scratch W and B)."""
+    into H[k], the acceleration at Q[k] into DDQ[k], and (unless ``last``) ``substeps`` RK4
+    steps (:func:`rk4_step`) to Q[k + 1], DQ[k + 1]. A: (nv,) scratch for ABA's result. hh,
+    hs, h6: h / 2, h, h / 6 with h = dt / substeps. ``sticky``: some joint has static
+    friction (:mod:`scara.motion.stiction`). W, B: scratch (stiction, a step's saved start).
+
+    An RK4 step in which a joint enters or leaves a hard stop (inside its limits at one end
+    of the step, outside at the other) is redone as :data:`EVENT_SPLIT` steps, and the one
+    of those that holds the event as as many again (h / 256 across the event): the stop's
+    damping force jumps at the entry, and one RK4 step across it errs by several per cent
+    in the peak penetration and the rebound energy. Steps without an event are as before."""
     plant_hold(S, tau, TT, k)
     if sticky:
         stick_start(nat, h, S, A, W)
@@ -60,33 +72,94 @@ def plant_step(nat, h, S, A, tau, TT, k, Q, DQ, DDQ, H, substeps, hh, hs, h6, la
         for i in range(A.size):
             DDQ[k, i] = A[i]
         return
-    h3 = h6 + h6
+    stops = False
+    for i in range(A.size):
+        stops = stops or S[_KS, i] > 0.0
     for sub in range(substeps):
-        if sub:
-            if sticky:
-                stick_start(nat, h, S, A, W)
-            else:
-                net_torque(S, 1)
-                aba(nat, h, S[_Q], S[_DQ], S[_TN], A)
-        ledger(S, _DQ, h6)
-        plant_stage(S, A, hh, 2, DDQ, -1 if sub else k)
-        aba(nat, h, S[_Q2], S[_V2], S[_TN], A)
+        if stops:
+            _save(S, W, W_SAVE)
+        _advance(nat, h, S, A, hh, hs, h6, W, B, sticky, sub > 0, Q, DQ, DDQ, k, sub)
+        if stops and _crossed(S, W, W_SAVE):
+            _restore(S, W, W_SAVE)
+            m = EVENT_SPLIT
+            for _ in range(m):
+                _save(S, W, W_SAVE + 4)
+                _advance(nat, h, S, A, hh / m, hs / m, h6 / m, W, B, sticky, True, Q, DQ, DDQ, k, 1)
+                if _crossed(S, W, W_SAVE + 4):
+                    _restore(S, W, W_SAVE + 4)
+                    mm = m * m
+                    for _ in range(m):
+                        _advance(nat, h, S, A, hh / mm, hs / mm, h6 / mm, W, B, sticky, True, Q,
+                                 DQ, DDQ, k, 1)  # fmt: skip
+
+
+@njit(cache=True)
+def _advance(nat, h, S, A, hh, hs, h6, W, B, sticky, start, Q, DQ, DDQ, k, sub):
+    """One RK4 step (:func:`rk4_step`, DDQ[k] logged when sub is 0), its update into
+    Q[k + 1], DQ[k + 1] and stiction's catch."""
+    rk4_step(nat, h, S, A, hh, hs, h6, W, B, sticky, start, DQ, DDQ, -1 if sub else k)
+    plant_update(S, A, h6, Q, DQ, k + 1)
+    if sticky:
+        catch(nat, h, S, B, DQ, k + 1)
+
+
+@njit(cache=True)
+def _save(S, W, base):
+    """The state and ledger of S into rows base .. base + 3 of W."""
+    for r in range(4):
+        for i in range(S.shape[1]):
+            W[base + r, i] = S[_SAVED[r], i]
+
+
+@njit(cache=True)
+def _restore(S, W, base):
+    """The state and ledger saved by :func:`_save` back into S."""
+    for r in range(4):
+        for i in range(S.shape[1]):
+            S[_SAVED[r], i] = W[base + r, i]
+
+
+@njit(cache=True)
+def _crossed(S, W, base):
+    """Whether a joint with a stop is inside its limits at one end of the step and outside
+    at the other (the start saved in row base of W)."""
+    for i in range(S.shape[1]):
+        if S[_KS, i] > 0.0:
+            x0, x1, lo, hi = W[base, i], S[_Q, i], S[_LO, i], S[_HI, i]
+            if (lo <= x0 <= hi) != (lo <= x1 <= hi):
+                return True
+    return False
+
+
+@njit(cache=True)
+def rk4_step(nat, h, S, A, hh, hs, h6, W, B, sticky, start, DQ, DDQ, k):
+    """The stages of one RK4 step of 2 hh from (q, dq) in S, with their work in the energy
+    ledger (:func:`scara.core.kernels.ledger`): A is left with the fourth stage's
+    acceleration for :func:`scara.core.kernels.plant_update`. ``start``: compute the first
+    acceleration (else A and tau_net already hold it); DDQ[k] gets it when k >= 0."""
+    if start:
         if sticky:
-            hold(nat, h, S, A, _Q2, _V2, W)
-        ledger(S, _V2, h3)
-        plant_stage(S, A, hh, 3, DDQ, -1)
-        aba(nat, h, S[_Q3], S[_V3], S[_TN], A)
-        if sticky:
-            hold(nat, h, S, A, _Q3, _V3, W)
-        ledger(S, _V3, h3)
-        plant_stage(S, A, hs, 4, DDQ, -1)
-        aba(nat, h, S[_Q4], S[_V4], S[_TN], A)
-        if sticky:
-            hold(nat, h, S, A, _Q4, _V4, W)
-        ledger(S, _V4, h6)
-        plant_update(S, A, h6, Q, DQ, k + 1)
-        if sticky:
-            catch(nat, h, S, B, DQ, k + 1)
+            stick_start(nat, h, S, A, W)
+        else:
+            net_torque(S, 1)
+            aba(nat, h, S[_Q], S[_DQ], S[_TN], A)
+    h3 = h6 + h6
+    ledger(S, _DQ, h6)
+    plant_stage(S, A, hh, 2, DDQ, k)
+    aba(nat, h, S[_Q2], S[_V2], S[_TN], A)
+    if sticky:
+        hold(nat, h, S, A, _Q2, _V2, W)
+    ledger(S, _V2, h3)
+    plant_stage(S, A, hh, 3, DDQ, -1)
+    aba(nat, h, S[_Q3], S[_V3], S[_TN], A)
+    if sticky:
+        hold(nat, h, S, A, _Q3, _V3, W)
+    ledger(S, _V3, h3)
+    plant_stage(S, A, hs, 4, DDQ, -1)
+    aba(nat, h, S[_Q4], S[_V4], S[_TN], A)
+    if sticky:
+        hold(nat, h, S, A, _Q4, _V4, W)
+    ledger(S, _V4, h6)
 
 
 @njit(cache=True)

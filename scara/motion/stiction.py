@@ -32,9 +32,12 @@ from scara.model.native.calls import aba, crba
 _Q, _DQ, _TN, _FS, _DIR, _STK, _WLOSS = (
     PLANT_ROWS.index(r) for r in ("q", "dq", "tau_net", "fs", "dir", "stk", "w_loss")
 )
-#: rows of the stiction scratch W (nv + 3 rows, nv columns): the torque with a unit added,
-#: the stuck joints' indices, their holding torques, then one column of B^-1 per stuck joint
-W_TAU, W_IDX, W_F, W_COL = 0, 1, 2, 3
+#: rows of the plant's scratch W (nv + 11 rows, nv columns): the torque with a unit added,
+#: the stuck joints' indices, their holding torques, the state and ledger at the start of a
+#: step and of its split (scara.motion.loop: a step redone where it meets a stop), then
+#: one column of B^-1
+#: per stuck joint
+W_TAU, W_IDX, W_F, W_SAVE, W_COL = 0, 1, 2, 3, 11
 
 
 def static_levels(plant) -> np.ndarray:
@@ -47,7 +50,7 @@ def static_levels(plant) -> np.ndarray:
 
 
 def scratch(nv: int) -> np.ndarray:
-    """The scratch W that :func:`hold` works in."""
+    """The scratch W of the plant step (:func:`hold`, the saved start of a step)."""
     return np.zeros((W_COL + nv, nv))
 
 
