@@ -117,50 +117,66 @@ def test_result_round_trips_through_npz(robot, tmp_path) -> None:
         simulation.SimResult.load(tmp_path / "other.npz")
 
 
-def _derivative(robot, x, tau, fc):
-    """d[q, dq]/dt = [dq, ABA(q, dq, tau - F_v dq - F_c sign(dq))]."""
+def _derivative(robot, x, tau, fc, c=None):
+    """d[q, dq]/dt = [dq, ABA(q, dq, tau - F_v dq - F_c c)], c the Coulomb direction
+    (default sign(dq))."""
     import pinocchio as pin
 
     q, v = x[:4], x[4:]
-    t = tau - robot.viscous_friction * v - fc * np.sign(v)
+    t = tau - robot.viscous_friction * v - fc * (np.sign(v) if c is None else c)
     return np.concatenate([v, pin.aba(robot.model, robot.model.createData(), q, v, t)])
 
 
-def _textbook_rk4(robot, q, dq, tau, h, fc):
+def _textbook_rk4(robot, q, dq, tau, h, fc, c=None):
     """One classical RK4 step, written out in NumPy."""
     x = np.concatenate([q, dq])
-    k1 = _derivative(robot, x, tau, fc)
-    k2 = _derivative(robot, x + h / 2 * k1, tau, fc)
-    k3 = _derivative(robot, x + h / 2 * k2, tau, fc)
-    k4 = _derivative(robot, x + h * k3, tau, fc)
+    k1 = _derivative(robot, x, tau, fc, c)
+    k2 = _derivative(robot, x + h / 2 * k1, tau, fc, c)
+    k3 = _derivative(robot, x + h / 2 * k2, tau, fc, c)
+    k4 = _derivative(robot, x + h * k3, tau, fc, c)
     return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def _direction(robot, q, dq, tau, fc):
+    """The Coulomb direction over a step (scara.motion.stiction): sign(dq) of a moving
+    joint; a joint at rest pushed above its friction breaks away the way it accelerates
+    without its own Coulomb term."""
+    c = np.sign(dq)
+    free = _derivative(robot, np.concatenate([q, dq]), tau, fc, c)[4:]
+    return np.where(dq == 0.0, np.sign(free), c)
 
 
 def test_plant_steps_match_a_textbook_rk4_with_coulomb_friction_and_a_disturbance(robot) -> None:
     """The compiled stage kernels against RK4 written out in NumPy: 1e-13 on q and dq.
 
-    Covers what the seed study does not: Coulomb friction (sign of the stage velocity), a
-    constant external torque and two RK4 substeps per control step.
+    Covers what the seed study does not: Coulomb friction (its direction held over each RK4
+    step: that of the velocity at its start; th4 starts at rest, pushed at 2.5 F_c, and breaks
+    away), a constant external torque and two RK4 substeps per control step.
     """
     plant = robot.copy()
     plant.coulomb_friction = np.array([0.5, 0.3, 2.0, 0.1])
     tau = np.array([3.0, -1.0, 40.0, 0.2])
     d_ext = np.array([0.4, 0.0, -5.0, 0.05])
-    dq0 = np.array([0.2, -0.3, 0.05, 0.0])  # th4 at rest: sign(0) = 0 in the first stage
+    dq0 = np.array([0.2, -0.3, 0.05, 0.0])  # th4 at rest
     dt, substeps, steps = 2e-3, 2, 6
     run = simulation.simulate(
         plant, ConstantTorque(plant, tau, Q0, dq0), None, dt=dt, duration=steps * dt,
         substeps=substeps, disturbance=d_ext,
     )  # fmt: skip
     q, dq = Q0.copy(), dq0.copy()
+    fc = plant.coulomb_friction
+    c0 = _direction(plant, q, dq, tau + d_ext, fc)
+    assert c0[3] != 0.0
     for k in range(steps):
         for _ in range(substeps):
-            x = _textbook_rk4(plant, q, dq, tau + d_ext, dt / substeps, plant.coulomb_friction)
+            c = _direction(plant, q, dq, tau + d_ext, fc)
+            x = _textbook_rk4(plant, q, dq, tau + d_ext, dt / substeps, fc, c)
             q, dq = x[:4], x[4:]
+            assert np.all(dq * c > 0)  # no joint stops within the step: none is caught
         assert np.abs(run.q[k + 1] - q).max() < 1e-13, k
         assert np.abs(run.dq[k + 1] - dq).max() < 1e-13, k
     assert np.array_equal(run.tau, np.tile(tau, (steps + 1, 1)))
-    a0 = _derivative(plant, np.concatenate([Q0, dq0]), tau + d_ext, plant.coulomb_friction)[4:]
+    a0 = _derivative(plant, np.concatenate([Q0, dq0]), tau + d_ext, fc, c0)[4:]
     assert np.abs(run.ddq[0] - a0).max() < 1e-13
     # the logged poses, taken from the plant step's own ABA pass, are those of the states
     assert np.abs(run.x - simulation.poses(plant, run.q)).max() < 1e-14

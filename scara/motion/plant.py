@@ -33,9 +33,14 @@ The simulator (:func:`scara.simulation.simulate`) applies, inside its compiled p
   B at the start): ``K = B_ii omega^2``, ``D = 2 zeta omega B_ii``. The default
   omega = 200 rad/s and zeta = 0.7 give a penetration of ``F / K`` under a push F (the
   quill, B_33 ~ 8 kg, pushed with its full 300 N: 0.9 mm) and, at the 1 ms plant step,
-  ``omega h = 0.2``: well inside classical RK4's stability limit (about 2.8) and accurate
-  (the contact's period is 31 steps). A frequency with ``omega h > 0.5`` is refused: use
-  substeps.
+  ``omega h = 0.2``: well inside classical RK4's stability limit (about 2.8); the contact's
+  period is 31 steps. The damping force jumps where a joint enters a stop, so the plant step
+  redoes a step in which a joint enters or leaves one as 16 RK4 steps, and the one holding
+  the event as 16 again (:func:`scara.motion.loop.plant_step`): peak penetration and rebound
+  energy within 1 % of an event-resolved reference whatever the phase of the entry (one
+  RK4 step across the entry errs by up to 9 % and 18 %). A frequency with
+  ``omega h > 0.5`` is refused: use substeps.
+* **Stiction** (whenever a joint has Coulomb friction): :mod:`scara.motion.stiction`.
 """
 
 from __future__ import annotations
