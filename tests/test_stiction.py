@@ -7,6 +7,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from scara.control import ConstantTorque
+from scara.plant import PlantOptions
+from scipy.integrate import solve_ivp
 
 import scara
 from scara import simulation
@@ -133,3 +135,36 @@ def test_the_urdf_static_friction_is_read_and_checked(tmp_path) -> None:
                                          f'friction="8.0" static_friction="{bad}"', 1))  # fmt: skip
         with pytest.raises(MotorDataError, match="joint3.*static_friction"):
             scara.load_robot(tmp_path / "b.urdf")
+
+
+def test_a_stribeck_curve_holds_at_rest_and_slides_as_its_ode() -> None:
+    """With stribeck_velocity v_s, the quill at 0.5 F_s still holds; at 1.05 F_s its speed
+    follows m v' = F - F_v v - (F_c + (F_s - F_c) exp(-(v / v_s)^2)) (F = 1.05 F_s, the
+    friction at rest F_s) integrated by SciPy to 1e-12, within 1e-6 relative; the energy
+    ledger still closes."""
+    plant = _plant(1.5)
+    fs, fc, fv = plant.static_friction[2], plant.coulomb_friction[2], plant.viscous_friction[2]
+    m = pin.crba(plant.model, plant.model.createData(), Q0)[2, 2]
+    vs = 0.01  # [m/s]
+    opts = PlantOptions(stribeck_velocity=vs)
+    model = scara.load_robot()
+    for frac in (0.5, 1.05):
+        tau = gravity(plant, Q0)
+        tau[2] += frac * fs
+        run = simulation.simulate(plant, ConstantTorque(model, tau=tau, q0=Q0), None,
+                                  dt=1e-3, duration=0.3, plant_options=opts)  # fmt: skip
+        if frac < 1.0:
+            assert np.abs(run.q - Q0).max() < 1e-12
+            continue
+        force = frac * fs
+
+        def rhs(t, v, force=force):
+            return [(force - fv * v[0] - (fc + (fs - fc) * np.exp(-((v[0] / vs) ** 2)))) / m]
+
+        ode = solve_ivp(rhs, (0.0, run.t[-1]), [0.0], t_eval=run.t, rtol=1e-12, atol=1e-14)
+        assert run.dq[20:, 2] == pytest.approx(ode.y[0, 20:], rel=1e-6)
+        e = _energy(plant, run.q[-1], run.dq[-1]) - _energy(plant, run.q[0], run.dq[0])
+        work, losses = sum(run.energy["work_in"]), sum(run.energy["losses"])
+        assert e + losses == pytest.approx(work, rel=1e-8)
+    assert opts.describe()["stribeck_velocity"] == vs
+    assert "stribeck_velocity" not in PlantOptions().describe()

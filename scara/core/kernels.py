@@ -202,7 +202,8 @@ def damped_solve(J, lam2, v, out):
 #: control step, joint limits, hard-stop stiffness and damping, the previous applied torque;
 #: the stiction rows (static friction F_s, 0 for a joint without Coulomb friction; the
 #: Coulomb direction over the step; stuck, 1 or 0: scara.motion.stiction) and the energy
-#: ledger per joint (work in of the held torque, work of friction and stops: see ledger).
+#: ledger per joint (work in of the held torque, work of friction and stops: see ledger),
+#: the Stribeck velocity (0: none).
 PLANT_ROWS = (
     "q",
     "dq",
@@ -232,6 +233,7 @@ PLANT_ROWS = (
     "stk",
     "w_in",
     "w_loss",
+    "vs",
 )
 _Q, _DQ, _TE, _FV, _FC, _DEXT, _TN, _Q2, _A1 = (
     PLANT_ROWS.index(r) for r in ("q", "dq", "te", "fv", "fc", "d_ext", "tau_net", "q2", "a1")
@@ -239,7 +241,7 @@ _Q, _DQ, _TE, _FV, _FC, _DEXT, _TN, _Q2, _A1 = (
 _LIM, _RATE, _LO, _HI, _KS, _DS, _PREV = (
     PLANT_ROWS.index(r) for r in ("lim", "rate", "lo", "hi", "ks", "ds", "prev")
 )
-_FS, _DIR, _WIN, _WLOSS = (PLANT_ROWS.index(r) for r in ("fs", "dir", "w_in", "w_loss"))
+_FS, _DIR, _WIN, _WLOSS, _VS = (PLANT_ROWS.index(r) for r in ("fs", "dir", "w_in", "w_loss", "vs"))
 
 
 @njit(cache=True)
@@ -283,13 +285,22 @@ def net_torque(S, v_row):
     the position x in the row before it (every stage keeps its q and v adjacent).
 
     A joint with static friction (row fs > 0) takes its Coulomb term's direction from row
-    dir, fixed over the step (0 while it sticks: scara.motion.stiction), not from sign(v);
-    any other joint's friction is F_v v + F_c sign(v), as :func:`friction`."""
+    dir, fixed over the step (0 while it sticks: scara.motion.stiction), not from sign(v),
+    and with a Stribeck velocity v_s (row vs > 0) its level
+    F_c + (F_s - F_c) exp(-(v / v_s)^2); any other joint's friction is F_v v + F_c sign(v),
+    as :func:`friction`."""
     for i in range(S.shape[1]):
         v = S[v_row, i]
         stop = hard_stop(S[v_row - 1, i], v, S[_LO, i], S[_HI, i], S[_KS, i], S[_DS, i])
-        c = S[_DIR, i] if S[_FS, i] > 0.0 else sign(v)
-        S[_TN, i] = (S[_TE, i] - (S[_FV, i] * v + S[_FC, i] * c)) + stop
+        fc = S[_FC, i]
+        if S[_FS, i] > 0.0:
+            c = S[_DIR, i]
+            vs = S[_VS, i]
+            if vs > 0.0:
+                fc = fc + (S[_FS, i] - fc) * math.exp(-((v / vs) ** 2))
+        else:
+            c = sign(v)
+        S[_TN, i] = (S[_TE, i] - (S[_FV, i] * v + fc * c)) + stop
 
 
 @njit(cache=True)

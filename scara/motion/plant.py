@@ -69,6 +69,9 @@ class PlantOptions:
         hard_stops: a spring-damper contact beyond each joint limit.
         stop_frequency: omega [rad/s] of the contact at the joint's inertia.
         stop_damping_ratio: zeta of the contact (0 < zeta <= 2).
+        stribeck_velocity: v_s [rad/s or m/s] of a Stribeck curve, the Coulomb level of a
+            sliding joint F_c + (F_s - F_c) exp(-(v / v_s)^2) (from the static level F_s at
+            rest down to F_c); None: F_c at every speed (:mod:`scara.motion.stiction`).
     """
 
     saturation: bool = True
@@ -76,6 +79,7 @@ class PlantOptions:
     hard_stops: bool = False
     stop_frequency: float = 200.0
     stop_damping_ratio: float = 0.7
+    stribeck_velocity: float | None = None
 
     def __post_init__(self) -> None:
         """Each option checked on its own (one rate per joint is checked in :meth:`arrays`).
@@ -96,6 +100,9 @@ class PlantOptions:
                     f"> 0 [N m/s or N/s], got {self.torque_rate_limit!r}"
                 )
         as_scalar(self.stop_frequency, "plant option stop_frequency", positive=True, unit="rad/s")
+        if self.stribeck_velocity is not None:
+            as_scalar(self.stribeck_velocity, "plant option stribeck_velocity", positive=True,
+                      unit="rad/s or m/s")  # fmt: skip
         z = as_scalar(self.stop_damping_ratio, "plant option stop_damping_ratio")
         if not 0 < z <= 2:
             raise InputError(f"plant option stop_damping_ratio must be in (0, 2], got {z:g}")
@@ -135,15 +142,19 @@ class PlantOptions:
             ks, ds = B * w**2, 2.0 * z * w * B
             finite = np.isfinite(plant.q_lower) & np.isfinite(plant.q_upper)
             ks, ds = np.where(finite, ks, 0.0), np.where(finite, ds, 0.0)
+        vs = np.full(nv, float(self.stribeck_velocity or 0.0))
         return {"lim": lim, "rate": rate, "lo": plant.q_lower, "hi": plant.q_upper,
-                "ks": ks, "ds": ds}  # fmt: skip
+                "ks": ks, "ds": ds, "vs": vs}  # fmt: skip
 
     def describe(self) -> dict[str, object]:
         """The options as plain data (for run files and reports)."""
-        return {
+        out: dict[str, object] = {
             "saturation": bool(self.saturation),
             "torque_rate_limit": self.torque_rate_limit,
             "hard_stops": bool(self.hard_stops),
             "stop_frequency": float(self.stop_frequency),
             "stop_damping_ratio": float(self.stop_damping_ratio),
         }
+        if self.stribeck_velocity is not None:  # only when set: older run files stay as they were
+            out["stribeck_velocity"] = float(self.stribeck_velocity)
+        return out
