@@ -95,12 +95,15 @@ def plant_step(nat, h, S, A, tau, TT, k, Q, DQ, DDQ, H, substeps, hh, hs, h6, la
 
 @njit(cache=True)
 def _advance(nat, h, S, A, hh, hs, h6, W, B, sticky, start, Q, DQ, DDQ, k, sub):
-    """One RK4 step (:func:`rk4_step`, DDQ[k] logged when sub is 0), its update into
-    Q[k + 1], DQ[k + 1] and stiction's catch."""
-    rk4_step(nat, h, S, A, hh, hs, h6, W, B, sticky, start, DQ, DDQ, -1 if sub else k)
-    plant_update(S, A, h6, Q, DQ, k + 1)
+    """One RK4 step (:func:`rk4_step`, or :func:`rk4_sticky` with stiction; DDQ[k] logged
+    when sub is 0), its update into Q[k + 1], DQ[k + 1] and stiction's catch."""
     if sticky:
+        rk4_sticky(nat, h, S, A, hh, hs, h6, W, start, DDQ, -1 if sub else k)
+        plant_update(S, A, h6, Q, DQ, k + 1)
         catch(nat, h, S, B, DQ, k + 1)
+    else:
+        rk4_step(nat, h, S, A, hh, hs, h6, start, DDQ, -1 if sub else k)
+        plant_update(S, A, h6, Q, DQ, k + 1)
 
 
 @njit(cache=True)
@@ -132,33 +135,47 @@ def _crossed(S, W, base):
 
 
 @njit(cache=True)
-def rk4_step(nat, h, S, A, hh, hs, h6, W, B, sticky, start, DQ, DDQ, k):
+def rk4_step(nat, h, S, A, hh, hs, h6, start, DDQ, k):
     """The stages of one RK4 step of 2 hh from (q, dq) in S, with their work in the energy
     ledger (:func:`scara.core.kernels.ledger`): A is left with the fourth stage's
     acceleration for :func:`scara.core.kernels.plant_update`. ``start``: compute the first
     acceleration (else A and tau_net already hold it); DDQ[k] gets it when k >= 0."""
     if start:
-        if sticky:
-            stick_start(nat, h, S, A, W)
-        else:
-            net_torque(S, 1)
-            aba(nat, h, S[_Q], S[_DQ], S[_TN], A)
+        net_torque(S, 1)
+        aba(nat, h, S[_Q], S[_DQ], S[_TN], A)
     h3 = h6 + h6
     ledger(S, _DQ, h6)
     plant_stage(S, A, hh, 2, DDQ, k)
     aba(nat, h, S[_Q2], S[_V2], S[_TN], A)
-    if sticky:
-        hold(nat, h, S, A, _Q2, _V2, W)
     ledger(S, _V2, h3)
     plant_stage(S, A, hh, 3, DDQ, -1)
     aba(nat, h, S[_Q3], S[_V3], S[_TN], A)
-    if sticky:
-        hold(nat, h, S, A, _Q3, _V3, W)
     ledger(S, _V3, h3)
     plant_stage(S, A, hs, 4, DDQ, -1)
     aba(nat, h, S[_Q4], S[_V4], S[_TN], A)
-    if sticky:
-        hold(nat, h, S, A, _Q4, _V4, W)
+    ledger(S, _V4, h6)
+
+
+@njit(cache=True)
+def rk4_sticky(nat, h, S, A, hh, hs, h6, W, start, DDQ, k):
+    """:func:`rk4_step` with the stuck joints held at every stage (:mod:`scara.motion.stiction`,
+    the step started by its stick-slip test). Apart from the test and the holds, the same
+    stages (kept apart: calls to the holds in the plain step slowed every run by a third)."""
+    if start:
+        stick_start(nat, h, S, A, W)
+    h3 = h6 + h6
+    ledger(S, _DQ, h6)
+    plant_stage(S, A, hh, 2, DDQ, k)
+    aba(nat, h, S[_Q2], S[_V2], S[_TN], A)
+    hold(nat, h, S, A, _Q2, _V2, W)
+    ledger(S, _V2, h3)
+    plant_stage(S, A, hh, 3, DDQ, -1)
+    aba(nat, h, S[_Q3], S[_V3], S[_TN], A)
+    hold(nat, h, S, A, _Q3, _V3, W)
+    ledger(S, _V3, h3)
+    plant_stage(S, A, hs, 4, DDQ, -1)
+    aba(nat, h, S[_Q4], S[_V4], S[_TN], A)
+    hold(nat, h, S, A, _Q4, _V4, W)
     ledger(S, _V4, h6)
 
 
@@ -182,7 +199,7 @@ def run_law(law, ctx, k0, k1, plant, logs, sensors, checks):
     sensors: (sensing, C, NOISE, QM, DQM, dt, delay); checks: (check_every, lower, upper,
     B, e_max).
     """
-    nat, h, S, A, tau, substeps, hh, hs, h6, W, B, sticky = plant
+    nat, h, S, A, tau, substeps, hh, hs, h6, W, Bs, sticky = plant
     Q, DQ, DDQ, TT, H = logs
     sensing, C, NOISE, QM, DQM, dt, delay = sensors
     check_every, lower, upper, B, e_max = checks
@@ -198,7 +215,7 @@ def run_law(law, ctx, k0, k1, plant, logs, sensors, checks):
             return k, LAW_FAILED, code
         last = k == n - 1
         plant_step(
-            nat, h, S, A, tau, TT, k, Q, DQ, DDQ, H, substeps, hh, hs, h6, last, W, B, sticky
+            nat, h, S, A, tau, TT, k, Q, DQ, DDQ, H, substeps, hh, hs, h6, last, W, Bs, sticky
         )
         if last:
             return n, DONE, 0
