@@ -188,7 +188,11 @@ def test_a_run_at_its_torque_limit_too_long_is_saturated_out(tmp_path) -> None:
     campaign = CAMPAIGN.replace("samples = 4", "samples = 1\nsaturated_out = 0.05").replace(
         'payload = { dist = "uniform", low = 0.0, high = 2.0 }', "payload = 18.0"
     )
-    cfg = load_campaign(_files(tmp_path, campaign))
+    # the PD gains the premise was measured with (not the default bandwidth's, which fit
+    # the arm and its 18 kg otherwise)
+    study = STUDY.replace('controller = "pd_gravity"',
+                          'controller = "pd_gravity"\ngains = { kp = 1000.0, kd = 200.0 }')  # fmt: skip
+    cfg = load_campaign(_files(tmp_path, campaign, study))
     ct, pd = run_campaign(cfg, tmp_path / "out", workers=1, report=False)
     assert ct["status"] == "ok" and ct["saturated_fraction"] == 0.0, ct
     assert pd["status"] == "saturated-out" and pd["saturated_fraction"] > 0.05, pd

@@ -1524,7 +1524,7 @@ STUDY_CASES = [
     (_run("adaptive", "kd = 1e7"), r"runs\[0\] \(r\): adaptive controller: KD = 1e\+07"),
     (_run("computed_torque", "kd = 1e6"), r"runs\[0\] \(r\): computed-torque controller"),
     (_run("pd_gravity", "kd = 1e6"), r"runs\[0\] \(r\): PD with gravity compensation"),
-    (_run("pd_gravity", "kp = -1.0"), r"runs\[0\] \(r\): gain KP must be > 0"),
+    (_run("pd_gravity", "kp = -1.0, kd = 200.0"), r"runs\[0\] \(r\): gain KP must be > 0"),
     ("[clik.inverse]\nK = { a = 1 }", "clik.inverse.K"),
     ("[clik.inverse]\nK = 1e6", "clik.inverse.K"),
     ("[clik.inverse]\nK = " + "9" * 400, "clik.inverse.K"),
@@ -1602,7 +1602,7 @@ def test_unknown_key_lists_the_allowed_ones(seed_dir: Path) -> None:
     with pytest.raises(ScenarioError, match=r"allowed here: clik, control, kinematics, runs, "):
         load_study(bad)
     bad.write_text(_run("robust", "kq = 1.0"))
-    with pytest.raises(ScenarioError, match=r"its gains: kp, kd, rho, eps, p$"):
+    with pytest.raises(ScenarioError, match=r"its gains: kp, kd, rho, eps, p, bandwidth_hz, damping$"):
         load_study(bad)
 
 
