@@ -114,7 +114,7 @@ def test_existing_output_folder_is_not_mixed_with_a_new_run(short_study, capsys)
     assert sorted(p.name for p in out.rglob("*")) == before
 
 
-def test_no_figures_writes_runs_and_summary_only(short_study, tmp_path) -> None:
+def test_no_figures_writes_runs_summary_and_a_report_without_figures(short_study, tmp_path):
     _, _, scenario = short_study
     out = tmp_path / "bench"
     assert (
@@ -122,7 +122,8 @@ def test_no_figures_writes_runs_and_summary_only(short_study, tmp_path) -> None:
         == 0
     )
     assert (out / "summary.json").is_file() and (out / "control" / "adaptive.npz").is_file()
-    assert not (out / "figures").exists() and not (out / "report.md").exists()
+    assert not (out / "figures").exists() and (out / "report.md").is_file()
+    assert "<img" not in (out / "report.md").read_text()
 
 
 @pytest.mark.parametrize(

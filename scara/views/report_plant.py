@@ -103,9 +103,16 @@ def friction_text(model) -> str:
             f"; Coulomb friction F_c = {quantity_list(list(coulomb), units.effort)} (the URDF's "
             "`<dynamics friction>`), on the plant only: the controllers do not compensate it"
         )
-    else:
-        text += "; no Coulomb friction"
-    return text + "; no static friction (stiction) is modelled"
+        static = np.asarray(getattr(model, "static_friction", coulomb), dtype=float)
+        if np.any(static > coulomb):
+            text += (
+                f"; static friction F_s = {quantity_list(list(static), units.effort)}: a joint at "
+                "rest sticks until its load exceeds F_s"
+            )
+        else:
+            text += "; a joint at rest sticks until its load exceeds F_c (static level F_s = F_c)"
+        return text
+    return text + "; no Coulomb or static friction"
 
 
 def introduction(s: dict[str, Any], cfg, model) -> list[str]:
@@ -113,7 +120,7 @@ def introduction(s: dict[str, Any], cfg, model) -> list[str]:
     one sentence when every run had the same, else a table with a row per run."""
     k, tr = s["kinematics"], s["trajectory"]
     path = cfg.path_file
-    arcs = sum(type(p).__name__ == "Arc" for p in _primitives(path))
+    arcs = sum(type(p).__name__ == "Arc" for p in cfg.path_trajectory().primitives)
     blends = tr.get("blended_waypoints") or []
     out = [
         "## 1. Introduction",
@@ -148,9 +155,3 @@ def introduction(s: dict[str, Any], cfg, model) -> list[str]:
     ]
     return out + ["What each run had (the payload unknown to the controllers' model):", "",
                   table(header, rows), ""]  # fmt: skip
-
-
-def _primitives(path) -> list:
-    from scara.motion.trajectory import load
-
-    return list(load(path).primitives)

@@ -9,7 +9,7 @@ digest of the source, the Pinocchio version and library, the compiler and its fl
 upgraded ``pin`` or an edited shim builds a new one, and a library is never loaded against
 a Pinocchio it was not built for (its version is checked at load as well). Concurrent first
 uses (test workers, campaign workers) wait for one build under a file lock. The build takes
-about 1 to 2 minutes of one core; a missing compiler or header is one line naming the fix.
+about 4 minutes of one core and 4 GB of memory; a missing compiler or header is one line naming the fix.
 """
 
 from __future__ import annotations
