@@ -9,7 +9,8 @@ digest of the source, the Pinocchio version and library, the compiler and its fl
 upgraded ``pin`` or an edited shim builds a new one, and a library is never loaded against
 a Pinocchio it was not built for (its version is checked at load as well). Concurrent first
 uses (test workers, campaign workers) wait for one build under a file lock. The build takes
-about 4 minutes of one core and 4 GB of memory; a missing compiler or header is one line naming the fix.
+about 4 minutes of one core and 4 GB of memory; a missing compiler or header is one line
+naming the fix.
 """
 
 from __future__ import annotations
@@ -146,7 +147,7 @@ def _build(target: Path, cxx: str) -> None:
     fd, tmp = tempfile.mkstemp(prefix=".build-", suffix=".so", dir=target.parent)
     os.close(fd)
     logging.getLogger("scara").warning(
-        "compiling the compiled loop's Pinocchio shim once for pin %s (about 1-2 minutes) into %s",
+        "compiling the compiled loop's Pinocchio shim once for pin %s (about 4 minutes) into %s",
         pin.__version__,
         target.parent,
     )
