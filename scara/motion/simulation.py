@@ -167,8 +167,6 @@ class _Sensed(NamedTuple):
 #: what the loop holds for the sensors when the controller reads the true state (never read)
 _EMPTY = np.empty((0, 0))
 _NO_SENSORS = _Sensed(_EMPTY, _EMPTY, _EMPTY, _EMPTY, 0)
-#: the same for the compiled loop, whose arguments must have one type per run kind
-_NO_SENSORS_1D = _Sensed(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)), 0)
 
 
 class _PlantRows(NamedTuple):
@@ -288,7 +286,7 @@ def _compiled(controller, law, guard, native, logs, sensed, bar, t, k) -> None:
     loop returns to Python between two chunks: signals, the progress bar)."""
     fn, ctx = law
     plant, checks = native.args, native.checks
-    C, NOISE, QM, DQM, delay = sensed if sensed is not None else _NO_SENSORS_1D
+    C, NOISE, QM, DQM, delay = sensed if sensed is not None else _NO_SENSORS
     sensors = (sensed is not None, C, NOISE, QM, DQM, float(t[1] - t[0]), delay)
     n = len(t)
     run = compiled_run(fn, ctx, 0, 0, plant, logs, sensors, checks)
