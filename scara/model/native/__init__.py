@@ -1,8 +1,9 @@
 """Pinocchio's C++ algorithms for compiled (Numba) code: a model handle and its functions.
 
 :class:`NativeModel` is a :class:`~scara.robot.Robot`'s Pinocchio model inside the shim
-(``shim.cpp``, built at first use by :mod:`scara.model.native.build`), deserialised from
-``Model.saveToString()``: the same joints, inertias, armature and limits, number for number.
+(``shim_model.cpp`` and ``shim_algorithms.cpp``, built at first use by
+:mod:`scara.model.native.build`), deserialised from ``Model.saveToString()``: the same
+joints, inertias, armature and limits, number for number.
 Its ``nat`` (the functions' addresses) and ``h`` (the handle) go to the Numba wrappers of
 :mod:`scara.model.native.calls`, which call ABA, RNEA, CRBA, the regressor, the frame's
 Jacobians and placement in nopython mode::

@@ -1,4 +1,4 @@
-"""Build, at first use, the C ABI shim over Pinocchio (``shim.cpp``) and load it.
+"""Build, at first use, the C ABI shim over Pinocchio (``shim_*.cpp``) and load it.
 
 The shim is compiled once per machine against the very ``pin`` the Python package imports
 (its headers under ``cmeel.prefix/include``, ``libpinocchio_default`` under
@@ -8,9 +8,11 @@ else ``g++``, ``c++`` or ``clang++``), into a cache folder (``$SCARA_NATIVE_CACH
 digest of the source, the Pinocchio version and library, the compiler and its flags: an
 upgraded ``pin`` or an edited shim builds a new one, and a library is never loaded against
 a Pinocchio it was not built for (its version is checked at load as well). Concurrent first
-uses (test workers, campaign workers) wait for one build under a file lock. The build takes
-about 4 minutes of one core and 4 GB of memory; a missing compiler or header is one line
-naming the fix.
+uses (test workers, campaign workers) wait for one build under a file lock. The shim calls
+each algorithm with the argument types Pinocchio instantiates in ``libpinocchio``, so it
+compiles none of them: its two translation units (the model handle, through Boost's
+serialization, and the algorithms) build side by side in about 3 minutes of CPU and 3.5 GB of
+memory; a missing compiler or header is one line naming the fix.
 """
 
 from __future__ import annotations
@@ -31,7 +33,9 @@ import pinocchio as pin
 
 from scara.core.errors import NativeBuildError
 
-SOURCE = Path(__file__).with_name("shim.cpp")
+#: The shim's translation units, compiled side by side, and their shared header.
+SOURCES = tuple(Path(__file__).with_name(n) for n in ("shim_model.cpp", "shim_algorithms.cpp"))
+HEADER = Path(__file__).with_name("shim.hpp")
 #: Pinocchio's CMake config's compile definitions (its targets' INTERFACE_COMPILE_DEFINITIONS).
 DEFINES = (
     "BOOST_MPL_LIMIT_LIST_SIZE=30",
@@ -42,8 +46,10 @@ DEFINES = (
     "NDEBUG",
 )
 #: No -march=native: Eigen's alignment and vector width must match the library's build.
-FLAGS = ("-O3", "-std=c++17", "-fPIC", "-shared")
+FLAGS = ("-O3", "-std=c++17", "-fPIC")
 LIBRARY = "pinocchio_default"
+#: What the first build takes on two cores (its two translation units side by side).
+BUILD_TIME = "2 minutes"
 
 _loaded: ctypes.CDLL | None = None
 
@@ -85,27 +91,38 @@ def compiler() -> str:
     )
 
 
-def command(cxx: str, out: Path, source: Path = SOURCE) -> list[str]:
-    """The compiler's command line building ``source`` (default the shim) into the shared
-    library ``out``, against the imported Pinocchio."""
+def _flags() -> list[str]:
     root = prefix()
-    include, lib = root / "include", root / "lib"
-    eigen = eigen_include()
-    if not any(lib.glob(f"lib{LIBRARY}.so*")):
-        raise NativeBuildError(f"lib{LIBRARY}.so is missing from {lib}: reinstall pin")
     return [
-        cxx,
         *FLAGS,
         *(f"-D{d}" for d in DEFINES),
-        f"-I{include}",
-        f"-I{eigen}",
-        str(source),
-        "-o",
-        str(out),
-        f"-L{lib}",
-        f"-l{LIBRARY}",
-        f"-Wl,-rpath,{lib}",
+        f"-I{root / 'include'}",
+        f"-I{eigen_include()}",
     ]
+
+
+def _link(cxx: str) -> list[str]:
+    lib = prefix() / "lib"
+    if not any(lib.glob(f"lib{LIBRARY}.so*")):
+        raise NativeBuildError(f"lib{LIBRARY}.so is missing from {lib}: reinstall pin")
+    return [f"-L{lib}", f"-l{LIBRARY}", f"-Wl,-rpath,{lib}"]
+
+
+def command(cxx: str, out: Path, source: Path) -> list[str]:
+    """The compiler's command line building one C++ file ``source`` into the shared library
+    ``out``, against the imported Pinocchio (the benchmarks' C++ loop is built so)."""
+    link = _link(cxx)
+    return [cxx, *_flags(), "-shared", str(source), "-o", str(out), *link]
+
+
+def compile_command(cxx: str, source: Path, obj: Path) -> list[str]:
+    """The compiler's command line for one of the shim's translation units."""
+    return [cxx, *_flags(), "-c", str(source), "-o", str(obj)]
+
+
+def link_command(cxx: str, objects: list[Path], out: Path) -> list[str]:
+    """The command line linking the shim's objects into the shared library ``out``."""
+    return [cxx, "-shared", *map(str, objects), "-o", str(out), *_link(cxx)]
 
 
 def cache_dir() -> Path:
@@ -130,7 +147,7 @@ def _digest(cxx: str) -> str:
     lib = next((prefix() / "lib").glob(f"lib{LIBRARY}.so*"), None)
     stat = lib.stat() if lib else None
     parts = [
-        SOURCE.read_text(),
+        *(f.read_text() for f in (*SOURCES, HEADER)),
         pin.__version__,
         str(lib),
         f"{stat.st_size}:{stat.st_mtime_ns}" if stat else "",
@@ -141,36 +158,52 @@ def _digest(cxx: str) -> str:
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:16]
 
 
-def _build(target: Path, cxx: str) -> None:
-    """Compile the shim into ``target`` (atomically: a temporary file renamed)."""
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".build-", suffix=".so", dir=target.parent)
-    os.close(fd)
-    logging.getLogger("scara").warning(
-        "compiling the compiled loop's Pinocchio shim once for pin %s (about 4 minutes) into %s",
-        pin.__version__,
-        target.parent,
+def _fail(target: Path, stderr: str) -> NativeBuildError:
+    log = target.with_suffix(".log")
+    log.write_text(stderr)
+    first = next((ln for ln in stderr.splitlines() if "error" in ln), "")
+    return NativeBuildError(
+        f"building the Pinocchio shim failed ({first.strip()[:200] or 'see the log'}); "
+        f"the compiler's output is in {log}"
     )
+
+
+def _build(target: Path, cxx: str) -> None:
+    """Compile the shim into ``target``: its translation units side by side, then one link
+    (atomically: a temporary file renamed)."""
     import time
 
+    target.parent.mkdir(parents=True, exist_ok=True)
+    logging.getLogger("scara").warning(
+        "compiling the compiled loop's Pinocchio shim once for pin %s (about %s) into %s",
+        pin.__version__,
+        BUILD_TIME,
+        target.parent,
+    )
     t0 = time.perf_counter()
-    try:
-        done = subprocess.run(command(cxx, Path(tmp)), capture_output=True, text=True)
-        if done.returncode != 0:
-            log = target.with_suffix(".log")
-            log.write_text(done.stderr)
-            first = next((ln for ln in done.stderr.splitlines() if "error" in ln), "")
-            raise NativeBuildError(
-                f"building the Pinocchio shim failed ({first.strip()[:200] or 'see the log'}); "
-                f"the compiler's output is in {log}"
+    with tempfile.TemporaryDirectory(prefix=".build-", dir=target.parent) as tmp:
+        objects = [Path(tmp) / f"{src.stem}.o" for src in SOURCES]
+        jobs = [
+            subprocess.Popen(
+                compile_command(cxx, src, obj),
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+                text=True,
             )
-        os.replace(tmp, target)
-        logging.getLogger("scara").warning(
-            "built the Pinocchio shim in %.0f s: %s", time.perf_counter() - t0, target
-        )
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+            for src, obj in zip(SOURCES, objects)
+        ]
+        errors = [job.communicate()[1] for job in jobs]
+        for job, err in zip(jobs, errors):
+            if job.returncode != 0:
+                raise _fail(target, err)
+        so = Path(tmp) / "shim.so"
+        done = subprocess.run(link_command(cxx, objects, so), capture_output=True, text=True)
+        if done.returncode != 0:
+            raise _fail(target, done.stderr)
+        os.replace(so, target)
+    logging.getLogger("scara").warning(
+        "built the Pinocchio shim in %.0f s: %s", time.perf_counter() - t0, target
+    )
 
 
 def library_path() -> Path:

@@ -5,7 +5,7 @@ A function of the shim is reached through its address, a run-time argument (the 
 functions that call it are cached by Numba like any other, and one compiled loop serves
 every model and process. Each wrapper takes ``(nat, h, arrays...)``: the address table, the
 model handle and C-contiguous float64 arrays (matrices row-major), as the shim's C functions
-(``shim.cpp``) document.
+(``shim_algorithms.cpp``) document.
 """
 
 from __future__ import annotations
