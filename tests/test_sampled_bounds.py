@@ -17,11 +17,13 @@ from scara.clik import ClikResult
 from scara.control import (
     AdaptiveController,
     ComputedTorqueController,
+    OperationalSpaceController,
     PDGravityController,
     RobustController,
     adaptive,
     base,
     computed_torque,
+    operational_space,
     pd_gravity,
     robust,
 )
@@ -30,9 +32,12 @@ from scara.gains import sampled_loop_matrix, second_order_spectral_radius
 from scara.plant import PlantOptions
 from scara.sensors import SensorOptions
 from scara.simulation import simulate
+from scara.trajectory import Trajectory
 
 import scara
 from scara.model.dynamics import regressor, smallest_diagonal_inertia
+from scara.motion.trajectory.primitives import Line
+from scara.motion.trajectory.timing import RestToRest
 
 DT = 1e-3  # [s]
 SENSORS = SensorOptions(velocity_cutoff=100.0, delay=1)
@@ -160,4 +165,29 @@ def test_adaptation_gain_bound_with_delay_holds_on_the_quill(model, rest, monkey
     g = [growth(run_at(model, rest, AdaptiveController(model, lam=1.0, kd=kd,
                                                        gamma=s * edge)), 2)
          for s in (0.9, 1.1)]  # fmt: skip
+    assert g[0] < 0.5 and g[1] > 2.0, g
+
+
+@pytest.mark.slow
+def test_operational_space_bound_with_delay_holds_in_simulation(model, rest, monkeypatch) -> None:
+    """The inverse dynamics decouples the task axes (true model, no saturation), so the
+    x axis's error follows the sampled loop of its KP and KD, with the delay and filter."""
+    pose = rest.x[0]
+    hold = Trajectory([Line(pose, pose)], [RestToRest(0.0, DURATION)], np.array([0.0, DURATION]))
+    kp, kd = 2500.0, 100.0  # 8 Hz, damping 1
+    edge = base.acceleration_gains_edge(kp, kd, DT, LOOP)[0]
+    with pytest.raises(GainError, match="1 period of delay and the filtered velocity"):
+        run_at(model, hold, OperationalSpaceController(model, kp=kp * edge, kd=kd * edge, ki=0.0))
+    monkeypatch.setattr(operational_space, "check_acceleration_gains", lambda *a: None)
+    g = []
+    for s in (0.9, 1.1):
+        run = run_at(model, hold, OperationalSpaceController(model, kp=kp * s * edge,
+                                                             kd=kd * s * edge, ki=0.0))  # fmt: skip
+        if run is None:
+            g.append(math.inf)
+            continue
+        e = run.x[:, 0] - run.x_ref[:, 0]
+        d2 = np.abs(np.diff(e, 2))
+        w = int(0.3 / DT)
+        g.append(float(d2[-w:].max() / d2[:w].max()))
     assert g[0] < 0.5 and g[1] > 2.0, g
