@@ -227,6 +227,23 @@ def test_coulomb_friction_is_identified_on_the_coulomb_plant() -> None:
     np.testing.assert_allclose(est.coulomb_friction, arm.coulomb_friction, rtol=0.02)
 
 
+@pytest.mark.slow
+def test_coulomb_estimates_on_the_sticking_plant_hold_within_their_bars() -> None:
+    """With the measurement noise of the defaults (three noise draws), on the plant that
+    sticks (scara_coulomb.urdf, F_s = F_c): each joint's Coulomb estimate within 4 of its
+    standard deviations of the URDF's value (measured here: at most 2.0)."""
+    arm = scara.load_robot(scara.data_path("robots/scara/scara_coulomb.urdf"))
+    d = excitation.design(arm, periods=1, max_iterations=40)
+    reference = d.excitation.reference(arm, DT)
+    for seed in (0, 1, 2):
+        log, _ = measurement.measure(arm, arm, reference, measurement.MeasurementOptions(seed=seed))
+        est = estimation.estimate(arm, log, d.excitation.bandwidth, coulomb=True)
+        std = est.std[est.basis.rank :]
+        z = (est.coulomb_friction - arm.coulomb_friction) / std
+        assert np.all(np.abs(z) < 4.0), (seed, z)
+        assert np.all(std < 0.01 * arm.coulomb_friction), std  # bars that say something
+
+
 # --- consistency -------------------------------------------------------------------------
 
 
