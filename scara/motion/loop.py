@@ -29,7 +29,8 @@ from scara.core.kernels import (
     plant_update,
     state_ok,
 )
-from scara.model.native.calls import aba, crba, frame_placement
+from scara.model.native.calls import crba, frame_placement
+from scara.motion.rotor_coupling import accel
 from scara.motion.sensors import sense
 from scara.motion.stiction import W_SAVE, catch, hold, stick_start
 
@@ -49,13 +50,16 @@ _LO, _HI, _KS = (PLANT_ROWS.index(r) for r in ("lo", "hi", "ks"))
 
 
 @njit(cache=True)
-def plant_step(nat, h, S, A, tau, TT, k, Q, DQ, DDQ, H, substeps, hh, hs, h6, last, W, B, sticky):
+def plant_step(nat, h, S, A, tau, TT, k, Q, DQ, DDQ, H, substeps, hh, hs, h6, last, W, B, sticky,
+               R):  # fmt: skip
     """One control step k of the plant in the workspace S (rows PLANT_ROWS) from the
     commanded torque tau: held (TT[1, k] commanded, TT[0, k] applied), the placement at Q[k]
     into H[k], the acceleration at Q[k] into DDQ[k], and (unless ``last``) ``substeps`` RK4
     steps (:func:`rk4_step`) to Q[k + 1], DQ[k + 1]. A: (nv,) scratch for ABA's result. hh,
     hs, h6: h / 2, h, h / 6 with h = dt / substeps. ``sticky``: some joint has static
     friction (:mod:`scara.motion.stiction`). W, B: scratch (stiction, a step's saved start).
+    R: the rotors' coupling and its scratch (:mod:`scara.motion.rotor_coupling`; no rows:
+    off, the accelerations ABA's).
 
     An RK4 step in which a joint enters or leaves a hard stop (inside its limits at one end
     of the step, outside at the other) is redone as :data:`EVENT_SPLIT` steps, and the one
@@ -64,9 +68,9 @@ def plant_step(nat, h, S, A, tau, TT, k, Q, DQ, DDQ, H, substeps, hh, hs, h6, la
     in the peak penetration and the rebound energy. Steps without an event are as before."""
     plant_hold(S, tau, TT, k)
     if sticky:
-        stick_start(nat, h, S, A, W)
+        stick_start(nat, h, R, S, A, W)
     else:
-        aba(nat, h, S[_Q], S[_DQ], S[_TN], A)
+        accel(nat, h, R, S[_Q], S[_DQ], S[_TN], A)
     frame_placement(nat, h, H[k])
     if last:
         for i in range(A.size):
@@ -78,31 +82,32 @@ def plant_step(nat, h, S, A, tau, TT, k, Q, DQ, DDQ, H, substeps, hh, hs, h6, la
     for sub in range(substeps):
         if stops:
             _save(S, W, W_SAVE)
-        _advance(nat, h, S, A, hh, hs, h6, W, B, sticky, sub > 0, Q, DQ, DDQ, k, sub)
+        _advance(nat, h, R, S, A, hh, hs, h6, W, B, sticky, sub > 0, Q, DQ, DDQ, k, sub)
         if stops and _crossed(S, W, W_SAVE):
             _restore(S, W, W_SAVE)
             m = EVENT_SPLIT
             for _ in range(m):
                 _save(S, W, W_SAVE + 4)
-                _advance(nat, h, S, A, hh / m, hs / m, h6 / m, W, B, sticky, True, Q, DQ, DDQ, k, 1)
+                _advance(nat, h, R, S, A, hh / m, hs / m, h6 / m, W, B, sticky, True, Q, DQ, DDQ,
+                         k, 1)  # fmt: skip
                 if _crossed(S, W, W_SAVE + 4):
                     _restore(S, W, W_SAVE + 4)
                     mm = m * m
                     for _ in range(m):
-                        _advance(nat, h, S, A, hh / mm, hs / mm, h6 / mm, W, B, sticky, True, Q,
+                        _advance(nat, h, R, S, A, hh / mm, hs / mm, h6 / mm, W, B, sticky, True, Q,
                                  DQ, DDQ, k, 1)  # fmt: skip
 
 
 @njit(cache=True)
-def _advance(nat, h, S, A, hh, hs, h6, W, B, sticky, start, Q, DQ, DDQ, k, sub):
+def _advance(nat, h, R, S, A, hh, hs, h6, W, B, sticky, start, Q, DQ, DDQ, k, sub):
     """One RK4 step (:func:`rk4_step`, or :func:`rk4_sticky` with stiction; DDQ[k] logged
     when sub is 0), its update into Q[k + 1], DQ[k + 1] and stiction's catch."""
     if sticky:
-        rk4_sticky(nat, h, S, A, hh, hs, h6, W, start, DDQ, -1 if sub else k)
+        rk4_sticky(nat, h, R, S, A, hh, hs, h6, W, start, DDQ, -1 if sub else k)
         plant_update(S, A, h6, Q, DQ, k + 1)
-        catch(nat, h, S, B, DQ, k + 1)
+        catch(nat, h, R, S, B, DQ, k + 1)
     else:
-        rk4_step(nat, h, S, A, hh, hs, h6, start, DDQ, -1 if sub else k)
+        rk4_step(nat, h, R, S, A, hh, hs, h6, start, DDQ, -1 if sub else k)
         plant_update(S, A, h6, Q, DQ, k + 1)
 
 
@@ -135,47 +140,49 @@ def _crossed(S, W, base):
 
 
 @njit(cache=True)
-def rk4_step(nat, h, S, A, hh, hs, h6, start, DDQ, k):
+def rk4_step(nat, h, R, S, A, hh, hs, h6, start, DDQ, k):
     """The stages of one RK4 step of 2 hh from (q, dq) in S, with their work in the energy
     ledger (:func:`scara.core.kernels.ledger`): A is left with the fourth stage's
     acceleration for :func:`scara.core.kernels.plant_update`. ``start``: compute the first
-    acceleration (else A and tau_net already hold it); DDQ[k] gets it when k >= 0."""
+    acceleration (else A and tau_net already hold it); DDQ[k] gets it when k >= 0. Each
+    acceleration is :func:`scara.motion.rotor_coupling.accel`'s (ABA's without the rotors'
+    coupling)."""
     if start:
         net_torque(S, 1)
-        aba(nat, h, S[_Q], S[_DQ], S[_TN], A)
+        accel(nat, h, R, S[_Q], S[_DQ], S[_TN], A)
     h3 = h6 + h6
     ledger(S, _DQ, h6)
     plant_stage(S, A, hh, 2, DDQ, k)
-    aba(nat, h, S[_Q2], S[_V2], S[_TN], A)
+    accel(nat, h, R, S[_Q2], S[_V2], S[_TN], A)
     ledger(S, _V2, h3)
     plant_stage(S, A, hh, 3, DDQ, -1)
-    aba(nat, h, S[_Q3], S[_V3], S[_TN], A)
+    accel(nat, h, R, S[_Q3], S[_V3], S[_TN], A)
     ledger(S, _V3, h3)
     plant_stage(S, A, hs, 4, DDQ, -1)
-    aba(nat, h, S[_Q4], S[_V4], S[_TN], A)
+    accel(nat, h, R, S[_Q4], S[_V4], S[_TN], A)
     ledger(S, _V4, h6)
 
 
 @njit(cache=True)
-def rk4_sticky(nat, h, S, A, hh, hs, h6, W, start, DDQ, k):
+def rk4_sticky(nat, h, R, S, A, hh, hs, h6, W, start, DDQ, k):
     """:func:`rk4_step` with the stuck joints held at every stage (:mod:`scara.motion.stiction`,
     the step started by its stick-slip test). Apart from the test and the holds, the same
     stages (kept apart: calls to the holds in the plain step slowed every run by a third)."""
     if start:
-        stick_start(nat, h, S, A, W)
+        stick_start(nat, h, R, S, A, W)
     h3 = h6 + h6
     ledger(S, _DQ, h6)
     plant_stage(S, A, hh, 2, DDQ, k)
-    aba(nat, h, S[_Q2], S[_V2], S[_TN], A)
-    hold(nat, h, S, A, _Q2, _V2, W)
+    accel(nat, h, R, S[_Q2], S[_V2], S[_TN], A)
+    hold(nat, h, R, S, A, _Q2, _V2, W)
     ledger(S, _V2, h3)
     plant_stage(S, A, hh, 3, DDQ, -1)
-    aba(nat, h, S[_Q3], S[_V3], S[_TN], A)
-    hold(nat, h, S, A, _Q3, _V3, W)
+    accel(nat, h, R, S[_Q3], S[_V3], S[_TN], A)
+    hold(nat, h, R, S, A, _Q3, _V3, W)
     ledger(S, _V3, h3)
     plant_stage(S, A, hs, 4, DDQ, -1)
-    aba(nat, h, S[_Q4], S[_V4], S[_TN], A)
-    hold(nat, h, S, A, _Q4, _V4, W)
+    accel(nat, h, R, S[_Q4], S[_V4], S[_TN], A)
+    hold(nat, h, R, S, A, _Q4, _V4, W)
     ledger(S, _V4, h6)
 
 
@@ -195,11 +202,11 @@ def run_law(law, ctx, k0, k1, plant, logs, sensors, checks):
     (k, CHECK_FAILED, 0) when the check after step k failed, (k, LAW_FAILED, code) when the
     law returned ``code`` at step k.
 
-    plant: (nat, h, S, A, tau, substeps, hh, hs, h6, W, B, sticky); logs: (Q, DQ, DDQ, TT, H);
+    plant: (nat, h, S, A, tau, substeps, hh, hs, h6, W, B, sticky, R); logs: (Q, DQ, DDQ, TT, H);
     sensors: (sensing, C, NOISE, QM, DQM, dt, delay); checks: (check_every, lower, upper,
     B, e_max).
     """
-    nat, h, S, A, tau, substeps, hh, hs, h6, W, Bs, sticky = plant
+    nat, h, S, A, tau, substeps, hh, hs, h6, W, Bs, sticky, R = plant
     Q, DQ, DDQ, TT, H = logs
     sensing, C, NOISE, QM, DQM, dt, delay = sensors
     check_every, lower, upper, B, e_max = checks
@@ -215,7 +222,7 @@ def run_law(law, ctx, k0, k1, plant, logs, sensors, checks):
             return k, LAW_FAILED, code
         last = k == n - 1
         plant_step(
-            nat, h, S, A, tau, TT, k, Q, DQ, DDQ, H, substeps, hh, hs, h6, last, W, Bs, sticky
+            nat, h, S, A, tau, TT, k, Q, DQ, DDQ, H, substeps, hh, hs, h6, last, W, Bs, sticky, R
         )
         if last:
             return n, DONE, 0

@@ -41,6 +41,12 @@ The simulator (:func:`scara.simulation.simulate`) applies, inside its compiled p
   RK4 step across the entry errs by up to 9 % and 18 %). A frequency with
   ``omega h > 0.5`` is refused: use substeps.
 * **Stiction** (whenever a joint has Coulomb friction): :mod:`scara.motion.stiction`.
+* **Rotor coupling** (off by default): ``rotor_coupling = True`` gives the plant the rotors'
+  full inertia, ``(B(q) + B_c) ddq = tau - n(q, dq)`` with the constant coupling B_c of
+  :func:`scara.model.rotors.coupling_matrix` (on the reference arm B14 = B24 = -0.025 kg m^2,
+  B12 + 0.0405 kg m^2), which the controllers' model (Pinocchio's diagonal armature) does not
+  have: :mod:`scara.motion.rotor_coupling`. An arm whose rotors ride on carriers turning about
+  other axes is refused. Off, the plant step is as before, bit for bit.
 """
 
 from __future__ import annotations
@@ -72,6 +78,8 @@ class PlantOptions:
         stribeck_velocity: v_s [rad/s or m/s] of a Stribeck curve, the Coulomb level of a
             sliding joint F_c + (F_s - F_c) exp(-(v / v_s)^2) (from the static level F_s at
             rest down to F_c); None: F_c at every speed (:mod:`scara.motion.stiction`).
+        rotor_coupling: the rotors' inertial coupling in the plant's B(q)
+            (:mod:`scara.motion.rotor_coupling`); off: Pinocchio's armature alone.
     """
 
     saturation: bool = True
@@ -80,6 +88,7 @@ class PlantOptions:
     stop_frequency: float = 200.0
     stop_damping_ratio: float = 0.7
     stribeck_velocity: float | None = None
+    rotor_coupling: bool = False
 
     def __post_init__(self) -> None:
         """Each option checked on its own (one rate per joint is checked in :meth:`arrays`).
@@ -87,7 +96,7 @@ class PlantOptions:
         Raises:
             InputError: names the option and the value.
         """
-        for key in ("saturation", "hard_stops"):
+        for key in ("saturation", "hard_stops", "rotor_coupling"):
             if not isinstance(getattr(self, key), bool | np.bool_):
                 raise InputError(
                     f"plant option {key} must be true or false, got {getattr(self, key)!r}"
@@ -157,4 +166,6 @@ class PlantOptions:
         }
         if self.stribeck_velocity is not None:  # only when set: older run files stay as they were
             out["stribeck_velocity"] = float(self.stribeck_velocity)
+        if self.rotor_coupling:  # likewise
+            out["rotor_coupling"] = True
         return out

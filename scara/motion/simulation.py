@@ -55,6 +55,7 @@ from scara.motion.loop import (
     plant_step,
 )
 from scara.motion.plant import PlantOptions
+from scara.motion.rotor_coupling import workspace as rotor_workspace
 from scara.motion.run_result import RUN_KEYS, SimResult  # noqa: F401 (RUN_KEYS: as before)
 from scara.motion.sensors import SensorOptions
 from scara.motion.sensors import sense as _sense
@@ -136,7 +137,7 @@ def simulate(
     logs = _logs(n, model.nv, q, dq)
     controller.bind_plant_log(logs.TT)  # what the plant applies, as the run goes
     rows = _plant_rows(plant, q, dq, args.d_ext, limits)
-    native = _native_plant(plant, guard, rows, dt, substeps)
+    native = _native_plant(plant, guard, rows, dt, substeps, opts.rotor_coupling)
     _loop(controller, guard, native, logs, sensed, _progress(n, progress, label), t)
     check_state(guard, t, n - 1, rows.q, rows.dq, logs.TT[0], logs.Q)
     run = _result(plant, controller, name, label, t, logs, opts, sens, sensed)
@@ -232,18 +233,19 @@ class _Plant(NamedTuple):
     bounds and CRBA's scratch."""
 
     native: NativeModel
-    args: tuple  # (nat, h, S, A, tau, substeps, hh, hs, h6, W, B, sticky): run_law's `plant`
+    args: tuple  # (nat, h, S, A, tau, substeps, hh, hs, h6, W, B, sticky, R): run_law's `plant`
     checks: tuple  # (check_every, lower, upper, B, e_max): run_law's `checks`
 
 
 def _native_plant(plant: Robot, guard: DivergenceGuard, rows: _PlantRows, dt: float,
-                  substeps: int) -> _Plant:  # fmt: skip
+                  substeps: int, rotor_coupling: bool = False) -> _Plant:  # fmt: skip
+    R = rotor_workspace(plant, rotor_coupling)  # refuses an arm it cannot model, before work
     native = NativeModel(plant)
     nv = plant.model.nv
     h = dt / substeps
     sticky = bool(np.any(rows.S[PLANT_ROWS.index("fs")] > 0.0))
     args = (native.nat, native.h, rows.S, np.zeros(nv), np.zeros(nv), substeps, 0.5 * h, h,
-            h / 6.0, stiction_scratch(nv), np.zeros((nv, nv)), sticky)  # fmt: skip
+            h / 6.0, stiction_scratch(nv), np.zeros((nv, nv)), sticky, R)  # fmt: skip
     checks = (CHECK_EVERY, guard.lower, guard.upper, np.zeros((nv, nv)), float(guard.e_max))
     return _Plant(native, args, checks)
 
@@ -305,7 +307,7 @@ def _compiled(controller, law, guard, native, logs, sensed, bar, t, k) -> None:
 def _stepped(controller, guard, native, logs, sensed, bar, t, k) -> None:
     """A controller's Python ``torque`` each step, then the compiled plant step: one crossing
     into compiled code per control step."""
-    nat, h, S, A, _, substeps, hh, hs, h6, W, Bs, sticky = native.args
+    nat, h, S, A, _, substeps, hh, hs, h6, W, Bs, sticky, R = native.args
     check_every, lower, upper, B, e_max = native.checks
     Q, DQ, DDQ, TT, H = logs
     TAU, n, nv, who = TT[0], len(Q), Q.shape[1], guard.who
@@ -327,7 +329,8 @@ def _stepped(controller, guard, native, logs, sensed, bar, t, k) -> None:
         elif not tau.flags.c_contiguous:
             tau = np.ascontiguousarray(tau)
         last = i == n - 1
-        step(nat, h, S, A, tau, TT, i, Q, DQ, DDQ, H, substeps, hh, hs, h6, last, W, Bs, sticky)
+        step(nat, h, S, A, tau, TT, i, Q, DQ, DDQ, H, substeps, hh, hs, h6, last, W, Bs, sticky,
+             R)  # fmt: skip
         if i == n - 1:
             break
         if not ok(nat, h, S, B, TAU, i, check_every, lower, upper, e_max):

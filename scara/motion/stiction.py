@@ -8,7 +8,9 @@ Its friction is a stick-slip switch, decided at the start of each RK4 step of th
   keeps its acceleration zero. ABA is affine in the torque, so ABA with a unit torque added
   on a stuck joint, minus ABA without, is that joint's column of B^-1; the stuck joints' f
   solves ``(B^-1)_ss f = -a_s`` at each RK4 stage (the joint's acceleration is then exactly
-  zero: it does not creep). When ``|f_i| <= F_s,i`` for every stuck joint, they stay stuck
+  zero: it does not creep). With the rotors' coupling (:mod:`scara.motion.rotor_coupling`)
+  the same differences give the columns of (B + B_c)^-1, the acceleration being affine in the
+  torque there too. When ``|f_i| <= F_s,i`` for every stuck joint, they stay stuck
   over the step; else the joint with the largest ``|f_i| / F_s,i`` breaks away, in the
   direction of -f_i, with its kinetic friction F_c opposing that direction, and the rest are
   tested again.
@@ -27,7 +29,8 @@ import numpy as np
 from numba import njit
 
 from scara.core.kernels import PLANT_ROWS, kinetic_energy, net_torque, sign, solve
-from scara.model.native.calls import aba, crba
+from scara.model.native.calls import crba
+from scara.motion.rotor_coupling import accel, add_coupling
 
 _Q, _DQ, _TN, _FS, _DIR, _STK, _WLOSS = (
     PLANT_ROWS.index(r) for r in ("q", "dq", "tau_net", "fs", "dir", "stk", "w_loss")
@@ -55,7 +58,7 @@ def scratch(nv: int) -> np.ndarray:
 
 
 @njit(cache=True)
-def hold(nat, h, S, A, q_row, v_row, W):
+def hold(nat, h, R, S, A, q_row, v_row, W):
     """Hold the stuck joints (row stk) at the stage (q, v) in rows q_row, v_row whose ABA
     acceleration is A: A becomes the acceleration with each stuck joint's holding torque f
     added (its own acceleration exactly 0), f goes into W[W_F]. Returns how many are stuck."""
@@ -75,7 +78,7 @@ def hold(nat, h, S, A, q_row, v_row, W):
             W[W_TAU, c] = S[_TN, c]
         W[W_TAU, j] += 1.0
         col = W[W_COL + b]
-        aba(nat, h, S[q_row], S[v_row], W[W_TAU], col)
+        accel(nat, h, R, S[q_row], S[v_row], W[W_TAU], col)
         for c in range(nv):
             col[c] -= A[c]
     for a in range(m):
@@ -95,7 +98,7 @@ def hold(nat, h, S, A, q_row, v_row, W):
 
 
 @njit(cache=True)
-def stick_start(nat, h, S, A, W):
+def stick_start(nat, h, R, S, A, W):
     """The start of an RK4 step at (q, dq): each joint with static friction is stuck when its
     velocity is zero (else it slips, its Coulomb direction that of its velocity); the stuck
     joints that their static friction cannot hold break away one at a time (see the module
@@ -108,8 +111,8 @@ def stick_start(nat, h, S, A, W):
             S[_DIR, i] = sign(v)
     for _ in range(nv + 1):
         net_torque(S, _DQ)
-        aba(nat, h, S[_Q], S[_DQ], S[_TN], A)
-        m = hold(nat, h, S, A, _Q, _DQ, W)
+        accel(nat, h, R, S[_Q], S[_DQ], S[_TN], A)
+        m = hold(nat, h, R, S, A, _Q, _DQ, W)
         worst, ratio = -1, 1.0
         for a in range(m):
             i = int(W[W_IDX, a])
@@ -123,7 +126,7 @@ def stick_start(nat, h, S, A, W):
 
 
 @njit(cache=True)
-def catch(nat, h, S, B, DQ, k):
+def catch(nat, h, R, S, B, DQ, k):
     """After an RK4 step: a slipping joint with static friction whose velocity reached zero
     or reversed (against its direction of the step) is caught at zero velocity, in S and in
     DQ[k]; the kinetic energy removed goes into the ledger's w_loss (shared between the
@@ -136,6 +139,7 @@ def catch(nat, h, S, B, DQ, k):
     if caught == 0:
         return
     crba(nat, h, S[_Q], B)
+    add_coupling(R, B)  # the rotors' coupling, when the plant has it
     e0 = kinetic_energy(B, S[_DQ])
     for i in range(nv):
         if S[_FS, i] > 0.0 and S[_STK, i] == 0.0 and S[_DQ, i] * S[_DIR, i] <= 0.0:

@@ -15,6 +15,7 @@ import numpy as np
 
 from scara.model import dynamics, kinematics
 from scara.model.robot import GRAVITY, Robot
+from scara.model.rotors import coupling_matrix
 
 #: What the seed says, per deviation (its section in brackets).
 SEED = {
@@ -131,29 +132,22 @@ class Deviation(NamedTuple):
 
 
 def rotor_coupling(model: Robot) -> np.ndarray:
-    """Rotor inertia terms of B the model leaves out (nv, nv) [kg m^2, kg m or kg].
+    """Rotor inertia terms of B the model leaves out (nv, nv) [kg m^2, kg m or kg]: the
+    coupling matrix B_c of :func:`scara.model.rotors.coupling_matrix` (its docstring derives
+    it), which the plant adds with ``plant = { rotor_coupling = true }``.
 
     The rotor of motor i sits on link i-1 and spins k_ri times joint i about the joint's
-    (vertical) axis. About world z it turns at ``w_mi = sum_{j<i, revolute} s_j dq_j
-    + k_ri s_i dq_i`` (s_j = +-1 the direction of axis j along z), so its kinetic energy
-    ``1/2 I_mi w_mi^2`` adds ``I_mi v_i v_i^T`` to B, v_i the coefficients of w_mi. The model
-    keeps only the diagonal ``k_ri^2 I_mi`` (Pinocchio's armature); the rest is returned:
-    ``k_ri I_mi s_i s_j`` between joint i and each revolute joint j < i (the coupling), and
-    ``I_mi s_j s_k`` for revolute j, k < i (the rotor carried by its link). Constant in q:
-    with parallel axes it adds no Coriolis term, and no gyroscopic one (w x w_mi = 0).
+    (vertical) axis; its kinetic energy ``1/2 I_mi w_mi^2`` adds ``I_mi v_i v_i^T`` to B, v_i
+    the coefficients of its angular velocity about z. The model keeps only the diagonal
+    ``k_ri^2 I_mi`` (Pinocchio's armature); the rest is returned: ``k_ri I_mi s_i s_j``
+    between joint i and each revolute joint j < i (the coupling), and ``I_mi s_j s_k`` for
+    revolute j, k < i (the rotor carried by its link). Constant in q: with parallel axes it
+    adds no Coriolis term, and no gyroscopic one.
 
     Raises:
-        NotScaraError: a joint axis is not vertical (the formula needs parallel axes).
+        InputError: a rotor whose carrier turns about an axis not parallel to its own.
     """
-    s, n = kinematics.geometry(model).signs, model.nq
-    revolute = model.joint_kind_array() == "R"
-    kr, im = np.asarray(model.gear_ratio, float), np.asarray(model.rotor_inertia, float)
-    dB = np.zeros((n, n))
-    for i in range(n):
-        v = np.where(revolute & (np.arange(n) < i), s, 0.0)
-        v[i] = kr[i] * s[i]
-        dB += im[i] * np.outer(v, v)
-    return dB - np.diag(kr**2 * im)
+    return coupling_matrix(model)
 
 
 def _num(x: Any) -> float | None:
