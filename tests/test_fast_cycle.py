@@ -80,6 +80,29 @@ def test_the_fast_cycle_study_writes_measured_and_applied_torques(fast_study) ->
     assert set(table) == set(summary["control"])
 
 
+def test_the_fast_cycle_compares_each_run_with_the_rotors_coupling(fast_study, cfg) -> None:
+    """study.rotor_coupling_row: every run again on the plant with B_c (its matrix the model's),
+    each twin's errors recorded beside the run's own, different (the plant changed) and within
+    5 % (B_c is 2 % of B44); the report's comparison section has the table, a row per run."""
+    from scara.model.rotors import coupling_matrix
+    from scara.views.report import build_markdown
+
+    _, summary = fast_study
+    assert cfg.rotor_coupling_row
+    row = summary["rotor_coupling"]
+    model = scara.load_robot(cfg.urdf)
+    np.testing.assert_array_equal(row["coupling_matrix"], coupling_matrix(model))
+    assert list(row["runs"]) == [r.name for r in cfg.runs]
+    for name, r in row["runs"].items():
+        assert r["off"]["rms_position_error_m"] == summary["control"][name]["rms_position_error_m"]
+        for key, off in r["off"].items():
+            assert off != r["on"][key] and abs(r["on"][key] - off) < 0.05 * off, (name, key)
+    section = build_markdown(summary, cfg, {}).split("## 7.")[1].split("\n## ")[0]
+    assert "**The rotors' coupling.**" in section and "B14 = -0.0250" in section
+    for name in row["runs"]:
+        assert sum(line.startswith(f"| {name} |") for line in section.splitlines()) == 2
+
+
 def _metrics(err: float, sat: float, chatter: float) -> dict:
     return {
         "rms_position_error_m": err, "max_position_error_m": 2 * err,

@@ -317,3 +317,27 @@ def test_an_arm_with_a_rotor_on_a_carrier_turning_about_another_axis_is_refused(
 def test_the_option_is_a_boolean() -> None:
     with pytest.raises(InputError, match="rotor_coupling must be true or false"):
         PlantOptions(rotor_coupling=1)
+
+
+def test_the_study_row_is_off_by_default_and_a_boolean(tmp_path) -> None:
+    """The seed study runs no twin (its numbers as before); study.rotor_coupling_row must be a
+    boolean; with it, each run has a twin whose plant has the coupling."""
+    from scara.study_config import load_study
+
+    from scara.core.errors import ScenarioError
+
+    seed = load_study()
+    assert not seed.rotor_coupling_row and seed.coupling_runs() == {}
+    assert len(seed.all_runs(sweep=False)) == len(seed.runs)
+    study = tmp_path / "s.toml"
+    study.write_text("[study]\nrotor_coupling_row = 1\n")
+    with pytest.raises(ScenarioError, match="study.rotor_coupling_row must be true or false"):
+        load_study(study)
+    study.write_text("[study]\nrotor_coupling_row = true\n")
+    cfg = load_study(study)
+    twins = cfg.coupling_runs()
+    assert list(twins) == [r.name for r in cfg.runs]
+    for run in cfg.runs:
+        assert twins[run.name].plant_options().rotor_coupling
+        assert twins[run.name].name == f"{run.name}: rotor coupling"
+        assert not run.plant_options().rotor_coupling

@@ -205,6 +205,8 @@ def _control_stage(cfg, out, fig_dir, summary, model, step, show, jobs):
     figures = fig_dir is not None
     names = ", ".join(r.name for r in cfg.runs)
     sweeps = [f"{r.name} for each {r.sweep[0]}" for r in cfg.runs if r.sweep and figures]
+    if cfg.rotor_coupling_row:
+        sweeps.append("each run with the rotors' coupling in the plant")
     tasks = study_runs.control_tasks(cfg, sweep=figures, clik_dir=out / "clik")
     step(
         f"control: {plural(len(cfg.runs), 'run')} ({names}){'; sweeps: ' if sweeps else ''}"
@@ -225,6 +227,8 @@ def _control_stage(cfg, out, fig_dir, summary, model, step, show, jobs):
                 "gains": run.gains,
             }
 
+        if cfg.rotor_coupling_row:
+            summary["rotor_coupling"] = coupling_row(cfg, summary["control"], results, model)
         from scara.views import comparison
 
         table = comparison.rows(summary["control"])
@@ -253,6 +257,24 @@ def _sweeps_and_figures(cfg, results, ctrl_runs, summary, model, fig_dir: Path):
     plots.save(comparison.error_figure(ctrl_runs), fig_dir / "comparison_errors.png")
     plots.save(comparison.bar_figure(summary["control"]), fig_dir / "comparison_bars.png")
     return captions
+
+
+#: the errors the rotor-coupling row compares
+COUPLING_METRICS = ("rms_position_error_m", "max_position_error_m", "max_orientation_error_rad")
+
+
+def coupling_row(cfg: StudyConfig, control: dict, results: dict, model) -> dict[str, Any]:
+    """The summary's ``rotor_coupling``: the coupling matrix B_c the plant added
+    (:func:`scara.model.rotors.coupling_matrix`) and, per run, its errors without (``off``,
+    the run itself) and with the rotors' coupling in the plant (``on``)."""
+    from scara.model.rotors import coupling_matrix
+
+    runs = {}
+    for name, twin in cfg.coupling_runs().items():
+        on = results[twin.name].metrics()
+        runs[name] = {"off": {k: control[name][k] for k in COUPLING_METRICS},
+                      "on": {k: on[k] for k in COUPLING_METRICS}}  # fmt: skip
+    return {"coupling_matrix": coupling_matrix(model).tolist(), "runs": runs}
 
 
 def control_metrics(run: SimResult, cls: type | None = None) -> dict[str, Any]:

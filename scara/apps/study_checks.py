@@ -118,6 +118,22 @@ def check_reachable_postures(values: list, model: Any, src: Path) -> None:
             )
 
 
+def check_rotor_coupling(model: Any, src: Path) -> None:
+    """The study's arm can have its rotors' coupling in the plant
+    (:func:`scara.model.rotors.coupling_matrix`), checked before any work when a run or
+    ``study.rotor_coupling_row`` asks for it.
+
+    Raises:
+        ScenarioError: the arm's rotors ride on carriers turning about other axes.
+    """
+    from scara.model.rotors import coupling_matrix
+
+    try:
+        coupling_matrix(model)
+    except ScaraError as exc:
+        raise ScenarioError(f"{src}: {one_line(str(exc), 400)}") from None
+
+
 def check_control_periods(runs: Iterable[RunSpec], dt: float, duration: float, src: Path) -> None:
     """Every run's control period is at most half the path (three control samples)."""
     for spec in runs:

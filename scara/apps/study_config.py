@@ -71,6 +71,7 @@ from scara.apps.study_checks import (  # noqa: F401
     check_path_feasible,
     check_reachable_postures,
     check_regular_postures,
+    check_rotor_coupling,
     check_samples,
     check_study,
     memory_estimate,
@@ -156,6 +157,9 @@ def load_study_and_model(
         model = load_robot(urdf_path)
     check_reachable_postures(postures, model, src)
     check_control_periods(runs, dt, duration, src)
+    coupling_row = bool(st["rotor_coupling_row"])
+    if coupling_row or any(r.plant.get("rotor_coupling") for r in runs):
+        check_rotor_coupling(model, src)
     cfg = StudyConfig(
         name=str(st["name"]),
         path_file=read.path_file,
@@ -170,6 +174,7 @@ def load_study_and_model(
         duration=duration,
         n_samples=int(round(min(steps, 2.0**62))) + 1,
         nv=int(model.model.nv),
+        rotor_coupling_row=coupling_row,
         path_scenario=scenario,
         sha256={"study_file": read.sha256, "trajectory_file": scenario.sha256},
     )

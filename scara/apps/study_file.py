@@ -208,6 +208,10 @@ def _checked(value: Any, default: Any, key: str, src: Path) -> Any:
         for k, v in value.items():
             out[k] = _checked(v, default[k], f"{key}.{k}" if key else k, src)
         return out
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{src}: {key} must be true or false, got {kind_of(value)}")
+        return value
     if isinstance(default, list):
         if not isinstance(value, list):
             raise ScenarioError(f"{src}: {key} must be a list of numbers, got {kind_of(value)}")

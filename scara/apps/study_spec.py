@@ -113,6 +113,7 @@ class StudyConfig:
     duration: float = 0.0  # [s] of the path
     n_samples: int = 0  # time samples of every run: round(duration / dt) + 1
     nv: int = 4  # joints of the arm
+    rotor_coupling_row: bool = False  # each run again with the rotors' coupling in the plant
     path_scenario: Any = field(default=None, compare=False, repr=False)  # as read once
     sha256: dict[str, str] = field(default_factory=dict, compare=False, repr=False)
 
@@ -146,8 +147,24 @@ class StudyConfig:
         return out
 
     def all_runs(self, sweep: bool = True) -> list[RunSpec]:
-        """Every RunSpec of the study, the sweeps' after the runs (with ``sweep``)."""
+        """Every RunSpec of the study, the sweeps' after the runs (with ``sweep``), then
+        the runs with the rotors' coupling (:meth:`coupling_runs`)."""
         out = list(self.runs)
         if sweep:
             out += [v for r in self.runs for v in r.sweep_runs().values()]
-        return out
+        return out + list(self.coupling_runs().values())
+
+    def coupling_runs(self) -> dict[str, RunSpec]:
+        """With ``rotor_coupling_row``, run name -> the same run on a plant with the rotors'
+        coupling (``plant.rotor_coupling``, named ``"<run>: rotor coupling"``); else empty."""
+        if not self.rotor_coupling_row:
+            return {}
+        return {
+            r.name: replace(
+                r,
+                name=f"{r.name}: rotor coupling",
+                sweep=None,
+                plant={**r.plant, "rotor_coupling": True},
+            )  # fmt: skip
+            for r in self.runs
+        }

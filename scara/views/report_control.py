@@ -7,6 +7,8 @@ from __future__ import annotations
 from typing import Any
 from urllib.parse import quote
 
+import numpy as np
+
 from scara.core.numbers import quantity
 from scara.views import chatter
 from scara.views.controllers import view_of
@@ -158,8 +160,9 @@ def sweep_table(cls, controller: str, name: str, key: str, gains: dict, sweep: d
     ]
 
 
-def side_by_side(ct: dict[str, dict], fig: Figures) -> list[str]:
-    """Section 7: every run in one table (:func:`comparison_table`) and its figures."""
+def side_by_side(ct: dict[str, dict], fig: Figures, coupling: dict | None = None) -> list[str]:
+    """Section 7: every run in one table (:func:`comparison_table`), the rotor-coupling
+    row when the study ran it (:func:`coupling_table`), and its figures."""
     return [
         "## 7. The controllers side by side",
         "",
@@ -169,6 +172,7 @@ def side_by_side(ct: dict[str, dict], fig: Figures) -> list[str]:
         "",
         comparison_table(ct),
         "",
+        *coupling_table(coupling),
         fig("comparison_errors.png", "Position error of every controller"),
         fig("comparison_bars.png", "The comparison table's columns as bars"),
     ]
@@ -194,6 +198,43 @@ def comparison_table(ct: dict[str, dict]) -> str:
         [[md_text(n), *(cell(r[key], key) for key, *_ in keys)] for n, r in runs.items()],
         numeric_from=1,
     )
+
+
+def coupling_table(coupling: dict | None) -> list[str]:
+    """What the controllers' model's neglect of the rotors' coupling costs: each run's errors
+    on the study's plant (off) and on the same plant with the coupling B_c in its B(q) (on),
+    and the change; nothing when the study did not run it (``study.rotor_coupling_row``)."""
+    if not coupling or not coupling.get("runs"):
+        return []
+    Bc = np.asarray(coupling["coupling_matrix"], dtype=float)
+    n = Bc.shape[0]
+    entries = ", ".join(f"B{i + 1}{j + 1} = {quantity(float(Bc[i, j]))}" for i in range(n)
+                        for j in range(i + 1, n) if Bc[i, j] != 0.0)  # fmt: skip
+
+    def change(off: float, on: float) -> str:
+        return f"{100.0 * (on - off) / off:+.2g} %" if off else "n/a"
+
+    rows = []
+    for name, r in coupling["runs"].items():
+        off, on = r["off"], r["on"]
+        rows.append([md_text(name)] + [
+            x for key in ("rms_position_error_m", "max_position_error_m",
+                          "max_orientation_error_rad")
+            for x in (quantity(off[key]), quantity(on[key]), change(off[key], on[key]))
+        ])  # fmt: skip
+    header = ["run", "RMS error, off [m]", "on [m]", "change", "max error, off [m]", "on [m]",
+              "change", "max orientation error, off [rad]", "on [rad]", "change"]  # fmt: skip
+    return [
+        "**The rotors' coupling.** The controllers' model, like Pinocchio's armature, holds "
+        "each rotor only as its reflected inertia k_r^2 I_m on the diagonal of B(q). Each run "
+        "again on the same plant with the rotors' full inertia B(q) + B_c "
+        "(`plant = { rotor_coupling = true }`; B_c constant, off the diagonal "
+        f"{entries or 'nothing'} [kg m^2; kg m with the quill]) shows what that neglect costs "
+        "each controller:",
+        "",
+        table(header, rows, numeric_from=1),
+        "",
+    ]
 
 
 def replays(ct: dict[str, dict]) -> list[str]:
