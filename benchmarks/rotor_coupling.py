@@ -21,10 +21,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from scara.study_config import load_study  # noqa: E402
+
 import scara  # noqa: E402
 from scara.apps.study_runs import ControlTask  # noqa: E402
 from scara.cli import main  # noqa: E402
-from scara.study_config import load_study  # noqa: E402
 
 
 def main_(argv: list[str] | None = None) -> None:

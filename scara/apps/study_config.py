@@ -16,6 +16,10 @@ SCARA), the tables ``[study]``, ``[kinematics]``, ``[clik.<scheme>]`` and ``[con
     control_rate = 250.0                      # optional [Hz]: 1 / study.dt by default
     sweep = { p = [1, 5, 20] }                # optional: the same run for each value of a gain
 
+``[study] rotor_coupling_row = true`` runs every run again on its plant with the rotors'
+coupling (``plant.rotor_coupling``; :meth:`~scara.apps.study_spec.StudyConfig.coupling_runs`),
+for the comparison's table of what the model's neglect of it costs.
+
 Top-level ``[plant]`` and ``[sensors]`` tables give every run's defaults (a run's own
 ``plant``/``sensors`` keys override them). Any table or key left out takes the seed study's
 value; ``runs``, when given, replaces the seed's runs, unless ``[study] base = "seed"``:

@@ -43,6 +43,7 @@ COMPILED_MODULES = (
     "motion/sensors",
     "motion/loop",
     "motion/stiction",
+    "motion/rotor_coupling",
 )
 
 

@@ -3,7 +3,8 @@
 :func:`plant_step` is the plant's one control step, written once: the commanded torque held
 (saturation, rate limit), RK4 with ``substeps`` steps of ``dt / substeps`` on
 ``ddq = ABA(q, dq, tau - friction(dq) + tau_stop(q, dq))`` with Pinocchio's ABA (through
-the shim, :mod:`scara.model.native`), the end-effector placement logged at Q[k]. The
+the shim, :mod:`scara.model.native`; with the rotors' coupling, ``(B + B_c)^-1 B`` times
+ABA's: :mod:`scara.motion.rotor_coupling`), the end-effector placement logged at Q[k]. The
 simulator calls it from :func:`run_law` for a controller with a compiled law (no Python
 between two steps) and from Python, once per control step, for a controller of the user's
 written in Python.

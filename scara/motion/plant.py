@@ -46,7 +46,8 @@ The simulator (:func:`scara.simulation.simulate`) applies, inside its compiled p
   :func:`scara.model.rotors.coupling_matrix` (on the reference arm B14 = B24 = -0.025 kg m^2,
   B12 + 0.0405 kg m^2), which the controllers' model (Pinocchio's diagonal armature) does not
   have: :mod:`scara.motion.rotor_coupling`. An arm whose rotors ride on carriers turning about
-  other axes is refused. Off, the plant step is as before, bit for bit.
+  other axes is refused. Off, the plant step is as before, bit for bit. (The hard stops' K
+  and D stay set from B_ii without B_c, and the divergence check's energy bound is B's.)
 """
 
 from __future__ import annotations

@@ -18,7 +18,9 @@ Example::
 
 The controller is sampled every ``dt`` and its torque held constant over the step (zero-order
 hold). The plant ``ddq = ABA(q, dq, tau - friction(dq))`` is integrated over each step with
-``substeps`` classical Runge-Kutta (RK4) steps of ``dt / substeps``. Plant and controller
+``substeps`` classical Runge-Kutta (RK4) steps of ``dt / substeps`` (with
+``PlantOptions(rotor_coupling=True)``, ``(B + B_c) ddq = tau - friction(dq) - n(q, dq)``:
+:mod:`scara.motion.rotor_coupling`). Plant and controller
 model are two Robot objects: the plant may carry a payload or perturbed parameters that the
 model does not know.
 

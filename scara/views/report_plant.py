@@ -37,6 +37,8 @@ def run_conditions(run, model, dt: float) -> dict[str, str]:
         "no torque rate limit" if rate is None else f"a torque rate limit of {rate:g} N m/s",
         stops,
     ]
+    if p.get("rotor_coupling"):
+        plant.append("the rotors' inertial coupling in B(q) (`rotor_coupling`)")
     disturbance = (
         "no disturbance"
         if run.disturbance is None
