@@ -93,7 +93,7 @@ TEXT = {
         "eigenvalues of H: {eig}"),
     "rotor_coupling": ("rotor inertial coupling",
         "k_r^2 I_m on the diagonal only (Pinocchio's armature); the rest is "
-        "`deviations.rotor_coupling`, in the plant with `plant = {{ rotor_coupling = true }}`",
+        "`deviations.rotor_coupling`, in the plant with the plant option `rotor_coupling`",
         "Pinocchio's armature is diagonal; the rest is constant and small "
         "(robots/scara/README.md)",
         "B14 = B24: {b14} modelled, {db14} kg m^2 neglected ({pct44}% of B44); B12: {db12} "
