@@ -162,7 +162,7 @@ def _free_energy(plant, q, dq, Bc) -> float:
 
 def test_the_coupled_plant_conserves_its_energy() -> None:
     """No friction, no torque, no stops: the arm swings and the quill rises and falls for 0.5 s
-    (dt = 1 ms, 4 RK4 substeps). 1/2 dq^T (B + B_c) dq + potential stays within 1e-9 of the
+    (dt = 1 ms, 4 RK4 substeps). 1/2 dq^T (B + B_c) dq + potential stays within 1e-12 of the
     initial kinetic energy at every step; without B_c in the energy it drifts by more than
     1e-4 of it (the coupling changes the motion, and the energy that is conserved)."""
     plant = scara.load_robot().copy()
@@ -176,7 +176,7 @@ def test_the_coupled_plant_conserves_its_energy() -> None:
     Bc = coupling_matrix(plant)
     e = np.array([_free_energy(plant, q, dq, Bc) for q, dq in zip(run.q, run.dq)])
     ke0 = 0.5 * dq0 @ (_full(pin.crba(plant.model, plant.model.createData(), Q0)) + Bc) @ dq0
-    assert np.abs(e - e[0]).max() < 1e-9 * ke0
+    assert np.abs(e - e[0]).max() < 1e-12 * ke0  # measured 5e-15
     zero = np.zeros((4, 4))
     e_rigid = np.array([_free_energy(plant, q, dq, zero) for q, dq in zip(run.q, run.dq)])
     assert np.abs(e_rigid - e_rigid[0]).max() > 1e-4 * ke0
