@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import signal
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -333,17 +332,15 @@ def test_a_signal_while_the_command_line_module_loads_is_one_line(sig, status, l
     code = (
         "import sys, time, types\n"
         "slow = types.ModuleType('scara.cli')\n"
-        "slow.entry = lambda: time.sleep(30)\n"
+        "slow.entry = lambda: (print('ready', flush=True), time.sleep(30))\n"
         "sys.modules['scara.cli'] = slow\n"
-        "print('ready', flush=True)\n"
         "import scara._entry\n"
         "scara._entry.entry()\n"
     )
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, cwd=root)  # fmt: skip
     try:
-        assert proc.stdout.readline().strip() == "ready"
-        time.sleep(0.5)
+        assert proc.stdout.readline().strip() == "ready"  # scara.cli is loading
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=10)
     finally:

@@ -549,10 +549,14 @@ def _admitting_its_scripts(html: str) -> str:
 
 
 def _probe_page(page: Path, points: np.ndarray, probe: Path, at_ms: int) -> Path:
-    """``page`` with a script that, ``at_ms`` after loading, projects ``points`` (robot
-    frame) with the viewer's own three.js camera and reads the clock shown."""
+    """``page`` with a script that, ``at_ms`` after loading and once the animation plays (the
+    page's commands, the camera's among them, all applied: checked every 50 ms for up to 3 s
+    more, as a loaded machine may take longer), projects ``points`` (robot frame) with the
+    viewer's own three.js camera and reads the clock shown."""
     script = f"""<pre id="probe"></pre><script>
-setTimeout(function () {{
+var probeTries = 0;
+setTimeout(function probe() {{
+  if (!(viewer.animator.time > 0.1) && probeTries++ < 60) {{ setTimeout(probe, 50); return; }}
   var T = MeshCat.THREE, points = {json.dumps(points.tolist())};
   viewer.controls.update();
   viewer.camera.updateMatrixWorld(true);
@@ -594,12 +598,12 @@ def test_headless_chromium_projects_the_arm_and_path_inside_the_view_and_runs_th
     found = re.search(r'<pre id="probe">([^<]+)</pre>', dom)
     assert found, dom[-2000:]
     probe = json.loads(found.group(1))
+    assert probe["time"] > 0.1  # the animation plays (so the camera is the page's)
     ndc = np.array(probe["ndc"])
     assert probe["aspect"] >= scara.replay.ASPECT - 1e-9  # the window is as wide as framed for
     assert np.abs(ndc[:, :2]).max() <= 1.0 and np.all(ndc[:, 2] < 1.0)  # inside, before far
     assert np.ptp(ndc[: len(arm), 1]) >= 1.0  # the arm: half the view's height or more
     frames = scara.replay.frame_count(run["t"])
-    assert probe["time"] > 0.1  # the animation plays
     shown = float(re.fullmatch(r"t = ([0-9.]+) s of 3\.00 s", probe["clock"]).group(1))
     expected = min(1.0, probe["time"] * scara.replay.FPS / (frames - 1)) * 3.0
     assert abs(shown - expected) <= 0.05  # one animation frame of lag at most
