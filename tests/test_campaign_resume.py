@@ -66,43 +66,60 @@ def test_a_killed_campaign_resumes_with_each_pair_once(tmp_path, reference) -> N
 
 
 #: when the Ctrl-C comes: (the campaign's samples, whether the moment has come given the
-#: process's descendants and the batch files written so far, of samples * 2 rows)
+#: state of the run, :class:`_Run`, and how long after it [s] the signal goes). While the
+#: workers start, the signal comes 0.25 s after both worker interpreters exist, inside their
+#: start (some seconds: they import Dask); a worker it reached there once printed "Fatal
+#: Python error: init_import_site" and a traceback.
 MOMENTS = {
-    "while the workers start": (40, lambda kids, batches, rows: kids >= 2 and batches == 0),
-    "while the runs go": (40, lambda kids, batches, rows: batches >= 2),
-    "as the last rows come in": (6, lambda kids, batches, rows: batches >= rows - 1),
+    "while the workers start": (40, lambda r: r.workers >= 2 and r.up == 0, 0.25),
+    "just after the workers are up, before the first run finishes": (
+        40,
+        lambda r: r.up >= 2 and r.batches == 0,
+        0.0,
+    ),
+    "while the runs go": (40, lambda r: r.batches >= 2, 0.0),
+    "as the last rows come in": (6, lambda r: r.batches >= r.rows - 1, 0.0),
 }
+
+
+class _Run:
+    """What a campaign started as process ``pid`` has done so far, seen from outside: every
+    process it started (``seen``), its Dask worker interpreters (``workers``), those of them
+    connected to the scheduler (``up``), its batch files (``batches``) of ``rows`` rows."""
+
+    def __init__(self, pid: int, batches, rows: int) -> None:
+        self.pid, self.folder, self.rows = pid, batches, rows
+        self.seen: set[int] = set()
+        self.workers = self.up = self.batches = 0
+
+    def look(self) -> _Run:
+        with contextlib.suppress(psutil.Error):
+            kids = psutil.Process(self.pid).children(recursive=True)
+            self.seen |= {k.pid for k in kids}
+            workers = up = 0
+            for k in kids:
+                with contextlib.suppress(psutil.Error):
+                    if "--multiprocessing-fork" in k.cmdline():  # spawned, not the tracker
+                        workers += 1
+                        up += any(c.status == "ESTABLISHED" for c in k.net_connections("tcp"))
+            self.workers, self.up = workers, up
+        self.batches = len(list(self.folder.glob("batch-*.parquet")))
+        return self
 
 
 @pytest.mark.slow
 @pytest.mark.skipif(not hasattr(signal, "pthread_sigmask"), reason="POSIX signal masks")
-@pytest.mark.parametrize(
-    "moment",
-    [
-        pytest.param(
-            m,
-            marks=pytest.mark.xfail(
-                reason="known defect, open (issue 30 item 7): a worker that the Ctrl-C reaches "
-                "while its interpreter starts prints 'Fatal Python error: init_import_site'; "
-                "it depends on the timing, and so does this test",
-                strict=False,
-            ),
-        )
-        if m == "while the workers start"
-        else m
-        for m in MOMENTS
-    ],
-)
+@pytest.mark.parametrize("moment", list(MOMENTS))
 def test_ctrl_c_in_a_terminal_stops_a_campaign_with_one_line_and_no_process_left(
     tmp_path, moment
 ) -> None:
     """SIGINT to the campaign's whole process group, as a terminal's Ctrl-C sends it, at
-    three moments of the run (the workers starting, the runs under way, the last rows in,
-    when the worst runs are gathered and the cluster closes): exit status 130 and on stderr
-    the one line "scara: interrupted", no worker's traceback nor any record of Dask's
-    under it; every process the campaign started gone within 10 s; the rows already written
-    kept for a resume."""
-    samples, come = MOMENTS[moment]
+    four moments of the run (the workers starting, the workers up before a first row, the
+    runs under way, the last rows in, when the worst runs are gathered and the cluster
+    closes): exit status 130 and on stderr the one line "scara: interrupted", no worker's
+    traceback nor any record of Dask's under it; every process the campaign started gone
+    within 10 s; the rows already written kept for a resume."""
+    samples, come, wait = MOMENTS[moment]
     config = _files(tmp_path)
     out = tmp_path / "out"
     cmd = [sys.executable, "-c", "from scara.cli import entry; entry()", "campaign",
@@ -111,25 +128,25 @@ def test_ctrl_c_in_a_terminal_stops_a_campaign_with_one_line_and_no_process_left
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          start_new_session=True)  # fmt: skip
     batches = tmp_path / ".scara-partial.out" / "batches"
-    seen: set[int] = set()
+    run = _Run(p.pid, batches, 2 * samples)
     try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and p.poll() is None:
-            with contextlib.suppress(psutil.Error):
-                seen |= {k.pid for k in psutil.Process(p.pid).children(recursive=True)}
-            if come(len(seen), len(list(batches.glob("batch-*.parquet"))), 2 * samples):
-                break
+        deadline, came = time.monotonic() + 300, False
+        while time.monotonic() < deadline and p.poll() is None and not came:
+            came = come(run.look())
             time.sleep(0.02)
+        time.sleep(wait)
+        run.look()
         if p.poll() is not None and p.returncode == 0:
             pytest.skip(f"the campaign ended before the signal {moment}")
         assert p.poll() is None, p.communicate()[1]
-        assert len(seen) >= 2, seen  # the two worker processes at least
+        assert came, f"the moment {moment!r} did not come within 300 s"
+        assert run.workers >= 2, run.seen  # the two worker processes at least
         os.killpg(p.pid, signal.SIGINT)
         _, err = p.communicate(timeout=60)
         t0 = time.monotonic()
-        while any(_running(pid) for pid in seen) and time.monotonic() - t0 < 10:
+        while any(_running(pid) for pid in run.seen) and time.monotonic() - t0 < 10:
             time.sleep(0.05)
-        assert [pid for pid in seen if _running(pid)] == []
+        assert [pid for pid in run.seen if _running(pid)] == []
     finally:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(p.pid, signal.SIGKILL)

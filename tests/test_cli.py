@@ -212,6 +212,43 @@ def test_sigterm_ends_a_command_with_one_line_and_restores_the_handlers(
     assert signal.getsignal(signal.SIGTERM) is before
 
 
+def test_a_ctrl_c_that_falls_in_a_garbage_collector_callback_still_stops_the_command(
+    monkeypatch, capsys
+) -> None:
+    """The handler's KeyboardInterrupt raised inside a gc callback (as Dask's scheduler has
+    one) is printed and lost by Python: the signal is sent again, and the command stops with
+    its one line, not after its end (5 s of work here) nor with the callback's traceback."""
+    import gc
+    import signal
+    import sys
+
+    calls = []
+
+    def callback(phase, info) -> None:
+        if phase == "start" and not calls:
+            calls.append(phase)
+            signal.raise_signal(signal.SIGINT)  # the handler runs at the next instruction
+            calls.append("after the signal")
+
+    def busy(robot) -> str:
+        gc.callbacks.append(callback)
+        try:
+            gc.collect()
+            t0 = time.monotonic()
+            while time.monotonic() - t0 < 5.0:
+                sum(range(100))
+        finally:
+            gc.callbacks.remove(callback)
+        return "not reached"
+
+    hook = sys.unraisablehook
+    monkeypatch.setattr("scara.info.describe", busy)
+    assert main(["info"]) == 130
+    assert calls == ["start"]  # the handler ran inside the callback, and the rest was cut
+    assert capsys.readouterr().err.splitlines() == ["scara: interrupted"]
+    assert sys.unraisablehook is hook
+
+
 # --- help, defaults, messages and the default output folder (issue 17, items 9 and 10) ---
 
 

@@ -18,7 +18,13 @@ import time
 from typing import Any
 
 from scara.apps.campaign.tasks import _short
-from scara.apps.campaign.workers import QUIET_WORKERS, _PrepareWorker, core_plan, default_workers
+from scara.apps.campaign.workers import (
+    QUIET_WORKERS,
+    _PrepareWorker,
+    core_plan,
+    deaf_to_interrupts,
+    default_workers,
+)
 from scara.apps.campaign.worst import _call
 from scara.core.errors import InputError, ScaraError
 from scara.core.validate import describe
@@ -129,6 +135,8 @@ class _Cluster:
         plan = None
         if self.scheduler is None:
             import dask
+
+            deaf_to_interrupts()  # the cluster's threads and worker processes: Ctrl-C is main's
 
             n = self.workers or default_workers()
             plan = core_plan(n)

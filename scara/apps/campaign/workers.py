@@ -1,9 +1,10 @@
 """The campaign's Dask workers, as each is set up when it joins (:class:`_PrepareWorker`,
 the worker plugin): the toolkit imported at once, the garbage-collector diagnosis removed,
 and on a local cluster each worker pinned to a core of its own (:func:`core_plan`,
-:func:`pin_worker`), deaf to a terminal's Ctrl-C (the client stops the cluster) and quiet
-while it closes. Also the settings the local workers start with (:data:`QUIET_WORKERS`)
-and how many of them there may be (:func:`default_workers`, :func:`max_workers`).
+:func:`pin_worker`), deaf to a terminal's Ctrl-C from its start (:func:`deaf_to_interrupts`;
+the client stops the cluster) and quiet while it closes. Also the settings the local
+workers start with (:data:`QUIET_WORKERS`) and how many of them there may be
+(:func:`default_workers`, :func:`max_workers`).
 """
 
 from __future__ import annotations
@@ -150,11 +151,36 @@ class _PrepareWorker(_plugin_base()):  # type: ignore[misc]
             pin_worker(worker.name, self.cores)
 
 
+def deaf_to_interrupts() -> None:
+    """In a thread that starts a local cluster (not the main thread): SIGINT blocked in it,
+    and so in the threads it starts (the cluster's event loop, the Nannies' threads that
+    spawn the workers, also those that restart one later) and in the worker processes they
+    spawn, from their first instruction (a blocked signal stays blocked across fork and
+    exec). A terminal's Ctrl-C goes to the whole process group, the local workers too, and
+    they are the client's to stop (it closes the cluster): a worker that took it while its
+    interpreter starts printed "Fatal Python error: init_import_site" and a traceback, and
+    later its own KeyboardInterrupt, under the campaign's one-line message. The kernel gives
+    the signal to the main thread, whose handler raises the KeyboardInterrupt as before.
+    CPython starts its multiprocessing resource tracker the same way, but unblocks SIGINT
+    afterwards in the thread that started it (a Nanny's, on its first queue): it is started
+    first, here, and the Nannies find it running. Not on a system without
+    ``signal.pthread_sigmask``, nor in the main thread (Ctrl-C would no longer reach it)."""
+    import threading
+
+    if (
+        hasattr(signal, "pthread_sigmask")
+        and threading.current_thread() is not threading.main_thread()
+    ):
+        from multiprocessing import resource_tracker
+
+        resource_tracker.ensure_running()
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+
+
 def _ignore_interrupts() -> None:
-    """A local worker ignores SIGINT from now on: a terminal's Ctrl-C goes to the whole
-    process group, the local workers too, and they are the client's to stop (it closes the
-    cluster); a worker that took it would print its own KeyboardInterrupt traceback under
-    the campaign's one-line message. (While a worker starts, before this, it still would.)"""
+    """A local worker ignores SIGINT from now on (:func:`deaf_to_interrupts` keeps it blocked
+    in the workers from their start; ignoring it also drops one that came meanwhile, and
+    covers a system without signal masks once the worker has joined)."""
     with contextlib.suppress(ValueError):  # not the main thread: not a Nanny's worker
         signal.signal(signal.SIGINT, signal.SIG_IGN)
 
