@@ -6,8 +6,15 @@ identifies, and each one's own time constant at the run's gains
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-from scara.model.dynamics import BaseParameters, regressor
+from scara.model.dynamics import (
+    BaseParameters,
+    polarisation_arguments,
+    polarised_regressor,
+    regressor,
+)
+from scara.model.native import NativeModel, calls
 from scara.model.robot import Robot
 
 #: Samples of the run at which the regressor is evaluated (evenly spread), for the path's
@@ -26,8 +33,33 @@ def path_regressor(run, plant: Robot, lead: np.ndarray) -> np.ndarray:
     parameters' leading entries ``lead``."""
     n = len(run.t)
     idx = np.unique(np.linspace(0, n - 1, min(n, PATH_SAMPLES)).round().astype(int))
-    Yb = np.stack([regressor(plant, run.q[k], run.dq[k], run.dq[k], run.ddq[k]) for k in idx])
-    return Yb[:, :, lead]
+    m = plant.model
+    Y = np.zeros((len(idx), m.nv, 10 * (m.njoints - 1) + 2 * m.nv))
+    native = NativeModel(plant)
+    Q, DQ, DDQ = (np.ascontiguousarray(x, dtype=float) for x in (run.q, run.dq, run.ddq))
+    _regressors(native.nat, native.h, Q, DQ, DDQ, idx, Y)
+    if not np.isfinite(Y).all():  # the first sample that overflows, with its message
+        for k in idx:
+            regressor(plant, run.q[k], run.dq[k], run.dq[k], run.ddq[k])
+    return Y[:, :, lead]
+
+
+@njit(cache=True)
+def _regressors(nat, h, Q, DQ, DDQ, idx, Y):
+    """Y[s] = the regressor Y(q, dq, dq, ddq) (:func:`scara.model.dynamics.regressor`, the
+    same two Pinocchio regressors, here the shim's) at sample idx[s] of the run's Q, DQ, DDQ;
+    Y (S, nv, 10 nb + 2 nv) zeros."""
+    nv = DQ.shape[1]
+    n_in = Y.shape[2] - 2 * nv
+    v_plus, v_minus, half_ddq_r, zero = np.empty(nv), np.empty(nv), np.empty(nv), np.zeros(nv)
+    Yp, Ym = np.empty((nv, n_in)), np.empty((nv, n_in))
+    for s in range(idx.size):
+        k = idx[s]
+        q, dq, ddq = Q[k], DQ[k], DDQ[k]
+        polarisation_arguments(dq, dq, ddq, v_plus, v_minus, half_ddq_r)
+        calls.regressor(nat, h, q, v_plus, half_ddq_r, Yp)
+        calls.regressor(nat, h, q, v_minus, zero, Ym)
+        polarised_regressor(Yp, Ym, dq, ddq, Y[s])
 
 
 def path_identifiability(Yb: np.ndarray) -> tuple[int, float, np.ndarray]:

@@ -89,6 +89,13 @@ def reduce_rows(base: BaseParameters, P: np.ndarray) -> np.ndarray:
     return np.atleast_2d(P) @ base_map(base)
 
 
+def largest_deviation(P: np.ndarray, ref) -> np.ndarray:
+    """(n,) the largest |P[t] - ref| over the rows of P (N, n): from each column's largest and
+    smallest entry, the same number (rounding a difference to ref is monotone and odd), with
+    no (N, n) difference; + 0.0 makes a zero's sign that of abs."""
+    return np.maximum(P.max(axis=0) - ref, ref - P.min(axis=0)) + 0.0
+
+
 def base_map(base: BaseParameters) -> np.ndarray:
     """(n_par, rank) T with ``pi_b = pi @ T`` (:meth:`~scara.dynamics.BaseParameters.reduce`)."""
     n = len(base.independent) + len(base.dependent)
@@ -221,20 +228,21 @@ class EstimateStudy:
     def shown(self) -> np.ndarray:
         """Indices into pi of the entries whose estimate is, at some time, off the true value
         or off its start by more than :data:`SHOWN_FRACTION` of its group's scale."""
-        off = np.abs(self.error).max(axis=0)
-        moved = np.abs(self.pi_hat - self.pi_hat[0]).max(axis=0)
+        off = largest_deviation(self.pi_hat, self.pi_true)
+        moved = largest_deviation(self.pi_hat, self.pi_hat[0])
         return np.flatnonzero(np.maximum(off, moved) > SHOWN_FRACTION * self.scale)
 
     def base_shown(self) -> np.ndarray:
         """Indices of the base parameters shown by the same rule (:meth:`shown`)."""
-        off = np.abs(self.base_error).max(axis=0)
+        off = largest_deviation(self.base_error, 0.0)
         return np.flatnonzero(off > SHOWN_FRACTION * self.base_scale)
 
     def free_change(self) -> np.ndarray:
         """(n_dep,) the change of the error of each non-identifiable coordinate
         pi[dependent] over the run (final minus initial)."""
         d = self.base.dependent
-        return self.error[-1, d] - self.error[0, d]
+        e0, e1 = self.pi_hat[0, d] - self.pi_true[d], self.pi_hat[-1, d] - self.pi_true[d]
+        return e1 - e0
 
     def free_change_predicted(self) -> np.ndarray | None:
         """(n_dep,) the change of pi[dependent] that the gains fix, from the change of the
@@ -316,13 +324,14 @@ class EstimateStudy:
         e0, e1 = self.base_error[0], self.base_error[-1]
         right, conv = self.started_right(), self.converged()
         shown_base = set(self.base_shown().tolist())
+        largest = largest_deviation(self.base_error, 0.0)
         out: dict[str, float] = {}
         for i in range(self.base.rank):
             key = f"pi_base:{self.base_names[i]}:{self.base_units[i]}:"
             out[key + "true"] = float(self.base_true[i])
             out[key + "initial_error"] = float(e0[i])
             out[key + "final_error"] = float(e1[i])
-            out[key + "max_abs_error"] = float(np.abs(self.base_error[:, i]).max())
+            out[key + "max_abs_error"] = float(largest[i])
             if self.base_true[i] != 0.0:
                 out[key + "initial_relative_error"] = float(e0[i] / self.base_true[i])
                 out[key + "final_relative_error"] = float(e1[i] / self.base_true[i])
@@ -351,16 +360,17 @@ class EstimateStudy:
         """``pi_free_moved``, ``pi_free:<name>:<unit>:<field>`` per non-identifiable
         coordinate that moved, and ``pi_free_rest:<name>:<unit>:change`` of :meth:`metrics`."""
         d = self.base.dependent
-        change = np.abs(self.pi_hat[:, d] - self.pi_hat[0, d]).max(axis=0)
+        change = largest_deviation(self.pi_hat, self.pi_hat[0])[d]
         moved = change > SHOWN_FRACTION * self.scale[d]
         predicted = self.free_change_predicted()
         out: dict[str, float] = {"pi_free_moved": int(np.sum(moved))}
         for k in np.flatnonzero(moved):
             j = d[k]
             key = f"pi_free:{self.names[j]}:{self.groups[j][1]}:"
-            out[key + "initial_error"] = float(self.error[0, j])
-            out[key + "final_error"] = float(self.error[-1, j])
-            out[key + "predicted_final_error"] = float(self.error[0, j] + predicted[k])
+            e0 = self.pi_hat[0, j] - self.pi_true[j]
+            out[key + "initial_error"] = float(e0)
+            out[key + "final_error"] = float(self.pi_hat[-1, j] - self.pi_true[j])
+            out[key + "predicted_final_error"] = float(e0 + predicted[k])
         rest = np.flatnonzero(~moved)
         if rest.size:
             k = rest[np.argmax(change[rest])]
