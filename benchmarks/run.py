@@ -2,6 +2,7 @@
 
 Run: python benchmarks/run.py [--repeats N] [--no-rtb] [--campaign-samples N | --no-campaign]
      python benchmarks/run.py --only-campaign      (the campaign's throughput alone)
+     python benchmarks/run.py --only-campaign --campaign-before TREE  (and against an older tree)
 
 Every figure is the median of N repeats after one warm-up, all in this one process, so the
 ratios (real-time factor, overhead against the floor, speed-up over the toolbox) compare
@@ -31,14 +32,6 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import cpp_loop  # noqa: E402  (benchmarks/cpp_loop.py)
-from scara.plant import PlantOptions  # noqa: E402
-from scara.sensors import SensorOptions  # noqa: E402
-from scara.simulation import simulate  # noqa: E402
-from scara.study import run_study  # noqa: E402
-
-import scara  # noqa: E402
-from scara import clik  # noqa: E402
-from scara import kinematics as kin  # noqa: E402
 from scara.control import (  # noqa: E402
     AdaptiveController,
     ComputedTorqueController,
@@ -47,6 +40,14 @@ from scara.control import (  # noqa: E402
     PDGravityController,
     RobustController,
 )
+from scara.plant import PlantOptions  # noqa: E402
+from scara.sensors import SensorOptions  # noqa: E402
+from scara.simulation import simulate  # noqa: E402
+from scara.study import run_study  # noqa: E402
+
+import scara  # noqa: E402
+from scara import clik  # noqa: E402
+from scara import kinematics as kin  # noqa: E402
 
 SEED_PATH = ROOT / "scenarios" / "seed_path.toml"
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -172,7 +173,17 @@ def main() -> None:
     ap.add_argument("--campaign-rounds", type=int, default=3, help="rounds of the campaign timing")
     ap.add_argument("--no-campaign", action="store_true", help="skip the campaign throughput")
     ap.add_argument("--only-campaign", action="store_true", help="only the campaign throughput")
+    ap.add_argument("--campaign-before", metavar="TREE", type=Path,
+                    help="with --only-campaign: the direct way's runs per second against those "
+                         "of an older source tree (e.g. a git worktree of an older commit), "
+                         "in turn, instead of the four ways")  # fmt: skip
     args = ap.parse_args()
+    if args.only_campaign and args.campaign_before:
+        from campaign_before import campaign_against  # benchmarks/campaign_before.py
+
+        campaign_against(args.campaign_before, args.campaign_samples, args.campaign_rounds,
+                         direct=DIRECT, root=ROOT)  # fmt: skip
+        return
     if args.only_campaign:
         campaign_benchmark(args.campaign_samples, args.campaign_rounds)
         return
