@@ -207,6 +207,8 @@ def _control_stage(cfg, out, fig_dir, summary, model, step, show, jobs):
     sweeps = [f"{r.name} for each {r.sweep[0]}" for r in cfg.runs if r.sweep and figures]
     if cfg.rotor_coupling_row:
         sweeps.append("each run with the rotors' coupling in the plant")
+    if cfg.seed_gain_runs():
+        sweeps.append("each run the seed study has with the seed's gains")
     tasks = study_runs.control_tasks(cfg, sweep=figures, clik_dir=out / "clik")
     step(
         f"control: {plural(len(cfg.runs), 'run')} ({names}){'; sweeps: ' if sweeps else ''}"
@@ -229,6 +231,8 @@ def _control_stage(cfg, out, fig_dir, summary, model, step, show, jobs):
 
         if cfg.rotor_coupling_row:
             summary["rotor_coupling"] = coupling_row(cfg, summary["control"], results, model)
+        if cfg.seed_gains_row:
+            summary["seed_gains"] = seed_gains_row(cfg, summary["control"], results)
         from scara.views import comparison
 
         table = comparison.rows(summary["control"])
@@ -275,6 +279,32 @@ def coupling_row(cfg: StudyConfig, control: dict, results: dict, model) -> dict[
         runs[name] = {"off": {k: control[name][k] for k in COUPLING_METRICS},
                       "on": {k: on[k] for k in COUPLING_METRICS}}  # fmt: skip
     return {"coupling_matrix": coupling_matrix(model).tolist(), "runs": runs}
+
+
+#: what the seed-gains row compares (per joint: the table shows the largest and its joint)
+SEED_GAIN_METRICS = ("rms_position_error_m", "max_position_error_m",
+                     "torque_sign_changes_per_s", "time_at_limit_fraction")  # fmt: skip
+
+
+def seed_gains_row(cfg: StudyConfig, control: dict, results: dict) -> dict[str, Any]:
+    """The summary's ``seed_gains``: per run, its metrics with the common tuning (``common``,
+    the run itself) and with the seed study's gains on the same plant, sensors and path
+    (``seed``, None for a run the seed study does not have or whose seed gains were refused
+    here: ``refused`` gives the reason), and those gains (``seed_gains``)."""
+    twins = cfg.seed_gain_runs()
+    runs = {}
+    for spec in cfg.runs:
+        seed = None
+        if spec.name in twins:
+            m = control_metrics(results[twins[spec.name].name], spec.controller_class())
+            seed = {k: m[k] for k in SEED_GAIN_METRICS}
+        runs[spec.name] = {
+            "common": {k: control[spec.name][k] for k in SEED_GAIN_METRICS},
+            "seed": seed,
+            "seed_gains": cfg.seed_gains.get(spec.name),
+            "refused": cfg.seed_gains_refused.get(spec.name),
+        }
+    return {"runs": runs}
 
 
 def control_metrics(run: SimResult, cls: type | None = None) -> dict[str, Any]:

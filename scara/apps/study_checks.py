@@ -259,15 +259,8 @@ def check_gains(cfg: StudyConfig, model: Any) -> None:
     """
     import numpy as np
 
-    from scara.motion.clik import ClikResult
-
     nv = int(model.model.nv)
-    t = np.array([0.0, cfg.dt])
-    rest, pose = np.zeros((2, nv)), np.zeros((2, 4))
-    ref = ClikResult(scheme=cfg.reference_scheme, t=t, q=rest, dq=rest, ddq=rest, x=pose,
-                     x_ref=pose, manipulability=np.zeros(2),
-                     manipulability_reduced=np.zeros(2))  # fmt: skip
-    traj = cfg.path_trajectory()
+    t, ref, traj = _start_grid(cfg, nv)
     index = {r.name: i for i, r in enumerate(cfg.runs)}
     for run in cfg.runs:
         for label, spec in (("", run), *run.sweep_runs().items()):
@@ -293,9 +286,7 @@ def check_gains(cfg: StudyConfig, model: Any) -> None:
             except ScaraError as exc:
                 raise ScenarioError(f"{where}.sensors: {one_line(str(exc), 400)}") from None
             try:
-                ctrl = cls(model.copy(), **spec.gains)  # the study goes on with model
-                ctrl.expect_sensors(spec.sensor_options())
-                ctrl.prepare(ref if cls.reference_kind == "joint" else traj, t)
+                _start(cls, spec, model, ref, traj, t)
             except ScaraError as exc:
                 raise ScenarioError(f"{where}: {one_line(str(exc), 400)}") from None
             except Exception as exc:  # a plug-in's own bug, named as such
@@ -303,3 +294,40 @@ def check_gains(cfg: StudyConfig, model: Any) -> None:
                     f"{where}: the controller {spec.controller!r} failed to start: "
                     f"{type(exc).__name__}: {one_line(str(exc), 300)}"
                 ) from None
+
+
+def _start_grid(cfg: StudyConfig, nv: int) -> tuple[Any, Any, Any]:
+    """(t, joint reference, path) on which :func:`check_gains` prepares each controller: two
+    samples, a resting joint reference and the study's path."""
+    import numpy as np
+
+    from scara.motion.clik import ClikResult
+
+    t = np.array([0.0, cfg.dt])
+    rest, pose = np.zeros((2, nv)), np.zeros((2, 4))
+    ref = ClikResult(scheme=cfg.reference_scheme, t=t, q=rest, dq=rest, ddq=rest, x=pose,
+                     x_ref=pose, manipulability=np.zeros(2),
+                     manipulability_reduced=np.zeros(2))  # fmt: skip
+    return t, ref, cfg.path_trajectory()
+
+
+def _start(cls: type, spec: RunSpec, model: Any, ref: Any, traj: Any, t: Any) -> None:
+    """Build the run's controller on a copy of ``model`` and prepare it (its gain checks)."""
+    ctrl = cls(model.copy(), **spec.gains)  # the study goes on with model
+    ctrl.expect_sensors(spec.sensor_options())
+    ctrl.prepare(ref if cls.reference_kind == "joint" else traj, t)
+
+
+def seed_gain_refusals(cfg: StudyConfig, model: Any) -> dict[str, str]:
+    """The runs of :meth:`~scara.apps.study_spec.StudyConfig.seed_gain_runs` whose seed gains
+    the controller's own checks refuse on this study's sensors and ``dt`` (a delay can make a
+    gain the seed study accepts sampled-data unstable): run name -> the one-line reason. Such
+    a run is not run again; the report says why."""
+    t, ref, traj = _start_grid(cfg, int(model.model.nv))
+    out = {}
+    for name, spec in cfg.seed_gain_runs(include_refused=True).items():
+        try:
+            _start(spec.controller_class(), spec, model, ref, traj, t)
+        except ScaraError as exc:
+            out[name] = one_line(str(exc), 300)
+    return out

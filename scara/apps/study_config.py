@@ -18,7 +18,12 @@ SCARA), the tables ``[study]``, ``[kinematics]``, ``[clik.<scheme>]`` and ``[con
 
 ``[study] rotor_coupling_row = true`` runs every run again on its plant with the rotors'
 coupling (``plant.rotor_coupling``; :meth:`~scara.apps.study_spec.StudyConfig.coupling_runs`),
-for the comparison's table of what the model's neglect of it costs.
+for the comparison's table of what the model's neglect of it costs. ``[study] seed_gains_row
+= true`` runs every run that the seed study has (the same name and controller) again with the
+seed study's gains for it, on its own plant, sensors and path
+(:meth:`~scara.apps.study_spec.StudyConfig.seed_gain_runs`), for the comparison's table of
+what a tuning moves; a seed gain the controller's checks refuse here is not run, and the
+report gives the reason.
 
 Top-level ``[plant]`` and ``[sensors]`` tables give every run's defaults (a run's own
 ``plant``/``sensors`` keys override them). Any table or key left out takes the seed study's
@@ -60,6 +65,7 @@ keeps the names it always had.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -77,6 +83,7 @@ from scara.apps.study_checks import (  # noqa: F401
     check_regular_postures,
     check_rotor_coupling,
     check_samples,
+    seed_gain_refusals,
     check_study,
     memory_estimate,
     path_duration,
@@ -179,8 +186,24 @@ def load_study_and_model(
         n_samples=int(round(min(steps, 2.0**62))) + 1,
         nv=int(model.model.nv),
         rotor_coupling_row=coupling_row,
+        seed_gains_row=bool(st["seed_gains_row"]),
+        seed_gains=_seed_gains(runs, st, merged, defaults, dt) if st["seed_gains_row"] else {},
         path_scenario=scenario,
         sha256={"study_file": read.sha256, "trajectory_file": scenario.sha256},
     )
     check_study(cfg, model, jobs, read.bare)
+    if cfg.seed_gains:
+        cfg = replace(cfg, seed_gains_refused=seed_gain_refusals(cfg, model))
     return cfg, model
+
+
+def _seed_gains(runs, st: dict, merged: dict, defaults: dict, dt: float) -> dict[str, dict]:
+    """Run name -> the seed study's gains for its run of that name and controller."""
+    seed = read_runs(read_study_file(SEED_STUDY).raw_runs, SEED_STUDY, float(st["payload"]),
+                     merged["control"]["reference"], defaults, dt)  # fmt: skip
+    by_name = {r.name: r for r in seed}
+    return {
+        r.name: dict(by_name[r.name].gains)
+        for r in runs
+        if r.name in by_name and by_name[r.name].controller == r.controller
+    }

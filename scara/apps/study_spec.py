@@ -114,6 +114,9 @@ class StudyConfig:
     n_samples: int = 0  # time samples of every run: round(duration / dt) + 1
     nv: int = 4  # joints of the arm
     rotor_coupling_row: bool = False  # each run again with the rotors' coupling in the plant
+    seed_gains_row: bool = False  # each run that the seed study has again with the seed's gains
+    seed_gains: dict[str, dict[str, Any]] = field(default_factory=dict)  # run -> seed's gains
+    seed_gains_refused: dict[str, str] = field(default_factory=dict)  # run -> why not run
     path_scenario: Any = field(default=None, compare=False, repr=False)  # as read once
     sha256: dict[str, str] = field(default_factory=dict, compare=False, repr=False)
 
@@ -148,11 +151,27 @@ class StudyConfig:
 
     def all_runs(self, sweep: bool = True) -> list[RunSpec]:
         """Every RunSpec of the study, the sweeps' after the runs (with ``sweep``), then
-        the runs with the rotors' coupling (:meth:`coupling_runs`)."""
+        the runs with the rotors' coupling (:meth:`coupling_runs`) and with the seed's gains
+        (:meth:`seed_gain_runs`)."""
         out = list(self.runs)
         if sweep:
             out += [v for r in self.runs for v in r.sweep_runs().values()]
-        return out + list(self.coupling_runs().values())
+        return out + list(self.coupling_runs().values()) + list(self.seed_gain_runs().values())
+
+    def seed_gain_runs(self, include_refused: bool = False) -> dict[str, RunSpec]:
+        """With ``seed_gains_row``, run name -> the same run (plant, sensors, path, reference)
+        with the seed study's gains for the run of that name and controller
+        (``seed_gains``, named ``"<run>: seed gains"``); not those whose gains the controller
+        refused here (``seed_gains_refused``) unless ``include_refused``. Else empty."""
+        if not self.seed_gains_row:
+            return {}
+        return {
+            r.name: replace(r, name=f"{r.name}: seed gains", sweep=None,
+                            gains=dict(self.seed_gains[r.name]))  # fmt: skip
+            for r in self.runs
+            if r.name in self.seed_gains
+            and (include_refused or r.name not in self.seed_gains_refused)
+        }
 
     def coupling_runs(self) -> dict[str, RunSpec]:
         """With ``rotor_coupling_row``, run name -> the same run on a plant with the rotors'

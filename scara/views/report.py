@@ -87,7 +87,7 @@ def build_markdown(
         *clik(s["clik"], cfg, units.position, fig),
         *control.dynamic_model(s, units, model),
         *control.controllers(s, cfg, captions or {}, fig),
-        *control.side_by_side(s["control"], fig, s.get("rotor_coupling")),
+        *control.side_by_side(s["control"], fig, s.get("rotor_coupling"), s.get("seed_gains")),
         *(control.replays(s["control"]) if figures else []),
         *deviations.section(model, cfg.path_trajectory(), s),
     ]

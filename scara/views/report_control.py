@@ -160,9 +160,12 @@ def sweep_table(cls, controller: str, name: str, key: str, gains: dict, sweep: d
     ]
 
 
-def side_by_side(ct: dict[str, dict], fig: Figures, coupling: dict | None = None) -> list[str]:
+def side_by_side(
+    ct: dict[str, dict], fig: Figures, coupling: dict | None = None, seed: dict | None = None
+) -> list[str]:
     """Section 7: every run in one table (:func:`comparison_table`), the rotor-coupling
-    row when the study ran it (:func:`coupling_table`), and its figures."""
+    row and the seed-gains row when the study ran them (:func:`coupling_table`,
+    :func:`seed_gains_table`), and its figures."""
     return [
         "## 7. The controllers side by side",
         "",
@@ -173,6 +176,7 @@ def side_by_side(ct: dict[str, dict], fig: Figures, coupling: dict | None = None
         comparison_table(ct),
         "",
         *coupling_table(coupling),
+        *seed_gains_table(seed),
         fig("comparison_errors.png", "Position error of every controller"),
         fig("comparison_bars.png", "The comparison table's columns as bars"),
     ]
@@ -233,6 +237,53 @@ def coupling_table(coupling: dict | None) -> list[str]:
         "each controller:",
         "",
         table(header, rows, numeric_from=1),
+        "",
+    ]
+
+
+def seed_gains_table(seed: dict | None) -> list[str]:
+    """What the tuning moves: each run's errors, largest torque sign changes and time at the
+    limit (the joint in brackets) and flags (:func:`scara.views.chatter.flags`) with the seed
+    study's gains and with this study's, on the same plant, sensors and path; "-" for a run
+    the seed study does not have, the reason for seed gains refused here; nothing when the
+    study did not run it (``study.seed_gains_row``)."""
+    if not seed or not seed.get("runs"):
+        return []
+
+    def largest(values: list[float]) -> str:
+        i = int(np.argmax(values))
+        return f"{quantity(values[i])} (joint{i + 1})" if values[i] else "0"
+
+    def cells(m: dict[str, Any]) -> list[str]:
+        flagged = [f.split(" on ")[0] for f in chatter.flags(m)]
+        return [quantity(m["rms_position_error_m"]), quantity(m["max_position_error_m"]),
+                largest(m["torque_sign_changes_per_s"]), largest(m["time_at_limit_fraction"]),
+                ", ".join(flagged) or "-"]  # fmt: skip
+
+    rows, before, after = [], 0, 0
+    for name, r in seed["runs"].items():
+        common = cells(r["common"])
+        after += bool(chatter.flags(r["common"]))
+        if r.get("seed") is None:
+            note = f"refused: {md_text(r['refused'])}" if r.get("refused") else "no seed run"
+            rows.append([md_text(name), *(f"- / {c}" for c in common), note])
+            continue
+        before += bool(chatter.flags(r["seed"]))
+        rows.append([md_text(name), *(f"{a} / {b}" for a, b in zip(cells(r["seed"]), common)),
+                     ""])  # fmt: skip
+    ran = sum(r.get("seed") is not None for r in seed["runs"].values())
+    return [
+        "**With the seed's gains / with the common tuning.** Each run that the seed study has "
+        "(the same name and controller) ran again with the seed study's gains for it "
+        "(`[study] seed_gains_row = true`) on the same plant, sensors and path: only the gains "
+        "differ, so every number that moves between the two sides of a cell moves with the "
+        f"tuning ({before} of the {ran} seed-gain runs flagged, {after} of the "
+        f"{len(seed['runs'])} runs with the common tuning). Largest over the joints, the joint "
+        "in brackets; \"-\": the seed study has no such run, or the controller's own checks "
+        "refuse its seed gains on these sensors (the reason in the row; not run).",
+        "",
+        table(["run", "RMS error [m]", "max error [m]", "sign changes [1/s]",
+               "time at limit [-]", "flagged", "seed's gains"], rows, numeric_from=1),  # fmt: skip
         "",
     ]
 
