@@ -98,9 +98,71 @@ def test_the_fast_cycle_compares_each_run_with_the_rotors_coupling(fast_study, c
         for key, off in r["off"].items():
             assert off != r["on"][key] and abs(r["on"][key] - off) < 0.05 * off, (name, key)
     section = build_markdown(summary, cfg, {}).split("## 7.")[1].split("\n## ")[0]
+    section = section.split("**With the seed's gains")[0]  # its own table follows
     assert "**The rotors' coupling.**" in section and "B14 = -0.0250" in section
     for name in row["runs"]:
         assert sum(line.startswith(f"| {name} |") for line in section.splitlines()) == 2
+
+
+def test_the_fast_cycle_compares_each_run_with_the_seeds_gains(fast_study, cfg) -> None:
+    """study.seed_gains_row: each run the seed study has again with the seed's gains on the
+    same plant, sensors and path. The seed side of computed_torque is checked against a run
+    of its own here (the seed file's kp = 50, kd = 150, written out); the seed gains that
+    the delay makes sampled-data unstable (robust eps = 0.001 at P = 20, the seed's adaptive
+    KD) are refused with their reason; adaptive_projected has no seed run. The report's table
+    shows both sides' numbers as the summary has them, a row per run."""
+    import dataclasses
+
+    from scara.apps.study_runs import ControlTask
+    from scara.core.numbers import quantity
+    from scara.views.report import build_markdown
+
+    out, summary = fast_study
+    assert cfg.seed_gains_row
+    row = summary["seed_gains"]["runs"]
+    assert list(row) == [r.name for r in cfg.runs]
+    assert set(cfg.seed_gains_refused) == {"robust_eps_0.001", "adaptive"}
+    for name, r in row.items():
+        for key, value in r["common"].items():
+            assert value == summary["control"][name][key], (name, key)
+        if name == "adaptive_projected":
+            assert r["seed"] is None and r["refused"] is None and r["seed_gains"] is None
+        elif name in cfg.seed_gains_refused:
+            assert r["seed"] is None and "sampled-data stability" in r["refused"]
+        else:
+            assert r["refused"] is None and r["seed"] is not None
+    spec = next(r for r in cfg.runs if r.name == "computed_torque")
+    twin = dataclasses.replace(spec, gains={"kp": 50.0, "kd": 150.0})
+    ref = str(out / "clik" / f"{spec.reference}.npz")
+    own = ControlTask(None if cfg.urdf is None else str(cfg.urdf), cfg.path_task(), cfg.dt,
+                      twin, ref)().metrics()  # fmt: skip
+    seed_ct = row["computed_torque"]["seed"]
+    for key in ("rms_position_error_m", "max_position_error_m"):
+        assert seed_ct[key] == pytest.approx(own[key], rel=1e-12), key
+    assert (
+        seed_ct["rms_position_error_m"]
+        > 5 * row["computed_torque"]["common"]["rms_position_error_m"]
+    )  # the seed's 1.1 Hz loop against the common 8 Hz
+
+    section = build_markdown(summary, cfg, {}).split("## 7.")[1].split("\n## ")[0]
+    seed_part = section.split("**With the seed's gains / with the common tuning.**")[1]
+    lines = {ln.split(" | ")[0][2:]: ln.strip("| ").split(" | ") for ln in
+             seed_part.split("\n\n")[1].splitlines()[2:]}  # fmt: skip
+    assert list(lines) == list(row)
+    for name, r in row.items():
+        cells = lines[name]
+        common = r["common"]
+        for cell, key in zip(cells[1:3], ("rms_position_error_m", "max_position_error_m")):
+            seed_side = "-" if r["seed"] is None else quantity(r["seed"][key])
+            assert cell == f"{seed_side} / {quantity(common[key])}", (name, key)
+        changes = max(common["torque_sign_changes_per_s"])
+        assert cells[3].split(" / ")[1].split(" (")[0] == quantity(changes), name
+        if r["seed"] is not None:
+            changes = max(r["seed"]["torque_sign_changes_per_s"])
+            assert cells[3].split(" / ")[0].split(" (")[0] == quantity(changes), name
+        if r["refused"]:
+            assert cells[-1].startswith("refused: ") and "sampled-data" in cells[-1], name
+    assert lines["robust_eps_0.005"][5] == "chatters / -"  # the seed's P = 20 layer chatters
 
 
 def _metrics(err: float, sat: float, chatter: float) -> dict:

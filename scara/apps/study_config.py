@@ -83,11 +83,11 @@ from scara.apps.study_checks import (  # noqa: F401
     check_regular_postures,
     check_rotor_coupling,
     check_samples,
-    seed_gain_refusals,
     check_study,
     memory_estimate,
     path_duration,
     read_path,
+    seed_gain_refusals,
 )
 from scara.apps.study_entries import (  # noqa: F401
     MAX_RUNS,

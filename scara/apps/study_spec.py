@@ -166,8 +166,9 @@ class StudyConfig:
         if not self.seed_gains_row:
             return {}
         return {
-            r.name: replace(r, name=f"{r.name}: seed gains", sweep=None,
-                            gains=dict(self.seed_gains[r.name]))  # fmt: skip
+            r.name: replace(
+                r, name=f"{r.name}: seed gains", sweep=None, gains=dict(self.seed_gains[r.name])
+            )  # fmt: skip
             for r in self.runs
             if r.name in self.seed_gains
             and (include_refused or r.name not in self.seed_gains_refused)

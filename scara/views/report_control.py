@@ -241,6 +241,11 @@ def coupling_table(coupling: dict | None) -> list[str]:
     ]
 
 
+#: the columns of :func:`seed_gains_table`: each cell "with the seed's gains / common tuning"
+SEED_GAINS_HEADER = ["run", "RMS error [m]", "max error [m]", "sign changes [1/s]",
+                     "time at limit [-]", "flagged", "seed's gains"]  # fmt: skip
+
+
 def seed_gains_table(seed: dict | None) -> list[str]:
     """What the tuning moves: each run's errors, largest torque sign changes and time at the
     limit (the joint in brackets) and flags (:func:`scara.views.chatter.flags`) with the seed
@@ -272,18 +277,22 @@ def seed_gains_table(seed: dict | None) -> list[str]:
         rows.append([md_text(name), *(f"{a} / {b}" for a, b in zip(cells(r["seed"]), common)),
                      ""])  # fmt: skip
     ran = sum(r.get("seed") is not None for r in seed["runs"].values())
+    ratios = [r["seed"]["rms_position_error_m"] / r["common"]["rms_position_error_m"]
+              for r in seed["runs"].values()
+              if r.get("seed") is not None and r["common"]["rms_position_error_m"] > 0]  # fmt: skip
+    moved = (f"the RMS error with the seed's gains {min(ratios):.2g} to {max(ratios):.2g} times "
+             "the common tuning's, ") if ratios else ""  # fmt: skip
     return [
         "**With the seed's gains / with the common tuning.** Each run that the seed study has "
         "(the same name and controller) ran again with the seed study's gains for it "
         "(`[study] seed_gains_row = true`) on the same plant, sensors and path: only the gains "
         "differ, so every number that moves between the two sides of a cell moves with the "
-        f"tuning ({before} of the {ran} seed-gain runs flagged, {after} of the "
+        f"tuning ({moved}{before} of the {ran} seed-gain runs flagged, {after} of the "
         f"{len(seed['runs'])} runs with the common tuning). Largest over the joints, the joint "
-        "in brackets; \"-\": the seed study has no such run, or the controller's own checks "
+        'in brackets; "-": the seed study has no such run, or the controller\'s own checks '
         "refuse its seed gains on these sensors (the reason in the row; not run).",
         "",
-        table(["run", "RMS error [m]", "max error [m]", "sign changes [1/s]",
-               "time at limit [-]", "flagged", "seed's gains"], rows, numeric_from=1),  # fmt: skip
+        table(SEED_GAINS_HEADER, rows, numeric_from=1),
         "",
     ]
 
