@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import signal
+import warnings
+
 import numpy as np
 import pytest
 
@@ -15,6 +18,33 @@ def pytest_sessionstart(session) -> None:
     from scara.model.native.build import library
 
     library()
+
+
+def _interrupt_state() -> tuple[object, bool]:
+    """SIGINT's handler and whether the calling thread blocks it."""
+    return signal.getsignal(signal.SIGINT), signal.SIGINT in signal.pthread_sigmask(
+        signal.SIG_BLOCK, set()
+    )
+
+
+@pytest.fixture(autouse=True)
+def _interrupts_as_they_were(request):
+    """Each test starts with SIGINT handled as the test process started (Python's handler,
+    the signal not blocked): the processes a test starts inherit what a test before it left
+    (an ignored or blocked SIGINT would make every later Ctrl-C test wait for nothing), so
+    a test that leaves it changed is named in a warning and the state is put back."""
+    before = _interrupt_state()
+    yield
+    after = _interrupt_state()
+    if after != before:
+        signal.signal(signal.SIGINT, before[0])
+        if not before[1]:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        warnings.warn(
+            f"{request.node.nodeid} left SIGINT changed (handler, blocked): {before} -> "
+            f"{after}; put back",
+            stacklevel=1,
+        )
 
 
 @pytest.fixture(scope="session")
