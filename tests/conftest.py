@@ -14,9 +14,15 @@ import scara
 def pytest_sessionstart(session) -> None:
     """Build (or load) the compiled loop's Pinocchio shim before the first test, so that a
     fresh machine's one-time build (its two lines on stderr, a minute or two) falls in no
-    test that reads a command's output or times it."""
+    test that reads a command's output or times it.
+
+    And SIGINT handled as in a terminal: a shell without job control starts a background
+    command (``pytest &``, a CI script's) with SIGINT ignored (POSIX), Python keeps it
+    ignored, and the processes the Ctrl-C tests start would inherit it and wait for nothing."""
     from scara.model.native.build import library
 
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     library()
 
 

@@ -29,6 +29,8 @@ COMPILED_MODULES = (
     "core/kernels",
     "model/forward",
     "model/dynamics",
+    "model/estimate_path",
+    "model/physical",
     "model/native/calls",
     "motion/clik/base",
     "motion/clik/inverse",
