@@ -161,7 +161,10 @@ def test_the_fast_cycle_compares_each_run_with_the_seeds_gains(fast_study, cfg) 
             changes = max(r["seed"]["torque_sign_changes_per_s"])
             assert cells[3].split(" / ")[0].split(" (")[0] == quantity(changes), name
         if r["refused"]:
-            assert cells[-1].startswith("refused: ") and "sampled-data" in cells[-1], name
+            note = cells[-1].removeprefix("refused (note ").removesuffix(")")
+            assert note.isdigit(), (name, cells[-1])
+            reason = seed_part.split(f"\n{note}. {name}: ")[1].split("\n")[0]
+            assert "sampled-data" in reason, name
     assert lines["robust_eps_0.005"][5] == "chatters / -"  # the seed's P = 20 layer chatters
 
 

@@ -329,5 +329,5 @@ def seed_gain_refusals(cfg: StudyConfig, model: Any) -> dict[str, str]:
         try:
             _start(spec.controller_class(), spec, model, ref, traj, t)
         except ScaraError as exc:
-            out[name] = one_line(str(exc), 300)
+            out[name] = one_line(str(exc), 2000)  # shown under the table, whole
     return out

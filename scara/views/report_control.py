@@ -265,12 +265,15 @@ def seed_gains_table(seed: dict | None) -> list[str]:
                 largest(m["torque_sign_changes_per_s"]), largest(m["time_at_limit_fraction"]),
                 ", ".join(flagged) or "-"]  # fmt: skip
 
-    rows, before, after = [], 0, 0
+    rows, notes, before, after = [], [], 0, 0
     for name, r in seed["runs"].items():
         common = cells(r["common"])
         after += bool(chatter.flags(r["common"]))
         if r.get("seed") is None:
-            note = f"refused: {md_text(r['refused'])}" if r.get("refused") else "no seed run"
+            note = "no seed run"
+            if r.get("refused"):  # the reason under the table, where it can wrap
+                notes.append(f"{len(notes) + 1}. {md_text(name)}: {md_text(r['refused'])}")
+                note = f"refused (note {len(notes)})"
             rows.append([md_text(name), *(f"- / {c}" for c in common), note])
             continue
         before += bool(chatter.flags(r["seed"]))
@@ -290,10 +293,11 @@ def seed_gains_table(seed: dict | None) -> list[str]:
         f"tuning ({moved}{before} of the {ran} seed-gain runs flagged, {after} of the "
         f"{len(seed['runs'])} runs with the common tuning). Largest over the joints, the joint "
         'in brackets; "-": the seed study has no such run, or the controller\'s own checks '
-        "refuse its seed gains on these sensors (the reason in the row; not run).",
+        "refuse its seed gains on these sensors (not run; the reasons below the table).",
         "",
         table(SEED_GAINS_HEADER, rows, numeric_from=1),
         "",
+        *([*notes, ""] if notes else []),
     ]
 
 
