@@ -552,7 +552,9 @@ def test_a_scheduler_that_never_answers_is_a_one_line_error_not_a_hang(
         server.close()
         for c in held:
             c.close()
-    assert time.perf_counter() - t0 < 30
+    # bounded by the 2 s wait, not by the default START_TIMEOUT (120 s) nor a hang: about 4 s
+    # on a quiet machine, up to 52 s measured on two cores loaded by a test run and a campaign
+    assert time.perf_counter() - t0 < 0.75 * 120.0
 
 
 # --- 10. a scheduler without workers, a full disk, a deleted current folder -------------------
