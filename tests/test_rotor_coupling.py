@@ -65,6 +65,15 @@ def _urdf_motors() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             np.array(signs, dtype=float))  # fmt: skip
 
 
+def coupled_run(plant, tau, duration: float):
+    """``plant`` under the constant torque ``tau`` from Q0 at rest, with the rotors' coupling."""
+    coupled = PlantOptions(rotor_coupling=True)
+    return simulation.simulate(
+        plant, ConstantTorque(plant, tau, Q0), None, dt=1e-3, duration=duration,
+        plant_options=coupled,
+    )  # fmt: skip
+
+
 def test_the_coupling_matrix_is_the_hand_derivation_from_the_urdf() -> None:
     """Rotor 2 rides on link 1, rotors 3 and 4 on link 2 (turned by joints 1 and 2); about
     world z rotor i turns at sum_{revolute j < i} s_j dq_j + k_i s_i dq_i, so B_c =
@@ -136,14 +145,7 @@ def test_a_run_with_the_coupling_logs_the_coupled_accelerations() -> None:
     plant = scara.load_robot(payload=3.0)
     m, d = plant.model, plant.model.createData()
     tau = np.array([30.0, -12.0, 60.0, 1.5])
-    run = simulation.simulate(
-        plant,
-        ConstantTorque(plant, tau, Q0),
-        None,
-        dt=1e-3,
-        duration=0.2,
-        plant_options=PlantOptions(rotor_coupling=True),
-    )
+    run = coupled_run(plant, tau, 0.2)
     assert run.plant_options["rotor_coupling"] is True
     Bc = coupling_matrix(plant)
     for k in range(0, 200, 20):
@@ -237,14 +239,7 @@ def test_stiction_holds_a_stuck_joint_with_the_coupling_on() -> None:
     plant.coulomb_friction = np.array([0.0, 0.0, 0.0, 0.6])
     plant.static_friction = np.array([0.0, 0.0, 0.0, 0.9])
     tau = gravity(plant, Q0) + np.array([20.0, -8.0, 0.0, 0.5])
-    run = simulation.simulate(
-        plant,
-        ConstantTorque(plant, tau, Q0),
-        None,
-        dt=1e-3,
-        duration=0.1,
-        plant_options=PlantOptions(rotor_coupling=True),
-    )
+    run = coupled_run(plant, tau, 0.1)
     assert np.abs(run.q[:, 3] - Q0[3]).max() < 1e-12
     m, d = plant.model, plant.model.createData()
     Bc, free = coupling_matrix(plant), [0, 1, 2]
