@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from numba import njit, types
 
+from scara.core.borrow import borrowed
 from scara.core.kernels import (
     PLANT_ROWS,
     ledger,
@@ -207,10 +208,11 @@ def run_law(law, ctx, k0, k1, plant, logs, sensors, checks):
     sensors: (sensing, C, NOISE, QM, DQM, dt, delay); checks: (check_every, lower, upper,
     B, e_max).
     """
-    nat, h, S, A, tau, substeps, hh, hs, h6, W, Bs, sticky, R = plant
-    Q, DQ, DDQ, TT, H = logs
-    sensing, C, NOISE, QM, DQM, dt, delay = sensors
-    check_every, lower, upper, B, e_max = checks
+    ctx = borrowed(ctx)  # no reference counting in the loop: the caller holds every array
+    nat, h, S, A, tau, substeps, hh, hs, h6, W, Bs, sticky, R = borrowed(plant)
+    Q, DQ, DDQ, TT, H = borrowed(logs)
+    sensing, C, NOISE, QM, DQM, dt, delay = borrowed(sensors)
+    check_every, lower, upper, B, e_max = borrowed(checks)
     n = Q.shape[0]
     TAU = TT[0]
     for k in range(k0, k1):
