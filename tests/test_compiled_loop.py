@@ -159,11 +159,12 @@ def test_a_divergence_inside_the_compiled_loop_is_the_runs_simulation_error(sett
 
 
 def test_the_compiled_loop_allocates_nothing_between_two_chunks(setting, monkeypatch) -> None:
-    """tracemalloc around each call of the compiled loop (CHUNK = 2000 steps): the traced
-    memory after a call exceeds the memory before it by less than 1 KB, the call's own
-    return value (a tuple of three ints) and Numba's dispatch, the same for every chunk:
-    nothing grows with the steps."""
+    """tracemalloc around each call of the compiled loop (chunks of 2000 steps here, so
+    that the 8-s run makes four): the traced memory after a call exceeds the memory before
+    it by less than 1 KB, the call's own return value (a tuple of three ints) and Numba's
+    dispatch, the same for every chunk: nothing grows with the steps."""
     model, plant, _, _ = setting
+    monkeypatch.setattr(simulation, "CHUNK", 2000)
     traj = scara.trajectory.load(scara.data_path("scenarios/seed_path.toml"))
     ref = clik.solve(model, traj, "second_order", dt=1e-3, duration=8.0)
     growth, calls = [], []

@@ -14,6 +14,7 @@ its metrics (the adaptive controller's study hooks call them).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -93,7 +94,12 @@ def largest_deviation(P: np.ndarray, ref) -> np.ndarray:
     """(n,) the largest |P[t] - ref| over the rows of P (N, n): from each column's largest and
     smallest entry, the same number (rounding a difference to ref is monotone and odd), with
     no (N, n) difference; + 0.0 makes a zero's sign that of abs."""
-    return np.maximum(P.max(axis=0) - ref, ref - P.min(axis=0)) + 0.0
+    return deviation_within(P.max(axis=0), P.min(axis=0), ref)
+
+
+def deviation_within(hi: np.ndarray, lo: np.ndarray, ref) -> np.ndarray:
+    """:func:`largest_deviation` from the columns' largest and smallest entries."""
+    return np.maximum(hi - ref, ref - lo) + 0.0
 
 
 def base_map(base: BaseParameters) -> np.ndarray:
@@ -205,6 +211,16 @@ class EstimateStudy:
     gamma: float | None = None
     payload_kg: float = 0.0
 
+    @cached_property
+    def _pi_range(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each column's largest and smallest estimate (the rules ask for them often)."""
+        return self.pi_hat.max(axis=0), self.pi_hat.min(axis=0)
+
+    @cached_property
+    def _base_range(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each base parameter's largest and smallest error over the run."""
+        return self.base_error.max(axis=0), self.base_error.min(axis=0)
+
     @property
     def error(self) -> np.ndarray:
         """(N, n_par) pi^(t) - pi_true."""
@@ -228,13 +244,13 @@ class EstimateStudy:
     def shown(self) -> np.ndarray:
         """Indices into pi of the entries whose estimate is, at some time, off the true value
         or off its start by more than :data:`SHOWN_FRACTION` of its group's scale."""
-        off = largest_deviation(self.pi_hat, self.pi_true)
-        moved = largest_deviation(self.pi_hat, self.pi_hat[0])
+        off = deviation_within(*self._pi_range, self.pi_true)
+        moved = deviation_within(*self._pi_range, self.pi_hat[0])
         return np.flatnonzero(np.maximum(off, moved) > SHOWN_FRACTION * self.scale)
 
     def base_shown(self) -> np.ndarray:
         """Indices of the base parameters shown by the same rule (:meth:`shown`)."""
-        off = largest_deviation(self.base_error, 0.0)
+        off = deviation_within(*self._base_range, 0.0)
         return np.flatnonzero(off > SHOWN_FRACTION * self.base_scale)
 
     def free_change(self) -> np.ndarray:
@@ -324,7 +340,7 @@ class EstimateStudy:
         e0, e1 = self.base_error[0], self.base_error[-1]
         right, conv = self.started_right(), self.converged()
         shown_base = set(self.base_shown().tolist())
-        largest = largest_deviation(self.base_error, 0.0)
+        largest = deviation_within(*self._base_range, 0.0)
         out: dict[str, float] = {}
         for i in range(self.base.rank):
             key = f"pi_base:{self.base_names[i]}:{self.base_units[i]}:"
@@ -360,7 +376,7 @@ class EstimateStudy:
         """``pi_free_moved``, ``pi_free:<name>:<unit>:<field>`` per non-identifiable
         coordinate that moved, and ``pi_free_rest:<name>:<unit>:change`` of :meth:`metrics`."""
         d = self.base.dependent
-        change = largest_deviation(self.pi_hat, self.pi_hat[0])[d]
+        change = deviation_within(*self._pi_range, self.pi_hat[0])[d]
         moved = change > SHOWN_FRACTION * self.scale[d]
         predicted = self.free_change_predicted()
         out: dict[str, float] = {"pi_free_moved": int(np.sum(moved))}

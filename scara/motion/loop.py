@@ -39,8 +39,9 @@ from scara.motion.stiction import W_SAVE, catch, hold, stick_start
 _Q, _DQ, _TN, _Q2, _V2, _Q3, _V3, _Q4, _V4 = (
     PLANT_ROWS.index(r) for r in ("q", "dq", "tau_net", "q2", "v2", "q3", "v3", "q4", "v4")
 )
-#: steps between two returns of :func:`run_law` to Python (signals, the progress bar)
-CHUNK = 2000
+#: steps between two returns of :func:`run_law` to Python (signals, the progress bar): at
+#: most 0.1 s of the slowest law; each return costs about 0.4 ms (the arguments' unboxing)
+CHUNK = 5000
 #: what :func:`run_law` returns as its second value
 DONE, CHECK_FAILED, LAW_FAILED = 0, 1, 2
 

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from scara.core.columns import column_abs_max
 from scara.model import kinematics as kin
 from scara.motion.runfile import load_npz, save_npz
 
@@ -76,16 +77,15 @@ class SimResult:
         e = self.error()
         ep = np.linalg.norm(e[:, :3], axis=1)
         span = float(self.t[-1] - self.t[0]) or 1.0
+        peak = column_abs_max(self.tau)
         out: dict[str, object] = {
             "max_position_error_m": float(ep.max()),
             "rms_position_error_m": float(np.sqrt(np.mean(ep**2))),
             "max_orientation_error_rad": float(np.abs(e[:, 3]).max()),
             "final_position_error_m": float(ep[-1]),
-            "peak_torque": np.abs(self.tau).max(axis=0).tolist(),
+            "peak_torque": peak.tolist(),
             "effort_limit": self.effort_limit.tolist(),
-            "peak_torque_fraction_of_limit": (
-                np.abs(self.tau).max(axis=0) / self.effort_limit
-            ).tolist(),
+            "peak_torque_fraction_of_limit": (peak / self.effort_limit).tolist(),
             "torque_variation_per_s": (
                 np.abs(np.diff(self.tau, axis=0)).sum(axis=0) / span
             ).tolist(),
@@ -96,10 +96,10 @@ class SimResult:
         saturated = np.sum(cmd != self.tau, axis=0)
         out["saturated_steps"] = saturated.tolist()
         out["saturated_fraction"] = (saturated / len(self.t)).tolist()
-        out["peak_commanded_torque"] = np.abs(cmd).max(axis=0).tolist()
+        out["peak_commanded_torque"] = column_abs_max(cmd).tolist()
         out.update(self.effort())
         if np.all(np.isfinite(self.q_ref)):
-            out["max_joint_error"] = np.abs(self.q_ref - self.q).max(axis=0).tolist()
+            out["max_joint_error"] = column_abs_max(self.q_ref - self.q).tolist()
         return out
 
     def effort(self) -> dict[str, object]:
