@@ -14,7 +14,7 @@ import pytest
 from scara.clik.base import Scheme, constants
 from scara.clik.inverse import inverse_step
 from scara.clik.pseudoinverse import manipulability_gradient, pseudoinverse_step
-from scara.clik.second_order import second_order_acceleration, second_order_step
+from scara.clik.second_order import WORK_SHAPE, second_order_acceleration, second_order_step
 from scara.clik.transpose import transpose_step
 from scara.errors import InputError
 from scara.trajectory import build
@@ -192,7 +192,8 @@ def test_second_order_acceleration_takes_a_bias_and_a_damped_inverse(rng) -> Non
     e, xdot, xddot, b = rng.normal(size=(4, 4))
     lam2 = 0.05
     ddq = np.empty(4)
-    second_order_acceleration(st.J, st.Jdot6, st.dq, e, xdot, xddot, KP, KD, b, lam2, ddq)
+    second_order_acceleration(st.J, st.Jdot6, st.dq, e, xdot, xddot, KP, KD, b, lam2, ddq,
+                              np.zeros(WORK_SHAPE))  # fmt: skip
     J = st.J
     a = xddot + KD @ (xdot - J @ st.dq) + KP @ e + b - st.Jdot6[ROWS] @ st.dq
     expected = J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(4), a)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scara.clik.second_order import WORK_SHAPE
 from scara.control.adaptive import SLOTINE_LI_ROWS, slotine_li_references, slotine_li_update
 from scara.control.computed_torque import computed_torque_acceleration
 from scara.control.operational_space import (
@@ -196,7 +197,8 @@ def test_operational_space_acceleration_is_the_operational_space_law(seed) -> No
     W[3] = 1.0
     before = integral.copy()
     constants = law_constants(np.diag(kp), np.diag(kd), ki, HEADING, A1A2, 1e-3)
-    s = operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, W)
+    s = operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, W,
+                                       np.zeros(WORK_SHAPE))  # fmt: skip
     J = J6[ROWS]
     assert s == pytest.approx(abs(np.linalg.det(J[:2, :2])) / A1A2, rel=1e-14)
     phi_lin = HEADING @ np.r_[1.0, q[[0, 1, 3]]]
@@ -252,7 +254,8 @@ def test_operational_space_acceleration_stops_at_the_singularity() -> None:
     integral[:], y[:] = 1.0, 7.0
     constants = law_constants(np.eye(4), np.eye(4), np.ones(4), HEADING, A1A2, 1e-3)
     s = operational_space_acceleration(0, J6, np.zeros((6, 4)), np.eye(4), np.zeros(4),
-                                       np.zeros(4), np.zeros((1, 12)), constants, W)  # fmt: skip
+                                       np.zeros(4), np.zeros((1, 12)), constants, W,
+                                       np.zeros(WORK_SHAPE))  # fmt: skip
     assert s == pytest.approx(4e-6, rel=1e-12)
     np.testing.assert_array_equal(y, 7.0)
     np.testing.assert_array_equal(integral, 1.0)
@@ -415,7 +418,7 @@ def test_operational_space_law_is_rnea_of_its_acceleration_plus_friction(prepare
     Jdot6 = pin.getFrameJacobianTimeVariation(m, d, fid, lwa)
     W = c._W.copy()  # the law's workspace before the step: the integral as it stands
     operational_space_acceleration(k, J6, Jdot6, d.oMf[fid].homogeneous, q, dq, c._R,
-                                   c._constants, W)  # fmt: skip
+                                   c._constants, W, np.zeros(WORK_SHAPE))  # fmt: skip
     expected = _rnea(model, q, dq, W[2]) + model.viscous_friction * dq
     tau = np.full(4, np.nan)
     assert operational_space_law(k, q, dq, tau, c.law_context()) == 0

@@ -108,9 +108,17 @@ def solve(A, B):
     for singularity: callers solve only away from singularities (or damped).
     """
     n, m = B.shape
-    M = np.empty((n, n + m))
+    M = np.empty((n, n + 2 * m))
     M[:, :n] = A
-    M[:, n:] = B
+    M[:, n : n + m] = B
+    eliminate(M, n, m)
+    return M[:, n + m :].copy()
+
+
+@njit(cache=True)
+def eliminate(M, n, m):
+    """:func:`solve` in the workspace M (n x (n + 2 m)) = [A | B | X], A and B given, X the
+    result; A and B are overwritten. Allocates nothing."""
     for c in range(n):
         p = c
         for r in range(c + 1, n):
@@ -123,14 +131,13 @@ def solve(A, B):
             f = M[r, c] / M[c, c]
             for j in range(c + 1, n + m):
                 M[r, j] -= f * M[c, j]
-    X = np.empty((n, m))
+    x = n + m  # the first column of X
     for i in range(n - 1, -1, -1):
         for col in range(m):
             s = M[i, n + col]
             for j in range(i + 1, n):
-                s -= M[i, j] * X[j, col]
-            X[i, col] = s / M[i, i]
-    return X
+                s -= M[i, j] * M[j, x + col]
+            M[i, x + col] = s / M[i, i]
 
 
 @njit(cache=True)
@@ -185,15 +192,37 @@ def det3(A):
 @njit(cache=True)
 def damped_solve(J, lam2, v, out):
     """out = J^-1 v for lam2 = 0, else J^T (J J^T + lam2 I)^-1 v (damped least squares)."""
-    if lam2 == 0.0:
-        out[:] = solve_vector(J, v)
-        return
-    m, n = J.shape
-    A = gram(J)
-    for i in range(m):
-        A[i, i] += lam2
-    transpose_matvec(J, solve_vector(A, v), out)
+    m = J.shape[0]
+    damped_solve_into(J, lam2, v, out, np.empty((m, m + 2)))
 
+
+@njit(cache=True)
+def damped_solve_into(J, lam2, v, out, M):
+    """:func:`damped_solve` in the workspace M (m x (m + 2), J m x n), allocating nothing:
+    the same arithmetic (:func:`eliminate` on [J | v] or [J J^T + lam2 I | v])."""
+    m, n = J.shape
+    for i in range(m):
+        if lam2 == 0.0:
+            for j in range(n):
+                M[i, j] = J[i, j]
+        else:
+            for j in range(m):
+                s = 0.0
+                for c in range(n):
+                    s += J[i, c] * J[j, c]
+                M[i, j] = s
+            M[i, i] += lam2
+        M[i, m] = v[i]
+    eliminate(M, m, 1)
+    if lam2 == 0.0:
+        for i in range(m):
+            out[i] = M[i, m + 1]
+        return
+    for j in range(n):  # out = J^T y (transpose_matvec's order)
+        s = 0.0
+        for i in range(m):
+            s += J[i, j] * M[i, m + 1]
+        out[j] = s
 
 # ---------------------------------------------------------------------------------------------
 # Plant: RK4 on ddq = ABA(q, dq, tau - F_v dq - F_c sign(dq) + tau_stop(q, dq)), the applied

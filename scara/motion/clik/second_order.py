@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from scara.core.kernels import damped_solve
+from scara.core.kernels import damped_solve_into
 from scara.motion.clik.base import (
     LWA,
     ROWS,
@@ -27,9 +27,12 @@ from scara.motion.clik.base import (
 )
 from scara.motion.gains import check_second_order_bound
 
+#: The scratch of :func:`second_order_acceleration`: columns 0-5 the solve's workspace
+#: (:func:`scara.core.kernels.damped_solve_into`), 6 edot, 7 the right-hand side.
+WORK_SHAPE = (4, 8)
 
 @njit(cache=True)
-def second_order_acceleration(J, Jdot6, dq, e, xdot_d, xddot_d, KP, KD, bias, lam2, ddq):
+def second_order_acceleration(J, Jdot6, dq, e, xdot_d, xddot_d, KP, KD, bias, lam2, ddq, work):
     """``ddq = J_A^-1 (xddot_d + KD edot + KP e + bias - Jdot_A dq)``, edot = xdot_d - J_A dq.
 
     The one place this law is written: the second-order CLIK step (bias = 0) and the
@@ -41,23 +44,22 @@ def second_order_acceleration(J, Jdot6, dq, e, xdot_d, xddot_d, KP, KD, bias, la
         e: (4,) pose error x_d - x (orientation wrapped).  xdot_d, xddot_d: (4,) reference.
         KP, KD: (4, 4) gains.  bias: (4,) an extra acceleration term.
         lam2: lambda^2 of the damped inverse J^T (J J^T + lambda^2 I)^-1; 0 for J_A^-1.
-        ddq: (4,) the result.
+        ddq: (4,) the result.  work: (4, 8) scratch (:data:`WORK_SHAPE`): edot, the right-hand
+            side and the solve's workspace, so that nothing is allocated.
     """
-    edot = np.empty(4)
     for i in range(4):
         J_dq = 0.0
         for j in range(4):
             J_dq += J[i, j] * dq[j]
-        edot[i] = xdot_d[i] - J_dq
-    a = np.empty(4)
+        work[i, 6] = xdot_d[i] - J_dq  # edot
     for i in range(4):
         KD_edot, KP_e, Jdot_dq = 0.0, 0.0, 0.0
         for j in range(4):
-            KD_edot += KD[i, j] * edot[j]
+            KD_edot += KD[i, j] * work[j, 6]
             KP_e += KP[i, j] * e[j]
             Jdot_dq += Jdot6[ROWS[i], j] * dq[j]
-        a[i] = xddot_d[i] + KD_edot + KP_e + bias[i] - Jdot_dq
-    damped_solve(J, lam2, a, ddq)
+        work[i, 7] = xddot_d[i] + KD_edot + KP_e + bias[i] - Jdot_dq  # the right-hand side
+    damped_solve_into(J, lam2, work[:, 7], ddq, work)
 
 
 @njit(cache=True)
@@ -79,7 +81,7 @@ def second_order_step(k, J6, Jdot6, H, S, R, KP, KD, constants, Q, DQ, DDQ, X, J
         return s
     ddq = np.empty(4)
     second_order_acceleration(J, Jdot6, dq, e, R[k, 4:8], R[k, 8:12], KP, KD, np.zeros(4),
-                              lam2, ddq)  # fmt: skip
+                              lam2, ddq, np.empty(WORK_SHAPE))  # fmt: skip
     log_step(k, q, x, J, Q, X, JH)
     for i in range(4):
         DDQ[k, i] = ddq[i]

@@ -97,9 +97,10 @@ DEFAULT_GAMMA = 10.0
 #: of the two regressors (:func:`scara.dynamics.polarisation_arguments`).
 #: Row ``limit``: the actuators' effort limits the adaptation freezes at (0: never); row
 #: ``project``, column 0: the smallest pseudo-inertia eigenvalue the estimates are projected
-#: onto after each update (0: no projection, :func:`project_physical`).
+#: onto after each update (0: no projection, :func:`project_physical`); row ``u``: the
+#: torque :func:`slotine_li_update` returns (a row, so that the loop allocates nothing).
 SLOTINE_LI_ROWS = ("dq_r", "ddq_r", "sigma", "v_plus", "v_minus", "half_ddq_r", "limit",
-                   "project")  # fmt: skip
+                   "project", "u")  # fmt: skip
 
 #: [kg m^2, kg m, kg] the smallest eigenvalue of a pseudo-inertia the projection keeps
 PROJECTION_FLOOR = 1e-6
@@ -142,7 +143,7 @@ def adaptive_law(k, q, dq, tau, ctx):
 
 @njit(cache=True)
 def slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y, TT):
-    """``u = Y pi^ + KD sigma`` (returned) and ``pi^ += dt K_pi^-1 Y^T sigma``, unless the
+    """``u = Y pi^ + KD sigma`` (into W's row ``u``, returned) and ``pi^ += dt K_pi^-1 Y^T sigma``, unless the
     actuators saturate.
 
     Y = Y(q, dq, dq_r, ddq_r) is polarised from the two Pinocchio regressors Yp, Ym into the
@@ -163,7 +164,7 @@ def slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y, TT):
     nv, npar = Y.shape
     pi_hat, dt_gamma = P[0], P[1]
     pi_log[k] = pi_hat
-    u = np.empty(nv)
+    u = W[8]
     for i in range(nv):
         s = 0.0
         for j in range(npar):

@@ -38,7 +38,7 @@ from scara.model.native.calls import frame_jacobians, rnea
 from scara.model.robot import Robot
 from scara.motion import clik
 from scara.motion.clik.base import analytic_jacobian_rows, pose_and_error, sin_theta2
-from scara.motion.clik.second_order import second_order_acceleration
+from scara.motion.clik.second_order import WORK_SHAPE, second_order_acceleration
 from scara.motion.control.base import (
     CompiledLaw,
     Controller,
@@ -78,12 +78,13 @@ def law_constants(KP, KD, KI, heading, a1a2: float, sin_min: float) -> np.ndarra
 
 
 #: Rows of the law's workspace W (4 columns): the error, its integral, the acceleration y
-#: the law commands, and the actuators' limits the anti-windup holds at.
-LAW_ROWS = ("e", "integral", "y", "limit")
+#: the law commands, the actuators' limits the anti-windup holds at; then the pose x, the
+#: integral term KI integral(e) and J_A (four rows), so that the loop allocates nothing.
+LAW_ROWS = ("e", "integral", "y", "limit", "x", "bias", "J0", "J1", "J2", "J3")
 
 
 @njit(cache=True)
-def operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, W):
+def operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, W, work):
     """``y = J_A^-1 (xddot_d + KD edot + KP e + KI integral(e) - Jdot_A dq)`` at step k, into y.
 
     e = x_d - x_e (orientation wrapped), edot = xdot_d - J_A dq; e, the integral and y are
@@ -95,18 +96,19 @@ def operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, W):
         J6, Jdot6: (6, 4) the frame Jacobian and its time variation at (q, dq).
         H: (4, 4) the end-effector placement.  R: (N, 12), R[k] = [x_d, xdot_d, xddot_d].
         constants: KP, KD, KI, heading, a1a2, sin_min (:func:`law_constants`).
+        work: (4, 8) the solve's scratch (:data:`scara.clik.second_order.WORK_SHAPE`).
     """
     c = constants[0]
-    e, integral, y = W[0], W[1], W[2]
-    J, x = np.empty((4, 4)), np.empty(4)
+    e, integral, y, x, bias, J = W[0], W[1], W[2], W[4], W[5], W[6:10]
     analytic_jacobian_rows(J6, J)
     pose_and_error(R[k, 0:4], H, q, c.heading, x, e)
     s = sin_theta2(J, c.a1a2)
     if s < c.sin_min:
         return s
-    KI_integral = c.KI * integral
-    second_order_acceleration(J, Jdot6, dq, e, R[k, 4:8], R[k, 8:12], c.KP, c.KD, KI_integral,
-                              0.0, y)  # fmt: skip
+    for i in range(4):
+        bias[i] = c.KI[i] * integral[i]
+    second_order_acceleration(J, Jdot6, dq, e, R[k, 4:8], R[k, 8:12], c.KP, c.KD, bias, 0.0, y,
+                              work)  # fmt: skip
     return s
 
 
@@ -154,8 +156,8 @@ def operational_space_law(k, q, dq, tau, ctx):
     nat, h, jac, law, y, F, integral = ctx
     J6, Jdot6, H, s_out = jac
     frame_jacobians(nat, h, q, dq, J6, Jdot6, H)
-    R, constants, W = law
-    s = operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, W)
+    R, constants, W, work = law
+    s = operational_space_acceleration(k, J6, Jdot6, H, q, dq, R, constants, W, work)
     if s < constants[0].sin_min:
         s_out[0, 0] = s
         return 1
@@ -254,7 +256,7 @@ class OperationalSpaceController(CompiledLaw, Controller):
             self._native = NativeModel(self.model)
         nat, h, nv = self._native.nat, self._native.h, self.model.model.nv
         jac = (np.zeros((6, nv)), np.zeros((6, nv)), np.zeros((4, 4)), np.zeros((1, 1)))
-        law = (self._R, self._constants, self._W)
+        law = (self._R, self._constants, self._W, np.zeros(WORK_SHAPE))
         # finish_torque's arguments after (k, tau, dq, F)
         integral = (self._W, float(self.dt), self.integral_log, self._plant_log)
         self._ctx = (nat, h, jac, law, self._y, self._F, integral)
