@@ -224,6 +224,7 @@ def damped_solve_into(J, lam2, v, out, M):
             s += J[i, j] * M[i, m + 1]
         out[j] = s
 
+
 # ---------------------------------------------------------------------------------------------
 # Plant: RK4 on ddq = ABA(q, dq, tau - F_v dq - F_c sign(dq) + tau_stop(q, dq)), the applied
 # torque (the commanded one, saturated: scara.plant) held over the step. Numba's dispatch

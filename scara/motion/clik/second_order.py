@@ -31,6 +31,7 @@ from scara.motion.gains import check_second_order_bound
 #: (:func:`scara.core.kernels.damped_solve_into`), 6 edot, 7 the right-hand side.
 WORK_SHAPE = (4, 8)
 
+
 @njit(cache=True)
 def second_order_acceleration(J, Jdot6, dq, e, xdot_d, xddot_d, KP, KD, bias, lam2, ddq, work):
     """``ddq = J_A^-1 (xddot_d + KD edot + KP e + bias - Jdot_A dq)``, edot = xdot_d - J_A dq.
