@@ -3,6 +3,7 @@ Python, errors named as before, no allocation in the loop, signals let through."
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -192,6 +193,57 @@ def test_the_compiled_loop_allocates_nothing_between_two_chunks(setting, monkeyp
         tracemalloc.stop()
     assert len(growth) >= 4 and max(calls) == simulation.CHUNK
     assert max(growth) < 1024, growth  # under half a byte per step
+
+
+_NRT_COUNT = """
+import json
+import scara
+from numba.core.runtime import rtsys
+from scara import clik, simulation
+from scara.control import CONTROLLERS
+model = scara.load_robot(payload=3.0)
+traj = scara.trajectory.load(scara.data_path("scenarios/seed_path.toml"))
+ref = clik.solve(model, traj, "second_order", dt=1e-3, duration=6.0)
+calls = []
+real = simulation.compiled_run
+def compiled_run(*args):
+    run = real(*args)
+    def counted(*a):
+        before = rtsys.get_allocation_stats().alloc
+        out = run(*a)
+        calls.append((a[3] - a[2], rtsys.get_allocation_stats().alloc - before))
+        return out
+    return counted
+simulation.compiled_run = compiled_run
+out = {}
+for name in CONTROLLERS:
+    reference = traj if name == "operational_space" else ref
+    simulation.simulate(model, CONTROLLERS[name](model), reference, duration=1.0, progress=False)
+    calls.clear()
+    simulation.simulate(model, CONTROLLERS[name](model), reference, duration=6.0, progress=False)
+    out[name] = calls[:]
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.slow
+def test_the_compiled_loop_allocates_nothing_per_step() -> None:
+    """Numba's own allocations (``NUMBA_NRT_STATS``, which tracemalloc does not see) over each
+    call of the compiled loop, for every built-in controller: a 6-s run makes a call of
+    5,000 steps and one of 1,001, and both allocate the same number of blocks (the
+    arguments' unboxing, once per call), so no step allocates. Before the laws kept their
+    temporaries in their workspaces, the operational-space law allocated 7 blocks a step and
+    the adaptive one 1."""
+    env = {**os.environ, "NUMBA_NRT_STATS": "1"}
+    done = subprocess.run([sys.executable, "-c", _NRT_COUNT], capture_output=True, text=True,
+                          env=env, timeout=600)  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    counts = json.loads(done.stdout.strip().splitlines()[-1])
+    assert set(counts) >= {"robust", "adaptive", "operational_space", "computed_torque"}
+    for name, calls in counts.items():
+        steps = sorted({n for n, _ in calls})
+        assert steps == [1001, simulation.CHUNK], (name, calls)
+        assert len({blocks for _, blocks in calls}) == 1, (name, calls)
 
 
 @pytest.mark.slow
