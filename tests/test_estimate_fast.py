@@ -13,7 +13,7 @@ from scara.errors import InputError
 
 from scara import dynamics as dyn
 from scara.model.estimate_path import PATH_SAMPLES, path_regressor
-from scara.model.estimates import largest_deviation
+from scara.model.estimates import deviation_within
 from scara.model.physical import (
     PHYSICAL_TOLERANCE,
     below_tolerance,
@@ -142,13 +142,13 @@ def test_consistency_metrics_are_those_of_the_eigenvalues_to_1e_12(rng, offsets)
     assert 0.0 < min(fractions) and max(fractions) < 1.0
 
 
-def test_largest_deviation_is_the_largest_absolute_difference(rng) -> None:
+def test_deviation_within_the_extremes_is_the_largest_absolute_difference(rng) -> None:
     P = rng.normal(size=(2000, 9)) * 10.0 ** rng.uniform(-12, 3, size=9)
     P[:, 0] = 0.0
     P[:, 1] = -0.0
     P[:, 2] = P[0, 2]  # constant: deviations from its start are zeros
     for ref in (P[0], P[-1] * (1 + 1e-9), 0.0, rng.normal(size=9)):
         straight = np.abs(P - ref).max(axis=0)
-        got = largest_deviation(P, ref)
+        got = deviation_within(P.max(axis=0), P.min(axis=0), ref)
         np.testing.assert_array_equal(got, straight)
         assert not np.signbit(got).any()

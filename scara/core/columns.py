@@ -11,12 +11,6 @@ from __future__ import annotations
 import numpy as np
 
 
-def column_max(X: np.ndarray) -> np.ndarray:
-    """(n,) the largest entry of each column of X (N, n), as ``X.max(axis=0)``."""
-    X = np.asarray(X)
-    return np.array([X[:, j].max() for j in range(X.shape[1])], dtype=X.dtype)
-
-
 def column_abs_max(X: np.ndarray) -> np.ndarray:
     """(n,) the largest |entry| of each column of X (N, n), as ``np.abs(X).max(axis=0)``."""
     X = np.asarray(X)

@@ -169,15 +169,21 @@ def transpose_matvec(A, x, out):
 @njit(cache=True)
 def gram(J):
     """J J^T."""
+    A = np.empty((J.shape[0], J.shape[0]))
+    gram_into(J, A)
+    return A
+
+
+@njit(cache=True)
+def gram_into(J, A):
+    """J J^T (m x m) into the leading m x m block of A."""
     m, n = J.shape
-    A = np.empty((m, m))
     for i in range(m):
         for j in range(m):
             s = 0.0
             for c in range(n):
                 s += J[i, c] * J[j, c]
             A[i, j] = s
-    return A
 
 
 @njit(cache=True)
@@ -201,28 +207,21 @@ def damped_solve_into(J, lam2, v, out, M):
     """:func:`damped_solve` in the workspace M (m x (m + 2), J m x n), allocating nothing:
     the same arithmetic (:func:`eliminate` on [J | v] or [J J^T + lam2 I | v])."""
     m, n = J.shape
-    for i in range(m):
+    if lam2 != 0.0:
+        gram_into(J, M)
+    for i in range(m):  # element by element: a slice assignment copies when v lies in M
         if lam2 == 0.0:
             for j in range(n):
                 M[i, j] = J[i, j]
         else:
-            for j in range(m):
-                s = 0.0
-                for c in range(n):
-                    s += J[i, c] * J[j, c]
-                M[i, j] = s
             M[i, i] += lam2
         M[i, m] = v[i]
     eliminate(M, m, 1)
-    if lam2 == 0.0:
-        for i in range(m):
-            out[i] = M[i, m + 1]
+    if lam2 != 0.0:
+        transpose_matvec(J, M[:, m + 1], out)
         return
-    for j in range(n):  # out = J^T y (transpose_matvec's order)
-        s = 0.0
-        for i in range(m):
-            s += J[i, j] * M[i, m + 1]
-        out[j] = s
+    for i in range(m):
+        out[i] = M[i, m + 1]
 
 
 # ---------------------------------------------------------------------------------------------

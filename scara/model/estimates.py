@@ -90,15 +90,10 @@ def reduce_rows(base: BaseParameters, P: np.ndarray) -> np.ndarray:
     return np.atleast_2d(P) @ base_map(base)
 
 
-def largest_deviation(P: np.ndarray, ref) -> np.ndarray:
-    """(n,) the largest |P[t] - ref| over the rows of P (N, n): from each column's largest and
-    smallest entry, the same number (rounding a difference to ref is monotone and odd), with
-    no (N, n) difference; + 0.0 makes a zero's sign that of abs."""
-    return deviation_within(P.max(axis=0), P.min(axis=0), ref)
-
-
 def deviation_within(hi: np.ndarray, lo: np.ndarray, ref) -> np.ndarray:
-    """:func:`largest_deviation` from the columns' largest and smallest entries."""
+    """(n,) the largest |P[t] - ref| over the rows of P (N, n) from each column's largest and
+    smallest entry hi, lo: the same number (rounding a difference to ref is monotone and
+    odd), with no (N, n) difference; + 0.0 makes a zero's sign that of abs."""
     return np.maximum(hi - ref, ref - lo) + 0.0
 
 

@@ -143,8 +143,8 @@ def adaptive_law(k, q, dq, tau, ctx):
 
 @njit(cache=True)
 def slotine_li_update(k, Yp, Ym, W, kd, P, pi_log, Y, TT):
-    """``u = Y pi^ + KD sigma`` (into W's row ``u``, returned) and ``pi^ += dt K_pi^-1 Y^T sigma``, unless the
-    actuators saturate.
+    """``u = Y pi^ + KD sigma`` (into W's row ``u``, returned) and
+    ``pi^ += dt K_pi^-1 Y^T sigma``, unless the actuators saturate.
 
     Y = Y(q, dq, dq_r, ddq_r) is polarised from the two Pinocchio regressors Yp, Ym into the
     workspace Y (:func:`scara.dynamics.polarised_regressor`); W holds dq_r, ddq_r, sigma
