@@ -13,7 +13,7 @@ import numpy as np
 from scara.model.native import build
 
 SOURCE = Path(__file__).with_name("cpp_loop.cpp")
-LAWS = {"robust": 0, "computed_torque": 0, "pd_gravity": 1, "adaptive": 2}
+LAWS = {"robust": 0, "computed_torque": 0, "pd_gravity": 1, "adaptive": 2, "operational_space": 3}
 _lib = None
 
 
@@ -44,6 +44,10 @@ def law_numbers(ctrl) -> np.ndarray:
         return np.concatenate([ctrl.kp, ctrl.kd, [rho, eps], np.ravel(DtQ)])
     if ctrl.name == "pd_gravity":
         return np.concatenate([ctrl.kp, ctrl.kd])
+    if ctrl.name == "operational_space":
+        c = ctrl._constants[0]
+        return np.concatenate([np.ravel(c["KP"]), np.ravel(c["KD"]), c["KI"], c["heading"],
+                               [c["a1a2"], c["sin_min"]], ctrl._W[3]])  # fmt: skip
     return np.concatenate([ctrl.lam, ctrl.kd, ctrl.dt * ctrl.gamma, ctrl.pi0])
 
 
@@ -52,15 +56,21 @@ def run(plant, model, ctrl, n: int, dt: float):
     and its logged positions (n, nv)."""
     lib = library()
     nv = plant.model.nv
-    R = np.hstack([ctrl.q_d, ctrl.dq_d, ctrl.ddq_d])[:n]
+    if ctrl.name == "operational_space":
+        R = ctrl._R[:n]  # [x_d, xdot_d, xddot_d]
+    else:
+        R = np.hstack([ctrl.q_d, ctrl.dq_d, ctrl.ddq_d])[:n]
+    S0 = np.concatenate(ctrl.initial_state())
     Q, H = np.zeros((n, nv)), np.zeros((n, 16))
     keep = [plant.model.saveToString().encode(), model.model.saveToString().encode()]
     fv_model = model.viscous_friction
     seconds = lib.bench_run(
         ctypes.c_char_p(keep[0]), ctypes.c_char_p(keep[1]), ctypes.c_long(plant.ee_frame_id),
         ctypes.c_int(LAWS[ctrl.name]), ctypes.c_int(n), ctypes.c_double(dt), _p(R),
-        _p(law_numbers(ctrl)), _p(fv_model), _p(plant.viscous_friction),
+        _p(S0), _p(law_numbers(ctrl)), _p(fv_model), _p(plant.viscous_friction),
         _p(plant.coulomb_friction), _p(plant.effort_limit), Q.ctypes.data_as(ctypes.c_void_p),
         H.ctypes.data_as(ctypes.c_void_p),
     )  # fmt: skip
+    if seconds < 0:
+        raise RuntimeError(f"the C++ loop stopped at step {int(-1 - seconds)}: J_A singular")
     return seconds, Q

@@ -164,6 +164,16 @@ def rtb_loop(arm, ref: clik.ClikResult, n: int, dt: float) -> float:
     return time.perf_counter() - t0
 
 
+def check_same_positions(name: str, ours, Q_cpp: np.ndarray, tol: float = 1e-12) -> None:
+    """The C++ loop must log the positions our run logs (the same law, plant and order of
+    operations): a difference above ``tol`` [rad or m] means the two loops are not the same
+    loop, and the ratio between them would mean nothing."""
+    d = float(np.abs(ours.q[: len(Q_cpp)] - Q_cpp).max())
+    if not d <= tol:
+        raise SystemExit(f"{name}: the C++ loop's positions differ from ours by {d:.3e} > {tol:g}")
+    print(f"{name}: the C++ loop logs our positions (largest difference {d:.1e})", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
@@ -226,6 +236,7 @@ def main() -> None:
         if probe.name in cpp_loop.LAWS:
             probe.prepare(reference, grid)
             cpp[name] = lambda c=probe: cpp_loop.run(plant, model, c, n, dt)[0]
+            check_same_positions(name, run(), cpp_loop.run(plant, model, probe, n, dt)[1])
     # the realistic plant and sensors of the demanding scenario, on the seed path: the cost
     # of the options per step against the same run without them (robust eps=0.005 above)
     realistic = {
