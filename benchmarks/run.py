@@ -164,6 +164,25 @@ def rtb_loop(arm, ref: clik.ClikResult, n: int, dt: float) -> float:
     return time.perf_counter() - t0
 
 
+def readme_plugin() -> type:
+    """The plug-in controller of the README's "Adding a controller" (its first Python block,
+    ``my_controllers.py``), imported from a temporary copy."""
+    import importlib.util
+    import re
+
+    section = (ROOT / "README.md").read_text().split("## Adding a controller", 1)[1]
+    code = re.search(r"```python\n(# my_controllers.py\n.*?)```", section, flags=re.S)
+    if code is None:
+        raise SystemExit("README.md: no my_controllers.py block under 'Adding a controller'")
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "my_controllers.py"
+        path.write_text(code.group(1))
+        spec = importlib.util.spec_from_file_location("my_controllers", path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    return module.JointPD
+
+
 def check_same_positions(name: str, ours, Q_cpp: np.ndarray, tol: float = 1e-12) -> None:
     """The C++ loop must log the positions our run logs (the same law, plant and order of
     operations): a difference above ``tol`` [rad or m] means the two loops are not the same
@@ -227,6 +246,11 @@ def main() -> None:
     controllers.append(("computed torque", lambda: ComputedTorqueController(model), ref, "RP"))
     pd_gains = {"kp": [1000.0, 500.0, 2000.0, 100.0], "kd": [200.0, 100.0, 250.0, 20.0]}
     controllers.append(("pd gravity", lambda: PDGravityController(model, **pd_gains), ref, "gP"))
+    # a controller of the user's in plain Python: the README's plug-in, one call of its
+    # torque per step through the compiled plant step
+    JointPD = readme_plugin()
+    controllers.append(("python plug-in (README's JointPD)",
+                        lambda: JointPD(model, kp=1500.0, kd=250.0), ref, "gP"))  # fmt: skip
     # the same loop in C++ (benchmarks/cpp_loop.cpp) for the laws it has, timed back to back
     cpp: dict[str, Callable[[], float]] = {}
     for name, make, reference, calls in controllers:
