@@ -96,6 +96,29 @@ def test_singularity_test_and_distance(robot) -> None:
     )
 
 
+def test_batched_jacobians_and_distances_equal_the_single_ones(robot, rng) -> None:
+    """The path checks' batch (analytic_jacobians, singularity_distances) against the
+    single-configuration functions at 200 random states (to 1e-12), a singular state in the
+    batch (0 there), and the closed-form sigma_min of J_p (to 1e-7: its subtraction loses
+    digits near th2 = 0)."""
+    Q = random_q(robot, rng, 200)
+    Q[7, 1] = 0.0  # th2 = 0: singular
+    J = kin.analytic_jacobians(robot, Q)
+    d = kin.singularity_distances(robot, Q)
+    assert J.shape == (200, 4, 4) and d.shape == (200,)
+    for k in range(len(Q)):
+        np.testing.assert_allclose(J[k], kin.analytic_jacobian(robot, Q[k]), rtol=0, atol=1e-12)
+        assert d[k] == pytest.approx(kin.singularity_distance(robot, Q[k]), abs=1e-12)
+    assert d[7] < 1e-12
+    # sigma_min of J_p: J_p^T J_p has trace a1^2 + 2 a2^2 + 2 a1 a2 c2, det (a1 a2 s2)^2
+    c2, s2 = np.cos(Q[:, 1]), np.sin(Q[:, 1])
+    tr, det = 0.25 + 2 * 0.25 + 0.5 * c2, (0.25 * s2) ** 2  # a1 = a2 = 0.5 m
+    closed = np.sqrt(np.maximum(tr / 2 - np.sqrt(np.maximum(tr**2 / 4 - det, 0)), 0))
+    np.testing.assert_allclose(d, closed, rtol=0, atol=1e-7)
+    with pytest.raises(ScaraError, match=r"Q must be \(N, 4\)"):
+        kin.analytic_jacobians(robot, Q[:, :3])
+
+
 @pytest.mark.parametrize("elbow", ["positive", "negative"])
 def test_inverse_then_direct_kinematics_round_trip(robot, rng, elbow) -> None:
     n = 0

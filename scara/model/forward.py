@@ -238,6 +238,22 @@ def analytic_jacobian(robot: Robot, q: np.ndarray) -> np.ndarray:
     return finite_result(_jacobian(robot, q), "analytic_jacobian", "J_A", {"q": q}, robot)
 
 
+def analytic_jacobians(robot: Robot, Q: np.ndarray) -> np.ndarray:
+    """(N, 4, 4) :func:`analytic_jacobian` at each row of ``Q`` (N, nq), the rows' checks
+    once for all (a path's thousands of samples)."""
+    geometry(robot)
+    Q = np.asarray(Q, dtype=float)
+    if Q.ndim != 2 or Q.shape[1] != robot.model.nq:
+        raise InputError(f"Q must be (N, {robot.model.nq}), got shape {Q.shape}")
+    J = np.empty((len(Q), len(ROWS), robot.model.nv))
+    for k in range(len(Q)):
+        J[k] = _jacobian(robot, Q[k])
+    if not np.isfinite(J).all():
+        k = int(np.argmin(np.isfinite(J).all(axis=(1, 2))))
+        return analytic_jacobian(robot, Q[k])  # raises, naming that q
+    return J
+
+
 def _jacobian(robot: Robot, q: np.ndarray) -> np.ndarray:
     J = pin.computeFrameJacobian(robot.model, robot.data, q, robot.ee_frame_id, LWA)
     return np.asarray(J)[ROWS].copy()

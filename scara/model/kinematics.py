@@ -42,6 +42,7 @@ from scara.model.forward import (  # the kinematics, and helpers used as kin.<na
     _wrap,
     analytic_jacobian,
     analytic_jacobian_dot,
+    analytic_jacobians,
     geometry,
     heading_coefficients,
     inverse_kinematics,
@@ -62,12 +63,14 @@ from scara.model.manipulability import (  # singularities and manipulability
     is_singular,
     manipulability,
     singularity_distance,
+    singularity_distances,
     velocity_ellipsoid,
 )
 
 __all__ = [
     "analytic_jacobian",
     "analytic_jacobian_dot",
+    "analytic_jacobians",
     "Ellipsoid",
     "force_ellipsoid",
     "geometry",
@@ -80,6 +83,7 @@ __all__ = [
     "pose_error",
     "ScaraGeometry",
     "singularity_distance",
+    "singularity_distances",
     "transform",
     "unwrap_phi",
     "velocity_ellipsoid",

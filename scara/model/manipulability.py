@@ -92,6 +92,12 @@ def singularity_distance(robot: Robot, q: np.ndarray) -> float:
     return float(np.linalg.svd(planar_jacobian(robot, q), compute_uv=False)[-1])
 
 
+def singularity_distances(robot: Robot, Q: np.ndarray) -> np.ndarray:
+    """:func:`singularity_distance` at each row of ``Q`` (N, nq), in one batch of SVDs."""
+    Jp = kin.analytic_jacobians(robot, Q)[:, :2, :2]
+    return np.linalg.svd(Jp, compute_uv=False)[:, -1]
+
+
 def is_singular(robot: Robot, q: np.ndarray, tol: float = 1e-6) -> bool:
     """True when :func:`singularity_distance` is below ``tol`` [m/rad]."""
     tol = as_scalar(tol, "tol", nonnegative=True, unit="m/rad")

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import os
 import zipfile
+import zlib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -51,7 +52,8 @@ REPLAY_FRAME_BYTES = 16_000  # [bytes] peak per replay frame: the animation's pe
 
 
 def save_npz(path: str | os.PathLike, arrays: Mapping[str, Any]) -> Path:
-    """Write arrays to ``path`` (.npz, deflate-compressed at :data:`COMPRESS_LEVEL`) atomically.
+    """Write arrays to ``path`` (.npz) atomically, each array deflated at
+    :data:`COMPRESS_LEVEL` where that pays (:func:`worth_deflating`), else stored.
 
     Raises:
         OutputError: ``path`` is not a path (also an InputError), a folder, a device, ends
@@ -59,19 +61,40 @@ def save_npz(path: str | os.PathLike, arrays: Mapping[str, Any]) -> Path:
     """
     path = check_path_argument(path, "the run file path", output=True)
     with atomic_path(path) as tmp:
-        method = zipfile.ZIP_DEFLATED if COMPRESS_LEVEL else zipfile.ZIP_STORED
-        with zipfile.ZipFile(tmp, "w", compression=method,
-                             compresslevel=COMPRESS_LEVEL or None) as zf:  # fmt: skip
+        with zipfile.ZipFile(tmp, "w", compresslevel=COMPRESS_LEVEL or None) as zf:
             for key, value in arrays.items():
+                value = np.asanyarray(value)
+                deflate = COMPRESS_LEVEL > 0 and worth_deflating(value)
+                # the entry's method: ZipFile.open(name) takes the file's, set here per entry
+                zf.compression = zipfile.ZIP_DEFLATED if deflate else zipfile.ZIP_STORED
                 with zf.open(f"{key}.npy", "w", force_zip64=True) as fh:
-                    np.lib.format.write_array(fh, np.asanyarray(value), allow_pickle=False)
+                    np.lib.format.write_array(fh, value, allow_pickle=False)
     return path
 
 
-#: zlib level of the run files: 1 halves a run's size (measured: a 60 s adaptive run, 39 MB
-#: stored, 18.6 MB at level 1 in 0.7 s, 18.5 MB at the default level 6 in 1.5 s); the arrays
-#: are float64 as computed (lossless), readable by ``numpy.load``; 0 stores them
+#: zlib level of the run files: 1 halves an adaptive run's size (measured: a 60 s adaptive
+#: run, 39 MB stored, 18.6 MB at level 1 in 0.7 s, 18.5 MB at the default level 6 in 1.5 s);
+#: the arrays are float64 as computed (lossless), readable by ``numpy.load``; 0 stores them
 COMPRESS_LEVEL = 1
+#: An array is deflated when a sample of it (:data:`DEFLATE_SAMPLE` bytes from its middle)
+#: shrinks to at most this fraction of its size. Measured on the seed study's run files:
+#: positions, poses and references shrink to 0.45-0.72 at level 1 and the adaptive law's
+#: estimates to 0.29, but velocities, accelerations and torques only to 0.86-0.94, while
+#: deflating them costs as much time (about 25 MB/s): they are stored.
+DEFLATE_WORTH = 0.8
+DEFLATE_SAMPLE = 65536  # [bytes]
+
+
+def worth_deflating(a: np.ndarray) -> bool:
+    """Whether deflating ``a`` pays: a small array always (it costs nothing), else when a
+    :data:`DEFLATE_SAMPLE`-byte sample of its middle shrinks to at most
+    :data:`DEFLATE_WORTH` of its size."""
+    if a.nbytes <= 4 * DEFLATE_SAMPLE or a.dtype.hasobject or not a.flags.c_contiguous:
+        return True
+    raw = a.reshape(-1).view(np.uint8)
+    start = (raw.size - DEFLATE_SAMPLE) // 2
+    sample = raw[start : start + DEFLATE_SAMPLE].tobytes()
+    return len(zlib.compress(sample, COMPRESS_LEVEL)) <= DEFLATE_WORTH * DEFLATE_SAMPLE
 
 
 def load_npz(

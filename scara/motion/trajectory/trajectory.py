@@ -213,7 +213,7 @@ class Trajectory:
                     ) from None
             raise
         self._check_joint_speeds(robot, times, Q)
-        dist = np.array([kin.singularity_distance(robot, q) for q in Q])  # type: ignore[arg-type]
+        dist = kin.singularity_distances(robot, Q)  # type: ignore[arg-type]
         k = int(np.argmin(dist))
         best, t_best, sin_min = (
             float(dist[k]),
