@@ -112,6 +112,8 @@ def _run(
     model = load_robot(cfg.urdf) if model is None else model
     plant = load_robot(cfg.urdf, payload=cfg.payload)
     fig_dir = out / "figures" if figures else None
+    if figures:  # Matplotlib and the style sheet, before the workers fork (once, not per worker)
+        plots.style_params()
     summary: dict[str, Any] = {
         "study": {
             "name": cfg.name,

@@ -20,12 +20,14 @@ it describes the law, it does not rank it).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from scara.views import plots
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: (key, header, unit, how to get it from a run's metrics, rank: "min" or None)
 COLUMNS: tuple[tuple[str, str, str, Any, str | None], ...] = (
@@ -120,6 +122,8 @@ def error_figure(runs: dict, title: str = "Position error of every controller") 
     curves = {n: (r.t, np.linalg.norm(r.error()[:, :3], axis=1)) for n, r in runs.items()}
     ncols = 1 if len(runs) < 3 else 2
     nrows = -(-len(runs) // ncols)
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(6.0 * ncols + 1.0, 1.75 * nrows + 1.0), layout="constrained")
     axes = fig.subplots(nrows, ncols, sharex=True, sharey=True, squeeze=False)
     for ax, name in zip(axes.ravel(), curves):
@@ -162,6 +166,8 @@ def bar_figure(control: dict[str, dict]) -> Figure:
     col = colours(names)
     labels = plots.legend_labels(control)
     ncols = max(1, (len(keys) + 1) // 2)
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(max(13.0, 3.25 * ncols), 6.8), layout="constrained")
     axes = fig.subplots(2, ncols, squeeze=False).ravel()
     for ax, (key, header, unit, _, _) in zip(axes, keys):

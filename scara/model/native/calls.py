@@ -26,10 +26,10 @@ FUNCTIONS = (
     "scara_crba",
     "scara_regressor",
     "scara_frame_jacobians",
+    "scara_frame_jacobian",
 )
-ABA, FRAME_PLACEMENT, PLACEMENT, RNEA, NLE, GRAVITY, CRBA, REGRESSOR, FRAME_JACOBIANS = range(
-    len(FUNCTIONS)
-)
+(ABA, FRAME_PLACEMENT, PLACEMENT, RNEA, NLE, GRAVITY, CRBA, REGRESSOR, FRAME_JACOBIANS,
+ FRAME_JACOBIAN) = range(len(FUNCTIONS))  # fmt: skip
 
 
 def _codegen(context, builder, signature, args):
@@ -130,3 +130,10 @@ def frame_jacobians(nat, h, q, v, J, dJ, M):
     """The end-effector frame's Jacobian J and its time variation dJ (6 x nv each,
     LOCAL_WORLD_ALIGNED) and its placement M (4 x 4), in one pass."""
     _call5(nat[FRAME_JACOBIANS], h, q, v, J, dJ, M)
+
+
+@njit(cache=True)
+def frame_jacobian(nat, h, q, J, M):
+    """The end-effector frame's Jacobian J (6 x nv, LOCAL_WORLD_ALIGNED) and its placement M
+    (4 x 4) at q, as ``pinocchio.computeFrameJacobian`` (forward kinematics up to the frame)."""
+    _call3(nat[FRAME_JACOBIAN], h, q, J, M)

@@ -81,6 +81,19 @@ int scara_regressor(void *h, const double *q, const double *v, const double *a, 
   return 0;
 }
 
+// The frame's Jacobian J (6 x nv, LOCAL_WORLD_ALIGNED) and its placement M (4 x 4) at q, from
+// computeFrameJacobian (forward kinematics up to the frame's joint), as
+// pinocchio.computeFrameJacobian and data.oMf then.
+int scara_frame_jacobian(void *h, const double *q, double *J, double *M) {
+  Handle &m = H(h);
+  m.q = Vec(q, m.model.nq);
+  m.J.setZero();
+  pin::computeFrameJacobian(m.model, m.data, m.q, m.frame, pin::LOCAL_WORLD_ALIGNED, m.J);
+  MatOut(J, 6, m.model.nv) = m.J;
+  placement_out(m.data.oMf[m.frame], M);
+  return 0;
+}
+
 // The frame's Jacobian J (6 x nv), its time variation dJ (6 x nv), both LOCAL_WORLD_ALIGNED,
 // and its placement M (4 x 4), from one pass of computeJointJacobiansTimeVariation.
 int scara_frame_jacobians(void *h, const double *q, const double *v, double *J, double *dJ,

@@ -140,26 +140,59 @@ def solve(
     run, S = _workspace(robot, trajectory, ref, q_start)
     q, dq = S  # the state, advanced in place by the scheme's compiled step
     law.bind(run)
-    steps = range(len(t))
     from scara.core.progress import on_terminal
 
+    bar = None
     if progress and on_terminal():  # no bar frames in a log
         from tqdm import tqdm
 
-        steps = tqdm(steps, desc=f"CLIK {scheme}", unit="step", mininterval=0.5)
-    step = law.step
-    for k in steps:
-        c = step(k)
-        if c >= 0.0:
-            # a state that blew up is a divergence, not a singularity
-            _check_finite(scheme, t[: k + 1], run.Q[: k + 1], run.DQ[: k + 1], robot)
-            _check_finite(scheme, t[k : k + 1], q[None], dq[None], robot)
-            raise SingularityError(
-                f"{scheme} CLIK: J_A is singular at t = {t[k]:.3f} s, "
-                f"q = {_fmt(q)} (closeness {c:.2e} < sin_min = {sin_min:g}); "
-                "pass damping=... for a damped least-squares inverse"
-            )
+        bar = tqdm(total=len(t), desc=f"CLIK {scheme}", unit="step", mininterval=0.5)
+    try:
+        k, c = _steps(law, len(t), bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    if c >= 0.0:
+        # a state that blew up is a divergence, not a singularity
+        _check_finite(scheme, t[: k + 1], run.Q[: k + 1], run.DQ[: k + 1], robot)
+        _check_finite(scheme, t[k : k + 1], q[None], dq[None], robot)
+        raise SingularityError(
+            f"{scheme} CLIK: J_A is singular at t = {t[k]:.3f} s, "
+            f"q = {_fmt(q)} (closeness {c:.2e} < sin_min = {sin_min:g}); "
+            "pass damping=... for a damped least-squares inverse"
+        )
     return _result(robot, scheme, cls, g, t, ref, run, dt)
+
+
+#: Steps between two returns of a compiled CLIK run to Python (signals, the progress bar):
+#: at most a few tens of milliseconds of the slowest scheme.
+CHUNK = 20000
+
+
+def _steps(law: Scheme, n: int, bar=None) -> tuple[int, float]:
+    """Steps 0 .. n - 1 of the bound scheme ``law``: compiled, CHUNK steps per call, when it
+    has a compiled law (:attr:`Scheme.law`), else stepped from Python. Returns (k, closeness)
+    of the step that stopped at a singularity, or (n, -1.0)."""
+    if law.law is None:
+        for k in range(n):
+            c = law.step(k)
+            if bar is not None:
+                bar.update(1)
+            if c >= 0.0:
+                return k, c
+        return n, -1.0
+    from scara.motion.clik.base import compiled_steps
+
+    ctx = law.law_context()
+    runner = compiled_steps(law.law, ctx)
+    for k0 in range(0, n, CHUNK):
+        k1 = min(n, k0 + CHUNK)
+        k, c = runner(law.law, ctx, k0, k1)
+        if bar is not None:
+            bar.update(k1 - k0)
+        if c >= 0.0:
+            return k, c
+    return n, -1.0
 
 
 def _law(robot, trajectory, scheme, dt, damping, sin_min, progress, gains):

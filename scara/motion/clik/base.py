@@ -133,6 +133,25 @@ class Scheme(ABC):
         """One step at t_k: -1, or the closeness to the singularity where it stops (the step
         is then not taken)."""
 
+    #: The compiled step ``law(k, ctx) -> float`` (a ``numba.njit(cache=True)`` function:
+    #: Pinocchio through :mod:`scara.model.native.calls`, then the scheme's step), returning
+    #: what :meth:`step` returns; ``ctx`` is :meth:`law_context` after :meth:`bind`. None: the
+    #: run is stepped from Python (:meth:`step`).
+    law: ClassVar[Any] = None
+    _ctx: tuple = ()
+
+    def law_context(self) -> tuple:
+        """The compiled law's ``ctx`` (after :meth:`bind`)."""
+        return self._ctx
+
+    def native(self):
+        """The robot's model in Pinocchio's C++ library (one per scheme, kept while it runs)."""
+        from scara.model.native import NativeModel
+
+        if getattr(self, "_native", None) is None:
+            self._native = NativeModel(self.robot)
+        return self._native
+
     def constants(self, run: ClikRun) -> np.ndarray:
         """The run's :data:`CONSTANTS` record."""
         geo = self.geo
@@ -196,3 +215,31 @@ def euler_step(k, dt, q, dq, dq_k, DQ):
         DQ[k, i] = dq_k[i]
         dq[i] = dq_k[i]
         q[i] = q[i] + dt * dq_k[i]
+
+
+def run_steps(law, ctx, k0, k1):
+    """``law(k, ctx)`` for k = k0 .. k1 - 1 (a scheme's compiled step, :attr:`Scheme.law`):
+    (k, closeness) at the first step that stops at a singularity, else (k1, -1.0)."""
+    for k in range(k0, k1):
+        c = law(k, ctx)
+        if c >= 0.0:
+            return k, c
+    return k1, -1.0
+
+
+_RUNNERS: dict = {}
+
+
+def compiled_steps(law, ctx):
+    """:func:`run_steps` compiled (or loaded from Numba's cache) for a law taking this
+    ``ctx``: its ``law`` argument a first-class function, so one compiled loop serves every
+    scheme of that signature (as :func:`scara.motion.loop.compiled_run`)."""
+    from numba import typeof, types
+
+    ftype = types.FunctionType(types.float64(types.int64, typeof(ctx)))
+    law.compile(ftype.signature.args)
+    sig = (ftype, typeof(ctx), types.int64, types.int64)
+    runner = _RUNNERS.get(sig)
+    if runner is None:
+        runner = _RUNNERS[sig] = njit(sig, cache=True)(run_steps)
+    return runner

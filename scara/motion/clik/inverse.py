@@ -7,6 +7,7 @@ import pinocchio as pin
 from numba import njit
 
 from scara.core.kernels import damped_solve, matvec
+from scara.model.native.calls import frame_jacobian
 from scara.motion.clik.base import (
     LWA,
     ClikRun,
@@ -52,11 +53,22 @@ def inverse_step(k, J6, H, S, R, K, constants, Q, DQ, DDQ, X, JH):
     return -1.0
 
 
+@njit(cache=True)
+def inverse_law(k, ctx):
+    """The compiled step (:attr:`scara.clik.base.Scheme.law`): the frame's Jacobian and
+    placement from Pinocchio's ``computeFrameJacobian`` (as :meth:`Inverse.step`), then
+    :func:`inverse_step`."""
+    nat, h, J6, H, args = ctx
+    frame_jacobian(nat, h, args[0][0], J6, H)
+    return inverse_step(k, J6, H, *args)
+
+
 class Inverse(Scheme):
     """dq = J_A^-1 (xdot_d + K e), default K = 100 I; the error decays as e' = -K e."""
 
     name = "inverse"
     default_gains = {"K": 100.0}
+    law = staticmethod(inverse_law)
 
     def check_gains(self) -> None:
         check_first_order_bound(self.gains["K"], self.dt, "K")
@@ -64,6 +76,8 @@ class Inverse(Scheme):
     def bind(self, run: ClikRun) -> None:
         args = (run.S, run.R, self.gains["K"], self.constants(run)) + self.hot(run)
         self._hot = (self.model, self.data, run.S[0], self.fid, self.placement, args)
+        nat = self.native()
+        self._ctx = (nat.nat, nat.h, np.zeros((6, 4)), np.zeros((4, 4)), args)
 
     def step(self, k: int) -> float:
         m, d, q, fid, placement, args = self._hot

@@ -29,6 +29,7 @@ from numba import njit
 from scara.core.errors import ScaraError
 from scara.core.kernels import det3, gram, solve, solve_vector, transpose_matvec
 from scara.model import kinematics as kin
+from scara.model.native.calls import frame_jacobian, frame_jacobians
 from scara.model.robot import Robot
 from scara.motion.clik.base import (
     LWA,
@@ -165,6 +166,22 @@ def pseudoinverse_range_step(
     return -1.0
 
 
+@njit(cache=True)
+def pseudoinverse_law(k, ctx):
+    """The compiled step (as :meth:`Pseudoinverse.step`): ``computeFrameJacobian`` through
+    the shim, the Jacobian's partials along the unit velocities of the joints in ``moving``
+    (``computeJointJacobiansTimeVariation``; D[m] stays 0 for a missing one), then
+    :func:`pseudoinverse_range_step`."""
+    nat, h, J6, H, basis, D, scratch, args = ctx
+    moving, S = args[0], args[1]
+    q = S[0]
+    frame_jacobian(nat, h, q, J6, H)
+    J_unused, H_unused = scratch
+    for m in range(moving.size):
+        frame_jacobians(nat, h, q, basis[moving[m]], J_unused, D[m], H_unused)
+    return pseudoinverse_range_step(k, J6, H, D[0], D[1], *args)
+
+
 class Pseudoinverse(Scheme):
     """x relaxed, (y, z, phi) tracked; the null space climbs the manipulability gradient
     (weight k0) and the joint-range distance's (weight k_range, the robot's URDF limits).
@@ -174,6 +191,7 @@ class Pseudoinverse(Scheme):
     default_gains = {"K": 1.0, "k0": 1.0, "k_range": 0.0}
     task_size = 3
     tracked = (1, 2, 3)
+    law = staticmethod(pseudoinverse_law)
 
     def __init__(
         self,
@@ -200,6 +218,10 @@ class Pseudoinverse(Scheme):
         args += (self.k_range, limits)
         self._hot = (self.model, self.data, run.S[0], self.fid, self.placement, self.joints,
                      args)  # fmt: skip
+        nat = self.native()
+        scratch = (np.zeros((6, 4)), np.zeros((4, 4)))
+        self._ctx = (nat.nat, nat.h, np.zeros((6, 4)), np.zeros((4, 4)), np.eye(4),
+                     np.zeros((2, 6, 4)), scratch, args)  # fmt: skip
 
     def step(self, k: int) -> float:
         m, d, q, fid, placement, joints, args = self._hot

@@ -14,6 +14,7 @@ import pinocchio as pin
 from numba import njit
 
 from scara.core.kernels import damped_solve_into
+from scara.model.native.calls import frame_jacobians
 from scara.motion.clik.base import (
     LWA,
     ROWS,
@@ -92,12 +93,24 @@ def second_order_step(k, J6, Jdot6, H, S, R, KP, KD, constants, Q, DQ, DDQ, X, J
     return -1.0
 
 
+@njit(cache=True)
+def second_order_law(k, ctx):
+    """The compiled step: the frame's Jacobian, its time variation and its placement in one
+    Pinocchio pass through the shim (as :meth:`SecondOrder.step`), then
+    :func:`second_order_step`."""
+    nat, h, J6, Jdot6, H, args = ctx
+    S = args[0]
+    frame_jacobians(nat, h, S[0], S[1], J6, Jdot6, H)
+    return second_order_step(k, J6, Jdot6, H, *args)
+
+
 class SecondOrder(Scheme):
     """ddq = J_A^-1 (xddot_d + KD edot + KP e - Jdot_A dq), defaults KP = 50 I, KD = 150 I."""
 
     name = "second_order"
     default_gains = {"KP": 50.0, "KD": 150.0}
     second_order = True
+    law = staticmethod(second_order_law)
 
     def check_gains(self) -> None:
         check_second_order_bound(self.gains["KP"], self.gains["KD"], self.dt)
@@ -105,6 +118,9 @@ class SecondOrder(Scheme):
     def bind(self, run: ClikRun) -> None:
         args = (run.S, run.R, self.gains["KP"], self.gains["KD"], self.constants(run))
         self._hot = (self.model, self.data, run.S[0], run.S[1], self.fid, self.placement,
+                     args + self.hot(run))  # fmt: skip
+        nat = self.native()
+        self._ctx = (nat.nat, nat.h, np.zeros((6, 4)), np.zeros((6, 4)), np.zeros((4, 4)),
                      args + self.hot(run))  # fmt: skip
 
     def step(self, k: int) -> float:

@@ -7,6 +7,7 @@ import pinocchio as pin
 from numba import njit
 
 from scara.core.kernels import matvec, transpose_matvec
+from scara.model.native.calls import frame_jacobian
 from scara.motion.clik.base import (
     LWA,
     ClikRun,
@@ -40,11 +41,21 @@ def transpose_step(k, J6, H, S, R, K, constants, Q, DQ, DDQ, X, JH):
     return -1.0
 
 
+@njit(cache=True)
+def transpose_law(k, ctx):
+    """The compiled step: ``computeFrameJacobian`` through the shim, then
+    :func:`transpose_step` (as :meth:`Transpose.step`)."""
+    nat, h, J6, H, args = ctx
+    frame_jacobian(nat, h, args[0][0], J6, H)
+    return transpose_step(k, J6, H, *args)
+
+
 class Transpose(Scheme):
     """dq = J_A^T K e, default K = I (Lyapunov: V = e^T K e / 2 decreases for constant x_d)."""
 
     name = "transpose"
     default_gains = {"K": 1.0}
+    law = staticmethod(transpose_law)
 
     def check_gains(self) -> None:
         # error map I - dt J J^T K: bound ||J||^2 by its Frobenius norm
@@ -56,6 +67,8 @@ class Transpose(Scheme):
     def bind(self, run: ClikRun) -> None:
         args = (run.S, run.R, self.gains["K"], self.constants(run)) + self.hot(run)
         self._hot = (self.model, self.data, run.S[0], self.fid, self.placement, args)
+        nat = self.native()
+        self._ctx = (nat.nat, nat.h, np.zeros((6, 4)), np.zeros((4, 4)), args)
 
     def step(self, k: int) -> float:
         m, d, q, fid, placement, args = self._hot

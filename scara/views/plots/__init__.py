@@ -17,34 +17,60 @@ colour and label), :mod:`~scara.views.plots.errors` (log-scale error figures),
 accelerations), :mod:`~scara.views.plots.estimates` (the adaptive parameter estimates).
 """
 
-from scara.views.plots.clik import clik_error_figure, clik_manipulability_figure
-from scara.views.plots.control import (
-    LIMIT_DRAWN,
-    control_error_figure,
-    joint_acceleration_figure,
-    torque_figure,
-)
-from scara.views.plots.errors import error_axis, log_lower_limit
-from scara.views.plots.estimates import parameter_estimate_figure, parameter_estimate_figures
-from scara.views.plots.kinematics import (
-    EllipseScale,
-    arm_xy,
-    ellipse_scale,
-    ellipsoid_figure,
-    manipulability_figure,
-    save_ellipsoid_figures,
-    save_manipulability_figure,
-)
-from scara.views.plots.legend import clik_label, legend_labels, run_colours, run_order
-from scara.views.plots.style import STYLE_SHEET, literal, palette, save, style_params, styled
-from scara.views.plots.style import F as F  # the decorator's type variable, as before
-from scara.views.plots.trajectory import (
-    WaypointLabel,
-    time_series_figure,
-    trajectory_3d_figure,
-    trajectory_time_figure,
-    waypoint_labels,
-)
+import importlib
+from typing import Any
+
+#: Where each name lives: imported at first use (PEP 562), so that importing the package
+#: does not import Matplotlib (about 0.7 s) for a run that draws no figure.
+_SUBMODULE = {
+    "clik_error_figure": "clik",
+    "clik_manipulability_figure": "clik",
+    "LIMIT_DRAWN": "control",
+    "control_error_figure": "control",
+    "joint_acceleration_figure": "control",
+    "torque_figure": "control",
+    "error_axis": "errors",
+    "log_lower_limit": "errors",
+    "parameter_estimate_figure": "estimates",
+    "parameter_estimate_figures": "estimates",
+    "EllipseScale": "kinematics",
+    "arm_xy": "kinematics",
+    "ellipse_scale": "kinematics",
+    "ellipsoid_figure": "kinematics",
+    "manipulability_figure": "kinematics",
+    "save_ellipsoid_figures": "kinematics",
+    "save_manipulability_figure": "kinematics",
+    "clik_label": "legend",
+    "legend_labels": "legend",
+    "run_colours": "legend",
+    "run_order": "legend",
+    "STYLE_SHEET": "style",
+    "literal": "style",
+    "palette": "style",
+    "save": "style",
+    "style_params": "style",
+    "styled": "style",
+    "F": "style",
+    "WaypointLabel": "trajectory",
+    "time_series_figure": "trajectory",
+    "trajectory_3d_figure": "trajectory",
+    "trajectory_time_figure": "trajectory",
+    "waypoint_labels": "trajectory",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _SUBMODULE.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)
+
 
 __all__ = [
     "LIMIT_DRAWN",

@@ -16,7 +16,6 @@ from typing import Any
 import numpy as np
 
 from scara.core.errors import ScaraError
-from scara.views.plots.style import palette
 
 _ORDER: ContextVar[tuple[tuple[str, ...], ...]] = ContextVar("scara_run_order", default=())
 
@@ -37,6 +36,8 @@ def run_colours(names: Iterable[str], default_order: Sequence[str] = ()) -> dict
     """Run name -> colour of :func:`palette`, by the run's place in the first group of
     :func:`run_order` (else in ``default_order``) that holds every one of ``names``; when
     none does, by the place in ``names``. The palette repeats after ten runs."""
+    from scara.views.plots.style import palette  # Matplotlib's, imported when drawing
+
     names, colours = list(names), palette()
     for group in (*_ORDER.get(), tuple(dict.fromkeys([*default_order, *names]))):
         if set(names) <= set(group):

@@ -11,12 +11,12 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TypeVar
-
-import matplotlib.style
-from matplotlib.figure import Figure
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from scara.core.io import atomic_path
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: The style sheet, a data file of :mod:`scara.data`.
 STYLE_SHEET = "scara.mplstyle"
@@ -40,6 +40,8 @@ def styled(func: F) -> F:
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
+        import matplotlib.style  # at the first figure: a run without one never imports it
+
         with matplotlib.style.context(style_params()):
             return func(*args, **kwargs)
 
@@ -64,6 +66,8 @@ def save(fig: Figure, path: Path) -> Path:
     """Write ``fig`` as PNG atomically (a crash leaves no half-written file), in the style
     sheet's resolution."""
     path.parent.mkdir(parents=True, exist_ok=True)
+    import matplotlib.style
+
     with atomic_path(path) as tmp, matplotlib.style.context(style_params()):
         fig.savefig(tmp, format="png")
     return path
