@@ -64,6 +64,9 @@ def compare(robot, rng, n):
         close(J, pin.getFrameJacobian(model, data, fid, LWA), "frame Jacobian")
         close(dJ, pin.getFrameJacobianTimeVariation(model, data, fid, LWA), "its time variation")
         close(M, data.oMf[fid].homogeneous, "placement with the Jacobians")
+        calls.frame_jacobian(nat, h, q, J, M)
+        close(J, pin.computeFrameJacobian(model, data, q, fid, LWA), "computeFrameJacobian")
+        close(M, data.oMf[fid].homogeneous, "placement with computeFrameJacobian")
 
 
 def test_the_shim_is_the_python_model_on_the_reference_arm_with_a_payload():
