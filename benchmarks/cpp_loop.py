@@ -57,7 +57,7 @@ def run(plant, model, ctrl, n: int, dt: float):
     lib = library()
     nv = plant.model.nv
     if ctrl.name == "operational_space":
-        R = ctrl._R[:n]  # [x_d, xdot_d, xddot_d]
+        R = np.hstack([ctrl.x_d, ctrl.xdot_d, ctrl.xddot_d])[:n]  # the law's pose reference
     else:
         R = np.hstack([ctrl.q_d, ctrl.dq_d, ctrl.ddq_d])[:n]
     S0 = np.concatenate(ctrl.initial_state())

@@ -72,37 +72,5 @@ def __dir__() -> list[str]:
     return sorted(__all__)
 
 
-__all__ = [
-    "LIMIT_DRAWN",
-    "STYLE_SHEET",
-    "EllipseScale",
-    "WaypointLabel",
-    "arm_xy",
-    "clik_error_figure",
-    "clik_label",
-    "clik_manipulability_figure",
-    "control_error_figure",
-    "ellipse_scale",
-    "ellipsoid_figure",
-    "error_axis",
-    "joint_acceleration_figure",
-    "legend_labels",
-    "literal",
-    "log_lower_limit",
-    "manipulability_figure",
-    "palette",
-    "parameter_estimate_figure",
-    "parameter_estimate_figures",
-    "run_colours",
-    "run_order",
-    "save",
-    "save_ellipsoid_figures",
-    "save_manipulability_figure",
-    "style_params",
-    "styled",
-    "time_series_figure",
-    "torque_figure",
-    "trajectory_3d_figure",
-    "trajectory_time_figure",
-    "waypoint_labels",
-]
+#: Every name above but the decorator's type variable F (importable, as before).
+__all__ = sorted(name for name in _SUBMODULE if name != "F")
